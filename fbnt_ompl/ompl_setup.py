@@ -1,0 +1,100 @@
+"""Thin OMPL layer for a world and a disc/sphere robot: state space, validity checker, SimpleSetup.
+
+OMPL's camelCase lives here (and in the planner classes); the rest of the package passes numpy
+points in metres.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fbnt_ompl._ompl import ob, og
+from fbnt_ompl.collision import CollisionModel
+from fbnt_ompl.world import GridWorld
+
+
+def motion_resolution(world: GridWorld, robot_radius: float) -> float:
+    """Motion-check step in metres: a quarter of the robot radius or half a cell, whichever is smaller."""
+    return min(robot_radius / 4.0, world.resolution / 2.0)
+
+
+class DiscValidityChecker(ob.StateValidityChecker):
+    """Valid = inside the bounds and the robot disc/sphere free of the FCL obstacles."""
+
+    def __init__(self, si: ob.SpaceInformation, collision: CollisionModel):
+        super().__init__(si)
+        self._si = si
+        self.collision = collision
+        self._dim = collision.world.dim
+        self.calls = 0
+        """Number of ``isValid`` calls so far (for profiling and tests)."""
+
+    def isValid(self, state) -> bool:  # noqa: N802 (OMPL API)
+        self.calls += 1
+        if not self._si.satisfiesBounds(state):
+            return False
+        return not self.collision.in_collision([state[i] for i in range(self._dim)])
+
+    def clearance(self, state) -> float:  # noqa: D102 (OMPL API)
+        return max(self.collision.clearance([state[i] for i in range(self._dim)]), 0.0)
+
+
+def make_space(world: GridWorld) -> ob.RealVectorStateSpace:
+    """A real vector space of the world's dimension bounded by the map, in metres."""
+    space = ob.RealVectorStateSpace(world.dim)
+    bounds = ob.RealVectorBounds(world.dim)
+    for k in range(world.dim):
+        bounds.setLow(k, float(world.lo[k]))
+        bounds.setHigh(k, float(world.hi[k]))
+    space.setBounds(bounds)
+    return space
+
+
+def make_simple_setup(world: GridWorld, robot_radius: float, collision: CollisionModel | None = None) -> og.SimpleSetup:
+    """A ready ``SimpleSetup`` for ``world`` and a robot of ``robot_radius`` metres.
+
+    The validity checker is a :class:`DiscValidityChecker` over the shared FCL model, and the
+    motion-check resolution is :func:`motion_resolution` as a fraction of the space's extent.
+    The returned object keeps Python references alive (``ss.fbnt_collision``, ``ss.fbnt_checker``).
+    """
+    collision = collision or CollisionModel(world, robot_radius)
+    space = make_space(world)
+    ss = og.SimpleSetup(space)
+    si = ss.getSpaceInformation()
+    checker = DiscValidityChecker(si, collision)
+    ss.setStateValidityChecker(checker)
+    si.setStateValidityCheckingResolution(motion_resolution(world, robot_radius) / space.getMaximumExtent())
+    si.setup()
+    ss.fbnt_space = space
+    ss.fbnt_collision = collision
+    ss.fbnt_checker = checker
+    ss.fbnt_world = world
+    return ss
+
+
+def to_state(space, q) -> ob.State:
+    """An OMPL state holding the metric point ``q``."""
+    s = ob.State(space)
+    for i, v in enumerate(q):
+        s[i] = float(v)
+    return s
+
+
+def state_to_array(state, dim: int) -> np.ndarray:
+    """The metric coordinates of an OMPL state, ``[dim]``."""
+    return np.array([state[i] for i in range(dim)])
+
+
+def path_to_array(path: og.PathGeometric, dim: int) -> np.ndarray:
+    """Waypoints of an OMPL geometric path, ``[n, dim]``."""
+    return np.array([[path.getState(k)[i] for i in range(dim)] for k in range(path.getStateCount())]).reshape(-1, dim)
+
+
+def array_to_path(si: ob.SpaceInformation, points: np.ndarray) -> og.PathGeometric:
+    """An OMPL ``PathGeometric`` through the metric points ``[n, d]``."""
+    path = og.PathGeometric(si)
+    space = si.getStateSpace()
+    for q in np.asarray(points, float):
+        state = to_state(space, q)  # keep the owner alive while append() copies it
+        path.append(state())
+    return path
