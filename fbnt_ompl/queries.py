@@ -19,16 +19,21 @@ from fbnt_ompl.world import GridWorld
 
 def sample_free_points(world: GridWorld, robot_radius: float, n: int, rng: np.random.Generator,
                        collision: CollisionModel | None = None, labels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` points where the robot fits (grid margin of one cell, then confirmed by FCL) and their component labels."""
+    """``n`` points where the robot fits and their component labels.
+
+    Points are drawn in the cells of ``world.planning_grid(robot_radius)`` that keep the robot clear
+    (:meth:`GridWorld.robot_free_mask`), then confirmed by FCL. ``labels`` are that grid's components.
+    """
     collision = collision or CollisionModel(world, robot_radius)
-    labels = world.components(robot_radius + world.resolution) if labels is None else labels
+    grid = world.planning_grid(robot_radius)
+    labels = grid.components(robot_radius) if labels is None else labels
     cells = np.argwhere(labels > 0)
     if len(cells) == 0:
         raise InputError(f"map '{world.name}': no free space fits a robot of radius {robot_radius} m")
     pts, labs = [], []
     while sum(len(p) for p in pts) < n:
         pick = cells[rng.integers(len(cells), size=2 * n + 16)]
-        q = world.origin + (pick + rng.uniform(0.25, 0.75, size=pick.shape)) * world.resolution
+        q = grid.origin + (pick + rng.uniform(0.25, 0.75, size=pick.shape)) * grid.resolution
         ok = np.array([not collision.in_collision(x) for x in q])
         pts.append(q[ok])
         labs.append(labels[tuple(pick[ok].T)])
@@ -39,14 +44,15 @@ def sample_queries(world: GridWorld, robot_radius: float, n: int, seed: int = 0,
                    collision: CollisionModel | None = None) -> np.ndarray:
     """``n`` seeded start/goal pairs ``[n, 2d]`` in one connected component each, at least ``min_separation`` apart.
 
-    ``min_separation`` defaults to a tenth of the map's diagonal (metres). Components come from the
-    grid inflated by the robot radius plus one cell, so both ends are mutually reachable.
+    ``min_separation`` defaults to a tenth of the map's diagonal (metres). Both ends lie in one
+    component of the robot's free cells on the planning grid (see :func:`sample_free_points`), so
+    each is reachable from the other.
     """
     if n < 0:
         raise InputError(f"number of queries {n}: expected >= 0")
     rng = np.random.default_rng(seed)
     collision = collision or CollisionModel(world, robot_radius)
-    labels = world.components(robot_radius + world.resolution)
+    labels = world.planning_grid(robot_radius).components(robot_radius)
     if min_separation is None:
         min_separation = 0.1 * float(np.linalg.norm(world.extent))
     out = []

@@ -108,6 +108,28 @@ class GridWorld:
         h.update(self.origin.astype(np.float64).tobytes())
         return h.hexdigest()
 
+    def refined(self, factor: int) -> "GridWorld":
+        """The same world on cells ``factor`` times smaller per axis (each cell split into factor^d)."""
+        if factor == 1:
+            return self
+        occ = self.occupied
+        for axis in range(self.dim):
+            occ = np.repeat(occ, factor, axis=axis)
+        return GridWorld(occ, self.resolution / factor, self.origin, name=self.name, source=self.source,
+                         mesh=self.mesh, meta=dict(self.meta))
+
+    def planning_grid(self, robot_radius: float) -> "GridWorld":
+        """This world refined so one cell is at most half the robot radius (metres); itself if already fine."""
+        return self.refined(max(1, int(np.ceil(self.resolution / (0.5 * robot_radius) - 1e-9))))
+
+    def robot_free_mask(self, robot_radius: float) -> np.ndarray:
+        """Cells of this grid whose centre keeps the robot clear, with half a cell of margin.
+
+        The distance grid agrees with the FCL model to within half a cell, so these cells are
+        collision-free in FCL too.
+        """
+        return self.signed_distance_grid >= robot_radius + 0.5 * self.resolution
+
     # --- distance to obstacles -------------------------------------------------------------
     @cached_property
     def signed_distance_grid(self) -> np.ndarray:
@@ -137,13 +159,13 @@ class GridWorld:
         return d - np.linalg.norm(outside, axis=1)
 
     def free_for_robot(self, robot_radius: float) -> np.ndarray:
-        """Cells whose centre keeps the robot disc/sphere clear of obstacles (by the distance grid)."""
+        """Cells whose centre keeps the robot disc/sphere clear of obstacles (by the distance grid, no margin)."""
         return self.signed_distance_grid >= robot_radius
 
     def components(self, robot_radius: float) -> np.ndarray:
-        """Connected components of :meth:`free_for_robot` (8/26-connected); 0 marks blocked cells."""
+        """Connected components (8/26-connected) of :meth:`robot_free_mask`; 0 marks blocked cells."""
         structure = np.ones((3,) * self.dim, dtype=bool)
-        labels, _ = ndimage.label(self.free_for_robot(robot_radius), structure=structure)
+        labels, _ = ndimage.label(self.robot_free_mask(robot_radius), structure=structure)
         return labels
 
     def summary(self) -> dict:

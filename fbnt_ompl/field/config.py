@@ -1,0 +1,245 @@
+"""Typed configuration of an FB-NTFields time field: decomposition, network, speed model, training.
+
+Every value is checked by ``validate()``; bad values raise :class:`~fbnt_ompl.errors.InputError`
+with a one-line message naming the field. ``FieldConfig.to_dict``/``from_dict`` give a plain dict
+(JSON- and ``torch.load(weights_only=True)``-safe) for checkpoints.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+from typing import Optional
+
+from fbnt_ompl.errors import InputError
+
+
+def _check(cond: bool, msg: str) -> None:
+    if not cond:
+        raise InputError(msg)
+
+
+@dataclass
+class DecompositionConfig:
+    """How the map bounds are split into overlapping box subdomains (paper Sec. III-A)."""
+
+    subdomains: Optional[tuple[int, ...]] = None
+    """Number of subdomains per axis, e.g. ``(8, 8)``; None = derived from ``target_width``."""
+    target_width: float = 3.0
+    """Core cell width in metres used when ``subdomains`` is None (cells per axis = ceil(extent / width))."""
+    bounds: str = "free"
+    """Region split into the grid: 'map' (the map bounds) or 'free' (bounding box of the free cells plus one
+    cell, inside the map bounds; spends no subdomains on the empty canvas around a floor plan)."""
+    overlap: float = 0.25
+    """Fraction of the core cell width each box extends beyond its core cell on every side; in (0, 0.5],
+    so a point lies in at most 2 boxes per axis (2^d in all)."""
+    window: str = "gaussian"
+    """Window function: ``gaussian`` (truncated Gaussian, shifted to vanish at the box edge) or ``cosine``."""
+    window_sigma: float = 0.5
+    """Gaussian window standard deviation as a fraction of the box half-width."""
+    window_power: float = 2.0
+    """Exponent applied to the per-axis window; 2 makes the window's derivative vanish at the box edge (C^1)."""
+    min_free_fraction: float = 0.0
+    """Subdomains whose box has at most this fraction of free cells are dropped (0 = drop only boxes with no free cell)."""
+
+    def validate(self, dim: Optional[int] = None) -> "DecompositionConfig":
+        if self.subdomains is not None:
+            sub = tuple(int(n) for n in self.subdomains)
+            _check(len(sub) > 0 and all(n >= 1 for n in sub),
+                   f"subdomains {list(self.subdomains)}: expected at least one subdomain per axis")
+            _check(dim is None or len(sub) == dim, f"subdomains {list(sub)}: expected {dim} numbers for a {dim}D map")
+            self.subdomains = sub
+        _check(self.target_width > 0 and math.isfinite(self.target_width),
+               f"target_width {self.target_width}: expected a positive width in metres")
+        _check(self.bounds in ("map", "free"), f"bounds '{self.bounds}': expected 'map' or 'free'")
+        _check(0 < self.overlap <= 0.5, f"overlap {self.overlap}: expected a fraction in (0, 0.5]")
+        _check(self.window in ("gaussian", "cosine"), f"window '{self.window}': expected 'gaussian' or 'cosine'")
+        _check(self.window_sigma > 0, f"window_sigma {self.window_sigma}: expected > 0")
+        _check(self.window_power >= 1, f"window_power {self.window_power}: expected >= 1")
+        _check(0 <= self.min_free_fraction < 1, f"min_free_fraction {self.min_free_fraction}: expected in [0, 1)")
+        return self
+
+
+@dataclass
+class ModelConfig:
+    """Subdomain encoders (Fourier features + SIREN) and the time head (paper eqs. 3-6)."""
+
+    fourier_features: int = 12
+    """Number p of random frequencies c per subdomain; the encoder input has 2p features (cos, sin)."""
+    fourier_scale: float = 1.0
+    """Standard deviation of the frequencies c (cycles per normalised subdomain width)."""
+    hidden: tuple[int, ...] = (24, 24)
+    """Widths of the sine layers of each subdomain SIREN."""
+    embedding: int = 16
+    """Dimension k of the latent embedding Phi(q) (output of a linear last layer)."""
+    omega: float = 1.0
+    """Sine frequency factor omega in sin(omega (W x + b)) of the hidden layers."""
+    alpha: float = 1.0
+    """Scale alpha of eq. 6 in metres of free-space travel (T is reported in these units)."""
+    beta: float = 10.0
+    """Sharpness beta of the LogSumExp (smooth L-infinity) in eq. 6."""
+    seed: int = 0
+    """Seed of the random frequencies and the initial weights."""
+
+    def validate(self) -> "ModelConfig":
+        _check(self.fourier_features >= 1, f"fourier_features {self.fourier_features}: expected >= 1")
+        _check(self.fourier_scale > 0, f"fourier_scale {self.fourier_scale}: expected > 0")
+        self.hidden = tuple(int(h) for h in self.hidden)
+        _check(all(h >= 1 for h in self.hidden), f"hidden {list(self.hidden)}: expected positive layer widths")
+        _check(self.embedding >= 1, f"embedding {self.embedding}: expected >= 1")
+        _check(self.omega > 0, f"omega {self.omega}: expected > 0")
+        _check(self.alpha > 0, f"alpha {self.alpha}: expected > 0")
+        _check(self.beta > 0, f"beta {self.beta}: expected > 0")
+        return self
+
+
+@dataclass
+class SpeedConfig:
+    """Target speed S* = TSDF^2 (2 - TSDF)^2 with TSDF = s_const/d_max * clip(d_obs - r, d_min, d_max) (paper eq. 9).
+
+    ``d_obs - r`` is the clearance of the robot surface in metres. Below ``d_min`` the speed is constant
+    at its floor S*(s_const d_min/d_max) > 0: the floor keeps the loss of eq. 8 finite (it divides by S*)
+    and fixes how slow the band along walls (and the inside of obstacles) is. A smaller ``d_min`` makes
+    that band slower, so time-optimal paths keep a larger safety margin, at the price of a stiffer field;
+    a larger ``d_min`` raises the floor, crossing near walls gets cheaper and paths may hug walls more
+    (no repulsion below ``d_min`` at all, only between ``d_min`` and ``d_max``).
+    """
+
+    d_min: float = 0.02
+    """Lower clip of the robot clearance in metres (> 0); see the class docstring for its effect on margins."""
+    d_max: float = 0.3
+    """Upper clip in metres: beyond this clearance the speed is the free-space speed."""
+    s_const: float = 1.0
+    """TSDF scale; with 1 the free-space speed is 1 m per time unit (S* maximal at TSDF = 1)."""
+
+    def validate(self) -> "SpeedConfig":
+        _check(self.d_min > 0, f"d_min {self.d_min}: expected a positive distance in metres")
+        _check(self.d_max > self.d_min, f"d_max {self.d_max}: expected a distance above d_min={self.d_min}")
+        _check(0 < self.s_const <= 2, f"s_const {self.s_const}: expected in (0, 2] (TSDF above 2 reverses the speed)")
+        return self
+
+
+@dataclass
+class TrainConfig:
+    """Training loop (paper eq. 8) and the additions that help it converge; each is switchable."""
+
+    epochs: int = 60
+    """Number of epochs; one epoch = ``pairs_per_epoch`` freshly sampled pairs."""
+    pairs_per_epoch: int = 40000
+    """Start/goal pairs per epoch."""
+    batch_size: int = 4000
+    """Pairs per optimiser step."""
+    lr: float = 3e-3
+    """Peak learning rate (AdamW)."""
+    lr_final: float = 3e-4
+    """Learning rate at the end of the cosine schedule (ignored when ``schedule`` is 'constant')."""
+    schedule: str = "cosine"
+    """Learning-rate schedule over steps: 'cosine' (with ``warmup_steps``) or 'constant'."""
+    warmup_steps: int = 50
+    """Linear warm-up steps of the cosine schedule."""
+    weight_decay: float = 0.0
+    """AdamW weight decay."""
+    grad_clip: float = 1.0
+    """Clip of the gradient norm per step (0 = off)."""
+    resample: bool = True
+    """Draw fresh pairs every epoch (re-pairing); False = reuse the first epoch's pairs."""
+    near_fraction: float = 0.4
+    """Fraction of points drawn from the band of robot clearance in [-0.05, d_max + 0.2] metres (near obstacles)."""
+    inside_fraction: float = 0.05
+    """Fraction of points allowed inside obstacles (negative distance), where the speed is at its floor."""
+    local_fraction: float = 0.6
+    """Fraction of pairs whose goal is start + random direction x U(0, local_extent) (local pairs); rest global."""
+    local_extent: float = 3.0
+    """Largest start-goal distance in metres of local pairs."""
+    loss: str = "paper"
+    """'paper' = (sqrt(S/S*) - 1)^2 (eq. 8); 'symmetric' adds (sqrt(S*/S) - 1)^2, penalising too-slow fields too."""
+    time_weight: float = 0.0
+    """Per-pair loss weight exp(-time_weight T) (0 = off; >0 de-emphasises far pairs)."""
+    rollback: float = 3.0
+    """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
+    seed: int = 0
+    """Seed of the sampled pairs."""
+    threads: int = 0
+    """torch CPU threads (0 = leave torch's default)."""
+
+    def validate(self) -> "TrainConfig":
+        _check(self.epochs >= 0, f"epochs {self.epochs}: expected >= 0")
+        _check(self.pairs_per_epoch >= 1, f"pairs_per_epoch {self.pairs_per_epoch}: expected >= 1")
+        _check(self.batch_size >= 1, f"batch_size {self.batch_size}: expected >= 1")
+        _check(self.lr > 0, f"lr {self.lr}: expected > 0")
+        _check(self.lr_final > 0, f"lr_final {self.lr_final}: expected > 0")
+        _check(self.schedule in ("cosine", "constant"), f"schedule '{self.schedule}': expected 'cosine' or 'constant'")
+        _check(self.warmup_steps >= 0, f"warmup_steps {self.warmup_steps}: expected >= 0")
+        _check(self.weight_decay >= 0, f"weight_decay {self.weight_decay}: expected >= 0")
+        _check(self.grad_clip >= 0, f"grad_clip {self.grad_clip}: expected >= 0")
+        for name in ("near_fraction", "inside_fraction", "local_fraction"):
+            v = getattr(self, name)
+            _check(0 <= v <= 1, f"{name} {v}: expected a fraction in [0, 1]")
+        _check(self.near_fraction + self.inside_fraction <= 1,
+               f"near_fraction + inside_fraction = {self.near_fraction + self.inside_fraction}: expected <= 1")
+        _check(self.local_extent > 0, f"local_extent {self.local_extent}: expected a positive distance in metres")
+        _check(self.loss in ("paper", "symmetric"), f"loss '{self.loss}': expected 'paper' or 'symmetric'")
+        _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
+        _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
+        _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")
+        return self
+
+
+@dataclass
+class FieldConfig:
+    """Everything that defines a trained field, stored in its checkpoint."""
+
+    robot_radius: float = 0.2
+    """Robot disc/sphere radius in metres; the speed model uses the clearance d_obs - robot_radius."""
+    decomposition: DecompositionConfig = field(default_factory=DecompositionConfig)
+    """Subdomain layout."""
+    model: ModelConfig = field(default_factory=ModelConfig)
+    """Network shape and time head."""
+    speed: SpeedConfig = field(default_factory=SpeedConfig)
+    """Target speed model."""
+    train: TrainConfig = field(default_factory=TrainConfig)
+    """Training loop."""
+
+    def validate(self, dim: Optional[int] = None) -> "FieldConfig":
+        _check(self.robot_radius >= 0 and math.isfinite(self.robot_radius),
+               f"robot radius {self.robot_radius}: expected a distance >= 0 in metres")
+        self.decomposition.validate(dim)
+        self.model.validate()
+        self.speed.validate()
+        self.train.validate()
+        return self
+
+    def to_dict(self) -> dict:
+        """Plain nested dict (tuples become lists)."""
+        def conv(v):
+            if isinstance(v, dict):
+                return {k: conv(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [conv(x) for x in v]
+            return v
+        return conv(asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "FieldConfig":
+        """Inverse of :meth:`to_dict`; unknown keys are an error."""
+        def build(kls, d):
+            if not isinstance(d, dict):
+                raise InputError(f"config section for {kls.__name__}: expected a mapping")
+            names = {f.name for f in fields(kls)}
+            extra = set(d) - names
+            if extra:
+                raise InputError(f"{kls.__name__}: unknown settings {sorted(extra)}")
+            kw = {}
+            for k, v in d.items():
+                if isinstance(v, list):
+                    v = tuple(v)
+                kw[k] = v
+            return kls(**kw)
+
+        data = dict(data)
+        sub = {"decomposition": DecompositionConfig, "model": ModelConfig, "speed": SpeedConfig, "train": TrainConfig}
+        kw = {k: build(kls, data.pop(k, {})) for k, kls in sub.items()}
+        extra = set(data) - {"robot_radius"}
+        if extra:
+            raise InputError(f"FieldConfig: unknown settings {sorted(extra)}")
+        return cls(robot_radius=float(data.get("robot_radius", 0.2)), **kw)

@@ -1,0 +1,274 @@
+"""Triangle meshes (OBJ, STL, PLY, ...) as worlds: a 3D voxel grid with the mesh for FCL, or a 2D slice.
+
+3D: voxels over the mesh bounds (padded by ``PAD_VOXELS`` on every side). Each connected body of
+the mesh that is watertight is filled (column ray parity along z); bodies with holes only mark the
+voxels their surface passes through. ``world.mesh`` keeps the trimesh, so the collision model
+collides with the real triangles (note: FCL meshes are surfaces, so a robot sphere wholly inside a
+solid is not reported in collision; the grid is the volumetric truth).
+
+2D: the cross-section at ``slice_height`` metres (plane z = slice_height) rasterised into a grid;
+the inside of watertight bodies is occupied (scanline parity of the section loops), and cells
+touched by any section segment are occupied too. ``world.mesh`` is None.
+
+Units: the mesh's coordinates are taken as metres, z up.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+PAD_VOXELS = 2
+"""Free cells added around the mesh bounds on every side."""
+TARGET_VOXELS_3D = 96
+"""Default 3D resolution: the longest axis of the bounds spans about this many voxels."""
+TARGET_PIXELS_2D = 256
+"""Default 2D resolution: the longest side of the slice spans about this many cells (but >= 0.02 m)."""
+
+# a small irrational offset keeps sample rays off mesh edges and vertices on round coordinates
+_JITTER = np.array([0.1234567, 0.2718281])
+
+
+def _read_mesh(path: Path):
+    import trimesh
+
+    if not path.exists():
+        raise InputError(f"{path}: mesh file not found")
+    if not path.is_file():
+        raise InputError(f"{path}: not a file (expected an .obj, .stl or .ply mesh)")
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many kinds of errors for bad files
+        raise InputError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})".splitlines()[0]) from None
+    if isinstance(loaded, list):
+        loaded = trimesh.util.concatenate(loaded) if loaded else None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise InputError(f"{path}: empty mesh (no triangles); expected an .obj, .stl or .ply with faces")
+    if not np.all(np.isfinite(loaded.vertices)):
+        raise InputError(f"{path}: mesh has non-finite vertex coordinates")
+    ext = loaded.bounds[1] - loaded.bounds[0]
+    if not np.all(ext[:2] > 0):
+        raise InputError(f"{path}: mesh is flat in x or y (extent {ext.round(4).tolist()} m); nothing to map")
+    return loaded
+
+
+def _bodies(mesh):
+    """(watertight bodies, open bodies) of a mesh, split into connected components."""
+    try:
+        parts = mesh.split(only_watertight=False)
+    except Exception:  # pragma: no cover - graph backend problems: treat as one body
+        parts = [mesh]
+    if len(parts) == 0:
+        parts = [mesh]
+    solid = [p for p in parts if p.is_watertight]
+    shell = [p for p in parts if not p.is_watertight]
+    return solid, shell
+
+
+def _grid_frame(lo: np.ndarray, hi: np.ndarray, res: float):
+    """Origin and shape of a grid covering [lo, hi] with PAD_VOXELS free cells around."""
+    n = np.ceil((hi - lo) / res - 1e-9).astype(int) + 1
+    origin = lo - (PAD_VOXELS + 0.5 * (n * res - (hi - lo)) / res) * res
+    shape = n + 2 * PAD_VOXELS
+    return origin, shape
+
+
+def _column_hits(body, origin: np.ndarray, shape: np.ndarray, res: float):
+    """Where vertical lines through the column centres cross the body's triangles.
+
+    Returns ``(ix, iy, z)``: column indices and crossing heights in metres, one entry per crossing.
+    Each triangle is tested against the column centres in its x/y bounding box (barycentric test in
+    the x/y projection); faces that are vertical (no x/y area) never count.
+    """
+    tri = np.asarray(body.triangles, float)  # [F, 3, 3]
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    keep = np.abs(det) > 1e-14
+    tri, det = tri[keep], det[keep]
+    if len(tri) == 0:
+        return np.zeros(0, int), np.zeros(0, int), np.zeros(0)
+    off = origin[:2] + (0.5 + _JITTER * 1e-4) * res  # centre of column (0, 0), jittered
+    lo = np.ceil((tri[:, :, :2].min(axis=1) - off) / res).astype(np.int64)
+    hi = np.floor((tri[:, :, :2].max(axis=1) - off) / res).astype(np.int64)
+    lo = np.maximum(lo, 0)
+    hi = np.minimum(hi, np.asarray(shape[:2]) - 1)
+    n = np.maximum(hi - lo + 1, 0)  # [F, 2]
+    count = n[:, 0] * n[:, 1]
+    f = np.repeat(np.arange(len(tri)), count)
+    if f.size == 0:
+        return np.zeros(0, int), np.zeros(0, int), np.zeros(0)
+    k = np.arange(f.size) - np.repeat(np.cumsum(count) - count, count)  # index within each triangle's box
+    ix = lo[f, 0] + k // n[f, 1]
+    iy = lo[f, 1] + k % n[f, 1]
+    px, py = off[0] + ix * res, off[1] + iy * res
+    t = tri[f]
+    a, b, c = t[:, 0], t[:, 1], t[:, 2]
+    u = ((px - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (py - a[:, 1])) / det[f]
+    v = ((b[:, 0] - a[:, 0]) * (py - a[:, 1]) - (px - a[:, 0]) * (b[:, 1] - a[:, 1])) / det[f]
+    inside = (u >= 0) & (v >= 0) & (u + v <= 1)
+    z = a[:, 2] + u * (b[:, 2] - a[:, 2]) + v * (c[:, 2] - a[:, 2])
+    return ix[inside], iy[inside], z[inside]
+
+
+def _fill_columns(body, origin: np.ndarray, shape: np.ndarray, res: float, occ: np.ndarray) -> None:
+    """Mark voxels whose centre is inside a watertight body: parity of surface crossings below it."""
+    ix, iy, z = _column_hits(body, origin, shape, res)
+    if z.size == 0:
+        return
+    zc = origin[2] + (np.arange(shape[2]) + 0.5) * res  # voxel centres along z
+    iz = np.searchsorted(zc, z)  # first voxel centre above each crossing
+    # work in the body's bounding block only (many small bodies stay cheap)
+    x0, y0, z0 = ix.min(), iy.min(), iz.min()
+    x1, y1, z1 = ix.max() + 1, iy.max() + 1, min(iz.max() + 1, shape[2])
+    toggles = np.zeros((x1 - x0, y1 - y0, z1 - z0 + 1), dtype=np.int32)
+    np.add.at(toggles, (ix - x0, iy - y0, iz - z0), 1)
+    occ[x0:x1, y0:y1, z0:z1] |= (np.cumsum(toggles, axis=2)[:, :, :-1] % 2) == 1
+
+
+def _mark_surface(body, origin: np.ndarray, shape: np.ndarray, res: float, occ: np.ndarray) -> None:
+    """Mark the voxels (or 2D cells, by the first dims of ``shape``) that a body's surface passes through."""
+    d = len(shape)
+    pts, _ = _sample_surface(body, res)
+    idx = np.floor((pts[:, :d] - origin[:d]) / res).astype(int)
+    ok = np.all((idx >= 0) & (idx < shape), axis=1)
+    occ[tuple(idx[ok].T)] = True
+
+
+def _sample_surface(body, res: float):
+    """Points on every triangle at spacing below ``res / 2`` (barycentric grid), with face ids."""
+    tri = np.asarray(body.triangles)  # [F, 3, 3]
+    edge = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
+    k = np.maximum(1, np.ceil(edge / (0.5 * res)).astype(int))
+    out, fid = [tri.reshape(-1, 3)], [np.repeat(np.arange(len(tri)), 3)]
+    for kk in np.unique(k):
+        sel = np.flatnonzero(k == kk)
+        a, b = np.meshgrid(np.arange(kk + 1), np.arange(kk + 1), indexing="ij")
+        m = (a + b) <= kk
+        u, v = a[m] / kk, b[m] / kk
+        w = 1 - u - v
+        t = tri[sel]
+        p = (w[None, :, None] * t[:, None, 0] + u[None, :, None] * t[:, None, 1] + v[None, :, None] * t[:, None, 2])
+        out.append(p.reshape(-1, 3))
+        fid.append(np.repeat(sel, len(u)))
+    return np.concatenate(out), np.concatenate(fid)
+
+
+def _voxelise(mesh, res: float) -> GridWorld:
+    lo, hi = mesh.bounds
+    origin, shape = _grid_frame(lo, hi, res)
+    occ = np.zeros(tuple(shape), dtype=bool)
+    solid, shell = _bodies(mesh)
+    for body in solid:
+        _fill_columns(body, origin, shape, res, occ)
+    for body in solid + shell:
+        _mark_surface(body, origin, shape, res, occ)
+    return GridWorld(occupied=occ, resolution=res, origin=origin, mesh=mesh,
+                     meta={"format": "mesh", "watertight_bodies": len(solid), "open_bodies": len(shell)})
+
+
+def _section_segments(body, z: float) -> np.ndarray:
+    """Section of a body with the plane z: line segments ``[S, 2, 2]`` (x, y)."""
+    from trimesh.intersections import mesh_plane
+
+    try:
+        seg = mesh_plane(body, plane_normal=[0.0, 0.0, 1.0], plane_origin=[0.0, 0.0, z])
+    except ValueError:
+        return np.zeros((0, 2, 2))
+    return np.asarray(seg, float).reshape(-1, 2, 3)[:, :, :2]
+
+
+def _fill_scanlines(seg: np.ndarray, origin: np.ndarray, shape: np.ndarray, res: float, occ: np.ndarray) -> None:
+    """Even-odd fill of closed section loops: per cell row, x crossings of all segments, vectorised."""
+    if len(seg) == 0:
+        return
+    yc = origin[1] + (np.arange(shape[1]) + 0.5) * res + _JITTER[1] * 1e-4 * res  # [R]
+    xc = origin[0] + (np.arange(shape[0]) + 0.5) * res  # [C]
+    (x0, y0), (x1, y1) = seg[:, 0].T, seg[:, 1].T
+    ylo, yhi = np.minimum(y0, y1), np.maximum(y0, y1)
+    cross = (yc[:, None] >= ylo[None]) & (yc[:, None] < yhi[None])  # [R, S], half-open: no double count
+    dy = np.where(y1 != y0, y1 - y0, 1.0)
+    xs = x0[None] + (yc[:, None] - y0[None]) * ((x1 - x0) / dy)[None]  # [R, S]
+    xs = np.where(cross, xs, np.inf)
+    xs.sort(axis=1)
+    # number of crossings left of each cell centre, per row
+    for r in np.flatnonzero(cross.any(axis=1)):
+        xr = xs[r][np.isfinite(xs[r])]
+        inside = (np.searchsorted(xr, xc) % 2) == 1
+        occ[inside, r] = True
+
+
+def _mark_segments(seg: np.ndarray, origin: np.ndarray, shape: np.ndarray, res: float, occ: np.ndarray) -> None:
+    """Mark the cells any segment passes through (sampled at below half a cell)."""
+    if len(seg) == 0:
+        return
+    length = np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1)
+    k = int(max(1, np.ceil(length.max() / (0.5 * res))))
+    t = np.linspace(0.0, 1.0, k + 1)
+    pts = (seg[:, None, 0] * (1 - t)[None, :, None] + seg[:, None, 1] * t[None, :, None]).reshape(-1, 2)
+    idx = np.floor((pts - origin) / res).astype(int)
+    ok = np.all((idx >= 0) & (idx < shape), axis=1)
+    occ[tuple(idx[ok].T)] = True
+
+
+def _slice(mesh, z: float, res: float) -> GridWorld:
+    lo, hi = mesh.bounds
+    origin, shape = _grid_frame(lo[:2], hi[:2], res)
+    occ = np.zeros(tuple(shape), dtype=bool)
+    solid, shell = _bodies(mesh)
+    n_seg = 0
+    for body in solid + shell:
+        if not (body.bounds[0, 2] <= z <= body.bounds[1, 2]):
+            continue
+        seg = _section_segments(body, z)
+        n_seg += len(seg)
+        if body.is_watertight:
+            _fill_scanlines(seg, origin, shape, res, occ)
+        _mark_segments(seg, origin, shape, res, occ)
+    log.debug("mesh slice at z=%.3f m: %d segments, %d occupied cells", z, n_seg, int(occ.sum()))
+    return GridWorld(occupied=occ, resolution=res, origin=origin, mesh=None,
+                     meta={"format": "mesh-slice", "slice_height": z, "watertight_bodies": len(solid),
+                           "open_bodies": len(shell)})
+
+
+def load_mesh_world(path: str | os.PathLike, resolution: float | None = None,
+                    slice_height: float | None = None) -> GridWorld:
+    """Load a mesh file as a 3D voxel world (``world.mesh`` set) or, with ``slice_height``, a 2D slice.
+
+    ``resolution``: voxel/cell size in metres; default about 1/96 of the longest 3D extent (3D) or
+    1/256 of the longest x/y extent but at least 0.02 m (2D). ``slice_height``: z in metres, within
+    the mesh's z range. Raises InputError for a missing/unreadable/empty mesh or a bad value.
+    """
+    path = Path(path)
+    if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
+        raise InputError(f"mesh resolution {resolution}: expected a positive cell size in metres")
+    mesh = _read_mesh(path)
+    lo, hi = mesh.bounds
+    if slice_height is None:
+        res = float(resolution) if resolution is not None else float((hi - lo).max() / TARGET_VOXELS_3D)
+        n = np.ceil((hi - lo) / res) + 2 * PAD_VOXELS
+        if np.prod(n) > 64e6:
+            raise InputError(f"{path}: resolution {res:g} m gives {int(np.prod(n)):,} voxels (limit 64M); use a coarser one")
+        world = _voxelise(mesh, res)
+    else:
+        z = float(slice_height)
+        if not (np.isfinite(z) and lo[2] <= z <= hi[2]):
+            raise InputError(f"{path}: slice height {slice_height} m is outside the mesh's z range "
+                             f"[{lo[2]:.3f}, {hi[2]:.3f}] m")
+        res = float(resolution) if resolution is not None else max(0.02, float((hi[:2] - lo[:2]).max() / TARGET_PIXELS_2D))
+        n = np.ceil((hi[:2] - lo[:2]) / res) + 2 * PAD_VOXELS
+        if np.prod(n) > 64e6:
+            raise InputError(f"{path}: resolution {res:g} m gives {int(np.prod(n)):,} cells (limit 64M); use a coarser one")
+        world = _slice(mesh, z, res)
+    world.name = path.stem
+    world.source = str(path)
+    log.info("mesh %s: %s grid at %.4g m, %d occupied cells", path.name, world.occupied.shape, res,
+             int(world.occupied.sum()))
+    return world
