@@ -38,12 +38,13 @@ def window_np(x: np.ndarray, centre: np.ndarray, half: np.ndarray, kind: str = "
     """Window value ``[...]`` and gradient ``[..., d]`` (per metre) at points ``x [..., d]`` for boxes ``centre, half [..., d]``."""
     u = (x - centre) / half  # [..., d]
     p, dp = _profile_np(u, kind, sigma, power)  # [..., d]
-    val = np.prod(p, axis=-1)  # [...]
     d = x.shape[-1]
-    grad = np.empty(u.shape)
-    for j in range(d):  # loop over the d spatial axes only
-        others = np.prod(np.delete(p, j, axis=-1), axis=-1) if d > 1 else 1.0
-        grad[..., j] = dp[..., j] / half[..., j] * others
+    ones = np.ones(p.shape[:-1] + (1,))
+    before = np.concatenate([ones, np.cumprod(p[..., :-1], axis=-1)], axis=-1)  # prod of axes < j
+    after = np.concatenate([np.cumprod(p[..., :0:-1], axis=-1)[..., ::-1], ones], axis=-1)  # prod of axes > j
+    val = before[..., -1] * p[..., -1]  # [...]
+    grad = dp / half * before * after  # [..., d]
+    del d
     return val, grad
 
 

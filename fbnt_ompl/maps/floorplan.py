@@ -69,6 +69,8 @@ class FloorPlanConfig:
             raise ValueError(f"target_area {self.target_area}: expected a positive area in m^2")
         if int(self.rooms) != self.rooms or self.rooms < 1:
             raise ValueError(f"rooms {self.rooms}: expected a positive whole number")
+        if self.corridor and self.rooms < 2:
+            raise ValueError(f"rooms {self.rooms}: a corridor plan needs at least 2 rooms (one each side)")
         lo, hi = self.door_width
         if not 0 < lo <= hi:
             raise ValueError(f"door_width {self.door_width}: expected 0 < min <= max metres")

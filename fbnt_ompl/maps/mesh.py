@@ -63,7 +63,7 @@ def _read_mesh(path: Path):
 def _bodies(mesh):
     """(watertight bodies, open bodies) of a mesh, split into connected components."""
     try:
-        parts = mesh.split(only_watertight=False)
+        parts = mesh.split(only_watertight=False, repair=False)
     except Exception:  # pragma: no cover - graph backend problems: treat as one body
         parts = [mesh]
     if len(parts) == 0:
@@ -186,34 +186,38 @@ def _section_segments(body, z: float) -> np.ndarray:
 
 
 def _fill_scanlines(seg: np.ndarray, origin: np.ndarray, shape: np.ndarray, res: float, occ: np.ndarray) -> None:
-    """Even-odd fill of closed section loops: per cell row, x crossings of all segments, vectorised."""
+    """Even-odd fill of closed section loops: each cell row counts the segment crossings left of a cell."""
     if len(seg) == 0:
         return
-    yc = origin[1] + (np.arange(shape[1]) + 0.5) * res + _JITTER[1] * 1e-4 * res  # [R]
-    xc = origin[0] + (np.arange(shape[0]) + 0.5) * res  # [C]
+    y_first = origin[1] + (0.5 + _JITTER[1] * 1e-4) * res  # centre of row 0, jittered off vertices
     (x0, y0), (x1, y1) = seg[:, 0].T, seg[:, 1].T
     ylo, yhi = np.minimum(y0, y1), np.maximum(y0, y1)
-    cross = (yc[:, None] >= ylo[None]) & (yc[:, None] < yhi[None])  # [R, S], half-open: no double count
-    dy = np.where(y1 != y0, y1 - y0, 1.0)
-    xs = x0[None] + (yc[:, None] - y0[None]) * ((x1 - x0) / dy)[None]  # [R, S]
-    xs = np.where(cross, xs, np.inf)
-    xs.sort(axis=1)
-    # number of crossings left of each cell centre, per row
-    for r in np.flatnonzero(cross.any(axis=1)):
-        xr = xs[r][np.isfinite(xs[r])]
-        inside = (np.searchsorted(xr, xc) % 2) == 1
-        occ[inside, r] = True
+    r0 = np.maximum(np.ceil((ylo - y_first) / res).astype(np.int64), 0)  # rows with ylo <= yc < yhi
+    r1 = np.minimum(np.ceil((yhi - y_first) / res).astype(np.int64), shape[1])
+    count = np.maximum(r1 - r0, 0)
+    sid = np.repeat(np.arange(len(seg)), count)
+    if sid.size == 0:
+        return
+    rows = r0[sid] + np.arange(sid.size) - np.repeat(np.cumsum(count) - count, count)
+    yc = y_first + rows * res
+    xs = x0[sid] + (yc - y0[sid]) * (x1[sid] - x0[sid]) / (y1[sid] - y0[sid])
+    xc = origin[0] + (np.arange(shape[0]) + 0.5) * res
+    toggles = np.zeros((shape[0] + 1, shape[1]), dtype=np.int32)
+    np.add.at(toggles, (np.searchsorted(xc, xs), rows), 1)  # first cell centre right of the crossing
+    occ |= (np.cumsum(toggles, axis=0)[:-1] % 2) == 1
 
 
 def _mark_segments(seg: np.ndarray, origin: np.ndarray, shape: np.ndarray, res: float, occ: np.ndarray) -> None:
-    """Mark the cells any segment passes through (sampled at below half a cell)."""
+    """Mark the cells any segment passes through (each sampled at below half a cell)."""
     if len(seg) == 0:
         return
     length = np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1)
-    k = int(max(1, np.ceil(length.max() / (0.5 * res))))
-    t = np.linspace(0.0, 1.0, k + 1)
-    pts = (seg[:, None, 0] * (1 - t)[None, :, None] + seg[:, None, 1] * t[None, :, None]).reshape(-1, 2)
-    idx = np.floor((pts - origin) / res).astype(int)
+    k = np.ceil(length / (0.5 * res)).astype(np.int64) + 1  # samples per segment, both ends included
+    sid = np.repeat(np.arange(len(seg)), k)
+    j = np.arange(sid.size) - np.repeat(np.cumsum(k) - k, k)
+    t = (j / np.maximum(k[sid] - 1, 1))[:, None]
+    pts = seg[sid, 0] * (1 - t) + seg[sid, 1] * t
+    idx = np.floor((pts - origin) / res).astype(np.int64)
     ok = np.all((idx >= 0) & (idx < shape), axis=1)
     occ[tuple(idx[ok].T)] = True
 

@@ -18,6 +18,8 @@ import skfmm
 from scipy import ndimage
 
 from fbnt_ompl._ompl import ob
+from fbnt_ompl.field.config import SpeedConfig
+from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.ompl_setup import array_to_path, state_to_array
 from fbnt_ompl.world import GridWorld
 
@@ -97,7 +99,7 @@ class FMMPlanner(ob.Planner):
     """
 
     def __init__(self, si: ob.SpaceInformation, world: GridWorld, robot_radius: float, speed_model: str = "tsdf",
-                 speed_fn: Optional[Callable[[np.ndarray], np.ndarray]] = None):
+                 speed_cfg: Optional["SpeedConfig"] = None):
         super().__init__(si, "FMM")
         if speed_model not in ("tsdf", "unit"):
             raise ValueError(f"FMM speed model {speed_model!r}: expected 'tsdf' or 'unit'")
@@ -118,11 +120,8 @@ class FMMPlanner(ob.Planner):
         if speed_model == "unit":
             self.speed = np.ones_like(sd)
         else:
-            if speed_fn is None:
-                from fbnt_ompl.field.speed import default_speed_fn
-
-                speed_fn = default_speed_fn(self.robot_radius)
-            self.speed = speed_fn(sd)
+            self.speed = target_speed(sd, self.robot_radius, speed_cfg or SpeedConfig())
+        """Speed per planning cell (metres per time unit)."""
         self.last_time_field: Optional[np.ndarray] = None
         """Travel-time grid of the last query (for plots), or None."""
 

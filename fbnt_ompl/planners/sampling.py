@@ -80,6 +80,22 @@ def make_planner(name: str, ss: og.SimpleSetup, **options) -> ob.Planner:
     raise ValueError(f"planner {name!r}: expected one of {', '.join(PLANNERS)}")
 
 
+ROADMAP_TYPES = (og.LazyPRM, og.LazyPRMstar, og.PRM)
+"""Planners that keep a roadmap across queries: only their query is cleared between queries."""
+
+
+def reset_query(planner: ob.Planner) -> None:
+    """Forget the last query, keeping what carries over (a roadmap, a trained field).
+
+    In the 1.7.0 bindings ``clearQuery()`` recurses forever on planners that do not override it
+    (RRTConnect, BIT*, AIT*, RRT*): those hold nothing worth keeping across queries and get ``clear()``.
+    """
+    if isinstance(planner, ROADMAP_TYPES) or type(planner).__module__.startswith("fbnt_ompl"):
+        planner.clearQuery()
+    else:
+        planner.clear()
+
+
 def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float, simplify: bool) -> dict:
     """Solve one query with the planner already set on ``ss``; the record of the CLI contract (no verdict yet).
 
@@ -87,7 +103,7 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float, simplify: boo
     ``start``, ``goal``, ``status``, ``time_s`` (solve plus simplification, seconds) and ``path``.
     """
     planner = ss.getPlanner()
-    planner.clearQuery()
+    reset_query(planner)
     ss.getProblemDefinition().clearSolutionPaths()
     space = ss.getStateSpace()
     s, g = to_state(space, start), to_state(space, goal)

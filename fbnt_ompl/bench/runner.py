@@ -1,0 +1,583 @@
+"""Run every query with every planner through ``ompl.tools.Benchmark`` and write logs, DB, summary and plots.
+
+One shared ``SimpleSetup`` (one FCL model, one validity checker) serves all planners; each query
+is one OMPL experiment (``runCount`` 1) named ``query_XXX``. After each run a post-run event
+judges the problem definition's solution path with the project's :class:`~fbnt_ompl.validate.Validator`
+and adds run properties ``valid``, ``success`` (exact and valid), ``min_clearance``, ``path_len``,
+``turning`` and ``repaired`` to the log, so they become columns of the database's ``runs`` table.
+
+What ``ot.Benchmark`` (OMPL 1.7.0, ``Benchmark::benchmark``) does around each run, which matters
+for planners that keep state across queries:
+
+* before the runs it calls ``setProblemDefinition(ss's pdef)`` on every planner and ``setup()``
+  on those not yet set up, then the planner-switch event and ``SimpleSetup.setup()``;
+* before **every** run it calls ``planner.clear()`` (and clears the solution paths and the motion
+  counter), then the pre-run event; **after the last run of each planner it calls ``clear()`` again**;
+* it solves with ``planner.solve(ptc, 0.1)`` where ``ptc`` is time limit OR memory limit; Python
+  planners must poll ``ptc`` themselves, a Python exception escaping ``solve()`` aborts
+  ``benchmark()`` (this runner then records a crash and reruns the remaining planners);
+* with ``Request.simplify`` it simplifies the solution *before* the post-run event; this runner
+  turns that off, so the path judged is exactly what the planner returned.
+
+So a C++ ``og.LazyPRM`` added directly loses its roadmap at every run; a planner that must keep
+a roadmap has to override ``clear()`` (a Python ``ob.Planner`` wrapper whose ``clear()`` only
+calls the inner planner's ``clearQuery()``). The runner creates each planner once and reuses the
+instance for all queries. It does not call ``clearQuery()`` itself: Benchmark's ``clear()`` already
+does more, and in the 1.7.0 (Boost.Python) wheel calling ``clearQuery()`` *from Python* on a Python
+``ob.Planner`` subclass that does not override it recurses without end (``RecursionError``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Optional
+
+import numpy as np
+
+from fbnt_ompl._ompl import ob, og, ot, ou
+from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, parse_log, write_log
+from fbnt_ompl.io import atomic_write, write_json
+from fbnt_ompl.ompl_setup import make_simple_setup, path_to_array, to_state
+from fbnt_ompl.validate import Validator
+from fbnt_ompl.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+__all__ = ["PlannerFactory", "RunRecord", "STATUS_NAMES", "run_benchmark", "summarize", "summary_markdown"]
+
+PlannerFactory = Callable[[ob.SpaceInformation], ob.Planner]
+"""Builds one planner for the shared space information; called once per planner per benchmark."""
+
+STATUS_NAMES = ["Unknown status", "Invalid start", "Invalid goal", "Unrecognized goal type", "Timeout",
+                "Approximate solution", "Exact solution", "Crash", "Abort", "Infeasible"]
+"""``ob.PlannerStatus`` values by number (the log's ``status ENUM``)."""
+STATUS_TIMEOUT = 4
+STATUS_CRASH = 7
+
+DEFAULT_MEMORY_LIMIT_MB = 1.0e6
+"""Per-run memory limit handed to OMPL, in MB: large enough never to stop a run."""
+
+
+@dataclass
+class RunRecord:
+    """One planner's run on one query, as the runner saw it."""
+
+    query: int
+    """Query index."""
+    planner: str
+    """Planner key (the ``planners`` dict key; OMPL logs it as ``geometric_<key>``)."""
+    status: int
+    """``ob.PlannerStatus`` number (see :data:`STATUS_NAMES`)."""
+    time: float
+    """Planning time in seconds as OMPL measured it (our wall time for a crash outside the planner)."""
+    exact: bool = False
+    """The problem definition holds an exact solution."""
+    approximate: bool = False
+    """The best solution is approximate."""
+    valid: bool = False
+    """The validator accepts the solution path (False when there is none)."""
+    success: bool = False
+    """``exact and valid``: what every success rate counts."""
+    reason: str = ""
+    """Why not valid (validator reason, ``no solution path``, or the crash message)."""
+    path_len: Optional[float] = None
+    """Validator path length in metres (None without a path)."""
+    min_clearance: Optional[float] = None
+    """Validator minimum clearance in metres (None without a path or when colliding)."""
+    turning: Optional[float] = None
+    """Total turning angle in radians (None without a path)."""
+    n_waypoints: int = 0
+    repaired: bool = False
+    """The planner reported that it repaired its path."""
+    crashed: bool = False
+    """Status CRASH, or an exception escaped the planner or the benchmark."""
+    path: Optional[np.ndarray] = field(default=None, repr=False)
+    """The solution path ``[n, d]`` in metres, or None."""
+
+    def to_dict(self) -> dict:
+        """Plain dict for JSON (path as a nested list)."""
+        d = asdict(self)
+        d["path"] = None if self.path is None else np.asarray(self.path).tolist()
+        d["status_name"] = STATUS_NAMES[self.status] if 0 <= self.status < len(STATUS_NAMES) else str(self.status)
+        return d
+
+
+def _fmt_bool(x: bool) -> str:
+    return "1" if x else "0"
+
+
+def _finite(x: Optional[float]) -> Optional[float]:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+class _Session:
+    """State shared by the benchmark events of one :func:`run_benchmark` call."""
+
+    def __init__(self, ss: og.SimpleSetup, validator: Validator, instances: dict[str, ob.Planner], bar):
+        self.ss = ss
+        self.validator = validator
+        self.instances = instances
+        self.by_ompl_name = {p.getName(): key for key, p in instances.items()}
+        self.bar = bar
+        self.dim = validator.world.dim
+        self.query = -1
+        self.start = self.goal = None
+        self.records: dict[tuple[int, str], RunRecord] = {}
+        self.run_started: dict[str, float] = {}
+
+    def key_of(self, planner) -> str:
+        name = planner.getName()
+        return self.by_ompl_name.get(name, name)
+
+    # events (called by OMPL; they must never raise, an exception would abort benchmark())
+    def pre_run(self, planner) -> None:
+        try:
+            self.run_started[self.key_of(planner)] = time.perf_counter()
+        except Exception:  # noqa: BLE001
+            log.exception("pre-run event failed")
+
+    def post_run(self, planner, run) -> None:
+        try:
+            self._post_run(planner, run)
+        except Exception:  # noqa: BLE001
+            log.exception("post-run event failed for query %d", self.query)
+
+    def _post_run(self, planner, run) -> None:
+        key = self.key_of(planner)
+        status = int(run["status ENUM"]) if "status ENUM" in run else 0
+        elapsed = float(run["time REAL"]) if "time REAL" in run else math.nan
+        exact = "solved BOOLEAN" in run and run["solved BOOLEAN"] == "1"
+        approximate = "approximate solution BOOLEAN" in run and run["approximate solution BOOLEAN"] == "1"
+        rec = RunRecord(query=self.query, planner=key, status=status, time=elapsed, exact=exact,
+                        approximate=approximate, crashed=status == STATUS_CRASH)
+        path = None
+        if self.ss.haveSolutionPath():
+            path = path_to_array(self.ss.getSolutionPath(), self.dim)
+        if path is not None and len(path):
+            v = self.validator(path, self.start, self.goal)
+            rec.path, rec.valid, rec.reason = path, bool(v.valid), v.reason
+            rec.path_len, rec.turning = float(v.length), float(v.turning)
+            rec.min_clearance, rec.n_waypoints = _finite(v.min_clearance), int(v.n_waypoints)
+        else:
+            rec.reason = "crash" if rec.crashed else "no solution path"
+        rec.success = rec.exact and rec.valid
+        if "repaired BOOLEAN" in run:  # the planner put it in its PlannerData properties
+            rec.repaired = run["repaired BOOLEAN"].strip() not in ("", "0", "false", "False")
+        else:
+            rec.repaired = bool(getattr(self.instances.get(key, planner), "repaired", False))
+        run["valid BOOLEAN"] = _fmt_bool(rec.valid)
+        run["success BOOLEAN"] = _fmt_bool(rec.success)
+        run["repaired BOOLEAN"] = _fmt_bool(rec.repaired)
+        for name, value in (("path_len REAL", rec.path_len), ("min_clearance REAL", rec.min_clearance),
+                            ("turning REAL", rec.turning)):
+            if value is not None:
+                run[name] = repr(float(value))
+        self.records[(self.query, key)] = rec
+        if self.bar is not None:
+            self.bar.update(1)
+
+
+def _crash_record(query: int, key: str, seconds: float, reason: str) -> RunRecord:
+    return RunRecord(query=query, planner=key, status=STATUS_CRASH, time=seconds, crashed=True, reason=reason)
+
+
+def _crash_run(p: PlannerLog, rec: RunRecord) -> None:
+    """Give a planner block that has no run (``benchmark()`` aborted in it) one synthetic crash run."""
+    values = {"time REAL": repr(rec.time), "status ENUM": str(STATUS_CRASH), "solved BOOLEAN": "0",
+              "valid BOOLEAN": "0", "success BOOLEAN": "0", "repaired BOOLEAN": "0"}
+    props = list(p.properties) or sorted(values)
+    p.properties = props
+    p.runs = [[values.get(prop, "") for prop in props]]
+
+
+def _default_request(time_limit: float, memory_limit_mb: float):
+    # Request(maxTime, maxMem, runCount, timeBetweenUpdates, displayProgress, saveConsoleOutput, simplify)
+    return ot.Benchmark.Request(float(time_limit), float(memory_limit_mb), 1, 0.05, False, False, False)
+
+
+def _run_query(session: _Session, qi: int, names: list[str], request, log_path: Path,
+               params: list[tuple[str, str, str]]) -> list[str]:
+    """Benchmark query ``qi`` with the planners ``names``; write its log. Returns error messages."""
+    ss, inst = session.ss, session.instances
+    errors: list[str] = []
+    pending = list(names)
+    parts: list[ExperimentLog] = []
+    crashed: dict[str, RunRecord] = {}
+    attempt = 0
+    while pending:
+        bench = ot.Benchmark(ss, f"query_{qi:03d}")
+        for name, typ, value in params:
+            bench.addExperimentParameter(name, typ, value)
+        for key in pending:
+            bench.addPlanner(inst[key])
+        bench.setPreRunEvent(ot.PreSetupEvent(session.pre_run))
+        bench.setPostRunEvent(ot.PostSetupEvent(session.post_run))
+        t0 = time.perf_counter()
+        failure: Optional[BaseException] = None
+        try:
+            bench.benchmark(request)
+        except Exception as exc:  # noqa: BLE001  (a Python exception escaped a planner or an event)
+            failure = exc
+        tmp = log_path.with_name(f".{log_path.name}.part{attempt}.tmp")
+        try:
+            if bench.saveResultsToFile(str(tmp)) and tmp.exists():
+                parts.append(parse_log(tmp))
+        except Exception:  # noqa: BLE001
+            log.exception("query %d: could not save/read the benchmark log", qi)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+        done = {k for k in pending if (qi, k) in session.records}
+        if failure is not None:
+            active = bench.getStatus().activePlanner
+            key = session.by_ompl_name.get(active.removeprefix("geometric_").removeprefix("control_"))
+            if key not in pending or key in done:
+                key = next((k for k in pending if k not in done), None)
+            msg = f"{type(failure).__name__}: {failure}"
+            log.warning("query %d: benchmark aborted in planner %s: %s", qi, key, msg)
+            errors.append(f"query {qi} planner {key}: {msg}")
+            if key is not None:
+                started = session.run_started.get(key, t0)
+                rec = _crash_record(qi, key, time.perf_counter() - started, msg)
+                session.records[(qi, key)] = crashed[key] = rec
+                done.add(key)
+                if session.bar is not None:
+                    session.bar.update(1)
+        for key in pending:
+            if key not in done:
+                if failure is None:  # benchmark() returned but never ran it
+                    msg = "no run recorded by ot.Benchmark"
+                    errors.append(f"query {qi} planner {key}: {msg}")
+                    session.records[(qi, key)] = crashed[key] = _crash_record(qi, key, 0.0, msg)
+                    done.add(key)
+                    if session.bar is not None:
+                        session.bar.update(1)
+        pending = [k for k in pending if k not in done]
+        attempt += 1
+    _write_query_log(parts, names, session, crashed, log_path)
+    return errors
+
+
+def _write_query_log(parts: list[ExperimentLog], names: list[str], session: _Session,
+                     crashed: dict[str, RunRecord], log_path: Path) -> None:
+    """One log per query: the single OMPL log, or the attempts merged with synthetic crash runs."""
+    if not parts:
+        log.error("no benchmark log for %s", log_path.name)
+        return
+    merged = parts[0]
+    if len(parts) > 1 or crashed:
+        blocks: dict[str, PlannerLog] = {}
+        for part in parts:  # a later attempt's block wins only where the earlier one has no run
+            for p in part.planners:
+                key = session.by_ompl_name.get(p.name.removeprefix("geometric_").removeprefix("control_"), p.name)
+                if key not in blocks or (not blocks[key].runs and p.runs):
+                    blocks[key] = p
+        merged.planners = []
+        for key in names:
+            p = blocks.get(key) or PlannerLog(name=f"geometric_{session.instances[key].getName()}")
+            if not p.runs and key in crashed:
+                _crash_run(p, crashed[key])
+            merged.planners.append(p)
+        merged.total_time = sum(p.total_time for p in parts)
+    write_log(log_path, merged)
+
+
+# --- statistics ---------------------------------------------------------------------------------
+
+
+def _stats(values) -> dict[str, Optional[float]]:
+    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
+    if len(x) == 0:
+        return {"mean": None, "std": None, "median": None, "min": None, "max": None}
+    return {"mean": float(x.mean()), "std": float(x.std()), "median": float(np.median(x)),
+            "min": float(x.min()), "max": float(x.max())}
+
+
+def summarize(records: list[RunRecord], planners: list[str], n_queries: int, time_limit: float) -> dict[str, dict]:
+    """Per-planner statistics over ``records`` (all queries).
+
+    Keys per planner: ``n_runs``, ``n_success`` and ``success_rate`` (exact AND valid, over all
+    queries), ``n_exact``, ``n_approximate``, ``n_invalid`` (exact but rejected by the validator),
+    ``n_crash``, ``n_timeout`` (status TIMEOUT), ``n_over_time`` (took longer than ``time_limit``),
+    ``n_repaired``; ``time`` (seconds, over successful runs) and ``time_all`` (over all runs), each
+    ``{mean, std, median, min, max}``; ``length`` and ``clearance`` (metres) and ``turning``
+    (radians) over successful runs; ``length_common`` over the queries every planner solved.
+    """
+    by = {p: [r for r in records if r.planner == p] for p in planners}
+    solved_by_all = set(range(n_queries))
+    for p in planners:
+        solved_by_all &= {r.query for r in by[p] if r.success}
+    out = {}
+    for p in planners:
+        rs = by[p]
+        ok = [r for r in rs if r.success]
+        out[p] = {
+            "n_runs": len(rs),
+            "n_success": len(ok),
+            "success_rate": len(ok) / n_queries if n_queries else 0.0,
+            "n_exact": sum(r.exact for r in rs),
+            "n_approximate": sum(r.approximate for r in rs),
+            "n_invalid": sum(r.exact and not r.valid for r in rs),
+            "n_crash": sum(r.crashed for r in rs),
+            "n_timeout": sum(r.status == STATUS_TIMEOUT for r in rs),
+            "n_over_time": sum(r.time > time_limit for r in rs if math.isfinite(r.time)),
+            "n_repaired": sum(r.repaired for r in rs),
+            "time": _stats(r.time for r in ok),
+            "time_all": _stats(r.time for r in rs),
+            "length": _stats(r.path_len for r in ok),
+            "length_common": _stats(r.path_len for r in ok if r.query in solved_by_all),
+            "clearance": _stats(r.min_clearance for r in ok),
+            "turning": _stats(r.turning for r in ok),
+        }
+    return out
+
+
+def _ms(s: dict, key: str, digits: int = 3) -> str:
+    m, sd = s[key]["mean"], s[key]["std"]
+    return "–" if m is None else f"{m:.{digits}f} ± {sd:.{digits}f}"
+
+
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    rows = []
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            rows += _flatten(v, f"{prefix}{k} / ")
+        else:
+            rows.append((f"{prefix}{k}", v))
+    return rows
+
+
+def summary_markdown(summary: dict) -> str:
+    """The summary as Markdown tables (planners, then the extra rows)."""
+    cfg = summary["config"]
+    lines = [f"# Benchmark: {cfg['map']} ({cfg['n_queries']} queries, robot radius {cfg['robot_radius']} m, "
+             f"time limit {cfg['time_limit']} s, seed {cfg['seed']})", "",
+             "Success = exact solution AND accepted by the validator. Time and length over successful runs; "
+             "'common' length over the queries every planner solved "
+             f"({summary['n_queries_solved_by_all']}).", "",
+             "| Planner | Success | Rate | Time mean ± std [s] | Time median [s] | Length mean ± std [m] "
+             "| Length common [m] | Min clearance mean [m] | Invalid | Crashes | Timeouts | Over time | Repaired |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, s in summary["planners"].items():
+        med = s["time"]["median"]
+        lc = s["length_common"]["mean"]
+        cl = s["clearance"]["mean"]
+        lines.append(
+            f"| {name} | {s['n_success']}/{cfg['n_queries']} | {100 * s['success_rate']:.1f}% | {_ms(s, 'time', 4)} "
+            f"| {'–' if med is None else f'{med:.4f}'} | {_ms(s, 'length')} | {'–' if lc is None else f'{lc:.3f}'} "
+            f"| {'–' if cl is None else f'{cl:.3f}'} | {s['n_invalid']} | {s['n_crash']} | {s['n_timeout']} "
+            f"| {s['n_over_time']} | {s['n_repaired']} |")
+    extra = _flatten(summary.get("extra") or {})
+    if extra:
+        lines += ["", "| Extra | Value |", "|---|---|"]
+        lines += [f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |" for k, v in extra]
+    if summary.get("errors"):
+        lines += ["", "## Errors", ""] + [f"- {e}" for e in summary["errors"]]
+    return "\n".join(lines) + "\n"
+
+
+# --- plots -----------------------------------------------------------------------------------------
+
+
+def _savefig(fig, path: Path) -> None:
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight")
+
+
+def _plot_distributions(records: list[RunRecord], planners: list[str], plot_dir: Path, time_limit: float) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for what, unit, getter, only_ok in (("time", "s", lambda r: r.time, False), ("length", "m", lambda r: r.path_len, True)):
+        data = [[getter(r) for r in records if r.planner == p and (r.success or not only_ok)
+                 and getter(r) is not None and math.isfinite(getter(r))] for p in planners]
+        fig, ax = plt.subplots(figsize=(1.6 + 1.2 * len(planners), 4))
+        ax.boxplot([d if d else [np.nan] for d in data], showfliers=True)
+        ax.set_xticks(range(1, len(planners) + 1), planners, rotation=20)
+        if what == "time":
+            ax.set_ylabel("planning time [s] (all runs)")
+            ax.axhline(time_limit, color="r", lw=0.8, ls="--", label="time limit")
+            if any(d for d in data) and min(min(d) for d in data if d) > 0:
+                ax.set_yscale("log")
+            ax.legend(loc="best", fontsize=8)
+        else:
+            ax.set_ylabel("path length [m] (successful runs)")
+        ax.set_title(f"{what} per planner")
+        ax.grid(alpha=0.3)
+        path = plot_dir / f"{what}.png"
+        _savefig(fig, path)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def _plot_query(world: GridWorld, records: list[RunRecord], planners: list[str], queries: np.ndarray,
+                plot_dir: Path) -> Optional[Path]:
+    """One query over the map with every planner's path; the first solved by all (else by most)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if len(queries) == 0:
+        return None
+    counts = np.zeros(len(queries), int)
+    for r in records:
+        counts[r.query] += r.success
+    qi = int(np.argmax(counts))
+    d = world.dim
+    occ = world.occupied if d == 2 else world.occupied.any(axis=2)
+    fig, ax = plt.subplots(figsize=(7, 7 * occ.shape[1] / max(occ.shape[0], 1) + 0.5))
+    ax.imshow(occ.T, origin="lower", cmap="gray_r", interpolation="nearest",
+              extent=(world.lo[0], world.hi[0], world.lo[1], world.hi[1]))
+    colours = plt.get_cmap("tab10")
+    for k, p in enumerate(planners):
+        rec = next((r for r in records if r.planner == p and r.query == qi), None)
+        if rec is None or rec.path is None:
+            continue
+        label = f"{p} ({rec.path_len:.2f} m{'' if rec.success else ', failed'})"
+        ax.plot(rec.path[:, 0], rec.path[:, 1], "-" if rec.success else ":", color=colours(k % 10), lw=1.8, label=label)
+    q = queries[qi]
+    ax.plot(q[0], q[1], "o", color="limegreen", ms=9, mec="k", label="start")
+    ax.plot(q[d], q[d + 1], "*", color="red", ms=13, mec="k", label="goal")
+    ax.set_title(f"{world.name}: query {qi} ({counts[qi]}/{len(planners)} planners succeeded)")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best", fontsize=8)
+    path = plot_dir / f"query_{qi:03d}.png"
+    _savefig(fig, path)
+    plt.close(fig)
+    return path
+
+
+# --- entry point -----------------------------------------------------------------------------------
+
+
+def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, PlannerFactory], queries: np.ndarray,
+                  time_limit: float, out_dir: str | os.PathLike, seed: int = 0, ss: Optional[og.SimpleSetup] = None,
+                  progress: bool = True, extra_info: Optional[Mapping[str, Any]] = None, *,
+                  memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB, plots: bool = True) -> dict:
+    """Benchmark every planner on every query and write the results under ``out_dir``.
+
+    Args:
+        world: the map.
+        robot_radius: robot disc/sphere radius in metres.
+        planners: ``{key: factory(si) -> ob.Planner}``; each factory is called once and the instance
+            reused for all queries (renamed to ``key``; OMPL logs it as ``geometric_<key>``).
+        queries: ``[n, 2d]`` start/goal pairs in metres.
+        time_limit: seconds per run (OMPL's ptc; Python planners must poll it themselves).
+        out_dir: output folder: ``logs/query_XXX.log`` (one OMPL experiment per query),
+            ``benchmark.db`` (Planner Arena schema), ``runs.json`` (every run with its path),
+            ``summary.json``, ``summary.md``, ``plots/time.png``, ``plots/length.png``,
+            ``plots/query_XXX.png``.
+        seed: OMPL RNG seed (``ou.RNG.setSeed``; 0 means 1, as OMPL does), set before planners are built.
+        ss: an existing ``SimpleSetup`` for ``world`` and ``robot_radius`` (from
+            :func:`~fbnt_ompl.ompl_setup.make_simple_setup`); built when None.
+        progress: show a tqdm bar over queries x planners.
+        extra_info: extra summary rows, e.g. ``{"LazyPRM roadmap time [s]": 3.2,
+            "FBNT training time [s]": 1800}`` (nested dicts are flattened).
+        memory_limit_mb: per-run memory limit in MB (default: effectively none).
+        plots: write the plots.
+
+    Returns:
+        ``{"summary": <summary.json content>, "runs": [RunRecord], "files": {what: path}}``.
+    """
+    from tqdm import tqdm
+
+    out = Path(out_dir)
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    queries = np.asarray(queries, float).reshape(-1, 2 * world.dim)
+    if not planners:
+        raise ValueError("no planners to benchmark")
+    if not time_limit > 0:
+        raise ValueError(f"time limit {time_limit}: expected a positive number of seconds")
+    ou.RNG.setSeed(int(seed) if int(seed) > 0 else 1)
+    ss = ss if ss is not None else make_simple_setup(world, robot_radius)
+    si = ss.getSpaceInformation()
+    space = ss.getStateSpace()
+    validator = Validator(world, robot_radius, collision=getattr(ss, "fbnt_collision", None))
+    names = list(planners)
+    instances: dict[str, ob.Planner] = {}
+    for key in names:
+        p = planners[key](si)
+        if p.getName() != key:
+            p.setName(key)
+        instances[key] = p
+    if len({p.getName() for p in instances.values()}) != len(instances):
+        raise ValueError("planner names must be unique")
+
+    bar = tqdm(total=len(queries) * len(names), desc="benchmark", unit="run", disable=not progress, dynamic_ncols=True)
+    session = _Session(ss, validator, instances, bar)
+    request = _default_request(time_limit, memory_limit_mb)
+    errors: list[str] = []
+    log_paths = []
+    t_start = time.perf_counter()
+    try:
+        for qi, q in enumerate(queries):
+            d = world.dim
+            session.query, session.start, session.goal = qi, q[:d].copy(), q[d:].copy()
+            s, g = to_state(space, q[:d]), to_state(space, q[d:])
+            ss.setStartAndGoalStates(s, g)  # same ProblemDefinition object: the planners see the new query
+            params = [("query", "INTEGER", str(qi)), ("map", "STRING", world.name),
+                      ("robot_radius", "REAL", repr(float(robot_radius))),
+                      ("start", "STRING", " ".join(f"{v:.6f}" for v in q[:d])),
+                      ("goal", "STRING", " ".join(f"{v:.6f}" for v in q[d:]))]
+            log_path = out / "logs" / f"query_{qi:03d}.log"
+            errors += _run_query(session, qi, names, request, log_path, params)
+            if log_path.exists():
+                log_paths.append(log_path)
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t_start
+
+    records = [session.records[(qi, k)] for qi in range(len(queries)) for k in names if (qi, k) in session.records]
+    files: dict[str, str] = {"logs": str(out / "logs")}
+    db = logs_to_db(out / "benchmark.db", log_paths) if log_paths else None
+    if db is not None:
+        files["db"] = str(db)
+    write_json(out / "runs.json", [r.to_dict() for r in records])
+    files["runs"] = str(out / "runs.json")
+
+    stats = summarize(records, names, len(queries), time_limit)
+    solved_by_all = set(range(len(queries)))
+    for k in names:
+        solved_by_all &= {r.query for r in records if r.planner == k and r.success}
+    summary = {
+        "config": {"map": world.name, "map_source": world.source, "n_queries": int(len(queries)),
+                   "robot_radius": float(robot_radius), "time_limit": float(time_limit),
+                   "memory_limit_mb": float(memory_limit_mb), "seed": int(seed), "planners": names,
+                   "ompl_planner_names": {k: f"geometric_{p.getName()}" for k, p in instances.items()}},
+        "planners": stats,
+        "n_queries_solved_by_all": len(solved_by_all),
+        "wall_time_s": wall,
+        "extra": dict(extra_info or {}),
+        "errors": errors,
+    }
+    if plots:
+        try:
+            plot_dir = out / "plots"
+            written = _plot_distributions(records, names, plot_dir, time_limit)
+            qp = _plot_query(world, records, names, queries, plot_dir)
+            files.update({p.stem: str(p) for p in written})
+            if qp is not None:
+                files["query_plot"] = str(qp)
+        except Exception:  # noqa: BLE001  (plots must not lose the results)
+            log.exception("plotting failed")
+            errors.append("plotting failed (see log)")
+    files["summary_json"] = str(out / "summary.json")
+    files["summary_md"] = str(out / "summary.md")
+    summary["files"] = files
+    write_json(out / "summary.json", summary)
+    with atomic_write(out / "summary.md") as fh:
+        fh.write(summary_markdown(summary))
+    for k, s in stats.items():
+        log.info("%s: success %d/%d, time median %s s", k, s["n_success"], len(queries), s["time"]["median"])
+    return {"summary": summary, "runs": records, "files": files}

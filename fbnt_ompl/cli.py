@@ -1,0 +1,262 @@
+"""The ``fbnt-ompl`` command line. Bad input: one line on stderr and exit code 2, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from fbnt_ompl.errors import InputError
+
+log = logging.getLogger("fbnt_ompl")
+
+DEFAULT_RADIUS = 0.2
+"""Default robot radius in metres (a TurtleBot-sized disc)."""
+
+
+def _map_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("map", help="a shipped map name (see 'fbnt-ompl maps') or a .yaml/.map/.obj/.stl/.ply file")
+    p.add_argument("--cell-size", type=float, default=None, help="metres per cell for Moving AI .map grids (default 1)")
+    p.add_argument("--slice-height", type=float, default=None, help="plan in the 2D slice of a mesh at this height (m)")
+    p.add_argument("--unknown-free", action="store_true", help="treat unknown cells of ROS maps as free")
+
+
+def _load(args):
+    from fbnt_ompl.maps import load_map
+
+    return load_map(args.map, cell_size=args.cell_size, slice_height=args.slice_height,
+                    unknown_is_free=args.unknown_free)
+
+
+def _positive(kind: str):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} {text!r}: expected a number") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"{kind} {text}: expected a positive number")
+        return v
+
+    return parse
+
+
+def cmd_maps(args) -> int:
+    from fbnt_ompl.maps import list_maps
+
+    rows = list_maps()
+    print(f"{'name':<14} {'extent [m]':<16} {'free [m^2]':>10}  source")
+    for r in rows:
+        ext = " x ".join(f"{e:.1f}" for e in r["extent_m"])
+        print(f"{r['name']:<14} {ext:<16} {r['free_area']:>10.1f}  {r['source']}")
+    return 0
+
+
+def cmd_show(args) -> int:
+    from fbnt_ompl.plot import plot_world
+
+    world = _load(args)
+    plot_world(world, args.output, title=f"{world.name}: {world.free_area:.1f} m^2 free")
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _queries_from_args(args, world) -> np.ndarray:
+    from fbnt_ompl.queries import load_queries, sample_queries
+
+    d = world.dim
+    if args.start is not None or args.goal is not None:
+        if args.start is None or args.goal is None:
+            raise InputError("give both --start and --goal")
+        if len(args.start) != d or len(args.goal) != d:
+            raise InputError(f"--start/--goal need {d} coordinates each for this {d}D map")
+        return np.array([list(args.start) + list(args.goal)], float)
+    if args.queries is not None:
+        if args.queries.isdigit():
+            return sample_queries(world, args.robot_radius, int(args.queries), seed=args.seed)
+        return load_queries(args.queries, world)
+    raise InputError("give --start X Y --goal X Y, or --queries FILE|N")
+
+
+def cmd_plan(args) -> int:
+    from fbnt_ompl.io import write_json
+    from fbnt_ompl.planning import PlanSession, summarise
+
+    world = _load(args)
+    queries = _queries_from_args(args, world)
+    options = {}
+    if args.planner == "fmm":
+        options["speed_model"] = args.fmm_speed
+    session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, **options)
+    d = world.dim
+    for k, q in enumerate(queries):
+        session.check_query(q[:d], q[d:], index=k if len(queries) > 1 else None)
+    if args.roadmap_warmup > 0:
+        t = session.build_roadmap(args.roadmap_warmup, args.time_limit)
+        if t > 0:
+            print(f"{args.planner} roadmap: {session.planner.milestoneCount()} milestones built in {t:.2f} s "
+                  "(not counted in planning times)", file=sys.stderr)
+    records = []
+    for q in _progress(queries, f"{args.planner} on {world.name}"):
+        records.append(session.solve(q[:d], q[d:], args.time_limit))
+    if args.json:
+        write_json(args.json, records)
+    s = summarise(records)
+    print(f"{args.planner}: {sum(r['valid'] for r in records)}/{len(records)} valid, "
+          f"median time {s['median_time_s'] * 1e3:.1f} ms, mean length {s['mean_length']:.2f} m")
+    if args.plot:
+        _plot_records(world, records, args.plot)
+    return 0
+
+
+def _progress(items, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, unit="query", disable=len(items) < 3 or not sys.stderr.isatty(), leave=False)
+
+
+def _plot_records(world, records, out) -> None:
+    from fbnt_ompl.plot import plot_world
+
+    paths = [np.asarray(r["path"]) for r in records]
+    starts = np.array([r["start"] for r in records])
+    goals = np.array([r["goal"] for r in records])
+    plot_world(world, out, paths=paths, starts=starts, goals=goals, title=f"{records[0]['planner']} on {world.name}")
+
+
+def cmd_validate(args) -> int:
+    from fbnt_ompl.validate import Validator
+
+    world = _load(args)
+    try:
+        data = json.loads(Path(args.paths).read_text())
+    except FileNotFoundError:
+        raise InputError(f"{args.paths}: paths file not found") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{args.paths}: not valid JSON ({exc})") from None
+    if isinstance(data, dict):
+        data = [data]
+    if not isinstance(data, list):
+        raise InputError(f"{args.paths}: expected a JSON list of records with 'path' (and 'start', 'goal') or of paths")
+    v = Validator(world, args.robot_radius)
+    bad = 0
+    for k, item in enumerate(data):
+        if isinstance(item, dict):
+            path, start, goal = item.get("path"), item.get("start"), item.get("goal")
+        else:
+            path, start, goal = item, None, None
+        try:
+            arr = np.asarray(path, float)
+            start = None if start is None else np.asarray(start, float)
+            goal = None if goal is None else np.asarray(goal, float)
+        except (TypeError, ValueError):
+            raise InputError(f"{args.paths}: path {k} is not a list of [x, y] points") from None
+        verdict = v(arr, start, goal)
+        if not verdict.valid:
+            bad += 1
+            print(f"path {k}: INVALID: {verdict.reason}")
+        else:
+            print(f"path {k}: valid, length {verdict.length:.3f} m, min clearance {verdict.min_clearance:.3f} m, "
+                  f"{verdict.n_waypoints} waypoints, turning {verdict.turning:.2f} rad")
+    print(f"{len(data) - bad}/{len(data)} paths valid")
+    return 1 if bad else 0
+
+
+def cmd_queries(args) -> int:
+    from fbnt_ompl.queries import sample_queries, save_queries
+
+    world = _load(args)
+    q = sample_queries(world, args.robot_radius, args.n, seed=args.seed, min_separation=args.min_separation)
+    save_queries(args.output, q)
+    print(f"wrote {len(q)} queries to {args.output}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from fbnt_ompl.planners import PLANNERS
+
+    parser = argparse.ArgumentParser(prog="fbnt-ompl", description=__doc__.splitlines()[0])
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv: debug)")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sub.add_parser("maps", help="list the shipped maps").set_defaults(func=cmd_maps)
+
+    p = sub.add_parser("show", help="render a map to an image")
+    _map_args(p)
+    p.add_argument("-o", "--output", required=True, help="image file to write (PNG)")
+    p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("plan", help="plan queries with one planner and validate every path")
+    _map_args(p)
+    p.add_argument("--planner", required=True, choices=PLANNERS)
+    p.add_argument("--start", type=float, nargs="+", metavar="X", help="start point in metres")
+    p.add_argument("--goal", type=float, nargs="+", metavar="X", help="goal point in metres")
+    p.add_argument("--queries", help="a JSON/.scen file of queries, or a number N of seeded random ones")
+    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS, help="metres (default 0.2)")
+    p.add_argument("--time-limit", type=_positive("time limit"), default=10.0, help="seconds per query (default 10)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", help="write the records here")
+    p.add_argument("--plot", help="draw the paths over the map into this PNG")
+    p.add_argument("--roadmap-warmup", type=int, default=5,
+                   help="warm-up queries that grow a LazyPRM/PRM roadmap before timing (default 5)")
+    p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf", help="FMM speed model (default tsdf)")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("validate", help="validate paths (exit 0: all valid, 1: some invalid, 2: bad input)")
+    _map_args(p)
+    p.add_argument("paths", help="JSON: records of 'fbnt-ompl plan --json' or a list of paths")
+    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("queries", help="sample seeded start/goal queries into a JSON file")
+    _map_args(p)
+    p.add_argument("-n", type=int, default=50)
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
+    p.add_argument("--min-separation", type=float, default=None, help="metres (default a tenth of the diagonal)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_queries)
+
+    try:
+        from fbnt_ompl.field.cli import add_train_arguments, run_train
+    except ImportError:  # the field package is optional at this stage
+        pass
+    else:
+        p = sub.add_parser("train", help="train an FB-NTFields model for a map")
+        add_train_arguments(p)
+        p.set_defaults(func=run_train)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
+                        format="%(levelname)s %(name)s: %(message)s")
+    from fbnt_ompl._ompl import set_log_level
+
+    set_log_level(["error", "info", "debug"][min(args.verbose, 2)])
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"fbnt-ompl: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("fbnt-ompl: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an internal error: one line unless --debug
+        if args.debug:
+            raise
+        print(f"fbnt-ompl: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

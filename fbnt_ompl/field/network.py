@@ -1,0 +1,112 @@
+"""Stacked subdomain encoders: fixed random Fourier features + SIREN, one set of weights per subdomain.
+
+All subdomains' weights live in stacked tensors (``W_l [n_sub, in, out]``), so every subdomain is
+evaluated with one batched matmul per layer, never a Python loop over subdomains (paper eqs. 3-4:
+``Phi_i(q) = f_i(gamma(Norm_i(q)))`` with ``gamma(q) = [cos(2 pi c^T q), sin(2 pi c^T q)]``).
+
+Two evaluation layouts:
+
+* :meth:`SubdomainEncoders.forward_grouped` - only the (point, subdomain) pairs that matter: pairs
+  are sorted by subdomain and packed into a padded ``[n_sub, M, d]`` block (``M`` = most pairs in
+  one subdomain), evaluated with ``bmm``, and unpacked. Cost ~ number of active pairs.
+* :meth:`SubdomainEncoders.forward_dense` - every point through every subdomain ``[n_sub, N, d]``;
+  the reference the throughput benchmark compares against.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+from fbnt_ompl.field.config import ModelConfig
+
+
+class SubdomainEncoders(nn.Module):
+    """``n_sub`` SIRENs over Fourier features of box-normalised coordinates, weights stacked on dim 0."""
+
+    def __init__(self, n_sub: int, dim: int, cfg: ModelConfig):
+        super().__init__()
+        self.n_sub, self.dim, self.cfg = n_sub, dim, cfg
+        gen = torch.Generator().manual_seed(cfg.seed)
+        p = cfg.fourier_features
+        # fixed random frequencies c (not trained), cycles per normalised box width
+        self.register_buffer("freqs", cfg.fourier_scale * torch.randn(n_sub, dim, p, generator=gen))  # [n_sub, d, p]
+        widths = [2 * p, *cfg.hidden, cfg.embedding]
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for li, (a, b) in enumerate(zip(widths[:-1], widths[1:])):
+            last = li == len(widths) - 2
+            bound = math.sqrt(6.0 / a) / (1.0 if last else cfg.omega)  # SIREN init (Sitzmann et al.)
+            if last:
+                bound *= 0.1  # small initial embedding differences: initial |grad T| near the free speed
+            w = (torch.rand(n_sub, a, b, generator=gen) * 2 - 1) * bound  # [n_sub, in, out]
+            bb = (torch.rand(n_sub, 1, b, generator=gen) * 2 - 1) / math.sqrt(a) if not last else torch.zeros(n_sub, 1, b)
+            self.weights.append(nn.Parameter(w))
+            self.biases.append(nn.Parameter(bb))  # [n_sub, 1, out]
+
+    def n_params(self) -> int:
+        """Trainable parameters (the fixed frequencies are not counted)."""
+        return sum(p.numel() for p in self.parameters())
+
+    def _mlp(self, xhat: torch.Tensor) -> torch.Tensor:
+        """Stacked evaluation: ``xhat [n_sub, M, d]`` normalised coordinates -> ``[n_sub, M, k]``."""
+        z = 2 * math.pi * torch.bmm(xhat, self.freqs)  # [n_sub, M, p]
+        h = torch.cat([torch.cos(z), torch.sin(z)], dim=-1)  # [n_sub, M, 2p]
+        n = len(self.weights)
+        for li, (w, b) in enumerate(zip(self.weights, self.biases)):
+            a = torch.baddbmm(b, h, w)  # [n_sub, M, out]
+            h = torch.sin(self.cfg.omega * a) if li < n - 1 else a
+        return h
+
+    def forward_dense(self, xhat: torch.Tensor) -> torch.Tensor:
+        """Every subdomain at every point: ``xhat [n_sub, N, d]`` -> ``[n_sub, N, k]``."""
+        return self._mlp(xhat)
+
+    def forward_grouped(self, xhat: torch.Tensor, sub: torch.Tensor) -> torch.Tensor:
+        """Active pairs only: ``xhat [P, d]`` normalised in subdomain ``sub [P]`` -> embeddings ``[P, k]``."""
+        with torch.no_grad():
+            order = torch.argsort(sub, stable=True)  # [P]
+            s_sorted = sub[order]
+            counts = torch.bincount(sub, minlength=self.n_sub)  # [n_sub]
+            starts = torch.cumsum(counts, 0) - counts
+            rank = torch.arange(len(sub), device=sub.device) - starts[s_sorted]  # [P] slot inside its subdomain
+            m = int(counts.max()) if len(sub) else 0
+        packed = xhat.new_zeros(self.n_sub, max(m, 1), self.dim).index_put((s_sorted, rank), xhat[order])
+        out = self._mlp(packed)[s_sorted, rank]  # [P, k] in sorted order
+        return torch.empty_like(out).index_put((order,), out)  # back to input order
+
+    def numpy_params(self) -> dict:
+        """float64 numpy copies of the frequencies, weights and biases for the fast inference path."""
+        return {"freqs": self.freqs.detach().cpu().double().numpy(),
+                "W": [w.detach().cpu().double().numpy() for w in self.weights],
+                "b": [b.detach().cpu().double().numpy()[:, 0, :] for b in self.biases],
+                "omega": float(self.cfg.omega)}
+
+
+def encode_np_with_tangent(params: dict, xhat: np.ndarray, jac: np.ndarray, sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Forward-mode evaluation without autograd: embeddings and their spatial Jacobians.
+
+    ``xhat [P, d]`` normalised coordinates in subdomain ``sub [P]``, ``jac [P, d]`` the diagonal of
+    d xhat / d q (1 / box width, per metre). Returns ``phi [P, k]`` and ``dphi [P, d, k]`` (per metre),
+    carrying value and the ``d`` tangents through the Fourier features and sine layers together.
+    """
+    c = params["freqs"][sub]  # [P, d, p]
+    z = 2 * np.pi * np.einsum("pd,pdf->pf", xhat, c)  # [P, p]
+    dz = 2 * np.pi * c * jac[:, :, None]  # [P, d, p]
+    cz, sz = np.cos(z), np.sin(z)
+    h = np.concatenate([cz[:, None, :], -sz[:, None, :] * dz], axis=1)  # [P, 1+d, p]  (cos part)
+    h = np.concatenate([h, np.concatenate([sz[:, None, :], cz[:, None, :] * dz], axis=1)], axis=2)  # [P, 1+d, 2p]
+    n = len(params["W"])
+    om = params["omega"]
+    for li in range(n):
+        a = np.matmul(h, params["W"][li][sub])  # [P, 1+d, out]: value row and d tangent rows
+        a[:, 0, :] += params["b"][li][sub]
+        if li < n - 1:
+            v = om * a[:, 0, :]
+            h = np.concatenate([np.sin(v)[:, None, :], (om * np.cos(v))[:, None, :] * a[:, 1:, :]], axis=1)
+        else:
+            h = a
+    return h[:, 0, :], h[:, 1:, :]

@@ -1,0 +1,163 @@
+"""Training loop of a time field (paper eq. 8), with the convergence aids of :class:`TrainConfig`.
+
+Each step draws ``batch_size`` pairs, predicts ``T`` and the speeds at both ends by autograd
+(eq. 1) and minimises ``(sqrt(S/S*) - 1)^2`` at start and goal (eq. 8; ``loss='symmetric'`` adds
+``(sqrt(S*/S) - 1)^2``). Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
+fresh pairs every epoch (``resample``), cosine learning-rate schedule with warm-up (``schedule``),
+gradient clipping (``grad_clip``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
+rollback to the best state when an epoch's loss spikes (``rollback``). The best state (by epoch
+loss) is what the loop returns, also when interrupted with Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.data import PairBatch, PairSampler
+from fbnt_ompl.field.decomposition import Decomposition
+from fbnt_ompl.field.model import TimeField
+from fbnt_ompl.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TrainResult:
+    """What a training run did."""
+
+    seconds: float = 0.0
+    """Wall-clock training time in seconds."""
+    epochs: int = 0
+    """Epochs completed."""
+    steps: int = 0
+    """Optimiser steps taken."""
+    best_loss: float = math.inf
+    """Best epoch loss (mean of eq. 8 over the epoch's pairs)."""
+    best_epoch: int = -1
+    """Epoch of the returned state."""
+    rollbacks: int = 0
+    """How often the state was rolled back after a loss spike."""
+    interrupted: bool = False
+    """True when stopped with Ctrl-C."""
+    pairs_per_s: float = 0.0
+    """Training throughput (pairs per second)."""
+    history: list = field(default_factory=list)
+    """Epoch losses."""
+
+
+def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig) -> torch.Tensor:
+    """Mean eq.-8 loss over a batch (differentiable in the weights)."""
+    t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True)
+    rs, rg = ss / b.ss, sg / b.sg  # S / S*
+    loss = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N]
+    if cfg.train.loss == "symmetric":
+        loss = loss + (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2
+    if cfg.train.time_weight > 0:
+        wt = torch.exp(-cfg.train.time_weight * t.detach())
+        return (wt * loss).sum() / wt.sum()
+    return loss.mean()
+
+
+def _lr_factor(step: int, total: int, cfg: FieldConfig) -> float:
+    tc = cfg.train
+    if tc.schedule == "constant":
+        return 1.0
+    if step < tc.warmup_steps:
+        return (step + 1) / tc.warmup_steps
+    frac = min(1.0, (step - tc.warmup_steps) / max(1, total - tc.warmup_steps))
+    lo = tc.lr_final / tc.lr
+    return lo + (1 - lo) * 0.5 * (1 + math.cos(math.pi * frac))
+
+
+def resolve_device(device: str) -> torch.device:
+    """``cpu`` or ``cuda`` (InputError when CUDA is asked for but not available)."""
+    if device not in ("cpu", "cuda") and not device.startswith("cuda:"):
+        raise InputError(f"device '{device}': expected cpu or cuda")
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise InputError(f"device '{device}': CUDA is not available on this machine")
+    return torch.device(device)
+
+
+def build_model(world: GridWorld, cfg: FieldConfig) -> TimeField:
+    """Validated config -> decomposition -> untrained field."""
+    cfg.validate(world.dim)
+    torch.manual_seed(cfg.model.seed)
+    dec = Decomposition.build(world, cfg.decomposition)
+    return TimeField(dec, cfg)
+
+
+def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: bool = True,
+          model: TimeField | None = None) -> tuple[TimeField, TrainResult]:
+    """Train a field for ``world`` per ``cfg``; returns the best state (also after Ctrl-C) and a summary."""
+    dev = resolve_device(device)
+    tc = cfg.train
+    if tc.threads:
+        torch.set_num_threads(tc.threads)
+    model = (model or build_model(world, cfg)).to(dev)
+    sampler = PairSampler(world, model.dec, cfg, seed=tc.seed)
+    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    steps_per_epoch = math.ceil(tc.pairs_per_epoch / tc.batch_size)
+    total = tc.epochs * steps_per_epoch
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: _lr_factor(s, total, cfg))
+    res = TrainResult()
+    best_state = copy.deepcopy(model.state_dict())
+    gen = torch.Generator(device="cpu").manual_seed(tc.seed)
+    t0 = time.perf_counter()
+    data = None
+    bar = tqdm(total=total, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
+    try:
+        for epoch in range(tc.epochs):
+            if data is None or tc.resample:
+                data = sampler.batch(tc.pairs_per_epoch, device=dev)
+            perm = torch.randperm(len(data), generator=gen).to(dev)
+            tot, cnt = 0.0, 0
+            for s in range(steps_per_epoch):
+                b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
+                loss = pair_loss(model, b, cfg)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                if tc.grad_clip > 0:
+                    torch.nn.utils.clip_grad_norm_(model.parameters(), tc.grad_clip)
+                opt.step()
+                sched.step()
+                res.steps += 1
+                lv = float(loss.detach())
+                tot += lv * len(b)
+                cnt += len(b)
+                el = time.perf_counter() - t0
+                bar.update(1)
+                bar.set_postfix(loss=f"{lv:.4f}", pairs_s=f"{res.steps * tc.batch_size / max(el, 1e-9):.0f}",
+                                epoch=epoch)
+            ep_loss = tot / max(cnt, 1)
+            if not math.isfinite(ep_loss) or (tc.rollback and ep_loss > tc.rollback * res.best_loss):
+                log.warning("epoch %d loss %.4g spiked (best %.4g): rolling back", epoch, ep_loss, res.best_loss)
+                model.load_state_dict(best_state)
+                opt.state.clear()
+                res.rollbacks += 1
+            elif ep_loss < res.best_loss:
+                res.best_loss, res.best_epoch = ep_loss, epoch
+                best_state = copy.deepcopy(model.state_dict())
+            res.history.append(ep_loss)
+            res.epochs = epoch + 1
+            log.debug("epoch %d loss %.5f", epoch, ep_loss)
+    except KeyboardInterrupt:
+        res.interrupted = True
+        log.warning("interrupted after %d steps: keeping the best state (epoch %d, loss %.4g)",
+                    res.steps, res.best_epoch, res.best_loss)
+    finally:
+        bar.close()
+    model.load_state_dict(best_state)
+    res.seconds = time.perf_counter() - t0
+    res.pairs_per_s = res.steps * tc.batch_size / max(res.seconds, 1e-9)
+    model.eval()
+    return model, res

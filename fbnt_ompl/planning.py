@@ -1,0 +1,108 @@
+"""Plan many queries on one map with one planner and judge every path with the validator.
+
+This is what ``fbnt-ompl plan`` runs; records follow the CLI contract::
+
+    {"start", "goal", "planner", "status", "time_s", "path", "length", "valid", "min_clearance"}
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Optional
+
+import numpy as np
+
+from fbnt_ompl._ompl import ou
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.ompl_setup import make_simple_setup
+from fbnt_ompl.planners import make_planner, plan_query
+from fbnt_ompl.planners.sampling import ROADMAP_TYPES, SMOOTHED
+from fbnt_ompl.queries import sample_queries
+from fbnt_ompl.validate import Validator
+from fbnt_ompl.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+
+class PlanSession:
+    """One map, one robot, one planner: set up once, then queried (OMPL style)."""
+
+    def __init__(self, world: GridWorld, robot_radius: float, planner: str, seed: int = 0, **planner_options):
+        if not robot_radius > 0:
+            raise InputError(f"robot radius {robot_radius}: expected a positive number of metres")
+        ou.RNG.setSeed(int(seed) + 1)  # OMPL's seed must be non-zero
+        self.world = world
+        self.robot_radius = float(robot_radius)
+        self.name = planner
+        self.seed = int(seed)
+        self.ss = make_simple_setup(world, robot_radius)
+        self.validator = Validator(world, robot_radius, collision=self.ss.fbnt_collision)
+        try:
+            self.planner = make_planner(planner, self.ss, **planner_options)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+        self.ss.setPlanner(self.planner)
+        self.roadmap_time_s = 0.0
+        """Seconds spent building a roadmap before the timed queries (LazyPRM, PRM), else 0."""
+
+    def check_query(self, start, goal, index: Optional[int] = None) -> None:
+        """Raise :class:`InputError` when the start or goal is outside the map or in collision."""
+        where = f"query {index}: " if index is not None else ""
+        for label, q in (("start", start), ("goal", goal)):
+            q = np.asarray(q, float)
+            if q.shape != (self.world.dim,):
+                raise InputError(f"{where}{label} {q.tolist()}: expected {self.world.dim} coordinates")
+            if not self.world.in_bounds(q[None])[0]:
+                raise InputError(f"{where}{label} {q.tolist()} is outside the map "
+                                 f"[{self.world.lo.round(3).tolist()}, {self.world.hi.round(3).tolist()}]")
+            if self.ss.fbnt_collision.in_collision(q):
+                raise InputError(f"{where}{label} {q.tolist()} is in collision for a robot of radius {self.robot_radius} m")
+
+    def build_roadmap(self, n_queries: int = 5, time_limit: float = 5.0) -> float:
+        """Grow a roadmap planner's graph on ``n_queries`` seeded warm-up queries; returns the seconds spent.
+
+        The paper excludes roadmap construction from planning time; this time is reported separately.
+        """
+        if not isinstance(self.planner, ROADMAP_TYPES) or n_queries <= 0:
+            return 0.0
+        warm = sample_queries(self.world, self.robot_radius, n_queries, seed=self.seed + 7919,
+                              collision=self.ss.fbnt_collision)
+        t0 = time.perf_counter()
+        d = self.world.dim
+        for q in warm:
+            plan_query(self.ss, q[:d], q[d:], time_limit, simplify=False)
+        self.roadmap_time_s += time.perf_counter() - t0
+        log.info("%s roadmap: %s milestones in %.2f s", self.name, self.planner.milestoneCount(), self.roadmap_time_s)
+        return self.roadmap_time_s
+
+    def solve(self, start, goal, time_limit: float) -> dict:
+        """Plan one query and return its record, judged by the validator."""
+        rec = plan_query(self.ss, start, goal, time_limit, simplify=self.name in SMOOTHED)
+        path = rec["path"]
+        verdict = self.validator(path, start, goal) if len(path) else None
+        return {
+            "start": rec["start"],
+            "goal": rec["goal"],
+            "planner": self.name,
+            "status": rec["status"],
+            "time_s": rec["time_s"],
+            "path": np.round(path, 6).tolist(),
+            "length": verdict.length if verdict else 0.0,
+            "valid": bool(verdict.valid) if verdict else False,
+            "min_clearance": verdict.min_clearance if verdict and np.isfinite(verdict.min_clearance) else None,
+            **({"reason": verdict.reason} if verdict and not verdict.valid else {}),
+        }
+
+
+def summarise(records: list[dict]) -> dict:
+    """Success rate (validated only), median/mean time and mean length of valid paths."""
+    ok = [r for r in records if r["valid"]]
+    times = [r["time_s"] for r in records]
+    return {
+        "queries": len(records),
+        "success": len(ok) / len(records) if records else 0.0,
+        "median_time_s": float(np.median(times)) if times else float("nan"),
+        "mean_time_s": float(np.mean(times)) if times else float("nan"),
+        "mean_length": float(np.mean([r["length"] for r in ok])) if ok else float("nan"),
+    }

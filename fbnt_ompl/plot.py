@@ -1,0 +1,81 @@
+"""Figures: the map, paths over it, and (for fields) contour lines over a speed background."""
+
+from __future__ import annotations
+
+import os
+from typing import Optional, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from fbnt_ompl.io import atomic_write  # noqa: E402
+from fbnt_ompl.world import GridWorld  # noqa: E402
+
+COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:cyan")
+
+
+def draw_map(ax, world: GridWorld, background: Optional[np.ndarray] = None, cmap: str = "viridis") -> None:
+    """Draw a 2D world (obstacles dark) on ``ax``; ``background`` ``[nx, ny]`` replaces the free-space shade."""
+    if world.dim != 2:
+        raise ValueError("only 2D worlds can be drawn")
+    extent = [world.lo[0], world.hi[0], world.lo[1], world.hi[1]]
+    if background is not None:
+        im = ax.imshow(np.ma.masked_where(world.occupied, background).T, origin="lower", extent=extent, cmap=cmap)
+        plt.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="speed")
+        ax.imshow(np.ma.masked_where(~world.occupied, world.occupied).T, origin="lower", extent=extent,
+                  cmap="gray_r", vmin=0, vmax=1.2)
+    else:
+        ax.imshow(world.occupied.T, origin="lower", extent=extent, cmap="gray_r", vmin=0, vmax=1.2)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+
+
+def draw_paths(ax, paths: Sequence[np.ndarray], labels: Optional[Sequence[str]] = None,
+               starts: Optional[np.ndarray] = None, goals: Optional[np.ndarray] = None) -> None:
+    """Draw polylines ``[n, 2]`` in distinct colours, with start (circle) and goal (star) markers."""
+    for k, p in enumerate(paths):
+        p = np.asarray(p)
+        if len(p) == 0:
+            continue
+        label = labels[k] if labels is not None else None
+        ax.plot(p[:, 0], p[:, 1], "-", color=COLOURS[k % len(COLOURS)], lw=1.6, label=label)
+    if starts is not None:
+        ax.plot(np.asarray(starts)[:, 0], np.asarray(starts)[:, 1], "o", color="lime", mec="k", ms=6, ls="none")
+    if goals is not None:
+        ax.plot(np.asarray(goals)[:, 0], np.asarray(goals)[:, 1], "*", color="gold", mec="k", ms=10, ls="none")
+    if labels is not None:
+        ax.legend(loc="best", fontsize=8)
+
+
+def crop_to_free(ax, world: GridWorld, margin: float = 0.5) -> None:
+    """Zoom ``ax`` onto the bounding box of the free space (plus ``margin`` metres)."""
+    free = np.argwhere(~world.occupied)
+    if len(free) == 0:
+        return
+    lo = world.origin + free.min(axis=0) * world.resolution - margin
+    hi = world.origin + (free.max(axis=0) + 1) * world.resolution + margin
+    ax.set_xlim(max(lo[0], world.lo[0]), min(hi[0], world.hi[0]))
+    ax.set_ylim(max(lo[1], world.lo[1]), min(hi[1], world.hi[1]))
+
+
+def save_figure(fig, path: str | os.PathLike, dpi: int = 120) -> None:
+    """Save ``fig`` atomically as PNG (format from the suffix) and close it."""
+    fmt = os.path.splitext(str(path))[1].lstrip(".") or "png"
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+
+
+def plot_world(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.ndarray] = (),
+               labels: Optional[Sequence[str]] = None, starts=None, goals=None, title: str = "") -> None:
+    """One-call figure of a world with optional paths, cropped to the free space, written to ``path``."""
+    fig, ax = plt.subplots(figsize=(7, 7))
+    draw_map(ax, world)
+    draw_paths(ax, paths, labels, starts, goals)
+    crop_to_free(ax, world)
+    ax.set_title(title or world.name)
+    save_figure(fig, path)
