@@ -177,6 +177,31 @@ def cmd_queries(args) -> int:
     return 0
 
 
+def cmd_demo(args) -> int:
+    from fbnt_ompl.maps import load_map
+    from fbnt_ompl.plot import plot_world
+    from fbnt_ompl.planning import PlanSession, summarise
+    from fbnt_ompl.queries import sample_queries
+
+    world = load_map(args.map)
+    queries = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
+    out = Path(args.out)
+    rows, first = [], []
+    for name in ("rrtconnect", "lazyprm", "fmm"):
+        session = PlanSession(world, args.robot_radius, name, seed=args.seed)
+        session.build_roadmap()
+        recs = [session.solve(q[:2], q[2:], args.time_limit) for q in _progress(queries, name)]
+        rows.append((name, summarise(recs), session.roadmap_time_s))
+        first.append(np.asarray(recs[0]["path"]))
+    print(f"{'planner':<12} {'success':>8} {'median ms':>10} {'mean len m':>11}")
+    for name, s, _ in rows:
+        print(f"{name:<12} {s['success']:>8.0%} {s['median_time_s'] * 1e3:>10.1f} {s['mean_length']:>11.2f}")
+    plot_world(world, out / "demo.png", paths=first, labels=[r[0] for r in rows], starts=queries[:1, :2],
+               goals=queries[:1, 2:], title=f"one query on {world.name}")
+    print(f"wrote {out / 'demo.png'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from fbnt_ompl.planners import PLANNERS
 
@@ -222,6 +247,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-separation", type=float, default=None, help="metres (default a tenth of the diagonal)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_queries)
+
+    p = sub.add_parser("demo", help="the main job: compare the planners on the shipped small house")
+    p.add_argument("--map", default="small_house")
+    p.add_argument("--queries", type=int, default=10)
+    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
+    p.add_argument("--time-limit", type=_positive("time limit"), default=10.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out", help="folder for the figure (default ./out)")
+    p.set_defaults(func=cmd_demo)
 
     try:
         from fbnt_ompl.field.cli import add_train_arguments, run_train

@@ -25,13 +25,26 @@ from fbnt_ompl.world import GridWorld
 log = logging.getLogger(__name__)
 
 
+_OMPL_SEED: Optional[int] = None
+
+
+def seed_ompl(seed: int) -> None:
+    """Seed OMPL's global RNG once per process (OMPL refuses to reseed after sampling started)."""
+    global _OMPL_SEED
+    if _OMPL_SEED is None:
+        ou.RNG.setSeed(int(seed) + 1)  # OMPL's seed must be non-zero
+        _OMPL_SEED = int(seed)
+    elif _OMPL_SEED != int(seed):
+        log.warning("OMPL was seeded with %d already in this process; seed %d is ignored", _OMPL_SEED, seed)
+
+
 class PlanSession:
     """One map, one robot, one planner: set up once, then queried (OMPL style)."""
 
     def __init__(self, world: GridWorld, robot_radius: float, planner: str, seed: int = 0, **planner_options):
         if not robot_radius > 0:
             raise InputError(f"robot radius {robot_radius}: expected a positive number of metres")
-        ou.RNG.setSeed(int(seed) + 1)  # OMPL's seed must be non-zero
+        seed_ompl(seed)
         self.world = world
         self.robot_radius = float(robot_radius)
         self.name = planner

@@ -39,7 +39,7 @@ from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
-from fbnt_ompl._ompl import ob, og, ot, ou
+from fbnt_ompl._ompl import ob, og, ot, ou, set_log_level
 from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, parse_log, write_log
 from fbnt_ompl.io import atomic_write, write_json
 from fbnt_ompl.ompl_setup import make_simple_setup, path_to_array, to_state
@@ -298,6 +298,16 @@ def _stats(values) -> dict[str, Optional[float]]:
             "min": float(x.min()), "max": float(x.max())}
 
 
+def common_queries(records: list[RunRecord], planners: list[str], n_queries: int) -> set[int]:
+    """Queries solved by every planner that solved at least one query (all queries if none did)."""
+    solved = {p: {r.query for r in records if r.planner == p and r.success} for p in planners}
+    common = set(range(n_queries))
+    for p in planners:
+        if solved[p]:
+            common &= solved[p]
+    return common
+
+
 def summarize(records: list[RunRecord], planners: list[str], n_queries: int, time_limit: float) -> dict[str, dict]:
     """Per-planner statistics over ``records`` (all queries).
 
@@ -306,12 +316,11 @@ def summarize(records: list[RunRecord], planners: list[str], n_queries: int, tim
     ``n_crash``, ``n_timeout`` (status TIMEOUT), ``n_over_time`` (took longer than ``time_limit``),
     ``n_repaired``; ``time`` (seconds, over successful runs) and ``time_all`` (over all runs), each
     ``{mean, std, median, min, max}``; ``length`` and ``clearance`` (metres) and ``turning``
-    (radians) over successful runs; ``length_common`` over the queries every planner solved.
+    (radians) over successful runs; ``length_common`` over :func:`common_queries` (the queries
+    solved by every planner that solved any, so a planner that always fails does not empty it).
     """
     by = {p: [r for r in records if r.planner == p] for p in planners}
-    solved_by_all = set(range(n_queries))
-    for p in planners:
-        solved_by_all &= {r.query for r in by[p] if r.success}
+    solved_by_all = common_queries(records, planners, n_queries)
     out = {}
     for p in planners:
         rs = by[p]
@@ -358,7 +367,7 @@ def summary_markdown(summary: dict) -> str:
     lines = [f"# Benchmark: {cfg['map']} ({cfg['n_queries']} queries, robot radius {cfg['robot_radius']} m, "
              f"time limit {cfg['time_limit']} s, seed {cfg['seed']})", "",
              "Success = exact solution AND accepted by the validator. Time and length over successful runs; "
-             "'common' length over the queries every planner solved "
+             "'common' length over the queries solved by every planner that solved any "
              f"({summary['n_queries_solved_by_all']}).", "",
              "| Planner | Success | Rate | Time mean ± std [s] | Time median [s] | Length mean ± std [m] "
              "| Length common [m] | Min clearance mean [m] | Invalid | Crashes | Timeouts | Over time | Repaired |",
@@ -444,7 +453,9 @@ def _plot_query(world: GridWorld, records: list[RunRecord], planners: list[str],
         if rec is None or rec.path is None:
             continue
         label = f"{p} ({rec.path_len:.2f} m{'' if rec.success else ', failed'})"
-        ax.plot(rec.path[:, 0], rec.path[:, 1], "-" if rec.success else ":", color=colours(k % 10), lw=1.8, label=label)
+        lw = 1.2 + 3.0 * (len(planners) - 1 - k) / max(len(planners) - 1, 1)  # earlier ones wider: overlaps stay visible
+        ax.plot(rec.path[:, 0], rec.path[:, 1], "-" if rec.success else ":", color=colours(k % 10), lw=lw,
+                alpha=0.85, label=label, solid_capstyle="round")
     q = queries[qi]
     ax.plot(q[0], q[1], "o", color="limegreen", ms=9, mec="k", label="start")
     ax.plot(q[d], q[d + 1], "*", color="red", ms=13, mec="k", label="goal")
@@ -464,7 +475,8 @@ def _plot_query(world: GridWorld, records: list[RunRecord], planners: list[str],
 def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, PlannerFactory], queries: np.ndarray,
                   time_limit: float, out_dir: str | os.PathLike, seed: int = 0, ss: Optional[og.SimpleSetup] = None,
                   progress: bool = True, extra_info: Optional[Mapping[str, Any]] = None, *,
-                  memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB, plots: bool = True) -> dict:
+                  memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB, plots: bool = True,
+                  ompl_log_level: Optional[str] = "warn") -> dict:
     """Benchmark every planner on every query and write the results under ``out_dir``.
 
     Args:
@@ -486,6 +498,9 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
             "FBNT training time [s]": 1800}`` (nested dicts are flattened).
         memory_limit_mb: per-run memory limit in MB (default: effectively none).
         plots: write the plots.
+        ompl_log_level: OMPL console level while benchmarking (``debug`` ... ``none``; restored
+            afterwards), or None to leave it alone. OMPL prints its "Configuring planners" lines
+            before Benchmark silences its console.
 
     Returns:
         ``{"summary": <summary.json content>, "runs": [RunRecord], "files": {what: path}}``.
@@ -514,6 +529,9 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     if len({p.getName() for p in instances.values()}) != len(instances):
         raise ValueError("planner names must be unique")
 
+    old_level = ou.getLogLevel()
+    if ompl_log_level is not None:
+        set_log_level(ompl_log_level)
     bar = tqdm(total=len(queries) * len(names), desc="benchmark", unit="run", disable=not progress, dynamic_ncols=True)
     session = _Session(ss, validator, instances, bar)
     request = _default_request(time_limit, memory_limit_mb)
@@ -536,6 +554,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
                 log_paths.append(log_path)
     finally:
         bar.close()
+        ou.setLogLevel(old_level)
     wall = time.perf_counter() - t_start
 
     records = [session.records[(qi, k)] for qi in range(len(queries)) for k in names if (qi, k) in session.records]
@@ -547,9 +566,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     files["runs"] = str(out / "runs.json")
 
     stats = summarize(records, names, len(queries), time_limit)
-    solved_by_all = set(range(len(queries)))
-    for k in names:
-        solved_by_all &= {r.query for r in records if r.planner == k and r.success}
+    solved_by_all = common_queries(records, names, len(queries))
     summary = {
         "config": {"map": world.name, "map_source": world.source, "n_queries": int(len(queries)),
                    "robot_radius": float(robot_radius), "time_limit": float(time_limit),
