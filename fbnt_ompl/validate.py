@@ -14,6 +14,7 @@ import numpy as np
 
 from fbnt_ompl.collision import CollisionModel
 from fbnt_ompl.ompl_setup import motion_resolution
+from fbnt_ompl.paths import densify, path_length, turning_angle
 from fbnt_ompl.world import GridWorld
 
 
@@ -37,34 +38,6 @@ class Verdict:
     def to_dict(self) -> dict:
         """Plain dict for JSON."""
         return asdict(self)
-
-
-def densify(path: np.ndarray, step: float) -> np.ndarray:
-    """Points along the polyline ``[n, d]`` no more than ``step`` metres apart, ends included."""
-    path = np.asarray(path, float)
-    if len(path) < 2:
-        return path
-    seg = np.diff(path, axis=0)
-    n = np.maximum(np.ceil(np.linalg.norm(seg, axis=1) / step).astype(int), 1)  # [n_seg]
-    t = np.concatenate([np.arange(k) / k for k in n])  # [sum n]
-    i = np.repeat(np.arange(len(seg)), n)
-    return np.vstack([path[i] + t[:, None] * seg[i], path[-1:]])
-
-
-def path_length(path: np.ndarray) -> float:
-    """Length in metres of a polyline ``[n, d]``."""
-    path = np.asarray(path, float)
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
-
-
-def turning_angle(path: np.ndarray) -> float:
-    """Sum of the angles between consecutive non-zero segments, in radians."""
-    seg = np.diff(np.asarray(path, float), axis=0)
-    seg = seg[np.linalg.norm(seg, axis=1) > 1e-12]
-    if len(seg) < 2:
-        return 0.0
-    u = seg / np.linalg.norm(seg, axis=1, keepdims=True)
-    return float(np.arccos(np.clip((u[1:] * u[:-1]).sum(axis=1), -1.0, 1.0)).sum())
 
 
 class Validator:

@@ -217,6 +217,7 @@ def _run_query(session: _Session, qi: int, names: list[str], request, log_path: 
             bench.addPlanner(inst[key])
         bench.setPreRunEvent(ot.PreSetupEvent(session.pre_run))
         bench.setPostRunEvent(ot.PostSetupEvent(session.post_run))
+        session.run_started.clear()
         t0 = time.perf_counter()
         failure: Optional[BaseException] = None
         try:
@@ -503,7 +504,8 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
             before Benchmark silences its console.
 
     Returns:
-        ``{"summary": <summary.json content>, "runs": [RunRecord], "files": {what: path}}``.
+        ``{"summary": <summary.json content>, "runs": [RunRecord], "files": {what: path},
+        "instances": {key: the ob.Planner used}}`` (instances: e.g. to read a roadmap's size).
     """
     from tqdm import tqdm
 
@@ -596,5 +598,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     with atomic_write(out / "summary.md") as fh:
         fh.write(summary_markdown(summary))
     for k, s in stats.items():
-        log.info("%s: success %d/%d, time median %s s", k, s["n_success"], len(queries), s["time"]["median"])
-    return {"summary": summary, "runs": records, "files": files}
+        med = s["time"]["median"]
+        log.info("%s: success %d/%d, median time %s", k, s["n_success"], len(queries),
+                 "-" if med is None else f"{med:.4g} s")
+    return {"summary": summary, "runs": records, "files": files, "instances": instances}

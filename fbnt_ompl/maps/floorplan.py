@@ -182,8 +182,10 @@ class _Grid:
 
     def __init__(self, nx: int, ny: int, t: int):
         self.t = t
-        self.off = t  # interior grid line 0 lies at cell index ``off``; border wall cells [0, t) ... etc.
+        self.off = t  # plan grid line 0 lies at cell index ``off``, after the border wall cells [0, t)
         self.occ = np.zeros((nx + 2 * t, ny + 2 * t), dtype=bool)
+        self.occ[:t, :] = self.occ[-t:, :] = True  # solid border wall
+        self.occ[:, :t] = self.occ[:, -t:] = True
 
     def wall(self, axis: int, line: int, lo: int, hi: int, value: bool = True) -> None:
         """Set a wall (or a door, ``value`` False) centred on grid line ``line`` over [lo, hi)."""
@@ -207,7 +209,11 @@ def _robot_components(occ: np.ndarray, radius_cells: float):
 
 
 def _layout(cfg: FloorPlanConfig, scale: float, rng: np.random.Generator):
-    """One plan at ``scale`` (metres of the outer rectangle's short side); returns (occ, rooms, doors)."""
+    """One plan at ``scale`` (short side of the outer rectangle, metres).
+
+    Returns ``(occupied [nx, ny], rooms, doors, (nx, ny, wall cells))``; doors are
+    ``(axis, line, c0, c1)`` in plan cells. Raises ValueError when the rooms or doors do not fit.
+    """
     res = cfg.resolution
     t = max(1, int(round(cfg.wall_thickness / res)))
     aspect = cfg.aspect if cfg.aspect is not None else float(rng.uniform(1.1, 1.7))
@@ -228,10 +234,6 @@ def _layout(cfg: FloorPlanConfig, scale: float, rng: np.random.Generator):
         spaces = rooms
 
     g = _Grid(nx, ny, t)
-    g.occ[:] = False
-    # border: solid wall of t cells all round
-    g.occ[:t, :] = g.occ[-t:, :] = True
-    g.occ[:, :t] = g.occ[:, -t:] = True
     for r in spaces:
         for axis, line, lo, hi in ((0, r.x0, r.y0, r.y1), (0, r.x1, r.y0, r.y1),
                                    (1, r.y0, r.x0, r.x1), (1, r.y1, r.x0, r.x1)):
@@ -284,7 +286,7 @@ def _layout(cfg: FloorPlanConfig, scale: float, rng: np.random.Generator):
         spaces[j].doors.append(doors[-1])
 
     rc = cfg.check_radius / res
-    labels, n = _robot_components(g.occ, rc)
+    _, n = _robot_components(g.occ, rc)
     if n != 1:
         raise ValueError(f"plan without furniture has {n} free components for a {cfg.check_radius} m robot")
 
@@ -379,7 +381,7 @@ def generate_floorplan(cfg: FloorPlanConfig, name: str = "floorplan") -> GridWor
     if abs(err) > 0.03:
         log.warning("floor plan %s: free area %.2f m^2 is %+.1f%% off the target %.2f", name, area, 100 * err,
                     cfg.target_area)
-    labels, n = _robot_components(occ, cfg.check_radius / res)
+    _, n = _robot_components(occ, cfg.check_radius / res)
     if n != 1:  # cannot happen: furniture is only kept when the free space stays whole
         raise RuntimeError(f"floor plan {name}: {n} free components for a {cfg.check_radius} m robot")
     door_widths = [round((c1 - c0) * res, 3) for _, _, c0, c1 in doors]

@@ -133,32 +133,42 @@ def _fill_columns(body, origin: np.ndarray, shape: np.ndarray, res: float, occ: 
     occ[x0:x1, y0:y1, z0:z1] |= (np.cumsum(toggles, axis=2)[:, :, :-1] % 2) == 1
 
 
-def _mark_surface(body, origin: np.ndarray, shape: np.ndarray, res: float, occ: np.ndarray) -> None:
-    """Mark the voxels (or 2D cells, by the first dims of ``shape``) that a body's surface passes through."""
-    d = len(shape)
-    pts, _ = _sample_surface(body, res)
-    idx = np.floor((pts[:, :d] - origin[:d]) / res).astype(int)
+def _mark_surface(mesh, origin: np.ndarray, shape: np.ndarray, res: float, occ: np.ndarray) -> None:
+    """Mark the voxels the mesh surface passes through (sampled at half a voxel)."""
+    pts = _sample_surface(np.asarray(mesh.triangles, float), 0.5 * res)
+    idx = np.floor((pts - origin) / res).astype(np.int64)
     ok = np.all((idx >= 0) & (idx < shape), axis=1)
     occ[tuple(idx[ok].T)] = True
 
 
-def _sample_surface(body, res: float):
-    """Points on every triangle at spacing below ``res / 2`` (barycentric grid), with face ids."""
-    tri = np.asarray(body.triangles)  # [F, 3, 3]
-    edge = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
-    k = np.maximum(1, np.ceil(edge / (0.5 * res)).astype(int))
-    out, fid = [tri.reshape(-1, 3)], [np.repeat(np.arange(len(tri)), 3)]
-    for kk in np.unique(k):
-        sel = np.flatnonzero(k == kk)
-        a, b = np.meshgrid(np.arange(kk + 1), np.arange(kk + 1), indexing="ij")
-        m = (a + b) <= kk
-        u, v = a[m] / kk, b[m] / kk
-        w = 1 - u - v
-        t = tri[sel]
-        p = (w[None, :, None] * t[:, None, 0] + u[None, :, None] * t[:, None, 1] + v[None, :, None] * t[:, None, 2])
-        out.append(p.reshape(-1, 3))
-        fid.append(np.repeat(sel, len(u)))
-    return np.concatenate(out), np.concatenate(fid)
+def _sample_surface(tri: np.ndarray, step: float) -> np.ndarray:
+    """Points ``[P, 3]`` covering triangles ``[F, 3, 3]`` at spacing ``step`` (metres) or less.
+
+    Each triangle is sampled on a grid spanned by its longest and shortest edge from their common
+    vertex (so slivers cost about their area, not their longest edge squared), plus its third edge.
+    """
+    if len(tri) == 0:
+        return np.zeros((0, 3))
+    e = np.linalg.norm(tri[:, [1, 2, 0]] - tri[:, [2, 0, 1]], axis=2)  # e[:, k]: edge opposite vertex k
+    apex = np.argsort(e, axis=1)[:, 1]  # opposite the middle edge: between the longest and shortest
+    a = tri[np.arange(len(tri)), apex]
+    b = tri[np.arange(len(tri)), (apex + 1) % 3]
+    c = tri[np.arange(len(tri)), (apex + 2) % 3]
+    ku = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / step)).astype(np.int64)
+    kv = np.maximum(1, np.ceil(np.linalg.norm(c - a, axis=1) / step)).astype(np.int64)
+    count = (ku + 1) * (kv + 1)
+    f = np.repeat(np.arange(len(tri)), count)
+    k = np.arange(f.size) - np.repeat(np.cumsum(count) - count, count)
+    u = (k // (kv[f] + 1)) / ku[f]
+    v = (k % (kv[f] + 1)) / kv[f]
+    keep = u + v <= 1 + 1e-12
+    f, u, v = f[keep], u[keep, None], v[keep, None]
+    grid = a[f] + u * (b[f] - a[f]) + v * (c[f] - a[f])
+    kb = np.maximum(1, np.ceil(np.linalg.norm(c - b, axis=1) / step)).astype(np.int64) + 1
+    g = np.repeat(np.arange(len(tri)), kb)
+    t = ((np.arange(g.size) - np.repeat(np.cumsum(kb) - kb, kb)) / (kb[g] - 1))[:, None]
+    edge = b[g] + t * (c[g] - b[g])
+    return np.concatenate([grid, edge])
 
 
 def _voxelise(mesh, res: float) -> GridWorld:
@@ -168,8 +178,7 @@ def _voxelise(mesh, res: float) -> GridWorld:
     solid, shell = _bodies(mesh)
     for body in solid:
         _fill_columns(body, origin, shape, res, occ)
-    for body in solid + shell:
-        _mark_surface(body, origin, shape, res, occ)
+    _mark_surface(mesh, origin, shape, res, occ)
     return GridWorld(occupied=occ, resolution=res, origin=origin, mesh=mesh,
                      meta={"format": "mesh", "watertight_bodies": len(solid), "open_bodies": len(shell)})
 

@@ -21,6 +21,7 @@ from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.ompl_setup import array_to_path, state_to_array
+from fbnt_ompl.paths import rdp
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -155,7 +156,7 @@ class FMMPlanner(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         path, reached = descend(self.grid, self.last_time_field, start, goal, self.step, self.max_steps, ptc)
         log.debug("FMM: %d waypoints in %.3f s, reached=%s", len(path), time.perf_counter() - t0, reached)
-        path = _decimate(path, self.grid.resolution * 0.25)
+        path = rdp(path, self.grid.resolution * 0.25)
         ompl_path = array_to_path(self._si, path)
         if reached and ompl_path.check():
             pdef.addSolutionPath(ompl_path)
@@ -168,24 +169,3 @@ class FMMPlanner(ob.Planner):
     def clear(self) -> None:  # noqa: D102 (OMPL API)
         super().clear()
         self.last_time_field = None
-
-
-def _decimate(path: np.ndarray, tol: float) -> np.ndarray:
-    """Ramer-Douglas-Peucker: drop waypoints so every original point stays within ``tol`` metres of the result."""
-    keep = np.zeros(len(path), dtype=bool)
-    keep[[0, -1]] = True
-    stack = [(0, len(path) - 1)]
-    while stack:
-        a, b = stack.pop()
-        if b - a < 2:
-            continue
-        seg = path[b] - path[a]
-        rel = path[a + 1 : b] - path[a]  # [m, d]
-        n2 = float(seg @ seg)
-        t = np.clip(rel @ seg / n2, 0.0, 1.0) if n2 > 0 else np.zeros(len(rel))
-        dev = np.linalg.norm(rel - t[:, None] * seg, axis=1)
-        k = int(np.argmax(dev))
-        if dev[k] > tol:
-            keep[a + 1 + k] = True
-            stack += [(a, a + 1 + k), (a + 1 + k, b)]
-    return path[keep]

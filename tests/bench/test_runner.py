@@ -40,6 +40,7 @@ class StraightLine(ob.Planner):
         self._si = si
         self.repaired = False
         self.solves = 0
+        self.clears = 0
 
     def solve(self, ptc):  # noqa: D102 (OMPL API)
         try:
@@ -51,6 +52,10 @@ class StraightLine(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
         except Exception:  # noqa: BLE001
             return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+
+    def clear(self):  # noqa: D102
+        self.clears += 1
+        super().clear()
 
 
 class CaughtCrash(ob.Planner):
@@ -109,6 +114,8 @@ def test_outputs_exist(bench):
     assert not list((out / "logs").glob(".*")), "temporary files left behind"
     assert "query_plot" in res["files"]
     assert calls == {k: 1 for k in calls}, "each planner is built once and reused"
+    # ot.Benchmark calls clear() before each run and after each planner's last run: 2 per query here
+    assert res["instances"]["StraightLine"].clears == 2 * len(QUERIES)
 
 
 def test_logs_have_one_experiment_per_query(bench):

@@ -1,0 +1,99 @@
+"""One-file checkpoints of a trained field: weights, full config, decomposition, map fingerprint.
+
+Saved atomically with :func:`fbnt_ompl.io.atomic_write`; loaded with ``torch.load(weights_only=True)``
+(only tensors and plain containers, no code). Loading for a map whose fingerprint differs from the
+one the field was trained on (or a different robot radius) is an :class:`InputError` unless
+``force=True``. Truncated or foreign files are an :class:`InputError` too.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import pickle
+import zipfile
+from pathlib import Path
+
+import torch
+
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.decomposition import Decomposition
+from fbnt_ompl.field.model import TimeField
+from fbnt_ompl.io import atomic_write
+from fbnt_ompl.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+FORMAT = "fbnt_ompl.field"
+"""Marker stored in every checkpoint."""
+VERSION = 1
+"""Checkpoint layout version."""
+
+
+def save_field(path: str | os.PathLike, model: TimeField, world: GridWorld, extra: dict | None = None) -> None:
+    """Write ``model`` trained on ``world`` to ``path`` (atomically); ``extra`` = plain JSON-like facts (report)."""
+    data = {
+        "format": FORMAT,
+        "version": VERSION,
+        "config": model.cfg.to_dict(),
+        "decomposition": model.dec.to_dict(),
+        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "map": {"name": world.name, "fingerprint": world.fingerprint(), "dim": world.dim,
+                "robot_radius": float(model.cfg.robot_radius)},
+        "extra": extra or {},
+    }
+    with atomic_write(path, "wb") as fh:
+        torch.save(data, fh)
+
+
+def read_checkpoint(path: str | os.PathLike) -> dict:
+    """The raw checkpoint dict; InputError for a missing, truncated or foreign file."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: model file not found")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError, OSError,
+            AttributeError, TypeError, KeyError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"{path}: not a readable field checkpoint (truncated or foreign file: {msg[:120]})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise InputError(f"{path}: not an fbnt_ompl field checkpoint")
+    if data.get("version") != VERSION:
+        raise InputError(f"{path}: checkpoint version {data.get('version')}, this code reads version {VERSION}")
+    for key in ("config", "decomposition", "state_dict", "map"):
+        if key not in data:
+            raise InputError(f"{path}: checkpoint lacks '{key}'")
+    return data
+
+
+def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_radius: float | None = None,
+               force: bool = False, device: str = "cpu") -> TimeField:
+    """Load a field; with ``world`` (and ``robot_radius``) check it was trained for them unless ``force``.
+
+    The returned model has ``.meta`` (the stored map facts and extras) and is in eval mode.
+    """
+    data = read_checkpoint(path)
+    m = data["map"]
+    if world is not None:
+        if world.fingerprint() != m.get("fingerprint"):
+            msg = (f"{path}: trained on map '{m.get('name')}' (fingerprint {str(m.get('fingerprint'))[:12]}), "
+                   f"not on '{world.name}' ({world.fingerprint()[:12]})")
+            if not force:
+                raise InputError(msg + "; pass force=True to use it anyway")
+            log.warning(msg)
+    if robot_radius is not None and abs(float(robot_radius) - float(m.get("robot_radius", -1))) > 1e-9:
+        msg = f"{path}: trained for robot radius {m.get('robot_radius')} m, not {robot_radius} m"
+        if not force:
+            raise InputError(msg + "; pass force=True to use it anyway")
+        log.warning(msg)
+    try:
+        cfg = FieldConfig.from_dict(data["config"])
+        dec = Decomposition.from_dict(data["decomposition"])
+        model = TimeField(dec, cfg)
+        model.load_state_dict(data["state_dict"])
+    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+        raise InputError(f"{path}: inconsistent checkpoint ({str(exc).splitlines()[0][:160]})") from None
+    model.meta = {"map": dict(m), "extra": data.get("extra", {})}
+    return model.to(device).eval()

@@ -1,0 +1,143 @@
+"""Quality figures of a trained field: success rate, Eikonal residual, error against FMM travel times.
+
+* :func:`success_rate` - seeded queries (:func:`fbnt_ompl.queries.sample_queries`), paths by
+  :func:`~fbnt_ompl.field.descent.extract_paths`, judged by the project's :class:`~fbnt_ompl.validate.Validator`.
+* :func:`eikonal_residual` - mean ``| |grad T| S* - 1 |`` (eq. 1 against eq. 9) at both ends of held-out pairs.
+* :func:`fmm_relative_error` - ``|T - T_fmm| / T_fmm`` on seeded pairs grouped by goal; ``T_fmm`` from
+  ``skfmm.travel_time`` on the map grid under the same speed model (:func:`~fbnt_ompl.field.speed.target_speed`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import torch
+from scipy import ndimage
+
+from fbnt_ompl.field.data import PairSampler
+from fbnt_ompl.field.descent import extract_paths
+from fbnt_ompl.field.model import TimeField
+from fbnt_ompl.field.speed import target_speed
+from fbnt_ompl.queries import sample_free_points, sample_queries
+from fbnt_ompl.validate import Validator
+from fbnt_ompl.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+
+def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0, step: float = 0.03,
+                 max_steps: int = 1500, validator: Validator | None = None) -> dict:
+    """Fraction of ``n`` seeded queries whose descent path the Validator accepts, with timings."""
+    r = model.cfg.robot_radius
+    q = sample_queries(world, r, n, seed=seed)
+    d = world.dim
+    t0 = time.perf_counter()
+    res = extract_paths(model, q[:, :d], q[:, d:], step=step, max_steps=max_steps)
+    dt = time.perf_counter() - t0
+    v = validator or Validator(world, r)
+    verdicts = [v(p, q[i, :d], q[i, d:]) for i, p in enumerate(res.paths)]
+    ok = np.array([vd.valid for vd in verdicts])
+    reasons: dict[str, int] = {}
+    for vd, conv in zip(verdicts, res.converged):
+        if not vd.valid:
+            key = "not converged" if not conv else vd.reason.split(" at ")[0].split(" [")[0]
+            reasons[key] = reasons.get(key, 0) + 1
+    return {"queries": n, "seed": seed, "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
+            "converged": int(res.converged.sum()),
+            "mean_length_m": float(np.mean([vd.length for vd, o in zip(verdicts, ok) if o])) if ok.any() else None,
+            "descent_s": dt, "failures": reasons}
+
+
+def eikonal_residual(model: TimeField, world: GridWorld, n: int = 2000, seed: int = 12345) -> dict:
+    """Mean ``| |grad T| S* - 1 |`` at both ends of ``n`` held-out pairs (all ends, and ends where the robot fits)."""
+    s = PairSampler(world, model.dec, model.cfg, seed=seed)
+    b = s.batch(n, dtype=torch.float64)
+    q = torch.cat([b.qs, b.qg]).numpy()
+    other = torch.cat([b.qg, b.qs]).numpy()
+    star = torch.cat([b.ss, b.sg]).numpy()
+    _, g = model.time_and_grad(q, other)
+    res = np.abs(np.linalg.norm(g, axis=1) * star - 1)
+    fits = world.distance(q) >= model.cfg.robot_radius
+    return {"pairs": n, "seed": seed, "mean": float(res.mean()), "median": float(np.median(res)),
+            "mean_where_robot_fits": float(res[fits].mean()) if fits.any() else None}
+
+
+def fmm_travel_time(world: GridWorld, goal: np.ndarray, robot_radius: float, speed_cfg) -> np.ndarray:
+    """FMM travel time grid (same shape as the map) from ``goal`` under the speed S* of eq. 9."""
+    import skfmm
+
+    speed = target_speed(world.signed_distance_grid, robot_radius, speed_cfg)
+    eps = world.resolution
+    phi = np.linalg.norm(world.cell_centres() - goal, axis=-1) - eps
+    t = np.asarray(skfmm.travel_time(phi, speed, dx=world.resolution))
+    s_goal = float(target_speed(world.distance(goal[None]), robot_radius, speed_cfg)[0])
+    return t + eps / s_goal  # the zero contour sits eps from the goal
+
+
+def fmm_relative_error(model: TimeField, world: GridWorld, n_pairs: int = 200, n_goals: int = 20,
+                       seed: int = 0) -> dict:
+    """Relative error of T against FMM on ``n_pairs`` seeded pairs, ``n_pairs / n_goals`` starts per goal."""
+    r = model.cfg.robot_radius
+    rng = np.random.default_rng(seed)
+    labels = world.components(r + world.resolution)
+    goals, glab = sample_free_points(world, r, n_goals, rng, labels=labels)
+    per = int(np.ceil(n_pairs / n_goals))
+    pts, lab = sample_free_points(world, r, 20 * n_pairs, rng, labels=labels)
+    t0 = time.perf_counter()
+    pred, ref = [], []
+    for g, lg in zip(goals, glab):
+        cand = pts[(lab == lg) & (np.linalg.norm(pts - g, axis=1) > 0.5)][:per]
+        if len(cand) == 0:
+            continue
+        tt = fmm_travel_time(world, g, r, model.cfg.speed)
+        coords = ((cand - world.origin) / world.resolution - 0.5).T
+        ref.append(ndimage.map_coordinates(tt, coords, order=1, mode="nearest"))
+        pred.append(model.time_and_grad(cand, np.repeat(g[None], len(cand), 0))[0])
+    pred_a, ref_a = np.concatenate(pred)[:n_pairs], np.concatenate(ref)[:n_pairs]
+    rel = np.abs(pred_a - ref_a) / ref_a
+    return {"pairs": int(len(rel)), "goals": n_goals, "seed": seed, "mean": float(rel.mean()),
+            "median": float(np.median(rel)), "p90": float(np.quantile(rel, 0.9)), "fmm_s": time.perf_counter() - t0}
+
+
+def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries: int = 100, query_seed: int = 0,
+                fmm_pairs: int = 200) -> dict:
+    """Parameter count, subdomains kept, training time and all quality figures as one dict."""
+    rep = {"map": world.name, "robot_radius": model.cfg.robot_radius, "parameters": model.n_params(),
+           "subdomains_kept": model.dec.n_sub, "subdomain_grid": model.dec.counts.tolist()}
+    if train_result is not None:
+        rep.update({"train_s": round(train_result.seconds, 2), "epochs": train_result.epochs,
+                    "steps": train_result.steps, "best_loss": train_result.best_loss,
+                    "pairs_per_s": round(train_result.pairs_per_s, 1), "interrupted": train_result.interrupted,
+                    "rollbacks": train_result.rollbacks})
+    rep["eikonal_residual"] = eikonal_residual(model, world)
+    if fmm_pairs:
+        rep["fmm_relative_error"] = fmm_relative_error(model, world, n_pairs=fmm_pairs)
+    if n_queries:
+        rep["success"] = success_rate(model, world, n=n_queries, seed=query_seed)
+    return rep
+
+
+def format_report(rep: dict) -> str:
+    """Human-readable lines of :func:`full_report`."""
+    lines = [f"map {rep['map']}  robot radius {rep['robot_radius']} m",
+             f"parameters {rep['parameters']}  subdomains kept {rep['subdomains_kept']} of grid "
+             f"{'x'.join(map(str, rep['subdomain_grid']))}"]
+    if "train_s" in rep:
+        lines.append(f"training {rep['train_s']:.1f} s, {rep['epochs']} epochs, {rep['steps']} steps, "
+                     f"{rep['pairs_per_s']:.0f} pairs/s, best loss {rep['best_loss']:.4f}"
+                     + (" (interrupted)" if rep.get("interrupted") else ""))
+    e = rep["eikonal_residual"]
+    lines.append(f"Eikonal residual | |grad T| S* - 1 |: mean {e['mean']:.3f}, median {e['median']:.3f} "
+                 f"on {e['pairs']} held-out pairs")
+    if "fmm_relative_error" in rep:
+        f = rep["fmm_relative_error"]
+        lines.append(f"T vs FMM relative error: mean {f['mean']:.3f}, median {f['median']:.3f}, p90 {f['p90']:.3f} "
+                     f"on {f['pairs']} pairs")
+    if "success" in rep:
+        s = rep["success"]
+        lines.append(f"success {s['solved']}/{s['queries']} = {100 * s['success']:.1f}% validator-valid "
+                     f"(converged {s['converged']}, descent {s['descent_s']:.1f} s)"
+                     + (f", failures {s['failures']}" if s["failures"] else ""))
+    return "\n".join(lines)

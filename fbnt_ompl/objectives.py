@@ -1,0 +1,106 @@
+"""The learned cost-to-go as an OMPL objective for sampling planners (BIT*, AIT*, EIT*, LazyPRM*, FMT).
+
+:class:`FBNTCostToGo` is a path-length objective whose ``motionCostHeuristic(a, b)`` is
+``scale * T(a, b)`` and whose cost-to-go heuristic is ``scale * T(q, goal)``. The learned T is a
+travel time under a speed of at most 1 m per time unit, so it tends to *over*-estimate the path
+length near obstacles; a ``scale`` below 1 (a fixed factor, or :func:`calibrate_scale` on held-out
+pairs) pulls it back towards admissibility. Trade-off: a larger scale focuses the search harder
+(faster first solutions), an inadmissible one may make asymptotically optimal planners settle on a
+worse path or prune good ones.
+
+In ompl 1.7.0 ``OptimizationObjective.costToGo`` is not virtual from Python, so the cost-to-go is
+given through ``setCostToGoHeuristic``.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Optional
+
+import numpy as np
+import torch
+
+from fbnt_ompl._ompl import ob
+from fbnt_ompl.field.model import TimeField
+from fbnt_ompl.ompl_setup import state_to_array
+
+log = logging.getLogger(__name__)
+
+
+class FBNTCostToGo(ob.PathLengthOptimizationObjective):
+    """Path length with the learned time field as motion-cost and cost-to-go heuristic."""
+
+    def __init__(self, si: ob.SpaceInformation, model: TimeField, scale: float = 1.0):
+        super().__init__(si)
+        if not scale > 0:
+            raise ValueError(f"heuristic scale {scale}: expected a positive factor")
+        self.model = model
+        self.scale = float(scale)
+        """Factor applied to T (<= 1 moves the heuristic towards admissible)."""
+        self.dim = si.getStateDimension()
+        self.calls = {"motion": 0, "cost_to_go": 0}
+        """How often OMPL called each heuristic (for profiling and tests)."""
+        self._goal_key: Optional[tuple] = None
+        self._goal_emb: Optional[torch.Tensor] = None
+        self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
+        self.setCostToGoHeuristic(self._heuristic)
+
+    def time(self, a: np.ndarray, b: np.ndarray) -> float:
+        """``scale * T(a, b)`` for two points in metres."""
+        e = self._embed(np.stack([a, b]))  # [2, k]
+        return self.scale * float(self.model.time_from_embeddings(e[:1], e[1:])[0])
+
+    def _embed(self, q: np.ndarray) -> torch.Tensor:
+        emb, _ = self.model.embed_np(q)  # [N, k]
+        return torch.from_numpy(emb)
+
+    def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        self.calls["motion"] += 1
+        return ob.Cost(self.time(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+
+    def _cost_to_go(self, state, goal) -> ob.Cost:
+        self.calls["cost_to_go"] += 1
+        g = _goal_point(goal, self.dim)
+        if g is None:
+            return ob.Cost(0.0)
+        key = tuple(np.round(g, 9))
+        if key != self._goal_key:  # cache the goal's embedding across calls
+            self._goal_key, self._goal_emb = key, self._embed(g[None])
+        e = self._embed(state_to_array(state, self.dim)[None])
+        return ob.Cost(self.scale * float(self.model.time_from_embeddings(e, self._goal_emb)[0]))
+
+
+def _goal_point(goal, dim: int) -> Optional[np.ndarray]:
+    """The goal state of a ``GoalState`` (None for other goal types)."""
+    try:
+        return state_to_array(goal.getState(), dim)
+    except AttributeError:
+        return None
+
+
+def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int = 4, n_per_goal: int = 50,
+                    quantile: float = 0.05, seed: int = 0) -> float:
+    """A scale so that ``scale * T <= geodesic length`` on all but ``quantile`` of held-out pairs.
+
+    Geodesic lengths come from unit-speed fast marching on the robot's free cells.
+    """
+    from fbnt_ompl.planners.fmm import travel_time
+    from fbnt_ompl.queries import sample_free_points
+
+    rng = np.random.default_rng(seed)
+    grid = world.planning_grid(robot_radius)
+    blocked = ~grid.robot_free_mask(robot_radius)
+    ratios = []
+    for _ in range(n_goals):
+        (goal,), _ = sample_free_points(world, robot_radius, 1, rng)
+        geo = travel_time(grid, goal, np.ones(grid.occupied.shape), blocked)
+        pts, _ = sample_free_points(world, robot_radius, n_per_goal, rng)
+        d = geo[tuple(grid.to_cell(pts).T)]
+        t, _ = model.time_and_grad(pts, np.repeat(goal[None], len(pts), 0))
+        ok = np.isfinite(d) & (t > 1e-6) & (d > 4 * grid.resolution)
+        ratios.extend(d[ok] / t[ok])
+    if not ratios:
+        raise ValueError("no held-out pairs to calibrate the heuristic scale on")
+    scale = float(np.quantile(ratios, quantile))
+    log.info("heuristic scale %.3f (quantile %.2f of geodesic/T over %d pairs)", scale, quantile, len(ratios))
+    return scale

@@ -1,0 +1,54 @@
+"""Polyline helpers in metres: densify, length, turning, Ramer-Douglas-Peucker simplification."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def densify(path: np.ndarray, step: float) -> np.ndarray:
+    """Points along the polyline ``[n, d]`` no more than ``step`` metres apart, ends included."""
+    path = np.asarray(path, float)
+    if len(path) < 2:
+        return path
+    seg = np.diff(path, axis=0)
+    n = np.maximum(np.ceil(np.linalg.norm(seg, axis=1) / step).astype(int), 1)  # [n_seg]
+    t = np.concatenate([np.arange(k) / k for k in n])  # [sum n]
+    i = np.repeat(np.arange(len(seg)), n)
+    return np.vstack([path[i] + t[:, None] * seg[i], path[-1:]])
+
+
+def path_length(path: np.ndarray) -> float:
+    """Length in metres of a polyline ``[n, d]``."""
+    path = np.asarray(path, float)
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+
+
+def turning_angle(path: np.ndarray) -> float:
+    """Sum of the angles between consecutive non-zero segments, in radians."""
+    seg = np.diff(np.asarray(path, float), axis=0)
+    seg = seg[np.linalg.norm(seg, axis=1) > 1e-12]
+    if len(seg) < 2:
+        return 0.0
+    u = seg / np.linalg.norm(seg, axis=1, keepdims=True)
+    return float(np.arccos(np.clip((u[1:] * u[:-1]).sum(axis=1), -1.0, 1.0)).sum())
+
+
+def rdp(path: np.ndarray, tol: float) -> np.ndarray:
+    """Ramer-Douglas-Peucker: drop waypoints so every original point stays within ``tol`` metres of the result."""
+    keep = np.zeros(len(path), dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(path) - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        seg = path[b] - path[a]
+        rel = path[a + 1 : b] - path[a]  # [m, d]
+        n2 = float(seg @ seg)
+        t = np.clip(rel @ seg / n2, 0.0, 1.0) if n2 > 0 else np.zeros(len(rel))
+        dev = np.linalg.norm(rel - t[:, None] * seg, axis=1)
+        k = int(np.argmax(dev))
+        if dev[k] > tol:
+            keep[a + 1 + k] = True
+            stack += [(a, a + 1 + k), (a + 1 + k, b)]
+    return path[keep]

@@ -1,0 +1,200 @@
+"""FB-NTFields as a drop-in OMPL planner (``ss.setPlanner(FBNTPlanner(si, model))``).
+
+``solve`` reads the start and the goal from the problem definition, runs the bidirectional
+descent of the learned time field (paper eq. 9: ``q <- q - gamma S^2(q) grad_q T`` for start and
+goal together), joins the two halves and hands OMPL a ``PathGeometric``. The path is reported as an
+exact solution only when every motion passes the space information's checks; otherwise the longest
+valid prefix is an approximate solution, or, with ``repair`` on, each invalid stretch is replanned by
+RRTConnect and the planner data says it repaired.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from typing import Optional, Union
+
+import numpy as np
+
+from fbnt_ompl._ompl import ob, og
+from fbnt_ompl.field.descent import extract_paths
+from fbnt_ompl.field.model import TimeField
+from fbnt_ompl.ompl_setup import array_to_path, path_to_array, state_to_array, to_state
+from fbnt_ompl.paths import rdp
+
+log = logging.getLogger(__name__)
+
+
+def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radius=None, force: bool = False) -> TimeField:
+    """A trained field from an object or a checkpoint path (checked against ``world`` and ``robot_radius``)."""
+    if isinstance(model, TimeField):
+        return model
+    from fbnt_ompl.field.checkpoint import load_field
+
+    return load_field(model, world=world, robot_radius=robot_radius, force=force)
+
+
+def invalid_stretches(si: ob.SpaceInformation, points: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges ``(a, b)`` of waypoints to replace so that every motion passes the checks.
+
+    Each range covers a run of failing motions, widened until both ``points[a]`` and ``points[b]``
+    are valid states; overlapping ranges are merged. Empty when the path is valid; ``[(-1, -1)]`` when
+    a failing run reaches an invalid first or last waypoint (nothing to repair from).
+    """
+    space = si.getStateSpace()
+    states = [to_state(space, q) for q in points]
+    ok_state = [si.isValid(s()) for s in states]
+    ok_motion = [ok_state[i] and ok_state[i + 1] and si.checkMotion(states[i](), states[i + 1]())
+                 for i in range(len(points) - 1)]
+    out: list[tuple[int, int]] = []
+    for i, ok in enumerate(ok_motion):
+        if ok:
+            continue
+        a, b = i, i + 1
+        while a > 0 and not ok_state[a]:
+            a -= 1
+        while b < len(points) - 1 and not ok_state[b]:
+            b += 1
+        if not (ok_state[a] and ok_state[b]):
+            return [(-1, -1)]
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(b, out[-1][1]))
+        else:
+            out.append((a, b))
+    return out
+
+
+class FBNTPlanner(ob.Planner):
+    """Learned FB-NTFields planner for a ``SpaceInformation`` over a real vector space in metres.
+
+    Settings (documented attributes): ``step`` (gamma, metres per descent step at unit speed),
+    ``tolerance`` (start and goal halves join when closer, metres), ``max_steps`` (descent step
+    budget), ``repair`` (replan invalid stretches with RRTConnect), ``simplify_tolerance`` (metres:
+    waypoints within it of the line through their neighbours are dropped before the checks; 0 keeps all).
+    """
+
+    def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
+                 robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
+                 tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
+                 simplify_tolerance: float = 0.005):
+        super().__init__(si, "FBNT")
+        self._si = si
+        self.model = load_model(model, world, robot_radius, force)
+        """The trained :class:`~fbnt_ompl.field.model.TimeField`."""
+        self.dim = si.getStateDimension()
+        if self.model.dim != self.dim:
+            raise ValueError(f"model is {self.model.dim}D but the state space is {self.dim}D")
+        self.step = float(step)
+        """gamma of eq. 9: metres moved per descent step at unit speed."""
+        self.tolerance = float(tolerance) if tolerance is not None else 2 * self.step
+        """The halves join when start and goal fronts are closer than this (metres)."""
+        self.max_steps = int(max_steps)
+        """Descent step budget per query."""
+        self.repair = bool(repair)
+        """Replan motions that fail the checks with RRTConnect instead of reporting failure."""
+        self.simplify_tolerance = float(simplify_tolerance)
+        """Ramer-Douglas-Peucker tolerance in metres applied to the descent path (0: off)."""
+        self.repaired = False
+        """Whether the last solve repaired part of its path."""
+        self.last_stats: dict = {}
+        """Facts about the last solve: descent steps, converged, stretches repaired, seconds."""
+
+    # --- OMPL API ------------------------------------------------------------------------------------
+    def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102
+        try:
+            return self._solve(ptc)
+        except Exception as exc:  # OMPL convention: log and return a status, never throw
+            log.exception("FBNT planner crashed: %s", exc)
+            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+
+    def clear(self) -> None:  # noqa: D102
+        super().clear()
+        self.repaired = False
+        self.last_stats = {}
+
+    def clearQuery(self) -> None:  # noqa: N802, D102
+        super().clearQuery()
+        self.repaired = False
+
+    def getPlannerData(self, data) -> None:  # noqa: N802, D102
+        super().getPlannerData(data)
+        data.properties["repaired"] = "1" if self.repaired else "0"
+        for k, v in self.last_stats.items():
+            data.properties[k] = str(v)
+
+    # --- work ----------------------------------------------------------------------------------------
+    def _query(self):
+        pdef = self.getProblemDefinition()
+        st = self.getPlannerInputStates().nextStart()
+        goal_obj = pdef.getGoal()
+        if st is None:
+            return None, None
+        start = state_to_array(st, self.dim)
+        if hasattr(goal_obj, "getState"):
+            gstate = goal_obj.getState()
+        else:
+            gstate = self._si.allocState()
+            goal_obj.sampleGoal(gstate)
+        return start, state_to_array(gstate, self.dim)
+
+    def _solve(self, ptc) -> ob.PlannerStatus:
+        t0 = time.perf_counter()
+        self.repaired = False
+        pdef = self.getProblemDefinition()
+        start, goal = self._query()
+        space = self._si.getStateSpace()
+        if start is None or not self._si.isValid(to_state(space, start)()):
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        if not self._si.isValid(to_state(space, goal)()):
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
+        res = extract_paths(self.model, start[None], goal[None], step=self.step, tol=self.tolerance,
+                            max_steps=self.max_steps, should_stop=ptc)
+        path = res.paths[0]
+        if self.simplify_tolerance > 0:
+            path = rdp(path, self.simplify_tolerance)
+        converged = bool(res.converged[0])
+        self.last_stats = {"descent_steps": int(res.steps[0]), "converged": int(converged)}
+        if ptc() and not converged:
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        stretches = invalid_stretches(self._si, path)
+        if stretches and self.repair and stretches != [(-1, -1)]:
+            fixed = self._repair(path, stretches, ptc)
+            if fixed is not None:
+                path, self.repaired = fixed, True
+                stretches = []
+        self.last_stats.update(repaired=int(self.repaired), solve_s=round(time.perf_counter() - t0, 6))
+        if not stretches:
+            pdef.addSolutionPath(array_to_path(self._si, path))
+            return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
+        # the longest valid prefix from the start is the best partial path
+        end = stretches[0][0] if stretches[0][0] >= 0 else 0
+        prefix = path[: end + 1]
+        if ptc():
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        pdef.addSolutionPath(array_to_path(self._si, prefix), True, float(np.linalg.norm(prefix[-1] - goal)),
+                             self.getName())
+        return ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION)
+
+    def _repair(self, path: np.ndarray, stretches: list[tuple[int, int]], ptc) -> Optional[np.ndarray]:
+        """Replace each invalid stretch ``path[a..b]`` by an RRTConnect path between its valid ends."""
+        pieces, last = [], 0
+        space = self._si.getStateSpace()
+        for a, b in stretches:
+            pdef = ob.ProblemDefinition(self._si)
+            sa, sb = to_state(space, path[a]), to_state(space, path[b])
+            pdef.setStartAndGoalStates(sa, sb)
+            rrt = og.RRTConnect(self._si)
+            rrt.setProblemDefinition(pdef)
+            rrt.setup()
+            status = rrt.solve(ptc)
+            if status != ob.PlannerStatus.EXACT_SOLUTION:
+                log.info("FBNT repair of waypoints %d-%d failed (%s)", a, b, status)
+                return None
+            sub = pdef.getSolutionPath()
+            og.PathSimplifier(self._si).simplifyMax(sub)
+            pieces += [path[last:a], path_to_array(sub, self.dim)]
+            last = b + 1
+        pieces.append(path[last:])
+        self.last_stats["stretches_repaired"] = len(stretches)
+        return np.vstack([p for p in pieces if len(p)])
