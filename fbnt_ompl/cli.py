@@ -92,7 +92,10 @@ def cmd_plan(args) -> int:
     options = {}
     if args.planner == "fmm":
         options["speed_model"] = args.fmm_speed
-    session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, **options)
+    if args.planner == "fbnt":
+        options["repair"] = args.repair
+    session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
+                          model=args.model, heuristic_scale=args.heuristic_scale, force=args.force, **options)
     d = world.dim
     for k, q in enumerate(queries):
         session.check_query(q[:d], q[d:], index=k if len(queries) > 1 else None)
@@ -231,6 +234,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--roadmap-warmup", type=int, default=5,
                    help="warm-up queries that grow a LazyPRM/PRM roadmap before timing (default 5)")
     p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf", help="FMM speed model (default tsdf)")
+    p.add_argument("--model", help="a checkpoint from 'fbnt-ompl train' (for --planner fbnt or --heuristic fbnt)")
+    p.add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
+    p.add_argument("--heuristic", choices=("euclidean", "fbnt"), default="euclidean",
+                   help="cost-to-go heuristic of bitstar/aitstar/eitstar/lazyprmstar (default euclidean)")
+    p.add_argument("--heuristic-scale", type=_positive("heuristic scale"), default=1.0,
+                   help="factor on the learned heuristic (< 1 is closer to admissible)")
+    p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("validate", help="validate paths (exit 0: all valid, 1: some invalid, 2: bad input)")

@@ -114,7 +114,10 @@ class CollisionModel:
         self._place(q)
         data = fcl.CollisionData(request=self._request)
         self.manager.collide(self.robot, data, fcl.defaultCollisionCallback)
-        return bool(data.result.is_collision)
+        if data.result.is_collision:
+            return True
+        # FCL sees only a mesh's surface: a sphere wholly inside a filled solid is caught by the voxels
+        return self.world.mesh is not None and bool(self.world.is_occupied_cell(np.asarray(q)[None])[0])
 
     def clearance(self, q) -> float:
         """Distance in metres from the robot's surface to the nearest obstacle (<= 0 in collision)."""

@@ -41,7 +41,9 @@ def seed_ompl(seed: int) -> None:
 class PlanSession:
     """One map, one robot, one planner: set up once, then queried (OMPL style)."""
 
-    def __init__(self, world: GridWorld, robot_radius: float, planner: str, seed: int = 0, **planner_options):
+    def __init__(self, world: GridWorld, robot_radius: float, planner: str, seed: int = 0,
+                 heuristic: str = "euclidean", model=None, heuristic_scale: float = 1.0, force: bool = False,
+                 **planner_options):
         if not robot_radius > 0:
             raise InputError(f"robot radius {robot_radius}: expected a positive number of metres")
         seed_ompl(seed)
@@ -51,6 +53,29 @@ class PlanSession:
         self.seed = int(seed)
         self.ss = make_simple_setup(world, robot_radius)
         self.validator = Validator(world, robot_radius, collision=self.ss.fbnt_collision)
+        self.model = None
+        """The trained field (for ``fbnt`` or the ``fbnt`` heuristic), or None."""
+        if planner == "fbnt" or heuristic == "fbnt":
+            if model is None:
+                raise InputError(f"planner '{planner}' with heuristic '{heuristic}' needs --model MODEL.pt")
+            from fbnt_ompl.planners.fbnt import load_model
+
+            self.model = load_model(model, world, robot_radius, force=force)
+        if heuristic not in ("euclidean", "fbnt"):
+            raise InputError(f"heuristic {heuristic!r}: expected 'euclidean' or 'fbnt'")
+        self.heuristic = heuristic
+        if heuristic == "fbnt":
+            from fbnt_ompl.objectives import FBNTCostToGo
+
+            self.objective = FBNTCostToGo(self.ss.getSpaceInformation(), self.model, scale=heuristic_scale)
+            self.ss.setOptimizationObjective(self.objective)
+        elif planner in ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar"):
+            from fbnt_ompl._ompl import ob
+
+            self.objective = ob.PathLengthOptimizationObjective(self.ss.getSpaceInformation())
+            self.ss.setOptimizationObjective(self.objective)
+        if planner == "fbnt":
+            planner_options["model"] = self.model
         try:
             self.planner = make_planner(planner, self.ss, **planner_options)
         except ValueError as exc:

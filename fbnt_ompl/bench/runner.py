@@ -59,6 +59,10 @@ STATUS_NAMES = ["Unknown status", "Invalid start", "Invalid goal", "Unrecognized
 STATUS_TIMEOUT = 4
 STATUS_CRASH = 7
 
+OVER_TIME_SLACK_S = 0.15
+"""Seconds past the time limit a run may take before it counts as over time: Benchmark evaluates
+its termination condition every 0.1 s, so C++ planners that honour it overshoot by up to that."""
+
 DEFAULT_MEMORY_LIMIT_MB = 1.0e6
 """Per-run memory limit handed to OMPL, in MB: large enough never to stop a run."""
 
@@ -309,12 +313,14 @@ def common_queries(records: list[RunRecord], planners: list[str], n_queries: int
     return common
 
 
-def summarize(records: list[RunRecord], planners: list[str], n_queries: int, time_limit: float) -> dict[str, dict]:
+def summarize(records: list[RunRecord], planners: list[str], n_queries: int, time_limit: float,
+              over_time_slack: float = OVER_TIME_SLACK_S) -> dict[str, dict]:
     """Per-planner statistics over ``records`` (all queries).
 
     Keys per planner: ``n_runs``, ``n_success`` and ``success_rate`` (exact AND valid, over all
     queries), ``n_exact``, ``n_approximate``, ``n_invalid`` (exact but rejected by the validator),
-    ``n_crash``, ``n_timeout`` (status TIMEOUT), ``n_over_time`` (took longer than ``time_limit``),
+    ``n_crash``, ``n_timeout`` (status TIMEOUT), ``n_over_time`` (took longer than ``time_limit`` plus
+    ``over_time_slack`` seconds: a planner that ignores the ptc; success does not depend on it),
     ``n_repaired``; ``time`` (seconds, over successful runs) and ``time_all`` (over all runs), each
     ``{mean, std, median, min, max}``; ``length`` and ``clearance`` (metres) and ``turning``
     (radians) over successful runs; ``length_common`` over :func:`common_queries` (the queries
@@ -335,7 +341,7 @@ def summarize(records: list[RunRecord], planners: list[str], n_queries: int, tim
             "n_invalid": sum(r.exact and not r.valid for r in rs),
             "n_crash": sum(r.crashed for r in rs),
             "n_timeout": sum(r.status == STATUS_TIMEOUT for r in rs),
-            "n_over_time": sum(r.time > time_limit for r in rs if math.isfinite(r.time)),
+            "n_over_time": sum(r.time > time_limit + over_time_slack for r in rs if math.isfinite(r.time)),
             "n_repaired": sum(r.repaired for r in rs),
             "time": _stats(r.time for r in ok),
             "time_all": _stats(r.time for r in rs),
@@ -439,11 +445,12 @@ def _plot_query(world: GridWorld, records: list[RunRecord], planners: list[str],
 
     if len(queries) == 0:
         return None
+    d = world.dim
     counts = np.zeros(len(queries), int)
     for r in records:
         counts[r.query] += r.success
-    qi = int(np.argmax(counts))
-    d = world.dim
+    spread = np.linalg.norm(queries[:, :d] - queries[:, d:], axis=1)
+    qi = int(np.lexsort((-spread, -counts))[0])  # most planners succeeded, then start and goal farthest apart
     occ = world.occupied if d == 2 else world.occupied.any(axis=2)
     fig, ax = plt.subplots(figsize=(7, 7 * occ.shape[1] / max(occ.shape[0], 1) + 0.5))
     ax.imshow(occ.T, origin="lower", cmap="gray_r", interpolation="nearest",
@@ -457,13 +464,20 @@ def _plot_query(world: GridWorld, records: list[RunRecord], planners: list[str],
         lw = 1.2 + 3.0 * (len(planners) - 1 - k) / max(len(planners) - 1, 1)  # earlier ones wider: overlaps stay visible
         ax.plot(rec.path[:, 0], rec.path[:, 1], "-" if rec.success else ":", color=colours(k % 10), lw=lw,
                 alpha=0.85, label=label, solid_capstyle="round")
+    free = np.argwhere(~occ)
+    if len(free):  # zoom on the free space (maps often have wide unknown margins)
+        lo = world.lo[:2] + free.min(axis=0) * world.resolution
+        hi = world.lo[:2] + (free.max(axis=0) + 1) * world.resolution
+        pad = 0.03 * float(np.max(hi - lo))
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
     q = queries[qi]
     ax.plot(q[0], q[1], "o", color="limegreen", ms=9, mec="k", label="start")
     ax.plot(q[d], q[d + 1], "*", color="red", ms=13, mec="k", label="goal")
     ax.set_title(f"{world.name}: query {qi} ({counts[qi]}/{len(planners)} planners succeeded)")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     path = plot_dir / f"query_{qi:03d}.png"
     _savefig(fig, path)
     plt.close(fig)

@@ -64,6 +64,10 @@ def load_map(spec: str | os.PathLike, cell_size: float | None = None, slice_heig
         world = _load_file(path, cell_size or entry.cell_size, slice_height, unknown_is_free, mesh_resolution)
         world.name = entry.name
         world.meta["shipped_source"] = entry.source
+        if entry.name in GIBSON_LIKE:
+            from fbnt_ompl.maps.floorplan import gibson_entry
+
+            world.meta["rooms"] = gibson_entry(entry.name).rooms
         return world
     path = Path(spec)
     if not path.exists():

@@ -76,6 +76,8 @@ def make_planner(name: str, ss: og.SimpleSetup, **options) -> ob.Planner:
     if name == "fbnt":
         from fbnt_ompl.planners.fbnt import FBNTPlanner
 
+        options.setdefault("world", ss.fbnt_world)
+        options.setdefault("robot_radius", ss.fbnt_collision.robot_radius)
         return FBNTPlanner(si, **options)
     raise ValueError(f"planner {name!r}: expected one of {', '.join(PLANNERS)}")
 
