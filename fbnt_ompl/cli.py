@@ -180,29 +180,45 @@ def cmd_queries(args) -> int:
     return 0
 
 
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+"""Shipped checkpoints (``models/<map>.pt``), each made by ``fbnt-ompl train``."""
+
+
+def _bench(world, args, specs, queries) -> int:
+    from fbnt_ompl.bench.suite import run_suite
+
+    result = run_suite(world, args.robot_radius, specs, queries, args.time_limit, args.out, seed=args.seed,
+                       model_path=args.model, force=getattr(args, "force", False),
+                       progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0))
+    print(Path(result["files"]["summary_md"]).read_text())
+    for what in ("db", "summary_json", "query_plot", "time", "length"):
+        if what in result["files"]:
+            print(f"wrote {result['files'][what]}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from fbnt_ompl.bench.suite import parse_specs
+
+    specs = parse_specs(args.planners)
+    world = _load(args)
+    queries = _queries_from_args(args, world)
+    return _bench(world, args, specs, queries)
+
+
 def cmd_demo(args) -> int:
     from fbnt_ompl.maps import load_map
-    from fbnt_ompl.plot import plot_world
-    from fbnt_ompl.planning import PlanSession, summarise
     from fbnt_ompl.queries import sample_queries
 
     world = load_map(args.map)
+    if args.model is None:
+        args.model = str(MODELS_DIR / f"{world.name}.pt")
+    specs = [("fbnt", "euclidean"), ("rrtconnect", "euclidean"), ("lazyprm", "euclidean"), ("fmm", "euclidean")]
+    if not Path(args.model).exists():
+        raise InputError(f"{args.model}: no trained model; make one with "
+                         f"'fbnt-ompl train {world.name} -o {args.model}'")
     queries = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
-    out = Path(args.out)
-    rows, first = [], []
-    for name in ("rrtconnect", "lazyprm", "fmm"):
-        session = PlanSession(world, args.robot_radius, name, seed=args.seed)
-        session.build_roadmap()
-        recs = [session.solve(q[:2], q[2:], args.time_limit) for q in _progress(queries, name)]
-        rows.append((name, summarise(recs), session.roadmap_time_s))
-        first.append(np.asarray(recs[0]["path"]))
-    print(f"{'planner':<12} {'success':>8} {'median ms':>10} {'mean len m':>11}")
-    for name, s, _ in rows:
-        print(f"{name:<12} {s['success']:>8.0%} {s['median_time_s'] * 1e3:>10.1f} {s['mean_length']:>11.2f}")
-    plot_world(world, out / "demo.png", paths=first, labels=[r[0] for r in rows], starts=queries[:1, :2],
-               goals=queries[:1, 2:], title=f"one query on {world.name}")
-    print(f"wrote {out / 'demo.png'}")
-    return 0
+    return _bench(world, args, specs, queries)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -258,13 +274,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_queries)
 
-    p = sub.add_parser("demo", help="the main job: compare the planners on the shipped small house")
+    p = sub.add_parser("bench", help="benchmark planners through ompl.tools.Benchmark (logs, database, summary, plots)")
+    _map_args(p)
+    p.add_argument("--planners", default="fbnt,rrtconnect,lazyprm,fmm",
+                   help="comma-separated planners; bitstar/aitstar/eitstar/lazyprmstar take +fbnt or +euclidean")
+    p.add_argument("--model", help="checkpoint for fbnt and +fbnt planners")
+    p.add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
+    p.add_argument("--queries", default="50", help="a number N of seeded queries, or a JSON/.scen file")
+    p.add_argument("--start", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
+    p.add_argument("--goal", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
+    p.add_argument("--time-limit", type=_positive("time limit"), default=10.0, help="seconds per run (default 10)")
+    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
+    p.add_argument("--heuristic-scale", type=_positive("heuristic scale"), default=1.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("demo", help="the main job: fbnt, rrtconnect, lazyprm and fmm on the shipped small house")
     p.add_argument("--map", default="small_house")
-    p.add_argument("--queries", type=int, default=10)
+    p.add_argument("--model", default=None, help="checkpoint (default models/<map>.pt, shipped)")
+    p.add_argument("--queries", type=int, default=50)
     p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
     p.add_argument("--time-limit", type=_positive("time limit"), default=10.0)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="out", help="folder for the figure (default ./out)")
+    p.add_argument("--out", default="demo_out", help="output folder (default ./demo_out)")
     p.set_defaults(func=cmd_demo)
 
     try:

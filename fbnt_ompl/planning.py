@@ -17,7 +17,7 @@ from fbnt_ompl._ompl import ou
 from fbnt_ompl.errors import InputError
 from fbnt_ompl.ompl_setup import make_simple_setup
 from fbnt_ompl.planners import make_planner, plan_query
-from fbnt_ompl.planners.sampling import ROADMAP_TYPES, SMOOTHED
+from fbnt_ompl.planners.sampling import WrappedPlanner
 from fbnt_ompl.queries import sample_queries
 from fbnt_ompl.validate import Validator
 from fbnt_ompl.world import GridWorld
@@ -25,7 +25,22 @@ from fbnt_ompl.world import GridWorld
 log = logging.getLogger(__name__)
 
 
+OPTIMISING = ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar")
+"""Planners that take a heuristic (``--heuristic euclidean|fbnt``)."""
+
 _OMPL_SEED: Optional[int] = None
+
+
+def make_objective(ss, heuristic: str, model=None, scale: float = 1.0):
+    """Path length with the default (Euclidean) heuristic, or with the learned cost-to-go."""
+    si = ss.getSpaceInformation()
+    if heuristic == "fbnt":
+        from fbnt_ompl.objectives import FBNTCostToGo
+
+        return FBNTCostToGo(si, model, scale=scale)
+    from fbnt_ompl._ompl import ob
+
+    return ob.PathLengthOptimizationObjective(si)
 
 
 def seed_ompl(seed: int) -> None:
@@ -36,6 +51,26 @@ def seed_ompl(seed: int) -> None:
         _OMPL_SEED = int(seed)
     elif _OMPL_SEED != int(seed):
         log.warning("OMPL was seeded with %d already in this process; seed %d is ignored", _OMPL_SEED, seed)
+
+
+def warm_up_roadmap(ss, planner, n_queries: int = 5, time_limit: float = 5.0, seed: int = 0) -> float:
+    """Grow a roadmap planner's graph on ``n_queries`` seeded warm-up queries; returns the seconds spent.
+
+    The paper excludes roadmap construction from planning time; this time is reported separately.
+    Planners that keep no roadmap are left alone (0 s). ``planner`` becomes ``ss``'s planner.
+    """
+    if not (isinstance(planner, WrappedPlanner) and planner.keep_roadmap) or n_queries <= 0:
+        return 0.0
+    world, radius = ss.fbnt_world, ss.fbnt_collision.robot_radius
+    warm = sample_queries(world, radius, n_queries, seed=seed + 7919, collision=ss.fbnt_collision)
+    ss.setPlanner(planner)
+    d = world.dim
+    t0 = time.perf_counter()
+    for q in warm:
+        plan_query(ss, q[:d], q[d:], time_limit)
+    seconds = time.perf_counter() - t0
+    log.info("%s roadmap: %s milestones in %.2f s", planner.getName(), planner.milestoneCount(), seconds)
+    return seconds
 
 
 class PlanSession:
@@ -64,16 +99,10 @@ class PlanSession:
         if heuristic not in ("euclidean", "fbnt"):
             raise InputError(f"heuristic {heuristic!r}: expected 'euclidean' or 'fbnt'")
         self.heuristic = heuristic
-        if heuristic == "fbnt":
-            from fbnt_ompl.objectives import FBNTCostToGo
-
-            self.objective = FBNTCostToGo(self.ss.getSpaceInformation(), self.model, scale=heuristic_scale)
-            self.ss.setOptimizationObjective(self.objective)
-        elif planner in ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar"):
-            from fbnt_ompl._ompl import ob
-
-            self.objective = ob.PathLengthOptimizationObjective(self.ss.getSpaceInformation())
-            self.ss.setOptimizationObjective(self.objective)
+        self.objective = make_objective(self.ss, heuristic, self.model, heuristic_scale) if planner in OPTIMISING else None
+        """The planner's own objective (asymptotically optimal planners only)."""
+        if self.objective is not None:
+            planner_options["objective"] = self.objective
         if planner == "fbnt":
             planner_options["model"] = self.model
         try:
@@ -98,25 +127,13 @@ class PlanSession:
                 raise InputError(f"{where}{label} {q.tolist()} is in collision for a robot of radius {self.robot_radius} m")
 
     def build_roadmap(self, n_queries: int = 5, time_limit: float = 5.0) -> float:
-        """Grow a roadmap planner's graph on ``n_queries`` seeded warm-up queries; returns the seconds spent.
-
-        The paper excludes roadmap construction from planning time; this time is reported separately.
-        """
-        if not isinstance(self.planner, ROADMAP_TYPES) or n_queries <= 0:
-            return 0.0
-        warm = sample_queries(self.world, self.robot_radius, n_queries, seed=self.seed + 7919,
-                              collision=self.ss.fbnt_collision)
-        t0 = time.perf_counter()
-        d = self.world.dim
-        for q in warm:
-            plan_query(self.ss, q[:d], q[d:], time_limit, simplify=False)
-        self.roadmap_time_s += time.perf_counter() - t0
-        log.info("%s roadmap: %s milestones in %.2f s", self.name, self.planner.milestoneCount(), self.roadmap_time_s)
+        """Grow a roadmap planner's graph on seeded warm-up queries (see :func:`warm_up_roadmap`)."""
+        self.roadmap_time_s += warm_up_roadmap(self.ss, self.planner, n_queries, time_limit, self.seed)
         return self.roadmap_time_s
 
     def solve(self, start, goal, time_limit: float) -> dict:
         """Plan one query and return its record, judged by the validator."""
-        rec = plan_query(self.ss, start, goal, time_limit, simplify=self.name in SMOOTHED)
+        rec = plan_query(self.ss, start, goal, time_limit)
         path = rec["path"]
         verdict = self.validator(path, start, goal) if len(path) else None
         return {

@@ -1,4 +1,8 @@
-"""Shared fixtures: the real maps loaded once, tiny synthetic worlds, and helpers to find wall/free points."""
+"""Shared fixtures: the real maps loaded once, tiny synthetic worlds, and helpers to find wall/free points.
+
+The helpers are handed to tests as fixtures (``def test_x(box_world): w = box_world(...)``) rather than
+imported, because ``conftest`` is not a unique module name (tests/field has its own).
+"""
 
 from __future__ import annotations
 
@@ -12,6 +16,7 @@ from fbnt_ompl.world import GridWorld
 set_log_level("error")  # keep OMPL's per-solve Info lines out of the test output
 
 SCEN_32 = MAPS_DIR / "movingai" / "room-32-32-4-random-1.scen"
+"""The first Moving AI scenario file of room-32-32-4 (341 scenarios)."""
 
 
 @pytest.fixture(scope="session")
@@ -26,33 +31,33 @@ def room32() -> GridWorld:
     return load_map("room-32-32-4", cell_size=1.0)
 
 
-def box_world(nx: int = 40, ny: int = 30, resolution: float = 0.1, origin=(-1.0, 2.0)) -> GridWorld:
+def _box_world(nx: int = 40, ny: int = 30, resolution: float = 0.1, origin=(-1.0, 2.0)) -> GridWorld:
     """A free rectangle with one vertical wall (cells ix 18..21, iy 0..19) rising from the lower border."""
     occ = np.zeros((nx, ny), bool)
     occ[18:22, :20] = True
     return GridWorld(occ, resolution, np.array(origin, float), name="box")
 
 
-def cell_centre(world: GridWorld, idx) -> np.ndarray:
+def _cell_centre(world: GridWorld, idx) -> np.ndarray:
     """Metric centre of the cell with integer index ``idx``."""
     return world.origin + (np.asarray(idx, float) + 0.5) * world.resolution
 
 
-def deep_wall_cell(world: GridWorld, depth: float = 0.1) -> np.ndarray:
+def _deep_wall_cell(world: GridWorld, depth: float = 0.1) -> np.ndarray:
     """Index of a cell whose centre is more than ``depth`` metres inside an obstacle (deterministic)."""
     idx = np.argwhere(world.signed_distance_grid < -depth)
     assert len(idx), "map has no obstacle that deep"
     return idx[len(idx) // 2]
 
 
-def open_free_cell(world: GridWorld, clearance: float = 0.5) -> np.ndarray:
+def _open_free_cell(world: GridWorld, clearance: float = 0.5) -> np.ndarray:
     """Index of a cell whose centre is more than ``clearance`` metres from any obstacle (deterministic)."""
     idx = np.argwhere(world.signed_distance_grid > clearance)
     assert len(idx), "map has no cell that open"
     return idx[len(idx) // 2]
 
 
-def segment_through_wall(world: GridWorld, free_margin: float = 0.4, wall_depth: float = 0.1):
+def _segment_through_wall(world: GridWorld, free_margin: float = 0.4, wall_depth: float = 0.1):
     """Two cell centres ``a``, ``b`` on one grid row, both well clear, with a deep-wall cell between them."""
     sd = world.signed_distance_grid
     for iy in range(0, sd.shape[1], 3):
@@ -61,7 +66,43 @@ def segment_through_wall(world: GridWorld, free_margin: float = 0.4, wall_depth:
             left = np.flatnonzero(row[:ix] > free_margin)
             right = np.flatnonzero(row[ix + 1 :] > free_margin)
             if len(left) and len(right):
-                a = cell_centre(world, (left[-1], iy))
-                b = cell_centre(world, (ix + 1 + right[0], iy))
-                return a, b, cell_centre(world, (ix, iy))
+                a = _cell_centre(world, (left[-1], iy))
+                b = _cell_centre(world, (ix + 1 + right[0], iy))
+                return a, b, _cell_centre(world, (ix, iy))
     raise AssertionError("no straight segment through a wall found")
+
+
+@pytest.fixture(scope="session")
+def scen32():
+    """Path of :data:`SCEN_32`."""
+    return SCEN_32
+
+
+@pytest.fixture(scope="session")
+def box_world():
+    """:func:`_box_world`: a small synthetic world with one wall."""
+    return _box_world
+
+
+@pytest.fixture(scope="session")
+def cell_centre():
+    """:func:`_cell_centre`."""
+    return _cell_centre
+
+
+@pytest.fixture(scope="session")
+def deep_wall_cell():
+    """:func:`_deep_wall_cell`."""
+    return _deep_wall_cell
+
+
+@pytest.fixture(scope="session")
+def open_free_cell():
+    """:func:`_open_free_cell`."""
+    return _open_free_cell
+
+
+@pytest.fixture(scope="session")
+def segment_through_wall():
+    """:func:`_segment_through_wall`."""
+    return _segment_through_wall

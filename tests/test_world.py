@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import box_world, cell_centre, deep_wall_cell, open_free_cell
 from fbnt_ompl.collision import CollisionModel
 from fbnt_ompl.world import GridWorld
 
 
-def test_bounds_extent_free_area():
+def test_bounds_extent_free_area(box_world):
     w = box_world(nx=40, ny=30, resolution=0.1, origin=(-1.0, 2.0))
     assert w.dim == 2
     np.testing.assert_allclose(w.lo, [-1.0, 2.0])
@@ -41,7 +40,7 @@ def test_rejects_bad_construction(kwargs, match):
         GridWorld(**kwargs)
 
 
-def test_to_cell_and_in_bounds():
+def test_to_cell_and_in_bounds(box_world):
     w = box_world(resolution=0.1, origin=(-1.0, 2.0))
     pts = np.array([[-1.0, 2.0], [-0.95, 2.05], [-0.9001, 2.0999], [-0.899, 2.101], [2.999, 4.999], [-1.01, 2.0]])
     np.testing.assert_array_equal(w.to_cell(pts), [[0, 0], [0, 0], [0, 0], [1, 1], [39, 29], [-1, 0]])
@@ -51,7 +50,7 @@ def test_to_cell_and_in_bounds():
     assert w.in_bounds(np.array([0.0, 3.0])).shape == (1,)  # a single point is accepted
 
 
-def test_is_occupied_cell():
+def test_is_occupied_cell(box_world, cell_centre):
     w = box_world(resolution=0.1, origin=(-1.0, 2.0))
     wall = cell_centre(w, (19, 5))
     free = cell_centre(w, (5, 5))
@@ -60,7 +59,7 @@ def test_is_occupied_cell():
     np.testing.assert_array_equal(w.is_occupied_cell(np.array([wall, free, above_wall, outside])), [True, False, False, True])
 
 
-def test_cell_centres():
+def test_cell_centres(box_world):
     w = box_world(nx=4, ny=3, resolution=0.5, origin=(1.0, -1.0))
     c = w.cell_centres()
     assert c.shape == (4, 3, 2)
@@ -69,7 +68,7 @@ def test_cell_centres():
     np.testing.assert_array_equal(w.to_cell(c.reshape(-1, 2)).reshape(4, 3, 2)[2, 1], [2, 1])
 
 
-def test_signed_distance_grid_synthetic():
+def test_signed_distance_grid_synthetic(box_world):
     """On a synthetic wall: values at cell centres to the boundary of the nearest non-free cell (border included)."""
     w = box_world(nx=40, ny=30, resolution=0.1, origin=(0.0, 0.0))
     sd = w.signed_distance_grid
@@ -84,7 +83,7 @@ def test_signed_distance_grid_synthetic():
     assert sd[18, 5] == pytest.approx(-0.05)
 
 
-def test_distance_signs_and_interpolation(small_house):
+def test_distance_signs_and_interpolation(small_house, cell_centre, deep_wall_cell, open_free_cell):
     sd = small_house.signed_distance_grid
     wall = cell_centre(small_house, deep_wall_cell(small_house, 0.1))
     free = cell_centre(small_house, open_free_cell(small_house, 0.5))
@@ -98,7 +97,7 @@ def test_distance_signs_and_interpolation(small_house):
     assert np.all(small_house.distance(cell_centre(small_house, idx))[small_house.occupied[tuple(idx.T)]] < 0)
 
 
-def test_distance_outside_the_map_is_negative():
+def test_distance_outside_the_map_is_negative(box_world):
     w = box_world(resolution=0.1, origin=(0.0, 0.0))
     d_in = w.distance(np.array([[1.0, 2.95]]))[0]
     d_out = w.distance(np.array([[1.0, 3.95]]))[0]  # 0.95 m above the top border (y = 3)
@@ -126,7 +125,7 @@ def test_distance_agrees_with_fcl_clearance(small_house, radius):
     assert np.all(small_house.distance(near_free[hits]) <= radius + small_house.resolution)
 
 
-def test_fingerprint_changes():
+def test_fingerprint_changes(box_world):
     w = box_world()
     fp = w.fingerprint()
     assert fp == box_world().fingerprint()  # same content, same fingerprint
@@ -142,7 +141,7 @@ def test_fingerprint_changes():
     assert GridWorld(w.occupied, w.resolution, w.origin, name="other", source="x").fingerprint() == fp
 
 
-def test_refined():
+def test_refined(box_world):
     w = box_world(nx=40, ny=30, resolution=0.1, origin=(-1.0, 2.0))
     assert w.refined(1) is w
     r = w.refined(3)
@@ -158,7 +157,7 @@ def test_refined():
 
 
 @pytest.mark.parametrize("resolution, radius, factor", [(0.05, 0.2, 1), (0.1, 0.2, 1), (0.1, 0.15, 2), (1.0, 0.3, 7), (1.0, 0.5, 4)])
-def test_planning_grid(resolution, radius, factor):
+def test_planning_grid(resolution, radius, factor, box_world):
     w = box_world(nx=8, ny=6, resolution=resolution)
     g = w.planning_grid(radius)
     assert g.occupied.shape == (8 * factor, 6 * factor)

@@ -59,6 +59,7 @@ __all__ = [
     "format_log",
     "logs_to_db",
     "parse_log",
+    "parse_log_text",
     "write_log",
 ]
 

@@ -17,7 +17,13 @@ for planners that keep state across queries:
   planners must poll ``ptc`` themselves, a Python exception escaping ``solve()`` aborts
   ``benchmark()`` (this runner then records a crash and reruns the remaining planners);
 * with ``Request.simplify`` it simplifies the solution *before* the post-run event; this runner
-  turns that off, so the path judged is exactly what the planner returned.
+  turns that off, so the path judged is exactly what the planner returned;
+* ``setup()`` (e.g. a field or roadmap precomputed there) happens while configuring, outside the
+  timed ``time`` of any run; ``getPlannerData()`` is called after each run and its
+  ``properties`` are copied into the run (this runner renames keys without a ``TYPE`` suffix);
+* by the C++ source, an exception escaping ``solve()`` of a planner that *has progress
+  properties* destroys the still-joinable progress thread: ``std::terminate``, the process dies.
+  Python planners must catch everything in ``solve()`` and return ``CRASH``.
 
 So a C++ ``og.LazyPRM`` added directly loses its roadmap at every run; a planner that must keep
 a roadmap has to override ``clear()`` (a Python ``ob.Planner`` wrapper whose ``clear()`` only
@@ -43,12 +49,14 @@ from fbnt_ompl._ompl import ob, og, ot, ou, set_log_level
 from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, parse_log, write_log
 from fbnt_ompl.io import atomic_write, write_json
 from fbnt_ompl.ompl_setup import make_simple_setup, path_to_array, to_state
+from fbnt_ompl.planning import seed_ompl
 from fbnt_ompl.validate import Validator
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PlannerFactory", "RunRecord", "STATUS_NAMES", "run_benchmark", "summarize", "summary_markdown"]
+__all__ = ["PlannerFactory", "RunRecord", "STATUS_NAMES", "common_queries", "run_benchmark", "summarize",
+           "summary_markdown"]
 
 PlannerFactory = Callable[[ob.SpaceInformation], ob.Planner]
 """Builds one planner for the shared space information; called once per planner per benchmark."""
@@ -102,6 +110,8 @@ class RunRecord:
     """Status CRASH, or an exception escaped the planner or the benchmark."""
     path: Optional[np.ndarray] = field(default=None, repr=False)
     """The solution path ``[n, d]`` in metres, or None."""
+    properties: dict[str, str] = field(default_factory=dict, repr=False)
+    """Every OMPL run property as logged (``{"name TYPE": value}``), planner data included."""
 
     def to_dict(self) -> dict:
         """Plain dict for JSON (path as a nested list)."""
@@ -153,6 +163,7 @@ class _Session:
 
     def _post_run(self, planner, run) -> None:
         key = self.key_of(planner)
+        _normalise_properties(run)
         status = int(run["status ENUM"]) if "status ENUM" in run else 0
         elapsed = float(run["time REAL"]) if "time REAL" in run else math.nan
         exact = "solved BOOLEAN" in run and run["solved BOOLEAN"] == "1"
@@ -170,8 +181,12 @@ class _Session:
         else:
             rec.reason = "crash" if rec.crashed else "no solution path"
         rec.success = rec.exact and rec.valid
-        if "repaired BOOLEAN" in run:  # the planner put it in its PlannerData properties
-            rec.repaired = run["repaired BOOLEAN"].strip() not in ("", "0", "false", "False")
+        reported = next((k for k in ("repaired BOOLEAN", "repaired REAL", "repaired INTEGER", "repaired STRING")
+                         if k in run), None)
+        if reported is not None:  # the planner put it in its PlannerData properties
+            rec.repaired = run[reported].strip() not in ("", "0", "false", "False")
+            if reported != "repaired BOOLEAN":
+                del run[reported]
         else:
             rec.repaired = bool(getattr(self.instances.get(key, planner), "repaired", False))
         run["valid BOOLEAN"] = _fmt_bool(rec.valid)
@@ -181,9 +196,43 @@ class _Session:
                             ("turning REAL", rec.turning)):
             if value is not None:
                 run[name] = repr(float(value))
+        rec.properties = {e.key(): e.data() for e in run}
         self.records[(self.query, key)] = rec
         if self.bar is not None:
             self.bar.update(1)
+
+
+_SQL_TYPES = ("REAL", "INTEGER", "BOOLEAN", "STRING", "ENUM", "TEXT")
+
+
+def _infer_type(value: str) -> str:
+    """REAL for any number (one type per name across runs, whatever each value looks like), else STRING."""
+    try:
+        float(value)
+        return "REAL"
+    except ValueError:
+        return "STRING"
+
+
+def _normalise_properties(run) -> None:
+    """Give every run property the ``"name words TYPE"`` form the log and database need.
+
+    ``Benchmark`` copies the planner's ``PlannerData.properties`` into the run as they are; a key
+    without a type (``"repaired"``) would make the statistics script (and :mod:`omplog`) fail, and
+    characters other than letters, digits, ``_`` and spaces make bad SQL columns. Such keys are
+    renamed (type from the value: REAL for a number, else STRING).
+    """
+    for key, value in [(e.key(), e.data()) for e in run]:
+        tokens = key.split()
+        clean = ["".join(ch if (ch.isalnum() or ch == "_") else "_" for ch in t) for t in tokens]
+        typed = len(tokens) >= 2 and tokens[-1] in _SQL_TYPES
+        if typed and clean == tokens:
+            continue
+        name = " ".join(clean[:-1] if typed else clean) or "property"
+        new = f"{name} {tokens[-1] if typed else _infer_type(value.strip())}"
+        del run[key]
+        if new not in run:
+            run[new] = value
 
 
 def _crash_record(query: int, key: str, seconds: float, reason: str) -> RunRecord:
@@ -505,7 +554,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
             ``benchmark.db`` (Planner Arena schema), ``runs.json`` (every run with its path),
             ``summary.json``, ``summary.md``, ``plots/time.png``, ``plots/length.png``,
             ``plots/query_XXX.png``.
-        seed: OMPL RNG seed (``ou.RNG.setSeed``; 0 means 1, as OMPL does), set before planners are built.
+        seed: OMPL RNG seed, set once per process (:func:`fbnt_ompl.planning.seed_ompl`) before planners are built.
         ss: an existing ``SimpleSetup`` for ``world`` and ``robot_radius`` (from
             :func:`~fbnt_ompl.ompl_setup.make_simple_setup`); built when None.
         progress: show a tqdm bar over queries x planners.
@@ -530,7 +579,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
         raise ValueError("no planners to benchmark")
     if not time_limit > 0:
         raise ValueError(f"time limit {time_limit}: expected a positive number of seconds")
-    ou.RNG.setSeed(int(seed) if int(seed) > 0 else 1)
+    seed_ompl(seed)
     ss = ss if ss is not None else make_simple_setup(world, robot_radius)
     si = ss.getSpaceInformation()
     space = ss.getStateSpace()

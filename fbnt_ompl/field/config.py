@@ -62,7 +62,7 @@ class DecompositionConfig:
 
 @dataclass
 class ModelConfig:
-    """Subdomain encoders (Fourier features + SIREN) and the time head (paper eqs. 3-6)."""
+    """Subdomain encoders (Fourier features + SIREN) and the time head (paper Sec. III-B to III-D: normalisation, Fourier features, weighted average, LogSumExp time generator)."""
 
     fourier_features: int = 12
     """Number p of random frequencies c per subdomain; the encoder input has 2p features (cos, sin)."""
@@ -75,9 +75,9 @@ class ModelConfig:
     omega: float = 1.0
     """Sine frequency factor omega in sin(omega (W x + b)) of the hidden layers."""
     alpha: float = 1.0
-    """Scale alpha of eq. 6 in metres of free-space travel (T is reported in these units)."""
+    """Scale alpha of the LogSumExp time generator in metres of free-space travel (T is reported in these units)."""
     beta: float = 10.0
-    """Sharpness beta of the LogSumExp (smooth L-infinity) in eq. 6."""
+    """Sharpness beta of the LogSumExp (smooth L-infinity) of the time generator."""
     seed: int = 0
     """Seed of the random frequencies and the initial weights."""
 
@@ -95,7 +95,7 @@ class ModelConfig:
 
 @dataclass
 class SpeedConfig:
-    """Target speed S* = TSDF^2 (2 - TSDF)^2 with TSDF = s_const/d_max * clip(d_obs - r, d_min, d_max) (paper eq. 9).
+    """Target speed S* = TSDF^2 (2 - TSDF)^2 with TSDF = s_const/d_max * clip(d_obs - r, d_min, d_max) (paper Sec. III-E, TSDF equation).
 
     ``d_obs - r`` is the clearance of the robot surface in metres. Below ``d_min`` the speed is constant
     at its floor S*(s_const d_min/d_max) > 0: the floor keeps the loss of eq. 8 finite (it divides by S*)
@@ -151,16 +151,20 @@ class TrainConfig:
     """Fraction of pairs whose goal is start + random direction x U(0, local_extent) (local pairs); rest global."""
     local_extent: float = 3.0
     """Largest start-goal distance in metres of local pairs."""
-    loss: str = "paper"
-    """'paper' = (sqrt(S/S*) - 1)^2 (eq. 8); 'symmetric' adds (sqrt(S*/S) - 1)^2, penalising too-slow fields too."""
+    loss: str = "symmetric"
+    """'paper' = (sqrt(S/S*) - 1)^2 (eq. 8); 'inverse' = (sqrt(S*/S) - 1)^2; 'symmetric' = their sum.
+    Alone, eq. 8 is bounded by 1 when the field is too slow (S << S*) and training on small_house fell
+    into that trivial minimum (|grad T| ~ 14x too large in free space); 'inverse' has the mirror-image
+    flaw (bounded when too fast); the sum is unbounded both ways and is the default."""
     time_weight: float = 0.0
     """Per-pair loss weight exp(-time_weight T) (0 = off; >0 de-emphasises far pairs)."""
     rollback: float = 3.0
     """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
     seed: int = 0
     """Seed of the sampled pairs."""
-    threads: int = 0
-    """torch CPU threads (0 = leave torch's default)."""
+    threads: int = 1
+    """torch CPU threads (0 = leave torch's default). 1 is fastest for these small batched matmuls on a
+    2-core machine (measured: ~10x faster than 2 threads when another process shares the cores)."""
 
     def validate(self) -> "TrainConfig":
         _check(self.epochs >= 0, f"epochs {self.epochs}: expected >= 0")
@@ -178,7 +182,8 @@ class TrainConfig:
         _check(self.near_fraction + self.inside_fraction <= 1,
                f"near_fraction + inside_fraction = {self.near_fraction + self.inside_fraction}: expected <= 1")
         _check(self.local_extent > 0, f"local_extent {self.local_extent}: expected a positive distance in metres")
-        _check(self.loss in ("paper", "symmetric"), f"loss '{self.loss}': expected 'paper' or 'symmetric'")
+        _check(self.loss in ("paper", "inverse", "symmetric"),
+               f"loss '{self.loss}': expected 'paper', 'inverse' or 'symmetric'")
         _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
         _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")

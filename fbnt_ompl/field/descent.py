@@ -1,4 +1,4 @@
-"""Path extraction by bidirectional descent of the time field (paper eq. 10), many queries at once.
+"""Path extraction by bidirectional descent of the time field (paper eq. 9), many queries at once.
 
 Start and goal move together: ``qs <- qs - gamma S^2(qs) grad_qs T(qs, qg)`` and the same for ``qg``,
 with ``S = 1 / |grad T|``, so each end moves ``gamma S`` metres per step (slower near obstacles).
@@ -10,6 +10,7 @@ moves the points; the only post-processing drops waypoints closer than ``1e-9`` 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -29,12 +30,14 @@ class DescentResult:
 
 
 def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
-                  tol: float | None = None, max_steps: int = 1500, max_move: float | None = None) -> DescentResult:
+                  tol: float | None = None, max_steps: int = 1500, max_move: float | None = None,
+                  should_stop: Callable[[], bool] | None = None) -> DescentResult:
     """Bidirectional descent for queries ``starts, goals [n, d]`` (metres); returns paths of every query.
 
     ``step`` is gamma in metres at unit speed; ``tol`` (default ``2 step``) the meeting distance;
     ``max_move`` (default ``2 step``) caps one move where the field's gradient is nearly zero.
     Unconverged queries get their two traces joined by a straight segment (the validator judges them).
+    ``should_stop`` (e.g. an OMPL termination condition) is polled every 16 steps and ends the descent.
     """
     qs = np.array(starts, float, ndmin=2)
     qg = np.array(goals, float, ndmin=2)
@@ -44,7 +47,9 @@ def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step:
     trace_s, trace_g = [[q.copy()] for q in qs], [[q.copy()] for q in qg]
     active = np.linalg.norm(qs - qg, axis=1) >= tol  # [n]
     steps = np.zeros(n, np.int64)
-    for _ in range(max_steps):
+    for it in range(max_steps):
+        if should_stop is not None and it % 16 == 0 and should_stop():
+            break
         idx = np.flatnonzero(active)
         if len(idx) == 0:
             break

@@ -1,9 +1,9 @@
-"""The FB-NTFields time field: global embedding, arrival time T and speed S (paper eqs. 1, 5, 6).
+"""The FB-NTFields time field: global embedding, arrival time T and speed S (paper Sec. III, Eikonal equation, weighted average, time generator).
 
 ``Phi(q) = sum_i w_i(q) Phi_i(q) / sum_i w_i(q)`` over the kept subdomains whose box contains ``q``
-(eq. 5), ``T(qs, qg) = alpha (logsumexp(beta |Phi(qs) - Phi(qg)|) - log k)`` (eq. 6, shifted by the
+(weighted average), ``T(qs, qg) = alpha (logsumexp(beta |Phi(qs) - Phi(qg)|) - log k)`` (time generator, shifted by the
 constant ``alpha log k`` so that ``T(q, q) = 0``; the shift changes no gradient), and
-``S(q) = 1 / |grad_q T|`` (Eikonal equation, eq. 1). T is symmetric by construction.
+``S(q) = 1 / |grad_q T|`` (Eikonal equation). T is symmetric by construction.
 
 Training uses :meth:`TimeField.time_and_speed` (autograd, differentiable in the weights).
 Planners use :meth:`TimeField.time_and_grad`: no autograd graph, numpy forward-mode derivatives.
@@ -64,7 +64,7 @@ class TimeField(nn.Module):
         return point, idx[mask], wn[mask]
 
     def embed(self, q: torch.Tensor) -> torch.Tensor:
-        """Global embedding ``Phi(q)`` (eq. 5) of points ``q [N, d]`` in metres -> ``[N, k]``, active subdomains only."""
+        """Global embedding ``Phi(q)`` (weighted average, paper Sec. III-C) of points ``q [N, d]`` in metres -> ``[N, k]``, active subdomains only."""
         point, sub, wn = self._pairs(q)
         phi = self.encoders.forward_grouped(self._normalise(q[point], sub), sub)  # [P, k]
         out = q.new_zeros(len(q), self.cfg.model.embedding)
@@ -94,7 +94,7 @@ class TimeField(nn.Module):
 
     def time_and_speed(self, qs: torch.Tensor, qg: torch.Tensor, create_graph: bool = True, dense: bool = False
                        ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """T ``[N]`` and predicted speeds ``S(qs), S(qg)`` ``[N]`` via autograd (eq. 1), differentiable in the weights."""
+        """T ``[N]`` and predicted speeds ``S(qs), S(qg)`` ``[N]`` via autograd (Eikonal equation), differentiable in the weights."""
         qs = qs.detach().requires_grad_(True)
         qg = qg.detach().requires_grad_(True)
         t = self.time(qs, qg, dense=dense)

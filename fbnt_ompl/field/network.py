@@ -1,7 +1,7 @@
 """Stacked subdomain encoders: fixed random Fourier features + SIREN, one set of weights per subdomain.
 
 All subdomains' weights live in stacked tensors (``W_l [n_sub, in, out]``), so every subdomain is
-evaluated with one batched matmul per layer, never a Python loop over subdomains (paper eqs. 3-4:
+evaluated with one batched matmul per layer, never a Python loop over subdomains (paper Sec. III-B:
 ``Phi_i(q) = f_i(gamma(Norm_i(q)))`` with ``gamma(q) = [cos(2 pi c^T q), sin(2 pi c^T q)]``).
 
 Two evaluation layouts:

@@ -2,7 +2,7 @@
 
 * :func:`success_rate` - seeded queries (:func:`fbnt_ompl.queries.sample_queries`), paths by
   :func:`~fbnt_ompl.field.descent.extract_paths`, judged by the project's :class:`~fbnt_ompl.validate.Validator`.
-* :func:`eikonal_residual` - mean ``| |grad T| S* - 1 |`` (eq. 1 against eq. 9) at both ends of held-out pairs.
+* :func:`eikonal_residual` - mean ``| |grad T| S* - 1 |`` (Eikonal equation against the TSDF speed) at both ends of held-out pairs.
 * :func:`fmm_relative_error` - ``|T - T_fmm| / T_fmm`` on seeded pairs grouped by goal; ``T_fmm`` from
   ``skfmm.travel_time`` on the map grid under the same speed model (:func:`~fbnt_ompl.field.speed.target_speed`).
 """
@@ -38,7 +38,8 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
     dt = time.perf_counter() - t0
     v = validator or Validator(world, r)
     verdicts = [v(p, q[i, :d], q[i, d:]) for i, p in enumerate(res.paths)]
-    ok = np.array([vd.valid for vd in verdicts])
+    # a query counts only when the field itself joined the ends (no straight-line repair) and the Validator agrees
+    ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
     reasons: dict[str, int] = {}
     for vd, conv in zip(verdicts, res.converged):
         if not vd.valid:
@@ -65,7 +66,7 @@ def eikonal_residual(model: TimeField, world: GridWorld, n: int = 2000, seed: in
 
 
 def fmm_travel_time(world: GridWorld, goal: np.ndarray, robot_radius: float, speed_cfg) -> np.ndarray:
-    """FMM travel time grid (same shape as the map) from ``goal`` under the speed S* of eq. 9."""
+    """FMM travel time grid (same shape as the map) from ``goal`` under the TSDF speed S*."""
     import skfmm
 
     speed = target_speed(world.signed_distance_grid, robot_radius, speed_cfg)

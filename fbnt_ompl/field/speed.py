@@ -1,4 +1,4 @@
-"""Target speed model S*(q) of FB-NTFields (paper eq. 9), shared with the FMM baseline.
+"""Target speed model S*(q) of FB-NTFields (paper Sec. III-E, TSDF equation), shared with the FMM baseline.
 
 ``TSDF = s_const / d_max * clip(d_obs - r, d_min, d_max)`` and ``S* = TSDF^2 (2 - TSDF)^2``,
 with ``d_obs`` the signed distance to obstacles in metres and ``r`` the robot radius, so the
@@ -28,7 +28,7 @@ def tsdf(d_obs: Array, robot_radius: float, cfg: SpeedConfig) -> Array:
 
 
 def target_speed(d_obs: Array, robot_radius: float, cfg: SpeedConfig) -> Array:
-    """S* = TSDF^2 (2 - TSDF)^2 (paper eq. 9) for distances ``d_obs`` in metres; same type and shape as the input."""
+    """S* = TSDF^2 (2 - TSDF)^2 (paper Sec. III-E) for distances ``d_obs`` in metres; same type and shape as the input."""
     t = tsdf(d_obs, robot_radius, cfg)
     return t**2 * (2 - t) ** 2
 

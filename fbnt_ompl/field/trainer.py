@@ -1,8 +1,8 @@
 """Training loop of a time field (paper eq. 8), with the convergence aids of :class:`TrainConfig`.
 
 Each step draws ``batch_size`` pairs, predicts ``T`` and the speeds at both ends by autograd
-(eq. 1) and minimises ``(sqrt(S/S*) - 1)^2`` at start and goal (eq. 8; ``loss='symmetric'`` adds
-``(sqrt(S*/S) - 1)^2``). Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
+(Eikonal equation) and minimises, at start and goal, eq. 8 ``(sqrt(S/S*) - 1)^2`` plus (default
+``loss='symmetric'``, see ``TrainConfig.loss`` for why) ``(sqrt(S*/S) - 1)^2``. Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
 fresh pairs every epoch (``resample``), cosine learning-rate schedule with warm-up (``schedule``),
 gradient clipping (``grad_clip``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
 rollback to the best state when an epoch's loss spikes (``rollback``). The best state (by epoch
@@ -55,13 +55,13 @@ class TrainResult:
     """Epoch losses."""
 
 
-def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig) -> torch.Tensor:
-    """Mean eq.-8 loss over a batch (differentiable in the weights)."""
-    t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True)
+def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = False) -> torch.Tensor:
+    """Mean eq.-8 loss over a batch (differentiable in the weights); ``dense`` evaluates every subdomain."""
+    t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True, dense=dense)
     rs, rg = ss / b.ss, sg / b.sg  # S / S*
-    loss = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N]
-    if cfg.train.loss == "symmetric":
-        loss = loss + (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2
+    paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
+    inverse = (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2  # [N]
+    loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse}[cfg.train.loss]
     if cfg.train.time_weight > 0:
         wt = torch.exp(-cfg.train.time_weight * t.detach())
         return (wt * loss).sum() / wt.sum()

@@ -4,7 +4,7 @@ A window is a product over axes of a 1D profile of ``u = (x - centre) / half_wid
 ``|u| < 1`` and exactly zero outside the box. ``gaussian`` is a Gaussian of standard deviation
 ``sigma`` (in half-widths) shifted down by its edge value so it is continuous at ``|u| = 1``;
 ``cosine`` is ``cos(pi u / 2)``. Both are raised to ``power`` (2 gives a C^1 edge). The embedding
-normalises the windows of the boxes containing a point (partition of unity, paper eq. 5).
+normalises the windows of the boxes containing a point (partition of unity, paper Sec. III-C).
 """
 
 from __future__ import annotations

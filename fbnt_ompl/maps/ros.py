@@ -94,7 +94,7 @@ def load_ros_map(yaml_path: str | os.PathLike, unknown_is_free: bool = False, na
     else:
         p = grey / 255.0 if negate else (255.0 - grey) / 255.0
         unknown = np.zeros_like(p, dtype=bool)
-    occupied = p > occ_t
+    occupied = (p > occ_t) & ~unknown  # raw values > 100 are unknown, not occupied
     free = (p < free_t) & ~unknown & ~occupied
     blocked = ~free if not unknown_is_free else occupied
     grid = np.flipud(blocked).T  # -> [x, y] with y up

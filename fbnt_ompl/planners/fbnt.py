@@ -98,7 +98,7 @@ class FBNTPlanner(ob.Planner):
         self.repaired = False
         """Whether the last solve repaired part of its path."""
         self.last_stats: dict = {}
-        """Facts about the last solve: descent steps, converged, stretches repaired, seconds."""
+        """Facts about the last solve (ints and floats): descent steps, converged, stretches repaired, seconds."""
 
     # --- OMPL API ------------------------------------------------------------------------------------
     def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102
@@ -119,9 +119,10 @@ class FBNTPlanner(ob.Planner):
 
     def getPlannerData(self, data) -> None:  # noqa: N802, D102
         super().getPlannerData(data)
-        data.properties["repaired"] = "1" if self.repaired else "0"
+        data.properties["repaired BOOLEAN"] = "1" if self.repaired else "0"
         for k, v in self.last_stats.items():
-            data.properties[k] = str(v)
+            kind = "REAL" if isinstance(v, float) else "INTEGER"
+            data.properties[f"{k} {kind}"] = str(v)
 
     # --- work ----------------------------------------------------------------------------------------
     def _query(self):
@@ -144,9 +145,12 @@ class FBNTPlanner(ob.Planner):
         pdef = self.getProblemDefinition()
         start, goal = self._query()
         space = self._si.getStateSpace()
-        if start is None or not self._si.isValid(to_state(space, start)()):
+        if start is None:
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        if not self._si.isValid(to_state(space, goal)()):
+        s_state, g_state = to_state(space, start), to_state(space, goal)  # owners outlive the raw pointers
+        if not self._si.isValid(s_state()):
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        if not self._si.isValid(g_state()):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         res = extract_paths(self.model, start[None], goal[None], step=self.step, tol=self.tolerance,
                             max_steps=self.max_steps, should_stop=ptc)
@@ -188,7 +192,7 @@ class FBNTPlanner(ob.Planner):
             rrt.setProblemDefinition(pdef)
             rrt.setup()
             status = rrt.solve(ptc)
-            if status != ob.PlannerStatus.EXACT_SOLUTION:
+            if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
                 log.info("FBNT repair of waypoints %d-%d failed (%s)", a, b, status)
                 return None
             sub = pdef.getSolutionPath()

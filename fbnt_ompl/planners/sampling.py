@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import time
-from typing import Callable
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -35,6 +35,9 @@ PLANNERS = tuple(SAMPLING) + ("fmm", "fbnt")
 
 SMOOTHED = ("rrtconnect", "lazyprm", "prm")
 """Planners whose paths are simplified after the solve (the paper's "with smoothing")."""
+
+ROADMAP_TYPES = (og.LazyPRM, og.LazyPRMstar, og.PRM)
+"""Planners that keep a roadmap across queries: only their query is cleared between queries."""
 
 _STATUS = {
     ob.PlannerStatus.EXACT_SOLUTION: "exact",
@@ -62,13 +65,18 @@ def status_name(status) -> str:
 def make_planner(name: str, ss: og.SimpleSetup, **options) -> ob.Planner:
     """A planner called ``name`` for ``ss``'s space information.
 
-    ``fmm`` takes ``world``, ``robot_radius`` and the :class:`~fbnt_ompl.planners.fmm.FMMPlanner`
-    options; ``fbnt`` takes ``model``. OMPL planners take no options here.
+    OMPL's planners come wrapped in a :class:`WrappedPlanner` (smoothing inside ``solve`` for
+    :data:`SMOOTHED`, roadmap kept across queries, their own objective). ``fmm`` takes ``world``, ``robot_radius`` and the :class:`~fbnt_ompl.planners.fmm.FMMPlanner`
+    options; ``fbnt`` takes ``model``. OMPL planners take ``objective`` (their own optimisation objective).
     """
     si = ss.getSpaceInformation()
     if name in SAMPLING:
+        objective = options.pop("objective", None)
+        if options:
+            raise ValueError(f"planner {name!r} takes no options {sorted(options)}")
         planner = SAMPLING[name](si)
-        return planner
+        keep = isinstance(planner, ROADMAP_TYPES) and objective is None
+        return WrappedPlanner(si, planner, keep_roadmap=keep, smooth=name in SMOOTHED, objective=objective)
     if name == "fmm":
         from fbnt_ompl.planners.fmm import FMMPlanner
 
@@ -82,8 +90,87 @@ def make_planner(name: str, ss: og.SimpleSetup, **options) -> ob.Planner:
     raise ValueError(f"planner {name!r}: expected one of {', '.join(PLANNERS)}")
 
 
-ROADMAP_TYPES = (og.LazyPRM, og.LazyPRMstar, og.PRM)
-"""Planners that keep a roadmap across queries: only their query is cleared between queries."""
+class WrappedPlanner(ob.Planner):
+    """An OMPL planner with the two behaviours the paper's comparison needs, also inside ``ompl.tools.Benchmark``.
+
+    ``keep_roadmap``: ``clear()`` (which Benchmark calls before every run) clears only the inner
+    planner's query, so a LazyPRM/PRM roadmap carries over (the paper excludes its construction from
+    planning time). ``smooth``: OMPL's path simplification runs inside ``solve`` on an exact solution,
+    within the same termination condition (the paper's "with smoothing" rows). ``objective``: the
+    inner planner solves a copy of the query under this objective (so planners with different
+    heuristics share one ``SimpleSetup`` and one Benchmark); its solution is handed back.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, inner: ob.Planner, keep_roadmap: bool = False, smooth: bool = False,
+                 objective: Optional[ob.OptimizationObjective] = None):
+        super().__init__(si, inner.getName())
+        self._si = si
+        self.inner = inner
+        """The wrapped OMPL planner."""
+        self.keep_roadmap = keep_roadmap
+        """Keep the inner planner's roadmap across queries."""
+        self.smooth = smooth
+        """Simplify exact solutions inside ``solve``."""
+        self.objective = objective
+        """This planner's own optimisation objective (e.g. the learned cost-to-go), or None for the problem's."""
+
+    def setup(self) -> None:  # noqa: D102 (OMPL API)
+        super().setup()
+        self.inner.setProblemDefinition(self.getProblemDefinition())
+        if not self.inner.isSetup():
+            self.inner.setup()
+
+    def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102
+        try:
+            pdef = self.getProblemDefinition()
+            target = pdef if self.objective is None else self._own_query(pdef)
+            self.inner.setProblemDefinition(target)
+            if target is not pdef or not self.inner.isSetup():
+                self.inner.setup()
+            status = self.inner.solve(ptc)
+            code = status.getStatus()
+            if self.smooth and code == ob.PlannerStatus.EXACT_SOLUTION:
+                og.PathSimplifier(self._si).simplify(target.getSolutionPath(), ptc)
+            if target is not pdef and target.hasSolution():
+                pdef.addSolutionPath(target.getSolutionPath(), code == ob.PlannerStatus.APPROXIMATE_SOLUTION,
+                                     target.getSolutionDifference(), self.getName())
+            return status
+        except Exception as exc:  # never throw out of solve
+            log.exception("%s crashed: %s", self.getName(), exc)
+            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+
+    def _own_query(self, pdef: ob.ProblemDefinition) -> ob.ProblemDefinition:
+        """A copy of ``pdef``'s starts and goal under :attr:`objective`."""
+        own = ob.ProblemDefinition(self._si)
+        for i in range(pdef.getStartStateCount()):
+            own.addStartState(pdef.getStartState(i))
+        own.setGoal(pdef.getGoal())
+        own.setOptimizationObjective(self.objective)
+        self.inner.clear()
+        return own
+
+    def clear(self) -> None:  # noqa: D102
+        super().clear()
+        if self.keep_roadmap:
+            self.inner.clearQuery()
+        else:
+            self.inner.clear()
+
+    def clearQuery(self) -> None:  # noqa: N802, D102
+        super().clearQuery()
+        reset_query(self.inner)
+
+    def getPlannerData(self, data) -> None:  # noqa: N802, D102
+        # Only roadmap planners hand out their graph: in the 1.7.0 wheel, BIT*/AIT* getPlannerData leaves
+        # vertices in a static set that is freed after Python has shut down (segfault at exit).
+        if self.keep_roadmap:
+            self.inner.getPlannerData(data)
+        else:
+            super().getPlannerData(data)
+
+    def milestoneCount(self) -> int:  # noqa: N802 (OMPL name)
+        """Roadmap size of the inner planner (roadmap planners only)."""
+        return self.inner.milestoneCount()
 
 
 def reset_query(planner: ob.Planner) -> None:
@@ -98,11 +185,11 @@ def reset_query(planner: ob.Planner) -> None:
         planner.clear()
 
 
-def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float, simplify: bool) -> dict:
+def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
     """Solve one query with the planner already set on ``ss``; the record of the CLI contract (no verdict yet).
 
     The planner keeps what it built (a roadmap) across calls; only the query is cleared. Returns
-    ``start``, ``goal``, ``status``, ``time_s`` (solve plus simplification, seconds) and ``path``.
+    ``start``, ``goal``, ``status``, ``time_s`` (the whole solve, smoothing included, seconds) and ``path``.
     """
     planner = ss.getPlanner()
     reset_query(planner)
@@ -116,8 +203,6 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float, simplify: boo
         status = status_name(result)
         path = None
         if status in ("exact", "approximate"):
-            if simplify and status == "exact":
-                ss.simplifySolution(max(0.0, float(time_limit) - (time.perf_counter() - t0)))
             path = path_to_array(ss.getSolutionPath(), len(start))
     except Exception as exc:  # a planner bug must not lose the other queries
         log.error("planner %s crashed: %s", planner.getName(), exc)

@@ -57,6 +57,18 @@ class StraightLine(ob.Planner):
         self.clears += 1
         super().clear()
 
+    def getPlannerData(self, data):  # noqa: N802, D102
+        super().getPlannerData(data)
+        data.properties["repaired"] = "1" if self.repaired else "0"  # untyped, as the FBNT planner does
+        data.properties["solve-steps"] = "12"
+
+
+class StraightLineAttr(StraightLine):
+    """Reports ``repaired`` only as an attribute (no planner data)."""
+
+    def getPlannerData(self, data):  # noqa: N802, D102
+        ob.Planner.getPlannerData(self, data)
+
 
 class CaughtCrash(ob.Planner):
     """Raises inside solve, catches it and reports CRASH (how project planners behave)."""
@@ -95,6 +107,7 @@ def bench(tmp_path_factory):
     planners = {
         "RRTConnect": counted("RRTConnect", og.RRTConnect),
         "StraightLine": counted("StraightLine", StraightLine),
+        "StraightLineAttr": counted("StraightLineAttr", lambda si: StraightLineAttr(si, "StraightLineAttr")),
         "UncaughtCrash": counted("UncaughtCrash", UncaughtCrash),
         "PRM": counted("PRM", og.PRM),
         "CaughtCrash": counted("CaughtCrash", CaughtCrash),
@@ -124,7 +137,8 @@ def test_logs_have_one_experiment_per_query(bench):
         exp = parse_log(out / "logs" / f"query_{i:03d}.log")
         assert exp.name == f"query_{i:03d}"
         assert [p.name for p in exp.planners] == ["geometric_RRTConnect", "geometric_StraightLine",
-                                                  "geometric_UncaughtCrash", "geometric_PRM", "geometric_CaughtCrash"]
+                                                  "geometric_StraightLineAttr", "geometric_UncaughtCrash",
+                                                  "geometric_PRM", "geometric_CaughtCrash"]
         assert all(len(p.runs) == 1 for p in exp.planners)
         props = dict(exp.properties)
         assert props["query INTEGER"] == str(i)
@@ -135,13 +149,16 @@ def test_logs_have_one_experiment_per_query(bench):
                 assert run["status ENUM"] == str(STATUS_CRASH)
             else:
                 assert {"path_len REAL", "min_clearance REAL", "turning REAL"} <= set(run)
-        assert exp.planners[3].progress_properties, "PRM reports planner progress"
+        assert exp.planners[4].progress_properties, "PRM reports planner progress"
+        straight = exp.planners[1].run_dicts()[0]
+        assert "repaired" not in straight and "solve_steps REAL" in straight, "untyped planner data renamed"
+        assert straight["repaired BOOLEAN"] == ("1" if i == 1 else "0")
 
 
 def test_success_rates_agree_with_validator(bench):
     world, out, res, _ = bench
     runs = json.loads((out / "runs.json").read_text())
-    assert len(runs) == 3 * 5
+    assert len(runs) == 3 * 6
     val = Validator(world, RADIUS)
     summary = json.loads((out / "summary.json").read_text())
     for name, stats in summary["planners"].items():
@@ -156,7 +173,8 @@ def test_success_rates_agree_with_validator(bench):
         assert stats["success_rate"] == pytest.approx(ok / 3)
     p = summary["planners"]
     assert p["StraightLine"]["n_success"] == 2 and p["StraightLine"]["n_invalid"] == 1
-    assert p["StraightLine"]["n_repaired"] == 1
+    assert p["StraightLine"]["n_repaired"] == 1 and p["StraightLineAttr"]["n_repaired"] == 1
+    assert [r["repaired"] for r in runs if r["planner"] == "StraightLineAttr"] == [False, True, False]
     assert p["RRTConnect"]["n_success"] == 3 and p["PRM"]["n_success"] == 3
     assert p["CaughtCrash"]["n_crash"] == 3 and p["CaughtCrash"]["n_success"] == 0
     assert p["UncaughtCrash"]["n_crash"] == 3 and p["UncaughtCrash"]["n_success"] == 0
@@ -182,7 +200,7 @@ def test_db_agrees_with_summary(bench):
         assert {"time", "status", "solved", "valid", "success", "min_clearance", "path_len", "turning",
                 "repaired"} <= set(cols)
         assert con.execute("SELECT COUNT(*) FROM experiments").fetchone()[0] == 3
-        assert con.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 15
+        assert con.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 18
         rows = con.execute("SELECT plannerConfigs.name, SUM(runs.success), SUM(runs.status = 7) FROM runs "
                            "JOIN plannerConfigs ON plannerConfigs.id = runs.plannerid GROUP BY plannerConfigs.name")
         for name, n_success, n_crash in rows:

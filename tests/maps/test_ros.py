@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -16,7 +18,7 @@ GREY = np.array([[0, 254, 205, 100],
                  [254, 254, 254, 30]], dtype=np.uint8)
 
 
-def write_map(tmp_path, grey=GREY, name="m", image=None, **cfg) -> "Path":
+def write_map(tmp_path, grey=GREY, name="m", image=None, **cfg) -> Path:
     """A PGM of ``grey`` and a YAML beside it; ``cfg`` overrides/adds keys (value None drops a key)."""
     pgm = tmp_path / f"{name}.pgm"
     Image.fromarray(np.asarray(grey, np.uint8), mode="L").save(pgm)

@@ -1,0 +1,80 @@
+"""Training throughput (pairs/s per optimiser step): active-subdomain vs dense evaluation.
+
+Active: each point goes only through the (at most 2^d) subdomains whose box contains it, packed per
+subdomain and evaluated with bmm. Dense: every point through every kept subdomain. Both compute the
+same loss (paper eq. 8) with the same double backward; only the evaluation layout differs.
+
+    python benchmarks/throughput.py --map small_house [--grids 4 8 12] [--batch 2000] [--steps 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import time
+
+import torch
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from fbnt_ompl.field.config import FieldConfig  # noqa: E402
+from fbnt_ompl.field.data import PairSampler  # noqa: E402
+from fbnt_ompl.field.trainer import build_model, pair_loss  # noqa: E402
+from fbnt_ompl.maps import load_map  # noqa: E402
+
+
+def step_rate(model, batches, cfg, dense: bool, steps: int) -> float:
+    opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
+    for b in batches[:2]:  # warm-up
+        loss = pair_loss(model, b, cfg, dense=dense)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    t0 = time.perf_counter()
+    n = 0
+    for b in batches[2:2 + steps]:
+        loss = pair_loss(model, b, cfg, dense=dense)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        n += len(b)
+    return n / (time.perf_counter() - t0)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--map", default="small_house")
+    ap.add_argument("--grids", type=int, nargs="+", default=[4, 8, 12])
+    ap.add_argument("--batch", type=int, default=2000)
+    ap.add_argument("--steps", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    world = load_map(args.map)
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=os.path.dirname(__file__)).stdout.strip()
+    except OSError:
+        commit = "?"
+    print(f"map {world.name}, batch {args.batch} pairs, {args.steps} timed steps, torch {torch.__version__}, "
+          f"{args.threads} thread(s), {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, commit {commit}")
+    print(f"{'grid':>6} {'kept':>5} {'params':>7} {'active pairs/s':>15} {'dense pairs/s':>14} {'speed-up':>9}")
+    for n in args.grids:
+        cfg = FieldConfig()
+        cfg.decomposition.subdomains = (n,) * world.dim
+        model = build_model(world, cfg)
+        sampler = PairSampler(world, model.dec, cfg, seed=0)
+        batches = [sampler.batch(args.batch) for _ in range(args.steps + 2)]
+        act = step_rate(model, batches, cfg, False, args.steps)
+        den = step_rate(model, batches, cfg, True, args.steps)
+        grid = "x".join([str(n)] * world.dim)
+        print(f"{grid:>6} {model.dec.n_sub:>5} {model.n_params():>7} {act:>15.0f} {den:>14.0f} {act / den:>8.1f}x",
+              flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""``fbnt-ompl bench`` and ``fbnt-ompl demo``: build the named planners on one SimpleSetup and benchmark them.
+
+A planner spec is a name from :data:`fbnt_ompl.planners.PLANNERS`, optionally with a heuristic for
+the asymptotically optimal ones: ``bitstar+fbnt``, ``aitstar+euclidean``, ``lazyprmstar+fbnt``.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Optional, Sequence
+
+import numpy as np
+
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.ompl_setup import make_simple_setup
+from fbnt_ompl.planners import PLANNERS, make_planner
+from fbnt_ompl.planning import OPTIMISING, make_objective, seed_ompl, warm_up_roadmap
+from fbnt_ompl.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+
+def parse_specs(text: str) -> list[tuple[str, str]]:
+    """``"fbnt,bitstar+fbnt"`` -> ``[("fbnt", "euclidean"), ("bitstar", "fbnt")]``, with clear errors."""
+    out = []
+    for item in [t.strip() for t in text.split(",") if t.strip()]:
+        name, _, heuristic = item.partition("+")
+        heuristic = heuristic or "euclidean"
+        if name not in PLANNERS:
+            raise InputError(f"planner {name!r} in --planners: expected one of {', '.join(PLANNERS)}")
+        if heuristic not in ("euclidean", "fbnt"):
+            raise InputError(f"heuristic {heuristic!r} in '{item}': expected 'euclidean' or 'fbnt'")
+        if heuristic == "fbnt" and name not in OPTIMISING:
+            raise InputError(f"'{item}': a heuristic applies only to {', '.join(OPTIMISING)}")
+        out.append((name, heuristic))
+    if not out:
+        raise InputError("--planners is empty")
+    if len({f"{n}+{h}" for n, h in out}) != len(out):
+        raise InputError(f"--planners {text!r} names a planner twice")
+    return out
+
+
+def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, str]], queries: np.ndarray,
+              time_limit: float, out_dir: str, seed: int = 0, model_path: Optional[str] = None, force: bool = False,
+              progress: bool = True, heuristic_scale: float = 1.0, roadmap_warmup: int = 5) -> dict:
+    """Benchmark ``specs`` on ``queries`` (see :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result."""
+    from fbnt_ompl.bench.runner import run_benchmark
+
+    seed_ompl(seed)
+    model, extra = None, {}
+    if any(n == "fbnt" or h == "fbnt" for n, h in specs):
+        if model_path is None:
+            raise InputError("planner fbnt (or a +fbnt heuristic) needs --model MODEL.pt")
+        from fbnt_ompl.planners.fbnt import load_model
+
+        model = load_model(model_path, world, robot_radius, force=force)
+        train_s = model.meta.get("extra", {}).get("train_seconds")
+        if train_s is not None:
+            extra["FBNT training time [s]"] = round(float(train_s), 1)
+        extra["FBNT parameters"] = model.n_params()
+    ss = make_simple_setup(world, robot_radius)
+    instances = {}
+    for name, heuristic in specs:
+        key = name if heuristic == "euclidean" or name not in OPTIMISING else f"{name}+{heuristic}"
+        options = {}
+        if name in OPTIMISING:
+            options["objective"] = make_objective(ss, heuristic, model, heuristic_scale)
+        if name == "fbnt":
+            options["model"] = model
+        planner = make_planner(name, ss, **options)
+        t = warm_up_roadmap(ss, planner, roadmap_warmup, time_limit, seed)
+        if t > 0:
+            extra[f"{key} roadmap build [s]"] = round(t, 3)
+            extra[f"{key} roadmap milestones"] = int(planner.milestoneCount())
+        instances[key] = planner
+    return run_benchmark(world, robot_radius, {k: (lambda si, p=p: p) for k, p in instances.items()}, queries,
+                         time_limit, out_dir, seed=seed, ss=ss, progress=progress, extra_info=extra)

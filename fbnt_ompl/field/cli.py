@@ -1,0 +1,78 @@
+"""``fbnt-ompl train MAP -o MODEL.pt``: train a field, save it, print its report.
+
+The lead's ``fbnt_ompl/cli.py`` wires :func:`add_train_arguments` and :func:`run_train` into the
+``train`` sub-command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import re
+
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.field.config import FieldConfig
+
+log = logging.getLogger(__name__)
+
+
+def parse_subdomains(text: str) -> tuple[int, ...]:
+    """``'8x5'`` -> ``(8, 5)``; ``'6'`` -> ``(6,)`` (expanded to every axis later)."""
+    if not re.fullmatch(r"\s*\d+(\s*[xX]\s*\d+)*\s*", text or ""):
+        raise InputError(f"--subdomains '{text}': expected counts per axis like 8x5")
+    vals = tuple(int(v) for v in re.split(r"[xX]", text))
+    if any(v < 1 for v in vals):
+        raise InputError(f"--subdomains '{text}': expected at least one subdomain per axis")
+    return vals
+
+
+def add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``train``: MAP, -o MODEL, robot radius, subdomains, epochs, seed, device, report size."""
+    parser.add_argument("map", metavar="MAP", help="shipped map name or map file")
+    parser.add_argument("-o", "--output", required=True, metavar="MODEL.pt", help="where to write the trained field")
+    parser.add_argument("--robot-radius", type=float, default=0.2, help="robot radius in metres (default 0.2)")
+    parser.add_argument("--subdomains", default=None, metavar="NxM",
+                        help="subdomains per axis, e.g. 8x5 (default: from a 3 m target width)")
+    parser.add_argument("--epochs", type=int, default=None, help="training epochs (default from the config)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of weights and training pairs (default 0)")
+    parser.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
+    parser.add_argument("--report-queries", type=int, default=100,
+                        help="seeded queries for the success-rate report (0 = skip the report)")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def config_from_args(args: argparse.Namespace, dim: int) -> FieldConfig:
+    """FieldConfig from parsed ``train`` arguments (validated)."""
+    cfg = FieldConfig(robot_radius=float(args.robot_radius))
+    if args.subdomains:
+        sub = parse_subdomains(args.subdomains)
+        cfg.decomposition.subdomains = sub * dim if len(sub) == 1 else sub
+    if args.epochs is not None:
+        cfg.train.epochs = int(args.epochs)
+    cfg.train.seed = cfg.model.seed = int(args.seed)
+    return cfg.validate(dim)
+
+
+def run_train(args: argparse.Namespace) -> int:
+    """Train, save and report; returns the exit code (0). Bad input raises InputError."""
+    from fbnt_ompl.field.checkpoint import save_field
+    from fbnt_ompl.field.report import format_report, full_report
+    from fbnt_ompl.field.trainer import resolve_device, train
+    from fbnt_ompl.maps import load_map
+
+    resolve_device(args.device)
+    world = load_map(args.map)
+    cfg = config_from_args(args, world.dim)
+    log.info("training a field for '%s' (robot radius %.3f m) on %s", world.name, cfg.robot_radius, args.device)
+    model, result = train(world, cfg, device=args.device, progress=not args.no_progress)
+    model = model.cpu()
+    save_field(args.output, model, world, extra={"train_s": result.seconds, "epochs": result.epochs,
+                                                  "best_loss": result.best_loss})
+    log.info("saved %s", args.output)
+    if args.report_queries:
+        rep = full_report(model, world, result, n_queries=args.report_queries)
+        save_field(args.output, model, world, extra={"report": rep})
+        print(json.dumps(rep, indent=1, default=float) if args.json else format_report(rep))
+    return 0

@@ -1,0 +1,58 @@
+import pytest
+
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.field.cli import parse_subdomains
+from fbnt_ompl.field.config import DecompositionConfig, FieldConfig, SpeedConfig, TrainConfig
+
+
+@pytest.mark.parametrize("mutate, word", [
+    (lambda c: setattr(c, "robot_radius", -0.1), "robot radius"),
+    (lambda c: setattr(c.decomposition, "subdomains", (0, 3)), "subdomains"),
+    (lambda c: setattr(c.decomposition, "subdomains", (3, 3, 3)), "subdomains"),
+    (lambda c: setattr(c.decomposition, "overlap", 1.0), "overlap"),
+    (lambda c: setattr(c.decomposition, "overlap", 0.0), "overlap"),
+    (lambda c: setattr(c.decomposition, "target_width", -2.0), "target_width"),
+    (lambda c: setattr(c.decomposition, "window", "box"), "window"),
+    (lambda c: setattr(c.speed, "d_min", 0.0), "d_min"),
+    (lambda c: setattr(c.speed, "d_max", 0.01), "d_max"),
+    (lambda c: setattr(c.model, "hidden", (16, 0)), "hidden"),
+    (lambda c: setattr(c.model, "embedding", 0), "embedding"),
+    (lambda c: setattr(c.train, "lr", 0.0), "lr"),
+    (lambda c: setattr(c.train, "near_fraction", 1.5), "near_fraction"),
+    (lambda c: setattr(c.train, "loss", "l2"), "loss"),
+    (lambda c: setattr(c.train, "rollback", 0.5), "rollback"),
+])
+def test_bad_values_give_one_line_errors(mutate, word):
+    cfg = FieldConfig()
+    mutate(cfg)
+    with pytest.raises(InputError) as exc:
+        cfg.validate(2)
+    msg = str(exc.value)
+    assert word in msg and "\n" not in msg
+
+
+def test_defaults_validate_and_round_trip():
+    cfg = FieldConfig().validate(2)
+    back = FieldConfig.from_dict(cfg.to_dict())
+    assert back == cfg
+
+
+def test_from_dict_rejects_unknown_settings():
+    d = FieldConfig().to_dict()
+    d["model"]["depth"] = 3
+    with pytest.raises(InputError, match="depth"):
+        FieldConfig.from_dict(d)
+
+
+def test_parse_subdomains():
+    assert parse_subdomains("8x5") == (8, 5)
+    assert parse_subdomains("4") == (4,)
+    for bad in ("0x3", "axb", "", "3x"):
+        with pytest.raises(InputError):
+            parse_subdomains(bad)
+
+
+def test_section_validators_return_self():
+    assert isinstance(DecompositionConfig().validate(), DecompositionConfig)
+    assert isinstance(SpeedConfig().validate(), SpeedConfig)
+    assert isinstance(TrainConfig().validate(), TrainConfig)

@@ -1,0 +1,52 @@
+import numpy as np
+import torch
+
+from fbnt_ompl.field.data import PairSampler
+from fbnt_ompl.field.trainer import build_model, pair_loss, train
+
+from fieldtest_helpers import empty_world, small_config
+
+
+def test_a_few_dozen_steps_lower_the_loss(world):
+    cfg = small_config(epochs=1, pairs_per_epoch=20000, batch_size=500, warmup_steps=5)
+    model = build_model(world, cfg)
+    held = PairSampler(world, model.dec, cfg, seed=99).batch(2000)
+    before = float(pair_loss(model, held, cfg))
+    model, res = train(world, cfg, progress=False, model=model)
+    after = float(pair_loss(model, held, cfg))
+    assert res.steps == 40
+    assert after < 0.7 * before
+
+
+def test_sampler_mixes_near_obstacle_and_local_pairs(world):
+    cfg = small_config(near_fraction=0.5, inside_fraction=0.1, local_fraction=0.5, local_extent=0.5)
+    model = build_model(world, cfg)
+    s = PairSampler(world, model.dec, cfg, seed=0)
+    qs, qg = s.pairs(4000)
+    d = world.distance(qs)
+    assert 0.07 < np.mean(d < 0) < 0.13
+    near = (d - cfg.robot_radius <= cfg.speed.d_max + 0.2) & (d >= 0)
+    assert np.mean(near) >= 0.5
+    dist = np.linalg.norm(qs - qg, axis=1)
+    assert np.mean(dist <= 0.5 + 1e-9) >= 0.5
+    assert model.dec.covers(qs).all() and model.dec.covers(qg).all()
+    # seeded
+    qs2, _ = PairSampler(world, model.dec, cfg, seed=0).pairs(4000)
+    np.testing.assert_array_equal(qs, qs2)
+
+
+def test_constant_speed_gives_euclidean_time():
+    w = empty_world(40)
+    cfg = small_config(epochs=12, pairs_per_epoch=8000, batch_size=1000, lr=5e-3, lr_final=5e-4,
+                       near_fraction=0.0, inside_fraction=0.0, local_fraction=0.5, local_extent=2.0)
+    cfg.robot_radius = 0.0
+    cfg.speed.d_min, cfg.speed.d_max = 0.005, 0.02  # constant speed except a 2 cm band at the map border
+    model, _ = train(w, cfg, progress=False)
+    rng = np.random.default_rng(3)
+    a, b = rng.uniform(0.3, 3.7, size=(300, 2)), rng.uniform(0.3, 3.7, size=(300, 2))
+    t, g = model.time_and_grad(a, b)
+    euclid = np.linalg.norm(a - b, axis=1)
+    rel = np.abs(t - euclid) / euclid
+    assert np.median(rel) < 0.15, np.median(rel)
+    assert np.median(np.abs(np.linalg.norm(g, axis=1) - 1)) < 0.15
+    torch.set_num_threads(1)

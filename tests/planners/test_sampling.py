@@ -1,0 +1,128 @@
+"""OMPL's RRTConnect and LazyPRM through PlanSession on small_house: every path valid, LazyPRM keeps its roadmap."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.planners import PLANNERS, make_planner, status_name
+from fbnt_ompl.planners.sampling import reset_query
+from fbnt_ompl._ompl import ob
+from fbnt_ompl.planning import PlanSession, summarise
+from fbnt_ompl.queries import sample_queries
+from fbnt_ompl.world import GridWorld
+
+R = 0.2
+CONTRACT = {"start", "goal", "planner", "status", "time_s", "path", "length", "valid", "min_clearance"}
+
+
+@pytest.fixture(scope="module")
+def queries(small_house):
+    return sample_queries(small_house, R, 20, seed=2024)
+
+
+@pytest.mark.parametrize("planner", ["rrtconnect", "lazyprm"])
+def test_solves_20_queries_validly(small_house, queries, planner):
+    session = PlanSession(small_house, R, planner, seed=1)
+    records = []
+    for q in queries:
+        session.check_query(q[:2], q[2:])
+        rec = session.solve(q[:2], q[2:], 5.0)
+        records.append(rec)
+        assert set(rec) == CONTRACT, rec.get("reason")
+        assert rec["status"] == "exact"
+        assert rec["valid"], rec.get("reason")
+        path = np.asarray(rec["path"])
+        np.testing.assert_allclose(path[0], q[:2], atol=1e-5)
+        np.testing.assert_allclose(path[-1], q[2:], atol=1e-5)
+        # judged again independently by the session's validator
+        v = session.validator(path, q[:2], q[2:])
+        assert v.valid and v.length == pytest.approx(rec["length"])
+        assert rec["min_clearance"] > 0
+        assert rec["length"] >= np.linalg.norm(q[2:] - q[:2]) - 1e-6
+        assert 0 < rec["time_s"] < 5.0 + 1.0
+    s = summarise(records)
+    assert s["queries"] == 20 and s["success"] == 1.0
+
+
+def test_lazyprm_keeps_roadmap(small_house, queries):
+    session = PlanSession(small_house, R, "lazyprm", seed=3)
+    planner = session.planner
+    counts = []
+    for q in queries[:10]:
+        rec = session.solve(q[:2], q[2:], 5.0)
+        assert rec["valid"], rec.get("reason")
+        after = planner.milestoneCount()
+        reset_query(planner)  # what the next solve does first
+        counts.append((after, planner.milestoneCount()))
+    # between queries (the reset before the next solve) no milestone is dropped
+    assert all(kept == after for after, kept in counts), counts
+    # the roadmap keeps growing on the whole (lazy collision checks may remove a few invalid ones during a solve)
+    assert counts[-1][0] > counts[0][0]
+    assert counts[-1][0] > 20
+
+
+def test_build_roadmap(small_house):
+    session = PlanSession(small_house, R, "lazyprm", seed=4)
+    t = session.build_roadmap(3, time_limit=2.0)
+    assert t > 0 and session.roadmap_time_s == t
+    assert session.planner.milestoneCount() > 0
+    rrt = PlanSession(small_house, R, "rrtconnect", seed=4)
+    assert rrt.build_roadmap(3) == 0.0
+
+
+def test_rrtconnect_is_cleared_between_queries(small_house, queries):
+    """RRTConnect's trees go between queries (its clearQuery recurses in the 1.7.0 bindings; clear() is used)."""
+    session = PlanSession(small_house, R, "rrtconnect", seed=5)
+    for q in queries[:3]:
+        assert session.solve(q[:2], q[2:], 5.0)["valid"]
+    pd = ob.PlannerData(session.ss.getSpaceInformation())
+    reset_query(session.planner)
+    session.planner.getPlannerData(pd)
+    assert pd.numVertices() == 0
+
+
+def test_unreachable_goal_is_not_valid():
+    """Start and goal in two rooms split by a full wall: no exact path, and nothing the validator accepts."""
+    occ = np.zeros((60, 30), bool)
+    occ[28:32, :] = True
+    w = GridWorld(occ, 0.1, np.zeros(2))
+    a, b = np.array([1.0, 1.5]), np.array([5.0, 1.5])
+    session = PlanSession(w, R, "rrtconnect", seed=6)
+    session.check_query(a, b)  # both ends are free: the query is well-formed, just infeasible
+    rec = session.solve(a, b, 0.3)
+    assert rec["status"] in ("approximate", "timeout")
+    assert not rec["valid"]
+    if rec["status"] == "approximate":
+        assert "goal" in rec["reason"]
+
+
+def test_session_input_errors(small_house):
+    with pytest.raises(InputError, match="radius"):
+        PlanSession(small_house, -0.1, "rrtconnect")
+    with pytest.raises(InputError, match="planner"):
+        PlanSession(small_house, R, "nosuchplanner")
+    session = PlanSession(small_house, R, "rrtconnect")
+    free = small_house.origin + (np.argwhere(small_house.signed_distance_grid > 0.6)[0] + 0.5) * small_house.resolution
+    wall = small_house.origin + (np.argwhere(small_house.signed_distance_grid < -0.2)[0] + 0.5) * small_house.resolution
+    with pytest.raises(InputError, match="collision"):
+        session.check_query(wall, free)
+    with pytest.raises(InputError, match="outside the map"):
+        session.check_query(free, [40.0, 0.0], index=3)
+    with pytest.raises(InputError, match="query 3: goal"):
+        session.check_query(free, [40.0, 0.0], index=3)
+    with pytest.raises(InputError, match="coordinates"):
+        session.check_query(free, [1.0, 2.0, 3.0])
+
+
+def test_factory_and_status_names(small_house):
+    assert {"rrtconnect", "lazyprm", "fmm"} <= set(PLANNERS)
+    session = PlanSession(small_house, R, "rrtconnect")
+    lazy = make_planner("lazyprm", session.ss)
+    assert isinstance(lazy, ob.Planner) and lazy.getName() == "LazyPRM"
+    with pytest.raises(ValueError):
+        make_planner("bogus", session.ss)
+    assert status_name(ob.PlannerStatus.EXACT_SOLUTION) == "exact"
+    assert status_name(ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)) == "timeout"
+    assert status_name(ob.PlannerStatus(ob.PlannerStatus.INVALID_START)) == "invalid_start"

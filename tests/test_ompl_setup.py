@@ -1,0 +1,127 @@
+"""The OMPL layer: validity checker vs. the FCL model, motion resolution, state and path conversions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fbnt_ompl._ompl import ob, og
+from fbnt_ompl.collision import CollisionModel
+from fbnt_ompl.world import GridWorld
+from fbnt_ompl.ompl_setup import (
+    array_to_path,
+    make_simple_setup,
+    make_space,
+    motion_resolution,
+    path_to_array,
+    state_to_array,
+    to_state,
+)
+
+
+@pytest.fixture(scope="module")
+def house_setup(small_house):
+    return make_simple_setup(small_house, 0.2)
+
+
+def test_space_bounds(small_house):
+    space = make_space(small_house)
+    b = space.getBounds()
+    assert space.getDimension() == 2
+    assert [b.low[0], b.low[1], b.high[0], b.high[1]] == pytest.approx([-12.5, -12.5, 12.5, 12.5])
+
+
+def test_checker_matches_collision_model(small_house, house_setup):
+    si = house_setup.getSpaceInformation()
+    checker = house_setup.fbnt_checker
+    cm = CollisionModel(small_house, 0.2)  # an independent model of the same world
+    rng = np.random.default_rng(7)
+    # random points over the map, plus points in the house where validity is mixed
+    pts = rng.uniform(small_house.lo, small_house.hi, size=(1500, 2))
+    inner = rng.uniform([-6, -6], [8, 6], size=(1500, 2))
+    space = si.getStateSpace()
+    n_valid = 0
+    before = checker.calls
+    for q in np.vstack([pts, inner]):
+        s = to_state(space, q)
+        v = checker.isValid(s())
+        assert v == (not cm.in_collision(q)), q
+        assert si.isValid(s()) == v
+        n_valid += v
+    assert 50 < n_valid < 2900  # both kinds were exercised
+    assert checker.calls - before == 2 * 3000
+
+
+def test_checker_rejects_out_of_bounds_even_if_fcl_is_free(house_setup):
+    si = house_setup.getSpaceInformation()
+    s = to_state(si.getStateSpace(), [20.0, 0.0])  # 7.5 m past the border: beyond the 1 m walls
+    assert not house_setup.fbnt_collision.in_collision([20.0, 0.0])
+    assert not house_setup.fbnt_checker.isValid(s())
+
+
+def test_checker_clearance(small_house, house_setup):
+    space = house_setup.getStateSpace()
+    cm = house_setup.fbnt_collision
+    idx = np.argwhere(small_house.signed_distance_grid > 0.6)[0]
+    q = small_house.origin + (idx + 0.5) * small_house.resolution
+    s = to_state(space, q)  # hold the State: its raw pointer dies with it
+    assert house_setup.fbnt_checker.clearance(s()) == pytest.approx(cm.clearance(q))
+    wall = small_house.origin + (np.argwhere(small_house.signed_distance_grid < -0.2)[0] + 0.5) * small_house.resolution
+    sw = to_state(space, wall)
+    assert house_setup.fbnt_checker.clearance(sw()) == 0.0
+
+
+@pytest.mark.parametrize("resolution, radius, step", [(0.05, 0.2, 0.025), (0.05, 0.08, 0.02), (1.0, 0.3, 0.075), (0.1, 1.0, 0.05)])
+def test_motion_resolution(resolution, radius, step, box_world):
+    w = box_world(nx=30, ny=20, resolution=resolution)
+    assert motion_resolution(w, radius) == pytest.approx(step)
+    ss = make_simple_setup(w, radius)
+    si = ss.getSpaceInformation()
+    extent = ss.getStateSpace().getMaximumExtent()
+    assert extent == pytest.approx(np.linalg.norm(w.extent))
+    assert si.getStateValidityCheckingResolution() * extent == pytest.approx(step)
+
+
+def test_motion_validator_sees_thin_wall():
+    """A motion across a one-cell wall is rejected (the step is finer than the wall)."""
+    occ = np.zeros((40, 20), bool)
+    occ[20, :] = True
+    w = GridWorld(occ, 0.1, np.zeros(2))
+    ss = make_simple_setup(w, 0.05)
+    si = ss.getSpaceInformation()
+    space = ss.getStateSpace()
+    a, b, c = to_state(space, [1.0, 1.0]), to_state(space, [3.0, 1.0]), to_state(space, [1.5, 1.8])
+    assert si.isValid(a()) and si.isValid(b())
+    assert not si.checkMotion(a(), b())
+    assert si.checkMotion(a(), c())
+
+
+def test_state_round_trip(box_world):
+    space = make_space(box_world())
+    q = np.array([0.123456789, 3.987654321])
+    s = to_state(space, q)
+    np.testing.assert_array_equal(state_to_array(s(), 2), q)
+    np.testing.assert_array_equal(state_to_array(s, 2), q)
+    space3 = ob.RealVectorStateSpace(3)
+    q3 = np.array([1.0, -2.5, 7.25])
+    s3 = to_state(space3, q3)
+    np.testing.assert_array_equal(state_to_array(s3(), 3), q3)
+
+
+def test_path_round_trip(house_setup):
+    si = house_setup.getSpaceInformation()
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-5, 5, size=(7, 2))
+    path = array_to_path(si, pts)
+    assert isinstance(path, og.PathGeometric)
+    assert path.getStateCount() == 7
+    np.testing.assert_array_equal(path_to_array(path, 2), pts)
+    assert path.length() == pytest.approx(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    empty = path_to_array(og.PathGeometric(si), 2)
+    assert empty.shape == (0, 2)
+
+
+def test_setup_keeps_references(small_house, house_setup):
+    assert house_setup.fbnt_world is small_house
+    assert house_setup.fbnt_collision.robot_radius == 0.2
+    assert house_setup.fbnt_checker.collision is house_setup.fbnt_collision
