@@ -22,7 +22,7 @@ import torch
 
 from fbnt_ompl.errors import InputError
 from fbnt_ompl.field.config import DecompositionConfig
-from fbnt_ompl.field.windows import window_np, window_torch
+from fbnt_ompl.field.windows import _profile_np, window_torch
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -124,16 +124,37 @@ class Decomposition:
     def weights_np(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Candidates ``[N, 2^d]``, raw window values ``[N, 2^d]`` and their gradients ``[N, 2^d, d]`` (per metre).
 
-        Invalid candidates are replaced by index 0 with weight 0.
+        Separable: all boxes have the same half-widths, so the 1D window profiles of the two candidate
+        cells per axis are computed once (``[N, d, 2]``) and combined per candidate. Invalid candidates
+        (off the grid or dropped) get index 0 and weight 0.
         """
         x = np.asarray(x, float)
-        idx = self.candidates_np(x)  # [N, 2^d]
-        valid = idx >= 0
-        idx = np.where(valid, idx, 0)
-        w, dw = window_np(x[:, None, :], self.centres[idx], self.half[idx], self.window, self.sigma, self.power)
-        w = np.where(valid, w, 0.0)  # [N, 2^d]
-        dw = np.where(valid[..., None], dw, 0.0)  # [N, 2^d, d]
-        return idx, w, dw
+        u = (x - self.lo) / self.cell  # [N, d] in cell units
+        i0 = np.clip(np.floor(u), 0, self.counts - 1)  # [N, d]
+        nb = np.where(u - i0 >= 0.5, i0 + 1, i0 - 1)
+        cells = np.stack([i0, nb], axis=-1)  # [N, d, 2] candidate grid index per axis
+        half = 0.5 + self.overlap  # box half-width in cell units
+        p, dp = _profile_np((u[..., None] - cells - 0.5) / half, self.window, self.sigma, self.power)  # [N, d, 2]
+        ok = (cells >= 0) & (cells < self.counts[:, None])  # [N, d, 2]
+        ax = np.arange(self.dim)
+        bits = self._bits  # [K, d]
+        ps = p[:, ax, bits]  # [N, K, d] per-axis factors of each candidate
+        ds = dp[:, ax, bits] / (half * self.cell)  # [N, K, d] per metre
+        flat = (np.maximum(cells[:, ax, bits], 0).astype(np.int64) * self._strides).sum(-1)  # [N, K]
+        idx = self.grid_to_kept[np.minimum(flat, len(self.grid_to_kept) - 1)]
+        valid = ok[:, ax, bits].all(-1) & (idx >= 0)  # [N, K]
+        if self.dim == 2:
+            w = ps[..., 0] * ps[..., 1]
+            dw = ds * ps[..., ::-1]
+        else:
+            ones = np.ones(ps.shape[:-1] + (1,))
+            before = np.concatenate([ones, np.cumprod(ps[..., :-1], axis=-1)], axis=-1)
+            after = np.concatenate([np.cumprod(ps[..., :0:-1], axis=-1)[..., ::-1], ones], axis=-1)
+            w = before[..., -1] * ps[..., -1]
+            dw = ds * before * after
+        w = w * valid
+        dw = dw * valid[..., None]
+        return np.where(valid, idx, 0), w, dw
 
     def _t(self, name: str, device, dtype=None) -> torch.Tensor:
         key = (name, str(device), dtype)
