@@ -19,6 +19,14 @@ DEFAULT_RADIUS = 0.2
 """Default robot radius in metres (a TurtleBot-sized disc)."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``fbnt-ompl: error: ...``, exit code 2) instead of the usage block."""
+
+    def error(self, message: str):  # noqa: D102
+        print(f"fbnt-ompl: error: {message} (see '{self.prog} --help')", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def _map_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("map", help="a shipped map name (see 'fbnt-ompl maps') or a .yaml/.map/.obj/.stl/.ply file")
     p.add_argument("--cell-size", type=float, default=None, help="metres per cell for Moving AI .map grids (default 1)")
@@ -224,10 +232,10 @@ def cmd_demo(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from fbnt_ompl.planners import PLANNERS
 
-    parser = argparse.ArgumentParser(prog="fbnt-ompl", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="fbnt-ompl", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv: debug)")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sub.add_parser("maps", help="list the shipped maps").set_defaults(func=cmd_maps)
 

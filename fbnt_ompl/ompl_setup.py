@@ -18,6 +18,26 @@ def motion_resolution(world: GridWorld, robot_radius: float) -> float:
     return min(robot_radius / 4.0, world.resolution / 2.0)
 
 
+SURE_FREE_CELLS = 2.0
+"""Points whose grid distance exceeds the robot radius by this many cells skip the FCL query: the grid
+distance agrees with FCL to within half a cell, so they are collision-free in FCL too."""
+
+
+def first_collision(collision: CollisionModel, points: np.ndarray) -> int:
+    """Index of the first of ``points [n, d]`` where the robot collides (FCL), or -1 if none does.
+
+    Points the distance grid proves free (see :data:`SURE_FREE_CELLS`) are not sent to FCL.
+    """
+    world = collision.world
+    inside = world.in_bounds(points)
+    margin = world.distance(points) - collision.robot_radius  # [n]
+    unsure = ~inside | (margin < SURE_FREE_CELLS * world.resolution)
+    for k in np.flatnonzero(unsure):
+        if not inside[k] or collision.in_collision(points[k]):
+            return int(k)
+    return -1
+
+
 class DiscValidityChecker(ob.StateValidityChecker):
     """Valid = inside the bounds and the robot disc/sphere free of the FCL obstacles."""
 
@@ -33,10 +53,44 @@ class DiscValidityChecker(ob.StateValidityChecker):
         self.calls += 1
         if not self._si.satisfiesBounds(state):
             return False
-        return not self.collision.in_collision([state[i] for i in range(self._dim)])
+        return first_collision(self.collision, np.array([[state[i] for i in range(self._dim)]])) < 0
 
     def clearance(self, state) -> float:  # noqa: D102 (OMPL API)
         return max(self.collision.clearance([state[i] for i in range(self._dim)]), 0.0)
+
+
+class DiscMotionValidator(ob.MotionValidator):
+    """Checks a straight motion at :func:`motion_resolution` steps in one vectorised call.
+
+    Equivalent to OMPL's discrete motion validator over the same FCL model (every interior state and
+    the end state are checked), but a motion costs one Python call instead of one per state.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, collision: CollisionModel, step: float):
+        super().__init__(si)
+        self._space = si.getStateSpace()
+        self.collision = collision
+        self.step = float(step)
+        """Distance in metres between checked states."""
+        self._dim = collision.world.dim
+        self.calls = 0
+        """Number of ``checkMotion`` calls so far."""
+
+    def checkMotion(self, s1, s2, last_valid=None) -> bool:  # noqa: N802 (OMPL API)
+        self.calls += 1
+        a = state_to_array(s1, self._dim)
+        b = state_to_array(s2, self._dim)
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / self.step)))
+        ts = np.arange(1, n + 1) / n  # [n]: interior states and the end state
+        k = first_collision(self.collision, a + ts[:, None] * (b - a))
+        if k < 0:
+            return True
+        if last_valid is not None:  # OMPL's overload: report the last valid state and its fraction
+            t = float(ts[k - 1]) if k > 0 else 0.0
+            last_valid.second = t
+            if last_valid.first is not None:
+                self._space.interpolate(s1, s2, t, last_valid.first)
+        return False
 
 
 def make_space(world: GridWorld) -> ob.RealVectorStateSpace:
@@ -53,8 +107,8 @@ def make_space(world: GridWorld) -> ob.RealVectorStateSpace:
 def make_simple_setup(world: GridWorld, robot_radius: float, collision: CollisionModel | None = None) -> og.SimpleSetup:
     """A ready ``SimpleSetup`` for ``world`` and a robot of ``robot_radius`` metres.
 
-    The validity checker is a :class:`DiscValidityChecker` over the shared FCL model, and the
-    motion-check resolution is :func:`motion_resolution` as a fraction of the space's extent.
+    The validity checker is a :class:`DiscValidityChecker` over the shared FCL model, motions are
+    checked by a :class:`DiscMotionValidator` every :func:`motion_resolution` metres.
     The returned object keeps Python references alive (``ss.fbnt_collision``, ``ss.fbnt_checker``).
     """
     collision = collision or CollisionModel(world, robot_radius)
@@ -63,11 +117,15 @@ def make_simple_setup(world: GridWorld, robot_radius: float, collision: Collisio
     si = ss.getSpaceInformation()
     checker = DiscValidityChecker(si, collision)
     ss.setStateValidityChecker(checker)
-    si.setStateValidityCheckingResolution(motion_resolution(world, robot_radius) / space.getMaximumExtent())
+    step = motion_resolution(world, robot_radius)
+    si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
+    motion = DiscMotionValidator(si, collision, step)
+    si.setMotionValidator(motion)
     si.setup()
     ss.fbnt_space = space
     ss.fbnt_collision = collision
     ss.fbnt_checker = checker
+    ss.fbnt_motion = motion
     ss.fbnt_world = world
     return ss
 

@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+import torch
+
+from fbnt_ompl.errors import InputError
+from fbnt_ompl.field.checkpoint import load_field, save_field
+from fbnt_ompl.field.trainer import build_model
+
+from fieldtest_helpers import empty_world, small_config
+
+
+@pytest.fixture
+def saved(tmp_path, world):
+    model = build_model(world, small_config())
+    path = tmp_path / "field.pt"
+    save_field(path, model, world, extra={"note": "test"})
+    return model, path
+
+
+def test_round_trip_gives_identical_field(saved, world):
+    model, path = saved
+    back = load_field(path, world, robot_radius=model.cfg.robot_radius)
+    assert back.cfg == model.cfg
+    assert back.dec.kept.tolist() == model.dec.kept.tolist()
+    q = np.random.default_rng(0).uniform(0.2, 3.8, size=(50, 2))
+    g = q[::-1].copy()
+    t1, g1 = model.time_and_grad(q, g)
+    t2, g2 = back.time_and_grad(q, g)
+    np.testing.assert_array_equal(t1, t2)
+    np.testing.assert_array_equal(g1, g2)
+    assert back.meta["extra"]["note"] == "test"
+    assert back.meta["map"]["fingerprint"] == world.fingerprint()
+
+
+def test_other_map_is_an_error_unless_forced(saved):
+    _, path = saved
+    other = empty_world(40)
+    with pytest.raises(InputError, match="trained on map"):
+        load_field(path, other)
+    assert load_field(path, other, force=True) is not None
+
+
+def test_other_robot_radius_is_an_error(saved, world):
+    _, path = saved
+    with pytest.raises(InputError, match="robot radius"):
+        load_field(path, world, robot_radius=0.3)
+
+
+def test_truncated_and_foreign_files_are_input_errors(saved, tmp_path):
+    _, path = saved
+    data = path.read_bytes()
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(InputError, match="cut.pt"):
+        load_field(cut)
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a model at all")
+    with pytest.raises(InputError):
+        load_field(junk)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)
+    with pytest.raises(InputError, match="not an fbnt_ompl field"):
+        load_field(foreign)
+    with pytest.raises(InputError, match="not found"):
+        load_field(tmp_path / "missing.pt")
+
+
+def test_save_is_atomic(saved, world, tmp_path):
+    model, path = saved
+    before = path.read_bytes()
+
+    class Boom(Exception):
+        pass
+
+    class Bad:
+        def to_dict(self):
+            raise Boom()
+
+    broken = build_model(world, small_config())
+    broken.cfg = Bad()
+    with pytest.raises(Boom):
+        save_field(path, broken, world)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
