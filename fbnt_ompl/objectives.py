@@ -1,7 +1,8 @@
 """The learned cost-to-go as an OMPL objective for sampling planners (BIT*, AIT*, EIT*, LazyPRM*, FMT).
 
 :class:`FBNTCostToGo` is a path-length objective whose ``motionCostHeuristic(a, b)`` is
-``scale * T(a, b)`` and whose cost-to-go heuristic is ``scale * T(q, goal)``. The learned T is a
+``scale * T(a, b)`` (``form="time"``, eq. 6) or its hard-max metric form (``form="metric"``, the
+default, see :attr:`FBNTCostToGo.form`), and whose cost-to-go heuristic is the same towards the goal. The learned T is a
 travel time under a speed of at most 1 m per time unit, so it tends to *over*-estimate the path
 length near obstacles; a ``scale`` below 1 (a fixed factor, or :func:`calibrate_scale` on held-out
 pairs) pulls it back towards admissibility. Trade-off: a larger scale focuses the search harder
@@ -9,7 +10,8 @@ pairs) pulls it back towards admissibility. Trade-off: a larger scale focuses th
 worse path or prune good ones.
 
 In ompl 1.7.0 ``OptimizationObjective.costToGo`` is not virtual from Python, so the cost-to-go is
-given through ``setCostToGoHeuristic``.
+given through ``setCostToGoHeuristic``. Embeddings are cached per state (the goal's included), so a
+call on states seen before costs a few vector operations.
 """
 
 from __future__ import annotations
@@ -18,7 +20,6 @@ import logging
 from typing import Optional
 
 import numpy as np
-import torch
 
 from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.model import TimeField
@@ -30,29 +31,46 @@ log = logging.getLogger(__name__)
 class FBNTCostToGo(ob.PathLengthOptimizationObjective):
     """Path length with the learned time field as motion-cost and cost-to-go heuristic."""
 
-    def __init__(self, si: ob.SpaceInformation, model: TimeField, scale: float = 1.0):
+    def __init__(self, si: ob.SpaceInformation, model: TimeField, scale: float = 1.0, form: str = "metric"):
         super().__init__(si)
         if not scale > 0:
             raise ValueError(f"heuristic scale {scale}: expected a positive factor")
+        if form not in ("metric", "time"):
+            raise ValueError(f"heuristic form {form!r}: expected 'metric' or 'time'")
         self.model = model
         self.scale = float(scale)
-        """Factor applied to T (<= 1 moves the heuristic towards admissible)."""
+        """Factor applied to the field (<= 1 moves the heuristic towards admissible)."""
+        self.form = form
+        """"time": ``T(a, b)`` itself (eq. 6). "metric": ``alpha beta max_i |Phi_i(a) - Phi_i(b)|``, the
+        hard maximum that eq. 6's logsumexp smooths: at most ``alpha log k`` above T, and a true metric
+        (triangle inequality). T itself breaks the triangle inequality on a few percent of triples, and
+        BIT* in ompl 1.7.0 was seen to crash (segfault) with such a heuristic."""
         self.dim = si.getStateDimension()
         self.calls = {"motion": 0, "cost_to_go": 0}
         """How often OMPL called each heuristic (for profiling and tests)."""
-        self._goal_key: Optional[tuple] = None
-        self._goal_emb: Optional[torch.Tensor] = None
+        self.cache_size = 200_000
+        """Most embeddings kept (the cache is emptied when full)."""
+        self._cache: dict[bytes, np.ndarray] = {}
         self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
         self.setCostToGoHeuristic(self._heuristic)
 
     def time(self, a: np.ndarray, b: np.ndarray) -> float:
-        """``scale * T(a, b)`` for two points in metres."""
-        e = self._embed(np.stack([a, b]))  # [2, k]
-        return self.scale * float(self.model.time_from_embeddings(e[:1], e[1:])[0])
+        """The heuristic between two points in metres (see :attr:`form` and :attr:`scale`)."""
+        ea, eb = self._embed(a), self._embed(b)
+        if self.form == "time":
+            return self.scale * float(self.model.time_from_embeddings_np(ea, eb))
+        m = self.model.cfg.model
+        return self.scale * m.alpha * m.beta * float(np.abs(ea - eb).max())
 
-    def _embed(self, q: np.ndarray) -> torch.Tensor:
-        emb, _ = self.model.embed_np(q)  # [N, k]
-        return torch.from_numpy(emb)
+    def _embed(self, q: np.ndarray) -> np.ndarray:
+        """Embedding ``[k]`` of one point, cached by its coordinates (sampling planners revisit their samples)."""
+        key = q.tobytes()
+        e = self._cache.get(key)
+        if e is None:
+            if len(self._cache) >= self.cache_size:
+                self._cache.clear()
+            e = self._cache[key] = self.model.embed_np(q[None])[0][0]
+        return e
 
     def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
         self.calls["motion"] += 1
@@ -63,11 +81,7 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
         g = _goal_point(goal, self.dim)
         if g is None:
             return ob.Cost(0.0)
-        key = tuple(np.round(g, 9))
-        if key != self._goal_key:  # cache the goal's embedding across calls
-            self._goal_key, self._goal_emb = key, self._embed(g[None])
-        e = self._embed(state_to_array(state, self.dim)[None])
-        return ob.Cost(self.scale * float(self.model.time_from_embeddings(e, self._goal_emb)[0]))
+        return ob.Cost(self.time(state_to_array(state, self.dim), g))
 
 
 def _goal_point(goal, dim: int) -> Optional[np.ndarray]:

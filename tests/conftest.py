@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from fbnt_ompl._ompl import set_log_level
 from fbnt_ompl.maps.registry import MAPS_DIR, load_map
+from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.world import GridWorld
 
 set_log_level("error")  # keep OMPL's per-solve Info lines out of the test output
@@ -106,3 +108,53 @@ def open_free_cell():
 def segment_through_wall():
     """:func:`_segment_through_wall`."""
     return _segment_through_wall
+
+
+# --- a small trained field (FBNT planner and objective tests) ------------------------------------
+
+def _open_room() -> GridWorld:
+    """4 x 3 m at 0.05 m with one 0.6 x 0.6 m box in the middle (walls only at the border)."""
+    occ = np.zeros((80, 60), bool)
+    occ[34:46, 24:36] = True
+    return GridWorld(occupied=occ, resolution=0.05, origin=np.zeros(2), name="open_room")
+
+
+def _walled_room() -> GridWorld:
+    """The open room with a wall across x = 2 m (gap above y = 2.4 m): the field above does not know it."""
+    w = _open_room()
+    occ = w.occupied.copy()
+    occ[38:42, :48] = True
+    return GridWorld(occupied=occ, resolution=0.05, origin=np.zeros(2), name="walled_room")
+
+
+def _small_field_config() -> FieldConfig:
+    """2x2 subdomains, tiny SIRENs, a few seconds of training on two cores."""
+    cfg = FieldConfig(robot_radius=0.1)
+    cfg.decomposition.subdomains = (2, 2)
+    cfg.decomposition.bounds = "map"
+    cfg.model.fourier_features = 8
+    cfg.model.hidden = (24, 24)
+    cfg.model.embedding = 12
+    cfg.train.epochs = 25
+    cfg.train.pairs_per_epoch = 4000
+    cfg.train.batch_size = 1000
+    cfg.train.local_extent = 2.0
+    cfg.train.seed = 0
+    return cfg
+
+
+@pytest.fixture(scope="session")
+def walled_room_world() -> GridWorld:
+    """:func:`_walled_room` as a fixture."""
+    return _walled_room()
+
+
+@pytest.fixture(scope="session")
+def trained_room():
+    """(world, model) of a field trained on :func:`_open_room`."""
+    from fbnt_ompl.field.trainer import train
+
+    torch.manual_seed(0)
+    world = _open_room()
+    model, _ = train(world, _small_field_config(), progress=False)
+    return world, model

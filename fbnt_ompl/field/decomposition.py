@@ -130,7 +130,7 @@ class Decomposition:
         """
         x = np.asarray(x, float)
         u = (x - self.lo) / self.cell  # [N, d] in cell units
-        i0 = np.clip(np.floor(u), 0, self.counts - 1)  # [N, d]
+        i0 = np.minimum(np.maximum(np.floor(u), 0), self.counts - 1)  # [N, d]
         nb = np.where(u - i0 >= 0.5, i0 + 1, i0 - 1)
         cells = np.stack([i0, nb], axis=-1)  # [N, d, 2] candidate grid index per axis
         half = 0.5 + self.overlap  # box half-width in cell units

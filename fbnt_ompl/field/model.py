@@ -86,6 +86,13 @@ class TimeField(nn.Module):
         a, b = self.cfg.model.alpha, self.cfg.model.beta
         return a * (torch.logsumexp(b * (ps - pg).abs(), dim=-1) - math.log(ps.shape[-1]))
 
+    def time_from_embeddings_np(self, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
+        """Numpy twin of :meth:`time_from_embeddings` for embeddings ``[..., k]`` (no autograd); returns ``[...]``."""
+        z = self.cfg.model.beta * np.abs(np.asarray(ea) - np.asarray(eb))  # [..., k]
+        zmax = z.max(-1, keepdims=True)
+        lse = np.log(np.exp(z - zmax).sum(-1)) + zmax[..., 0]
+        return self.cfg.model.alpha * (lse - math.log(z.shape[-1]))
+
     def time(self, qs: torch.Tensor, qg: torch.Tensor, dense: bool = False) -> torch.Tensor:
         """Arrival time ``T(qs, qg)`` for pairs ``[N, d]`` -> ``[N]``."""
         emb = self.embed_dense if dense else self.embed
@@ -137,8 +144,8 @@ class TimeField(nn.Module):
         dphi = dphi.reshape(n, kk, self.dim, k)
         wn = w / wsum[:, None]  # [N, K]
         dwn = (dw - wn[..., None] * dw.sum(1, keepdims=True)) / wsum[:, None, None]  # [N, K, d]
-        emb = np.einsum("nc,nck->nk", wn, phi)  # [N, k]
-        demb = np.einsum("nc,ncdk->ndk", wn, dphi) + np.einsum("ncd,nck->ndk", dwn, phi)  # [N, d, k]
+        emb = (wn[..., None] * phi).sum(1)  # [N, k]
+        demb = (wn[:, :, None, None] * dphi).sum(1) + np.matmul(dwn.transpose(0, 2, 1), phi)  # [N, d, k]
         return emb, demb
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +170,7 @@ class TimeField(nn.Module):
         se = e.sum(1, keepdims=True)
         t = a * (np.log(se[:, 0]) + zmax[:, 0] - math.log(delta.shape[1]))  # [N]
         coef = a * b * (e / se) * np.sign(delta)  # [N, k]
-        grad = np.einsum("nk,ndk->nd", coef, demb[:n])  # [N, d]
+        grad = np.matmul(demb[:n], coef[:, :, None])[..., 0]  # [N, d]
         return t, grad
 
     def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

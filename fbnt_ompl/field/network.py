@@ -94,11 +94,16 @@ def encode_np_with_tangent(params: dict, xhat: np.ndarray, jac: np.ndarray, sub:
     carrying value and the ``d`` tangents through the Fourier features and sine layers together.
     """
     c = params["freqs"][sub]  # [P, d, p]
-    z = 2 * np.pi * np.einsum("pd,pdf->pf", xhat, c)  # [P, p]
-    dz = 2 * np.pi * c * jac[:, :, None]  # [P, d, p]
+    p = c.shape[-1]
+    d = xhat.shape[1]
+    z = 2 * np.pi * (xhat[:, :, None] * c).sum(1)  # [P, p]
+    dz = (2 * np.pi) * c * jac[:, :, None]  # [P, d, p]
     cz, sz = np.cos(z), np.sin(z)
-    h = np.concatenate([cz[:, None, :], -sz[:, None, :] * dz], axis=1)  # [P, 1+d, p]  (cos part)
-    h = np.concatenate([h, np.concatenate([sz[:, None, :], cz[:, None, :] * dz], axis=1)], axis=2)  # [P, 1+d, 2p]
+    h = np.empty((len(sub), 1 + d, 2 * p))  # row 0 = value, rows 1.. = d/dq_j
+    h[:, 0, :p] = cz
+    h[:, 0, p:] = sz
+    h[:, 1:, :p] = -sz[:, None, :] * dz
+    h[:, 1:, p:] = cz[:, None, :] * dz
     n = len(params["W"])
     om = params["omega"]
     for li in range(n):
@@ -106,7 +111,7 @@ def encode_np_with_tangent(params: dict, xhat: np.ndarray, jac: np.ndarray, sub:
         a[:, 0, :] += params["b"][li][sub]
         if li < n - 1:
             v = om * a[:, 0, :]
-            h = np.concatenate([np.sin(v)[:, None, :], (om * np.cos(v))[:, None, :] * a[:, 1:, :]], axis=1)
-        else:
-            h = a
+            a[:, 1:, :] *= (om * np.cos(v))[:, None, :]
+            a[:, 0, :] = np.sin(v)
+        h = a
     return h[:, 0, :], h[:, 1:, :]

@@ -4,7 +4,7 @@ import torch
 from fbnt_ompl.field.data import PairSampler
 from fbnt_ompl.field.trainer import build_model, pair_loss, train
 
-from fieldtest_helpers import empty_world, small_config
+from fieldtest_helpers import small_config
 
 
 def test_a_few_dozen_steps_lower_the_loss(world):
@@ -35,18 +35,11 @@ def test_sampler_mixes_near_obstacle_and_local_pairs(world):
     np.testing.assert_array_equal(qs, qs2)
 
 
-def test_constant_speed_gives_euclidean_time():
-    w = empty_world(40)
-    cfg = small_config(epochs=12, pairs_per_epoch=8000, batch_size=1000, lr=5e-3, lr_final=5e-4,
-                       near_fraction=0.0, inside_fraction=0.0, local_fraction=0.5, local_extent=2.0)
-    cfg.robot_radius = 0.0
-    cfg.speed.d_min, cfg.speed.d_max = 0.005, 0.02  # constant speed except a 2 cm band at the map border
-    model, _ = train(w, cfg, progress=False)
+def test_constant_speed_gives_euclidean_time(empty_field):
     rng = np.random.default_rng(3)
     a, b = rng.uniform(0.3, 3.7, size=(300, 2)), rng.uniform(0.3, 3.7, size=(300, 2))
-    t, g = model.time_and_grad(a, b)
+    t, g = empty_field.time_and_grad(a, b)
     euclid = np.linalg.norm(a - b, axis=1)
     rel = np.abs(t - euclid) / euclid
-    assert np.median(rel) < 0.15, np.median(rel)
-    assert np.median(np.abs(np.linalg.norm(g, axis=1) - 1)) < 0.15
-    torch.set_num_threads(1)
+    assert np.median(rel) < 0.12, np.median(rel)
+    assert np.median(np.abs(np.linalg.norm(g, axis=1) - 1)) < 0.1
