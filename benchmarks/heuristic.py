@@ -1,4 +1,6 @@
-"""What the learned cost-to-go buys BIT*, AIT* and LazyPRM*: time to first solution and path cost over time.
+"""What the learned cost-to-go buys AIT*, EIT* and LazyPRM*: time to first solution and path cost over time.
+
+BIT* is left out: with the learned heuristic it segfaults in ompl 1.7.0 (see fbnt_ompl.planning).
 
     python benchmarks/heuristic.py --map willow_garage --model models/willow_garage.pt --queries 30
     python benchmarks/heuristic.py --map auburn --model models/auburn.pt --queries 30
@@ -71,7 +73,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--map", default="willow_garage")
     ap.add_argument("--model", required=True)
-    ap.add_argument("--planners", nargs="+", default=["bitstar", "aitstar", "lazyprmstar"])
+    ap.add_argument("--planners", nargs="+", default=["aitstar", "eitstar", "lazyprmstar"])
     ap.add_argument("--queries", type=int, default=30)
     ap.add_argument("--budgets", type=float, nargs="+", default=[1.0, 2.0, 5.0])
     ap.add_argument("--robot-radius", type=float, default=0.2)

@@ -31,9 +31,18 @@ OPTIMISING = ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar")
 _OMPL_SEED: Optional[int] = None
 
 
-def make_objective(ss, heuristic: str, model=None, scale: float = 1.0):
+LEARNED_HEURISTIC_PLANNERS = ("aitstar", "eitstar", "lazyprmstar", "rrtstar")
+"""Planners that take the learned heuristic. BIT* is left out: in ompl 1.7.0 it segfaults in
+``BITstar::publishSolution`` with a Python objective whose heuristic is the learned field (seen on 5 of 6
+seeds; scaled Euclidean heuristics in Python ran fine)."""
+
+
+def make_objective(ss, heuristic: str, model=None, scale: float = 1.0, planner: Optional[str] = None):
     """Path length with the default (Euclidean) heuristic, or with the learned cost-to-go."""
     si = ss.getSpaceInformation()
+    if heuristic == "fbnt" and planner is not None and planner not in LEARNED_HEURISTIC_PLANNERS:
+        raise InputError(f"planner {planner} with the learned heuristic crashes ompl 1.7.0 (segfault in "
+                         f"BITstar::publishSolution); use one of {', '.join(LEARNED_HEURISTIC_PLANNERS)}")
     if heuristic == "fbnt":
         from fbnt_ompl.objectives import FBNTCostToGo
 
@@ -99,7 +108,8 @@ class PlanSession:
         if heuristic not in ("euclidean", "fbnt"):
             raise InputError(f"heuristic {heuristic!r}: expected 'euclidean' or 'fbnt'")
         self.heuristic = heuristic
-        self.objective = make_objective(self.ss, heuristic, self.model, heuristic_scale) if planner in OPTIMISING else None
+        self.objective = (make_objective(self.ss, heuristic, self.model, heuristic_scale, planner)
+                          if planner in OPTIMISING else None)
         """The planner's own objective (asymptotically optimal planners only)."""
         if self.objective is not None:
             planner_options["objective"] = self.objective

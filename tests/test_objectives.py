@@ -1,4 +1,4 @@
-"""The learned cost-to-go: its values are the field's T (or T's hard-max metric form), and BIT* and LazyPRM* call it."""
+"""The learned cost-to-go: its values are the field's T (or its hard-max metric form); AIT* and LazyPRM* call it."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ def _value(obj, space, a, b) -> float:
 
 def test_heuristic_values_equal_the_field(trained_room):
     world, model = trained_room
-    session = PlanSession(world, 0.1, "bitstar", heuristic="fbnt", model=model, heuristic_scale=0.8)
+    session = PlanSession(world, 0.1, "aitstar", heuristic="fbnt", model=model, heuristic_scale=0.8)
     si, space = session.ss.getSpaceInformation(), session.ss.getStateSpace()
     rng = np.random.default_rng(0)
     pts = rng.uniform(world.lo + 0.2, world.hi - 0.2, size=(10, 2, 2))
@@ -34,7 +34,7 @@ def test_heuristic_values_equal_the_field(trained_room):
 
 def test_metric_form_obeys_the_triangle_inequality(trained_room):
     world, model = trained_room
-    session = PlanSession(world, 0.1, "bitstar", heuristic="fbnt", model=model)
+    session = PlanSession(world, 0.1, "aitstar", heuristic="fbnt", model=model)
     space = session.ss.getStateSpace()
     rng = np.random.default_rng(1)
     for a, b, c in rng.uniform(world.lo, world.hi, size=(50, 3, 2)):
@@ -42,10 +42,18 @@ def test_metric_form_obeys_the_triangle_inequality(trained_room):
         assert h(a, c) <= h(a, b) + h(b, c) + 1e-9
 
 
-@pytest.mark.parametrize("planner", ["bitstar", "lazyprmstar"])
+@pytest.mark.parametrize("planner", ["aitstar", "lazyprmstar"])
 def test_planners_call_the_heuristic(trained_room, planner):
     world, model = trained_room
     session = PlanSession(world, 0.1, planner, heuristic="fbnt", model=model)
     rec = session.solve([0.4, 0.4], [3.5, 2.5], 0.5)
     assert session.objective.calls["motion"] + session.objective.calls["cost_to_go"] > 0
     assert rec["valid"], rec.get("reason")
+
+
+def test_bitstar_with_the_learned_heuristic_is_refused(trained_room):
+    from fbnt_ompl.errors import InputError
+
+    world, model = trained_room
+    with pytest.raises(InputError, match="BITstar"):
+        PlanSession(world, 0.1, "bitstar", heuristic="fbnt", model=model)

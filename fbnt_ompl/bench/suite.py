@@ -1,7 +1,7 @@
 """``fbnt-ompl bench`` and ``fbnt-ompl demo``: build the named planners on one SimpleSetup and benchmark them.
 
 A planner spec is a name from :data:`fbnt_ompl.planners.PLANNERS`, optionally with a heuristic for
-the asymptotically optimal ones: ``bitstar+fbnt``, ``aitstar+euclidean``, ``lazyprmstar+fbnt``.
+the asymptotically optimal ones: ``aitstar+fbnt``, ``bitstar+euclidean``, ``lazyprmstar+fbnt``.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 from fbnt_ompl.errors import InputError
 from fbnt_ompl.ompl_setup import make_simple_setup
 from fbnt_ompl.planners import PLANNERS, make_planner
-from fbnt_ompl.planning import OPTIMISING, make_objective, seed_ompl, warm_up_roadmap
+from fbnt_ompl.planning import LEARNED_HEURISTIC_PLANNERS, OPTIMISING, make_objective, seed_ompl, warm_up_roadmap
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -30,8 +30,9 @@ def parse_specs(text: str) -> list[tuple[str, str]]:
             raise InputError(f"planner {name!r} in --planners: expected one of {', '.join(PLANNERS)}")
         if heuristic not in ("euclidean", "fbnt"):
             raise InputError(f"heuristic {heuristic!r} in '{item}': expected 'euclidean' or 'fbnt'")
-        if heuristic == "fbnt" and name not in OPTIMISING:
-            raise InputError(f"'{item}': a heuristic applies only to {', '.join(OPTIMISING)}")
+        if heuristic == "fbnt" and name not in LEARNED_HEURISTIC_PLANNERS:
+            raise InputError(f"'{item}': the learned heuristic applies only to {', '.join(LEARNED_HEURISTIC_PLANNERS)}"
+                             + (" (BIT* crashes ompl 1.7.0 with it)" if name == "bitstar" else ""))
         out.append((name, heuristic))
     if not out:
         raise InputError("--planners is empty")
@@ -64,7 +65,7 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, 
         key = name if heuristic == "euclidean" or name not in OPTIMISING else f"{name}+{heuristic}"
         options = {}
         if name in OPTIMISING:
-            options["objective"] = make_objective(ss, heuristic, model, heuristic_scale)
+            options["objective"] = make_objective(ss, heuristic, model, heuristic_scale, name)
         if name == "fbnt":
             options["model"] = model
         planner = make_planner(name, ss, **options)

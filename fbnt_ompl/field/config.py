@@ -156,6 +156,12 @@ class TrainConfig:
     Alone, eq. 8 is bounded by 1 when the field is too slow (S << S*) and training on small_house fell
     into that trivial minimum (|grad T| ~ 14x too large in free space); 'inverse' has the mirror-image
     flaw (bounded when too fast); the sum is unbounded both ways and is the default."""
+    lower_bound_weight: float = 1.0
+    """Weight of the Euclidean lower-bound penalty ``(relu(|qs - qg| / S*_max - T) / (|qs - qg| / S*_max + 0.1))^2``
+    (0 = off). The speed model caps the speed at S*_max, so the true travel time is at least the straight-line
+    distance over S*_max (NTFields builds the same bound in as T = |qs - qg| / tau with tau < 1). Without it the
+    Eikonal loss alone let the embedding fold: distant points got nearly equal embeddings (T 2.6 m where FMM
+    gives 10 m on small_house) and descents stalled far from each other."""
     time_weight: float = 0.0
     """Per-pair loss weight exp(-time_weight T) (0 = off; >0 de-emphasises far pairs)."""
     rollback: float = 3.0
@@ -184,6 +190,7 @@ class TrainConfig:
         _check(self.local_extent > 0, f"local_extent {self.local_extent}: expected a positive distance in metres")
         _check(self.loss in ("paper", "inverse", "symmetric"),
                f"loss '{self.loss}': expected 'paper', 'inverse' or 'symmetric'")
+        _check(self.lower_bound_weight >= 0, f"lower_bound_weight {self.lower_bound_weight}: expected >= 0")
         _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
         _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")

@@ -41,3 +41,8 @@ def speed_floor(cfg: SpeedConfig) -> float:
 def free_speed(cfg: SpeedConfig) -> float:
     """The target speed in free space (clearance at or above ``d_max``)."""
     return float(target_speed(np.array([cfg.d_max]), 0.0, cfg)[0])
+
+
+def max_speed(cfg: SpeedConfig) -> float:
+    """The largest target speed over all clearances (1 at TSDF = 1 when s_const >= 1, else the free speed)."""
+    return 1.0 if cfg.s_const >= 1 else free_speed(cfg)

@@ -4,7 +4,7 @@ Each step draws ``batch_size`` pairs, predicts ``T`` and the speeds at both ends
 (Eikonal equation) and minimises, at start and goal, eq. 8 ``(sqrt(S/S*) - 1)^2`` plus (default
 ``loss='symmetric'``, see ``TrainConfig.loss`` for why) ``(sqrt(S*/S) - 1)^2``. Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
 fresh pairs every epoch (``resample``), cosine learning-rate schedule with warm-up (``schedule``),
-gradient clipping (``grad_clip``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
+gradient clipping (``grad_clip``), a Euclidean lower bound on T (``lower_bound_weight``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
 rollback to the best state when an epoch's loss spikes (``rollback``). The best state (by epoch
 loss) is what the loop returns, also when interrupted with Ctrl-C.
 """
@@ -26,6 +26,7 @@ from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.data import PairBatch, PairSampler
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.model import TimeField
+from fbnt_ompl.field.speed import max_speed
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -62,6 +63,9 @@ def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = Fa
     paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
     inverse = (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2  # [N]
     loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse}[cfg.train.loss]
+    if cfg.train.lower_bound_weight > 0:
+        lb = torch.linalg.vector_norm(b.qs - b.qg, dim=-1) / max_speed(cfg.speed)  # [N] straight line at top speed
+        loss = loss + cfg.train.lower_bound_weight * (torch.relu(lb - t) / (lb + 0.1)) ** 2
     if cfg.train.time_weight > 0:
         wt = torch.exp(-cfg.train.time_weight * t.detach())
         return (wt * loss).sum() / wt.sum()
