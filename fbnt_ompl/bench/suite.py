@@ -55,7 +55,7 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, 
         from fbnt_ompl.planners.fbnt import load_model
 
         model = load_model(model_path, world, robot_radius, force=force)
-        train_s = model.meta.get("extra", {}).get("train_seconds")
+        train_s = model.meta.get("extra", {}).get("train_s")
         if train_s is not None:
             extra["FBNT training time [s]"] = round(float(train_s), 1)
         extra["FBNT parameters"] = model.n_params()
