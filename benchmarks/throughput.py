@@ -73,6 +73,23 @@ def main(argv=None) -> int:
         grid = "x".join([str(n)] * world.dim)
         print(f"{grid:>6} {model.dec.n_sub:>5} {model.n_params():>7} {act:>15.0f} {den:>14.0f} {act / den:>8.1f}x",
               flush=True)
+    # fast inference path used by planners: one query (2 points) per call, as in a descent step
+    cfg = FieldConfig()
+    model = build_model(world, cfg)
+    pts = PairSampler(world, model.dec, cfg, seed=1).points_free(2000)
+    a, b = pts[:1000], pts[1000:]
+    best = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for i in range(1000):
+            model.time_and_grad(a[i:i + 1], b[i:i + 1])
+        best.append((time.perf_counter() - t0) / 1000 * 1e6)
+    t0 = time.perf_counter()
+    model.time_and_grad(a, b)
+    batched = (time.perf_counter() - t0) / 1000 * 1e6
+    print(f"time_and_grad (default {'x'.join(map(str, model.dec.counts))} field, {model.n_params()} params): "
+          f"{min(best):.0f} us per call for 1 point pair (best of 3 x 1000 calls), "
+          f"{batched:.1f} us per pair batched x1000")
     return 0
 
 

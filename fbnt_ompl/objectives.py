@@ -22,6 +22,7 @@ from typing import Optional
 import numpy as np
 
 from fbnt_ompl._ompl import ob
+from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.ompl_setup import state_to_array
 
@@ -38,6 +39,8 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
         if form not in ("metric", "time"):
             raise ValueError(f"heuristic form {form!r}: expected 'metric' or 'time'")
         self.model = model
+        self.fast = FastField(model)
+        """Compiled evaluation of the field (embeddings of single states)."""
         self.scale = float(scale)
         """Factor applied to the field (<= 1 moves the heuristic towards admissible)."""
         self.form = form
@@ -69,7 +72,7 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
         if e is None:
             if len(self._cache) >= self.cache_size:
                 self._cache.clear()
-            e = self._cache[key] = self.model.embed_np(q[None])[0][0]
+            e = self._cache[key] = self.fast.embed_np(q[None])[0][0]
         return e
 
     def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)

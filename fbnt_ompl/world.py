@@ -20,6 +20,11 @@ from scipy import ndimage
 log = logging.getLogger(__name__)
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
 @dataclass
 class GridWorld:
     """An occupancy grid in metres; unknown cells are stored as occupied unless asked otherwise."""
@@ -55,15 +60,15 @@ class GridWorld:
         """Number of spatial dimensions (2 or 3)."""
         return self.occupied.ndim
 
-    @property
+    @cached_property
     def lo(self) -> np.ndarray:
-        """Lower bounds in metres, ``[d]``."""
-        return self.origin.copy()
+        """Lower bounds in metres, ``[d]`` (read-only)."""
+        return _frozen(self.origin.copy())
 
-    @property
+    @cached_property
     def hi(self) -> np.ndarray:
-        """Upper bounds in metres, ``[d]``."""
-        return self.origin + np.array(self.occupied.shape) * self.resolution
+        """Upper bounds in metres, ``[d]`` (read-only)."""
+        return _frozen(self.origin + np.array(self.occupied.shape) * self.resolution)
 
     @property
     def extent(self) -> np.ndarray:

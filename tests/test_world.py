@@ -16,8 +16,8 @@ def test_bounds_extent_free_area(box_world):
     np.testing.assert_allclose(w.hi, [3.0, 5.0])
     np.testing.assert_allclose(w.extent, [4.0, 3.0])
     assert w.free_area == pytest.approx((40 * 30 - 4 * 20) * 0.01)
-    lo = w.lo
-    lo[0] = 99.0  # lo is a copy, not a view of the origin
+    with pytest.raises(ValueError):
+        w.lo[0] = 99.0  # lo is a read-only copy, never a view of the origin
     assert w.origin[0] == -1.0
 
 

@@ -66,17 +66,20 @@ class ModelConfig:
 
     fourier_features: int = 12
     """Number p of random frequencies c per subdomain; the encoder input has 2p features (cos, sin)."""
-    fourier_scale: float = 1.0
-    """Standard deviation of the frequencies c (cycles per normalised subdomain width)."""
+    fourier_scale: float = 0.5
+    """Standard deviation of the frequencies c (cycles per normalised subdomain width). 0.5 learnt a constant-speed
+    field ~3x more accurately than 1.0 in the same steps; the sine layers still make higher frequencies."""
     hidden: tuple[int, ...] = (24, 24)
     """Widths of the sine layers of each subdomain SIREN."""
     embedding: int = 16
     """Dimension k of the latent embedding Phi(q) (output of a linear last layer)."""
     omega: float = 1.0
     """Sine frequency factor omega in sin(omega (W x + b)) of the hidden layers."""
-    alpha: float = 1.0
-    """Scale alpha of the LogSumExp time generator in metres of free-space travel (T is reported in these units)."""
-    beta: float = 10.0
+    alpha: float = 3.0
+    """Scale alpha of the LogSumExp time generator in metres of free-space travel (T is reported in these units).
+    The smooth max averages the k dims while beta |Delta_j| << 1 and picks the largest when beta |Delta_j| >> log k;
+    alpha = beta = 3 gave 2.5% median error of T on a constant-speed test map where alpha = 1, beta = 10 gave 8%."""
+    beta: float = 3.0
     """Sharpness beta of the LogSumExp (smooth L-infinity) of the time generator."""
     seed: int = 0
     """Seed of the random frequencies and the initial weights."""
@@ -151,11 +154,14 @@ class TrainConfig:
     """Fraction of pairs whose goal is start + random direction x U(0, local_extent) (local pairs); rest global."""
     local_extent: float = 3.0
     """Largest start-goal distance in metres of local pairs."""
-    loss: str = "symmetric"
-    """'paper' = (sqrt(S/S*) - 1)^2 (eq. 8); 'inverse' = (sqrt(S*/S) - 1)^2; 'symmetric' = their sum.
-    Alone, eq. 8 is bounded by 1 when the field is too slow (S << S*) and training on small_house fell
-    into that trivial minimum (|grad T| ~ 14x too large in free space); 'inverse' has the mirror-image
-    flaw (bounded when too fast); the sum is unbounded both ways and is the default."""
+    loss: str = "inverse"
+    """'paper' = (sqrt(S/S*) - 1)^2 (eq. 8); 'inverse' = (sqrt(S*/S) - 1)^2; 'symmetric' = their sum;
+    'mixed' = inverse + ``paper_weight`` x paper.
+    Measured on small_house (robot 0.2 m): eq. 8 is bounded by 1 when the field is too slow and training fell
+    into that trivial minimum (|grad T| S* ~ 14 in free space instead of 1); 'symmetric' still came out ~3x
+    too slow; 'inverse' (the form of the earlier FB-NTFields prototype) gave |grad T| S* within ~0.27 of 1."""
+    paper_weight: float = 0.1
+    """Weight of the eq.-8 term in the 'mixed' loss (it penalises a field that is too fast, e.g. leaky walls)."""
     lower_bound_weight: float = 1.0
     """Weight of the Euclidean lower-bound penalty ``(relu(|qs - qg| / S*_max - T) / (|qs - qg| / S*_max + 0.1))^2``
     (0 = off). The speed model caps the speed at S*_max, so the true travel time is at least the straight-line
@@ -188,8 +194,9 @@ class TrainConfig:
         _check(self.near_fraction + self.inside_fraction <= 1,
                f"near_fraction + inside_fraction = {self.near_fraction + self.inside_fraction}: expected <= 1")
         _check(self.local_extent > 0, f"local_extent {self.local_extent}: expected a positive distance in metres")
-        _check(self.loss in ("paper", "inverse", "symmetric"),
-               f"loss '{self.loss}': expected 'paper', 'inverse' or 'symmetric'")
+        _check(self.loss in ("paper", "inverse", "symmetric", "mixed"),
+               f"loss '{self.loss}': expected 'paper', 'inverse', 'symmetric' or 'mixed'")
+        _check(self.paper_weight >= 0, f"paper_weight {self.paper_weight}: expected >= 0")
         _check(self.lower_bound_weight >= 0, f"lower_bound_weight {self.lower_bound_weight}: expected >= 0")
         _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")

@@ -1,8 +1,9 @@
 """Training loop of a time field (paper eq. 8), with the convergence aids of :class:`TrainConfig`.
 
 Each step draws ``batch_size`` pairs, predicts ``T`` and the speeds at both ends by autograd
-(Eikonal equation) and minimises, at start and goal, eq. 8 ``(sqrt(S/S*) - 1)^2`` plus (default
-``loss='symmetric'``, see ``TrainConfig.loss`` for why) ``(sqrt(S*/S) - 1)^2``. Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
+(Eikonal equation) and minimises at start and goal eq. 8 ``(sqrt(S/S*) - 1)^2`` (``loss='paper'``), its
+inverse ``(sqrt(S*/S) - 1)^2`` (``'inverse'``, the default: see ``TrainConfig.loss`` for the measurements)
+their sum (``'symmetric'``) or ``inverse + paper_weight x paper`` (``'mixed'``). Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
 fresh pairs every epoch (``resample``), cosine learning-rate schedule with warm-up (``schedule``),
 gradient clipping (``grad_clip``), a Euclidean lower bound on T (``lower_bound_weight``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
 rollback to the best state when an epoch's loss spikes (``rollback``). The best state (by epoch
@@ -62,7 +63,8 @@ def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = Fa
     rs, rg = ss / b.ss, sg / b.sg  # S / S*
     paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
     inverse = (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2  # [N]
-    loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse}[cfg.train.loss]
+    loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse,
+            "mixed": inverse + cfg.train.paper_weight * paper}[cfg.train.loss]
     if cfg.train.lower_bound_weight > 0:
         lb = torch.linalg.vector_norm(b.qs - b.qg, dim=-1) / max_speed(cfg.speed)  # [N] straight line at top speed
         loss = loss + cfg.train.lower_bound_weight * (torch.relu(lb - t) / (lb + 0.1)) ** 2

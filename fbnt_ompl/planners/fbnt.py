@@ -19,6 +19,7 @@ import numpy as np
 
 from fbnt_ompl._ompl import ob, og
 from fbnt_ompl.field.descent import extract_paths
+from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.ompl_setup import array_to_path, path_to_array, state_to_array, to_state
 from fbnt_ompl.paths import rdp
@@ -82,6 +83,8 @@ class FBNTPlanner(ob.Planner):
         self._si = si
         self.model = load_model(model, world, robot_radius, force)
         """The trained :class:`~fbnt_ompl.field.model.TimeField`."""
+        self.fast = FastField(self.model)
+        """Its compiled twin, used for every descent step (same values, no framework overhead)."""
         self.dim = si.getStateDimension()
         if self.model.dim != self.dim:
             raise ValueError(f"model is {self.model.dim}D but the state space is {self.dim}D")
@@ -152,7 +155,7 @@ class FBNTPlanner(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         if not self._si.isValid(g_state()):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
-        res = extract_paths(self.model, start[None], goal[None], step=self.step, tol=self.tolerance,
+        res = extract_paths(self.fast, start[None], goal[None], step=self.step, tol=self.tolerance,
                             max_steps=self.max_steps, should_stop=ptc)
         path = res.paths[0]
         if self.simplify_tolerance > 0:

@@ -56,3 +56,22 @@ def test_section_validators_return_self():
     assert isinstance(DecompositionConfig().validate(), DecompositionConfig)
     assert isinstance(SpeedConfig().validate(), SpeedConfig)
     assert isinstance(TrainConfig().validate(), TrainConfig)
+
+
+def test_train_arguments_build_a_config():
+    import argparse
+
+    from fbnt_ompl.field.cli import add_train_arguments, config_from_args
+
+    ap = argparse.ArgumentParser()
+    add_train_arguments(ap)
+    args = ap.parse_args(["small_house", "-o", "m.pt", "--robot-radius", "0.25", "--subdomains", "6x4",
+                          "--epochs", "7", "--seed", "3"])
+    cfg = config_from_args(args, 2)
+    assert cfg.robot_radius == 0.25 and cfg.decomposition.subdomains == (6, 4)
+    assert cfg.train.epochs == 7 and cfg.train.seed == 3 and cfg.model.seed == 3
+    args = ap.parse_args(["m", "-o", "x.pt", "--subdomains", "5"])
+    assert config_from_args(args, 2).decomposition.subdomains == (5, 5)
+    args = ap.parse_args(["m", "-o", "x.pt", "--robot-radius", "-1"])
+    with pytest.raises(InputError, match="robot radius"):
+        config_from_args(args, 2)
