@@ -121,7 +121,7 @@ def cmd_plan(args) -> int:
     print(f"{args.planner}: {sum(r['valid'] for r in records)}/{len(records)} valid, "
           f"median time {s['median_time_s'] * 1e3:.1f} ms, mean length {s['mean_length']:.2f} m")
     if args.plot:
-        _plot_records(world, records, args.plot)
+        _plot_records(world, records, args.plot, session.model)
     return 0
 
 
@@ -131,13 +131,24 @@ def _progress(items, desc: str):
     return tqdm(items, desc=desc, unit="query", disable=len(items) < 3 or not sys.stderr.isatty(), leave=False)
 
 
-def _plot_records(world, records, out) -> None:
-    from fbnt_ompl.plot import plot_world
+def _plot_records(world, records, out, model=None) -> None:
+    """Paths over the map; with a model, over its speed and T contours from the first query's goal."""
+    from fbnt_ompl.plot import plot_field, plot_world
 
     paths = [np.asarray(r["path"]) for r in records]
     starts = np.array([r["start"] for r in records])
     goals = np.array([r["goal"] for r in records])
-    plot_world(world, out, paths=paths, starts=starts, goals=goals, title=f"{records[0]['planner']} on {world.name}")
+    title = f"{records[0]['planner']} on {world.name}"
+    if model is not None and world.dim == 2:
+        from fbnt_ompl.field.fast import FastField
+
+        same_goal = [k for k, r in enumerate(records) if np.allclose(r["goal"], records[0]["goal"])]
+        plot_field(world, FastField(model), goals[0], out, paths=[paths[k] for k in same_goal],
+                   starts=starts[same_goal], title=title + " (T from the goal, predicted speed)")
+    elif world.dim == 2:
+        plot_world(world, out, paths=paths, starts=starts, goals=goals, title=title)
+    else:
+        raise InputError("--plot draws 2D maps only")
 
 
 def cmd_validate(args) -> int:

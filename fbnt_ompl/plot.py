@@ -79,3 +79,43 @@ def plot_world(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.nda
     crop_to_free(ax, world)
     ax.set_title(title or world.name)
     save_figure(fig, path)
+
+
+def field_grid(world: GridWorld, field, goal: np.ndarray, step: Optional[float] = None) -> tuple[np.ndarray, ...]:
+    """``T(q, goal)`` and the predicted speed ``1/|grad_q T|`` on a grid of points over a 2D world.
+
+    ``field`` is anything with ``time_and_grad(q, q_other)`` (a TimeField or its FastField); ``step``
+    defaults to the larger of the map cell and a 300th of the longest side (metres). Returns
+    ``xs [nx], ys [ny], T [nx, ny], speed [nx, ny]``.
+    """
+    step = step or max(world.resolution, float(world.extent.max()) / 300)
+    xs = np.arange(world.lo[0] + step / 2, world.hi[0], step)
+    ys = np.arange(world.lo[1] + step / 2, world.hi[1], step)
+    q = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)  # [nx*ny, 2]
+    t, g = field.time_and_grad(q, np.repeat(np.asarray(goal, float)[None], len(q), axis=0))
+    speed = 1.0 / np.maximum(np.linalg.norm(g, axis=1), 1e-9)
+    return xs, ys, t.reshape(len(xs), len(ys)), speed.reshape(len(xs), len(ys))
+
+
+def plot_field(world: GridWorld, field, goal, path: str | os.PathLike, paths: Sequence[np.ndarray] = (),
+               starts=None, title: str = "", levels: int = 25) -> None:
+    """The paper's field figure: predicted speed as background, contour lines of T from ``goal``, paths on top."""
+    xs, ys, t, speed = field_grid(world, field, goal)
+    occ = world.is_occupied_cell(np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2))
+    occ = occ.reshape(t.shape)
+    fig, ax = plt.subplots(figsize=(8, 7))
+    extent = [world.lo[0], world.hi[0], world.lo[1], world.hi[1]]
+    im = ax.imshow(np.ma.masked_where(occ, speed).T, origin="lower", extent=extent, cmap="viridis",
+                   vmin=0, vmax=float(np.percentile(speed[~occ], 99)) if (~occ).any() else 1)
+    plt.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="predicted speed 1/|grad T|")
+    ax.imshow(np.ma.masked_where(~world.occupied, world.occupied).T, origin="lower", extent=extent,
+              cmap="gray_r", vmin=0, vmax=1.2)
+    ax.contour(xs, ys, np.ma.masked_where(occ, t).T, levels=levels, colors="white", linewidths=0.6)
+    goals = np.asarray(goal, float)[None]
+    draw_paths(ax, paths, None, starts, goals)
+    crop_to_free(ax, world)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.set_title(title or f"T from the goal on {world.name}")
+    save_figure(fig, path)
