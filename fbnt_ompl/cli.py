@@ -54,6 +54,10 @@ def _positive(kind: str):
     return parse
 
 
+def _scale(text: str):
+    return "auto" if text == "auto" else _positive("heuristic scale")(text)
+
+
 def cmd_maps(args) -> int:
     from fbnt_ompl.maps import list_maps
 
@@ -273,8 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
     p.add_argument("--heuristic", choices=("euclidean", "fbnt"), default="euclidean",
                    help="cost-to-go heuristic of bitstar/aitstar/eitstar/lazyprmstar (default euclidean)")
-    p.add_argument("--heuristic-scale", type=_positive("heuristic scale"), default=1.0,
-                   help="factor on the learned heuristic (< 1 is closer to admissible)")
+    p.add_argument("--heuristic-scale", type=_scale, default=1.0,
+                   help="factor on the learned heuristic (< 1 is closer to admissible), or 'auto' to calibrate it "
+                        "so it under-estimates geodesic lengths on 95%% of held-out pairs")
     p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
     p.set_defaults(func=cmd_plan)
 
@@ -304,7 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
     p.add_argument("--time-limit", type=_positive("time limit"), default=10.0, help="seconds per run (default 10)")
     p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
-    p.add_argument("--heuristic-scale", type=_positive("heuristic scale"), default=1.0)
+    p.add_argument("--heuristic-scale", type=_scale, default=1.0, help="factor on the learned heuristic, or 'auto'")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")
     p.set_defaults(func=cmd_bench)

@@ -108,7 +108,14 @@ class PlanSession:
         if heuristic not in ("euclidean", "fbnt"):
             raise InputError(f"heuristic {heuristic!r}: expected 'euclidean' or 'fbnt'")
         self.heuristic = heuristic
-        self.objective = (make_objective(self.ss, heuristic, self.model, heuristic_scale, planner)
+        if heuristic_scale == "auto" and self.model is not None:
+            from fbnt_ompl.objectives import calibrate_scale
+
+            heuristic_scale = calibrate_scale(self.model, world, robot_radius, seed=seed)
+            log.info("learned heuristic scale calibrated to %.3f", heuristic_scale)
+        self.heuristic_scale = float(heuristic_scale) if heuristic_scale != "auto" else 1.0
+        """Factor on the learned heuristic (``"auto"``: calibrated on held-out pairs)."""
+        self.objective = (make_objective(self.ss, heuristic, self.model, self.heuristic_scale, planner)
                           if planner in OPTIMISING else None)
         """The planner's own objective (asymptotically optimal planners only)."""
         if self.objective is not None:

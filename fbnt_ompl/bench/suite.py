@@ -43,8 +43,11 @@ def parse_specs(text: str) -> list[tuple[str, str]]:
 
 def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, str]], queries: np.ndarray,
               time_limit: float, out_dir: str, seed: int = 0, model_path: Optional[str] = None, force: bool = False,
-              progress: bool = True, heuristic_scale: float = 1.0, roadmap_warmup: int = 5) -> dict:
-    """Benchmark ``specs`` on ``queries`` (see :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result."""
+              progress: bool = True, heuristic_scale=1.0, roadmap_warmup: int = 5) -> dict:
+    """Benchmark ``specs`` on ``queries`` (see :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result.
+
+    ``heuristic_scale`` is a factor on the learned heuristic or ``"auto"`` (calibrated on held-out pairs).
+    """
     from fbnt_ompl.bench.runner import run_benchmark
 
     seed_ompl(seed)
@@ -59,6 +62,11 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, 
         if train_s is not None:
             extra["FBNT training time [s]"] = round(float(train_s), 1)
         extra["FBNT parameters"] = model.n_params()
+    if heuristic_scale == "auto" and model is not None:
+        from fbnt_ompl.objectives import calibrate_scale
+
+        heuristic_scale = calibrate_scale(model, world, robot_radius, seed=seed)
+        extra["learned heuristic scale (calibrated)"] = round(heuristic_scale, 3)
     ss = make_simple_setup(world, robot_radius)
     instances = {}
     for name, heuristic in specs:

@@ -168,6 +168,11 @@ class TrainConfig:
     distance over S*_max (NTFields builds the same bound in as T = |qs - qg| / tau with tau < 1). Without it the
     Eikonal loss alone let the embedding fold: distant points got nearly equal embeddings (T 2.6 m where FMM
     gives 10 m on small_house) and descents stalled far from each other."""
+    progressive_start: float = 1.0
+    """Progressive speed (P-NTFields): train against a S* + (1 - a) S*_max with a rising linearly from
+    ``progressive_start`` to 1 over the first ``progressive_fraction`` of the steps (1 = off)."""
+    progressive_fraction: float = 0.5
+    """Fraction of the steps over which the progressive speed reaches the true target."""
     time_weight: float = 0.0
     """Per-pair loss weight exp(-time_weight T) (0 = off; >0 de-emphasises far pairs)."""
     rollback: float = 3.0
@@ -198,6 +203,9 @@ class TrainConfig:
                f"loss '{self.loss}': expected 'paper', 'inverse', 'symmetric' or 'mixed'")
         _check(self.paper_weight >= 0, f"paper_weight {self.paper_weight}: expected >= 0")
         _check(self.lower_bound_weight >= 0, f"lower_bound_weight {self.lower_bound_weight}: expected >= 0")
+        _check(0 < self.progressive_start <= 1, f"progressive_start {self.progressive_start}: expected in (0, 1]")
+        _check(0 < self.progressive_fraction <= 1,
+               f"progressive_fraction {self.progressive_fraction}: expected in (0, 1]")
         _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
         _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")

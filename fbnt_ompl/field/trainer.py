@@ -5,7 +5,8 @@ Each step draws ``batch_size`` pairs, predicts ``T`` and the speeds at both ends
 inverse ``(sqrt(S*/S) - 1)^2`` (``'inverse'``, the default: see ``TrainConfig.loss`` for the measurements)
 their sum (``'symmetric'``) or ``inverse + paper_weight x paper`` (``'mixed'``). Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
 fresh pairs every epoch (``resample``), cosine learning-rate schedule with warm-up (``schedule``),
-gradient clipping (``grad_clip``), a Euclidean lower bound on T (``lower_bound_weight``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
+gradient clipping (``grad_clip``), a Euclidean lower bound on T (``lower_bound_weight``), a progressive speed rising
+from a blend with the top speed to S* (``progressive_start``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
 rollback to the best state when an epoch's loss spikes (``rollback``). The best state (by epoch
 loss) is what the loop returns, also when interrupted with Ctrl-C.
 """
@@ -57,10 +58,18 @@ class TrainResult:
     """Epoch losses."""
 
 
-def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = False) -> torch.Tensor:
-    """Mean eq.-8 loss over a batch (differentiable in the weights); ``dense`` evaluates every subdomain."""
+def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = False, progress: float = 1.0
+              ) -> torch.Tensor:
+    """Mean loss over a batch (differentiable in the weights); ``dense`` evaluates every subdomain.
+
+    ``progress`` in [0, 1] is the fraction of training done (for the progressive speed).
+    """
     t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True, dense=dense)
-    rs, rg = ss / b.ss, sg / b.sg  # S / S*
+    tc = cfg.train
+    a = 1.0 if tc.progressive_start >= 1 else \
+        tc.progressive_start + (1 - tc.progressive_start) * min(1.0, progress / tc.progressive_fraction)
+    top = max_speed(cfg.speed)
+    rs, rg = ss / (a * b.ss + (1 - a) * top), sg / (a * b.sg + (1 - a) * top)  # S / S*
     paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
     inverse = (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2  # [N]
     loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse,
@@ -129,7 +138,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             tot, cnt = 0.0, 0
             for s in range(steps_per_epoch):
                 b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
-                loss = pair_loss(model, b, cfg)
+                loss = pair_loss(model, b, cfg, progress=res.steps / max(total, 1))
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if tc.grad_clip > 0:
@@ -145,7 +154,12 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                 bar.set_postfix(loss=f"{lv:.4f}", pairs_s=f"{res.steps * tc.batch_size / max(el, 1e-9):.0f}",
                                 epoch=epoch)
             ep_loss = tot / max(cnt, 1)
-            if not math.isfinite(ep_loss) or (tc.rollback and ep_loss > tc.rollback * res.best_loss):
+            ramping = tc.progressive_start < 1 and res.steps / max(total, 1) < tc.progressive_fraction
+            if ramping and math.isfinite(ep_loss):  # targets still changing: losses are not comparable
+                res.best_loss, res.best_epoch = math.inf, epoch
+                best_state = copy.deepcopy(model.state_dict())
+            elif not math.isfinite(ep_loss) or (tc.rollback and math.isfinite(res.best_loss)
+                                                and ep_loss > tc.rollback * res.best_loss):
                 log.warning("epoch %d loss %.4g spiked (best %.4g): rolling back", epoch, ep_loss, res.best_loss)
                 model.load_state_dict(best_state)
                 opt.state.clear()

@@ -116,9 +116,10 @@ class WrappedPlanner(ob.Planner):
 
     def setup(self) -> None:  # noqa: D102 (OMPL API)
         super().setup()
-        self.inner.setProblemDefinition(self.getProblemDefinition())
-        if not self.inner.isSetup():
-            self.inner.setup()
+        if self.objective is None:  # with an own objective the inner planner is set up per query in solve()
+            self.inner.setProblemDefinition(self.getProblemDefinition())
+            if not self.inner.isSetup():
+                self.inner.setup()
 
     def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102
         try:
