@@ -1,0 +1,52 @@
+"""``fbnt-ompl bench``: planner specs, and a tiny run through the CLI that writes every output."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import subprocess
+import sys
+
+import pytest
+
+from fbnt_ompl.bench.suite import parse_specs
+from fbnt_ompl.errors import InputError
+
+
+def test_parse_specs():
+    assert parse_specs("fbnt, rrtconnect,aitstar+fbnt") == [("fbnt", "euclidean"), ("rrtconnect", "euclidean"),
+                                                         ("aitstar", "fbnt")]
+    for bad, msg in [("rrt", "expected one of"), ("rrtconnect+fbnt", "learned heuristic"),
+                     ("bitstar+fbnt", "BIT"), ("aitstar+magic", "heuristic"), ("fmm,fmm", "twice"), ("", "empty")]:
+        with pytest.raises(InputError, match=msg):
+            parse_specs(bad)
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=600)
+
+
+def test_bench_cli_writes_log_db_summary_and_plots(tmp_path):
+    out = tmp_path / "b"
+    r = _cli("bench", "small_house", "--planners", "rrtconnect,fmm", "--queries", "2", "--time-limit", "5",
+             "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "| rrtconnect |" in r.stdout and "| fmm |" in r.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    runs = json.loads((out / "runs.json").read_text())
+    for key in ("rrtconnect", "fmm"):
+        mine = [x for x in runs if x["planner"] == key]
+        assert summary["planners"][key]["n_success"] == sum(x["success"] for x in mine)
+    with sqlite3.connect(out / "benchmark.db") as db:
+        assert db.execute("select count(*) from runs").fetchone()[0] == 4
+    assert (out / "plots" / "time.png").exists() and list((out / "logs").glob("query_*.log"))
+
+
+def test_bench_cli_bad_input(tmp_path):
+    r = _cli("bench", "small_house", "--planners", "rrtconnect,warp", cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "warp" in r.stderr
+    r = _cli("bench", "small_house", "--planners", "fbnt", "--queries", "2", cwd=tmp_path)
+    assert r.returncode == 2 and "--model" in r.stderr
+    r = _cli("demo", "--model", str(tmp_path / "missing.pt"), cwd=tmp_path)
+    assert r.returncode == 2 and "train" in r.stderr
