@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def densify(path: np.ndarray, step: float) -> np.ndarray:
@@ -35,20 +36,37 @@ def turning_angle(path: np.ndarray) -> float:
 
 def rdp(path: np.ndarray, tol: float) -> np.ndarray:
     """Ramer-Douglas-Peucker: drop waypoints so every original point stays within ``tol`` metres of the result."""
-    keep = np.zeros(len(path), dtype=bool)
-    keep[[0, -1]] = True
-    stack = [(0, len(path) - 1)]
+    path = np.ascontiguousarray(path, dtype=float)
+    if len(path) <= 2:
+        return path
+    return path[_rdp_keep(path, float(tol))]
+
+
+@njit(cache=True)
+def _rdp_keep(path, tol):
+    """Mask of the waypoints RDP keeps (compiled: paths from the field's descent have thousands of points)."""
+    n = path.shape[0]
+    keep = np.zeros(n, np.bool_)
+    keep[0] = True
+    keep[n - 1] = True
+    stack = [(0, n - 1)]
     while stack:
         a, b = stack.pop()
         if b - a < 2:
             continue
         seg = path[b] - path[a]
-        rel = path[a + 1 : b] - path[a]  # [m, d]
-        n2 = float(seg @ seg)
-        t = np.clip(rel @ seg / n2, 0.0, 1.0) if n2 > 0 else np.zeros(len(rel))
-        dev = np.linalg.norm(rel - t[:, None] * seg, axis=1)
-        k = int(np.argmax(dev))
-        if dev[k] > tol:
-            keep[a + 1 + k] = True
-            stack += [(a, a + 1 + k), (a + 1 + k, b)]
-    return path[keep]
+        n2 = (seg * seg).sum()
+        best, k = -1.0, -1
+        for j in range(a + 1, b):
+            rel = path[j] - path[a]
+            t = 0.0
+            if n2 > 0:
+                t = min(max((rel * seg).sum() / n2, 0.0), 1.0)
+            dev = np.sqrt(((rel - t * seg) ** 2).sum())
+            if dev > best:
+                best, k = dev, j
+        if best > tol:
+            keep[k] = True
+            stack.append((a, k))
+            stack.append((k, b))
+    return keep

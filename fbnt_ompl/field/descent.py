@@ -14,7 +14,12 @@ from typing import Callable
 
 import numpy as np
 
+from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
+
+
+CHUNK = 64
+"""Descent steps per compiled call; the stop condition is polled between calls."""
 
 
 @dataclass
@@ -37,38 +42,33 @@ def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step:
     ``step`` is gamma in metres at unit speed; ``tol`` (default ``2 step``) the meeting distance;
     ``max_move`` (default ``2 step``) caps one move where the field's gradient is nearly zero.
     Unconverged queries get their two traces joined by a straight segment (the validator judges them).
-    ``should_stop`` (e.g. an OMPL termination condition) is polled every 16 steps and ends the descent.
+    ``should_stop`` (e.g. an OMPL termination condition) is polled every :data:`CHUNK` steps and ends the
+    descent. The steps run compiled (:class:`~fbnt_ompl.field.fast.FastField`); ``model`` may be either.
     """
+    fast = model if isinstance(model, FastField) else FastField(model)  # compiled steps, same values
     qs = np.array(starts, float, ndmin=2)
     qg = np.array(goals, float, ndmin=2)
     n = len(qs)
     tol = 2 * step if tol is None else tol
     max_move = 2 * step if max_move is None else max_move
-    trace_s, trace_g = [[q.copy()] for q in qs], [[q.copy()] for q in qg]
+    trace_s, trace_g = [[q[None].copy()] for q in qs], [[q[None].copy()] for q in qg]
     active = np.linalg.norm(qs - qg, axis=1) >= tol  # [n]
     steps = np.zeros(n, np.int64)
-    for it in range(max_steps):
-        if should_stop is not None and it % 16 == 0 and should_stop():
+    done = 0
+    while done < max_steps and active.any():
+        if should_stop is not None and should_stop():
             break
-        idx = np.flatnonzero(active)
-        if len(idx) == 0:
-            break
-        _, gs, gg = model.both_grads(qs[idx], qg[idx])  # [m, d] each
-        for q, g in ((qs, gs), (qg, gg)):
-            g2 = (g**2).sum(1, keepdims=True) + 1e-12  # |grad T|^2 = 1 / S^2
-            move = step * g / g2  # gamma S^2 grad T
-            ln = np.linalg.norm(move, axis=1, keepdims=True)
-            move *= np.minimum(1.0, max_move / np.maximum(ln, 1e-12))
-            q[idx] -= move
-        steps[idx] += 1
-        for j, i in enumerate(idx):
-            trace_s[i].append(qs[i].copy())
-            trace_g[i].append(qg[i].copy())
-        active[idx] = np.linalg.norm(qs[idx] - qg[idx], axis=1) >= tol
+        chunk = min(CHUNK, max_steps - done)
+        new_s, new_g = fast.descend(qs, qg, active, steps, chunk, step, tol, max_move)
+        for i in range(n):
+            if len(new_s[i]):
+                trace_s[i].append(new_s[i])
+                trace_g[i].append(new_g[i])
+        done += chunk
     converged = ~active
     paths = []
     for i in range(n):
-        p = np.vstack(trace_s[i] + trace_g[i][::-1])
+        p = np.vstack(trace_s[i] + [t[::-1] for t in trace_g[i][::-1]])
         keep = np.r_[True, np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-9]
         keep[-1] = True
         paths.append(p[keep])

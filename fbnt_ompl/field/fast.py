@@ -202,6 +202,51 @@ def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, stri
     return _time_grads(es, des, eg, deg, alpha, beta)
 
 
+@njit(cache=True)
+def _descend(qs, qg, active, steps, n_steps, step, tol, max_move, trace_s, trace_g, lo, cell, counts, half, kind,
+             sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k, alpha, beta):
+    """Up to ``n_steps`` of eq. 9 for the ``active`` queries, in place; traces into ``trace_* [n, n_steps, d]``.
+
+    Each end moves ``step * grad T / |grad T|^2`` (``gamma S^2 grad T``, i.e. ``step * S`` metres),
+    capped at ``max_move``; a query stops when its ends are closer than ``tol``. Returns how many
+    points each query recorded.
+    """
+    n, d = qs.shape
+    rec = np.zeros(n, np.int64)
+    for _ in range(n_steps):
+        idx = np.nonzero(active)[0]
+        if len(idx) == 0:
+            break
+        _, gs, gg = _both(qs[idx], qg[idx], lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
+                          centres, box_lo, box_hi, freqs, Ws, bs, omega, k, alpha, beta)
+        for j in range(len(idx)):
+            i = idx[j]
+            for end in range(2):
+                g = gs[j] if end == 0 else gg[j]
+                g2 = 1e-12
+                for a in range(d):
+                    g2 += g[a] * g[a]
+                ln = step * math.sqrt(g2 - 1e-12) / g2  # |move| = step |g| / |g|^2
+                cap = min(1.0, max_move / max(ln, 1e-12))
+                for a in range(d):
+                    mv = step * g[a] / g2 * cap
+                    if end == 0:
+                        qs[i, a] -= mv
+                    else:
+                        qg[i, a] -= mv
+            for a in range(d):
+                trace_s[i, rec[i], a] = qs[i, a]
+                trace_g[i, rec[i], a] = qg[i, a]
+            rec[i] += 1
+            steps[i] += 1
+            dist2 = 0.0
+            for a in range(d):
+                dist2 += (qs[i, a] - qg[i, a]) ** 2
+            if math.sqrt(dist2) < tol:
+                active[i] = False
+    return rec
+
+
 class FastField:
     """Compiled twin of a :class:`TimeField` for inference: same values as ``embed_np``/``both_grads``.
 
@@ -235,6 +280,19 @@ class FastField:
         qs = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
         qg = np.ascontiguousarray(np.atleast_2d(qg), dtype=float)
         return _both(qs, qg, *self._args, self.alpha, self.beta)
+
+    def descend(self, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray, n_steps: int,
+                step: float, tol: float, max_move: float) -> tuple[np.ndarray, np.ndarray]:
+        """Up to ``n_steps`` descent steps in place on ``qs, qg [n, d]``; returns the new trace points of each end.
+
+        ``active [n]`` and ``steps [n]`` are updated in place. The traces are ``[n, m_i, d]`` as lists.
+        """
+        n, d = qs.shape
+        ts = np.empty((n, n_steps, d))
+        tg = np.empty((n, n_steps, d))
+        rec = _descend(qs, qg, active, steps, int(n_steps), float(step), float(tol), float(max_move), ts, tg,
+                       *self._args, self.alpha, self.beta)
+        return [ts[i, : rec[i]] for i in range(n)], [tg[i, : rec[i]] for i in range(n)]
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``T(q, q_other) [N]`` and ``dT/dq [N, d]``."""

@@ -39,25 +39,34 @@ def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radi
 def invalid_stretches(si: ob.SpaceInformation, points: np.ndarray) -> list[tuple[int, int]]:
     """Index ranges ``(a, b)`` of waypoints to replace so that every motion passes the checks.
 
-    Each range covers a run of failing motions, widened until both ``points[a]`` and ``points[b]``
-    are valid states; overlapping ranges are merged. Empty when the path is valid; ``[(-1, -1)]`` when
-    a failing run reaches an invalid first or last waypoint (nothing to repair from).
+    ``points[0]`` must be a valid state (the query's start). Each motion is checked with
+    ``si.checkMotion``, which also checks its end state, so waypoint states are only queried one by one
+    around a failing motion. Each range covers a run of failing motions, widened until both
+    ``points[a]`` and ``points[b]`` are valid states; overlapping ranges are merged. Empty when the path
+    is valid; ``[(-1, -1)]`` when a failing run reaches an invalid last waypoint (nothing to repair from).
     """
     space = si.getStateSpace()
     states = [to_state(space, q) for q in points]
-    ok_state = [si.isValid(s()) for s in states]
-    ok_motion = [ok_state[i] and ok_state[i + 1] and si.checkMotion(states[i](), states[i + 1]())
-                 for i in range(len(points) - 1)]
+    ok_motion = [si.checkMotion(states[i](), states[i + 1]()) for i in range(len(points) - 1)]
+    if all(ok_motion):
+        return []
+    ok_state = {}
+
+    def valid(i: int) -> bool:
+        if i not in ok_state:
+            ok_state[i] = i == 0 or si.isValid(states[i]())
+        return ok_state[i]
+
     out: list[tuple[int, int]] = []
     for i, ok in enumerate(ok_motion):
         if ok:
             continue
         a, b = i, i + 1
-        while a > 0 and not ok_state[a]:
+        while a > 0 and not valid(a):
             a -= 1
-        while b < len(points) - 1 and not ok_state[b]:
+        while b < len(points) - 1 and not valid(b):
             b += 1
-        if not (ok_state[a] and ok_state[b]):
+        if not (valid(a) and valid(b)):
             return [(-1, -1)]
         if out and a <= out[-1][1]:
             out[-1] = (out[-1][0], max(b, out[-1][1]))
@@ -78,7 +87,7 @@ class FBNTPlanner(ob.Planner):
     def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
                  robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
                  tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
-                 simplify_tolerance: float = 0.005):
+                 simplify_tolerance: float = 0.01):
         super().__init__(si, "FBNT")
         self._si = si
         self.model = load_model(model, world, robot_radius, force)
