@@ -112,12 +112,17 @@ class SpeedConfig:
     """Lower clip of the robot clearance in metres (> 0); see the class docstring for its effect on margins."""
     d_max: float = 0.3
     """Upper clip in metres: beyond this clearance the speed is the free-space speed."""
+    margin: float = 0.0
+    """Extra safety distance in metres added to the robot radius in the speed model (clearance = d_obs - r - margin).
+    Paths then keep away from walls by about the field's own smoothing error; it also slows passages narrower
+    than 2 (r + margin + d_min)."""
     s_const: float = 1.0
     """TSDF scale; with 1 the free-space speed is 1 m per time unit (S* maximal at TSDF = 1)."""
 
     def validate(self) -> "SpeedConfig":
         _check(self.d_min > 0, f"d_min {self.d_min}: expected a positive distance in metres")
         _check(self.d_max > self.d_min, f"d_max {self.d_max}: expected a distance above d_min={self.d_min}")
+        _check(self.margin >= 0, f"margin {self.margin}: expected a distance >= 0 in metres")
         _check(0 < self.s_const <= 2, f"s_const {self.s_const}: expected in (0, 2] (TSDF above 2 reverses the speed)")
         return self
 

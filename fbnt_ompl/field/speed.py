@@ -1,8 +1,8 @@
 """Target speed model S*(q) of FB-NTFields (paper Sec. III-E, TSDF equation), shared with the FMM baseline.
 
 ``TSDF = s_const / d_max * clip(d_obs - r, d_min, d_max)`` and ``S* = TSDF^2 (2 - TSDF)^2``,
-with ``d_obs`` the signed distance to obstacles in metres and ``r`` the robot radius, so the
-clipped quantity is the clearance of the robot surface. With ``s_const = 1`` the free-space speed is 1.
+with ``d_obs`` the signed distance to obstacles in metres and ``r`` the robot radius (plus the
+optional ``SpeedConfig.margin``), so the clipped quantity is the clearance of the robot surface. With ``s_const = 1`` the free-space speed is 1.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ Array = Union[np.ndarray, torch.Tensor]
 
 def tsdf(d_obs: Array, robot_radius: float, cfg: SpeedConfig) -> Array:
     """Truncated, scaled clearance (dimensionless) for distances ``d_obs`` in metres (numpy or torch)."""
-    clear = d_obs - robot_radius
+    clear = d_obs - (robot_radius + cfg.margin)
     if isinstance(clear, torch.Tensor):
         c = torch.clamp(clear, cfg.d_min, cfg.d_max)
     else:
@@ -35,12 +35,12 @@ def target_speed(d_obs: Array, robot_radius: float, cfg: SpeedConfig) -> Array:
 
 def speed_floor(cfg: SpeedConfig) -> float:
     """The smallest target speed (clearance at or below ``d_min``)."""
-    return float(target_speed(np.array([cfg.d_min]), 0.0, cfg)[0])
+    return float(target_speed(np.array([cfg.d_min]), -cfg.margin, cfg)[0])
 
 
 def free_speed(cfg: SpeedConfig) -> float:
     """The target speed in free space (clearance at or above ``d_max``)."""
-    return float(target_speed(np.array([cfg.d_max]), 0.0, cfg)[0])
+    return float(target_speed(np.array([cfg.d_max]), -cfg.margin, cfg)[0])
 
 
 def max_speed(cfg: SpeedConfig) -> float:
