@@ -301,7 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmark planners through ompl.tools.Benchmark (logs, database, summary, plots)")
     _map_args(p)
     p.add_argument("--planners", default="fbnt,rrtconnect,lazyprm,fmm",
-                   help="comma-separated planners; bitstar/aitstar/eitstar/lazyprmstar take +fbnt or +euclidean")
+                   help="comma-separated planners; aitstar/eitstar/lazyprmstar/rrtstar take +fbnt (learned heuristic); "
+                        "fbnt+repair repairs invalid stretches with RRTConnect")
     p.add_argument("--model", help="checkpoint for fbnt and +fbnt planners")
     p.add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
     p.add_argument("--queries", default="50", help="a number N of seeded queries, or a JSON/.scen file")

@@ -1,7 +1,8 @@
 """``fbnt-ompl bench`` and ``fbnt-ompl demo``: build the named planners on one SimpleSetup and benchmark them.
 
 A planner spec is a name from :data:`fbnt_ompl.planners.PLANNERS`, optionally with a heuristic for
-the asymptotically optimal ones: ``aitstar+fbnt``, ``bitstar+euclidean``, ``lazyprmstar+fbnt``.
+the asymptotically optimal ones: ``aitstar+fbnt``, ``bitstar+euclidean``, ``lazyprmstar+fbnt``;
+``fbnt+repair`` is the learned planner with RRTConnect repair of invalid stretches.
 """
 
 from __future__ import annotations
@@ -21,11 +22,14 @@ log = logging.getLogger(__name__)
 
 
 def parse_specs(text: str) -> list[tuple[str, str]]:
-    """``"fbnt,bitstar+fbnt"`` -> ``[("fbnt", "euclidean"), ("bitstar", "fbnt")]``, with clear errors."""
+    """``"fbnt,aitstar+fbnt"`` -> ``[("fbnt", "euclidean"), ("aitstar", "fbnt")]`` (name, heuristic or "repair")."""
     out = []
     for item in [t.strip() for t in text.split(",") if t.strip()]:
         name, _, heuristic = item.partition("+")
         heuristic = heuristic or "euclidean"
+        if name == "fbnt" and heuristic == "repair":
+            out.append((name, heuristic))
+            continue
         if name not in PLANNERS:
             raise InputError(f"planner {name!r} in --planners: expected one of {', '.join(PLANNERS)}")
         if heuristic not in ("euclidean", "fbnt"):
@@ -70,12 +74,13 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, 
     ss = make_simple_setup(world, robot_radius)
     instances = {}
     for name, heuristic in specs:
-        key = name if heuristic == "euclidean" or name not in OPTIMISING else f"{name}+{heuristic}"
+        key = name if heuristic == "euclidean" else f"{name}+{heuristic}"
         options = {}
         if name in OPTIMISING:
             options["objective"] = make_objective(ss, heuristic, model, heuristic_scale, name)
         if name == "fbnt":
             options["model"] = model
+            options["repair"] = heuristic == "repair"
         planner = make_planner(name, ss, **options)
         t = warm_up_roadmap(ss, planner, roadmap_warmup, time_limit, seed)
         if t > 0:
