@@ -12,7 +12,6 @@ Validator-valid paths extracted by the field's bidirectional descent (no repair)
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import platform

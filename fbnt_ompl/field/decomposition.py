@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import itertools
 import logging
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,7 +159,7 @@ class Decomposition:
         key = (name, str(device), dtype)
         if key not in self._torch_cache:
             arr = getattr(self, name) if name != "bits" else self._bits
-            t = torch.as_tensor(np.ascontiguousarray(arr), device=device)
+            t = torch.as_tensor(np.array(arr, copy=True), device=device)
             self._torch_cache[key] = t.to(dtype) if dtype is not None else t
         return self._torch_cache[key]
 

@@ -42,7 +42,7 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
     ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
     reasons: dict[str, int] = {}
     for vd, conv in zip(verdicts, res.converged):
-        if not vd.valid:
+        if not (vd.valid and conv):
             key = "not converged" if not conv else vd.reason.split(" at ")[0].split(" [")[0]
             reasons[key] = reasons.get(key, 0) + 1
     return {"queries": n, "seed": seed, "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),

@@ -1,5 +1,4 @@
 import numpy as np
-import torch
 
 from fbnt_ompl.field.data import PairSampler
 from fbnt_ompl.field.trainer import build_model, pair_loss, train
@@ -11,9 +10,9 @@ def test_a_few_dozen_steps_lower_the_loss(world):
     cfg = small_config(epochs=1, pairs_per_epoch=20000, batch_size=500, warmup_steps=5)
     model = build_model(world, cfg)
     held = PairSampler(world, model.dec, cfg, seed=99).batch(2000)
-    before = float(pair_loss(model, held, cfg))
+    before = float(pair_loss(model, held, cfg).detach())
     model, res = train(world, cfg, progress=False, model=model)
-    after = float(pair_loss(model, held, cfg))
+    after = float(pair_loss(model, held, cfg).detach())
     assert res.steps == 40
     assert after < 0.7 * before
 
