@@ -50,7 +50,8 @@ def ensure_model(map_spec: str, out: Path, extra: list[str] = ()) -> tuple[Path,
         return out, time.perf_counter() - t0
     from fbnt_ompl.field.checkpoint import read_checkpoint
 
-    return out, float(read_checkpoint(out).get("extra", {}).get("train_s", float("nan")))
+    info = read_checkpoint(out).get("extra", {})
+    return out, float(info.get("train_s", info.get("report", {}).get("train_s", float("nan"))))
 
 
 def bench_map(world, model: Path, n_queries: int, time_limit: float, out: Path, seed: int) -> dict:
@@ -95,12 +96,22 @@ def ablation(args) -> None:
     from fbnt_ompl.field.checkpoint import load_field
     from fbnt_ompl.field.report import success_rate
 
-    sizes = {"18k": ["--width", "20"], "41k": ["--width", "32"], "68k": ["--width", "42"]}
+    from fbnt_ompl.field.config import FieldConfig
+    from fbnt_ompl.field.decomposition import Decomposition
+
     maps = ["aloha"] if args.quick else ["aloha", "hercules", "calavo"]
     out = HERE / "results" / "ablation"
     print("| map | size | parameters | epoch time [s] | success (validated) |\n|---|---|---|---|---|")
     for name in maps:
         world = load_map(name)
+        cfg = FieldConfig()
+        n_sub = Decomposition.build(world, cfg.decomposition).n_sub
+        per_width = lambda h: n_sub * (h * h + (2 * cfg.model.fourier_features + 2 + cfg.model.embedding) * h  # noqa: E731
+                                       + cfg.model.embedding)
+        sizes = {}
+        for label, target in (("18k", 18_000), ("41k", 41_000), ("68k", 68_000)):
+            h = min(range(2, 200), key=lambda w: abs(per_width(w) - target))  # two hidden layers of width h
+            sizes[label] = ["--hidden", f"{h},{h}"]
         for label, extra in sizes.items():
             path, train_s = ensure_model(name, out / f"{name}_{label}.pt", extra + args.train_args)
             model = load_field(path, world, 0.2)

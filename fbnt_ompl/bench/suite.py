@@ -62,7 +62,8 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, 
         from fbnt_ompl.planners.fbnt import load_model
 
         model = load_model(model_path, world, robot_radius, force=force)
-        train_s = model.meta.get("extra", {}).get("train_s")
+        info = model.meta.get("extra", {})
+        train_s = info.get("train_s", info.get("report", {}).get("train_s"))
         if train_s is not None:
             extra["FBNT training time [s]"] = round(float(train_s), 1)
         extra["FBNT parameters"] = model.n_params()

@@ -35,6 +35,10 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--subdomains", default=None, metavar="NxM",
                         help="subdomains per axis, e.g. 8x5 (default: from a 3 m target width)")
     parser.add_argument("--epochs", type=int, default=None, help="training epochs (default from the config)")
+    parser.add_argument("--hidden", default=None, metavar="W,W",
+                        help="hidden sine-layer widths of each subdomain's SIREN, e.g. 32,32 (default 24,24)")
+    parser.add_argument("--config", default=None, metavar="FIELD.yaml",
+                        help="a FieldConfig in YAML (the checkpoint's 'config' form); flags above override it")
     parser.add_argument("--seed", type=int, default=0, help="seed of weights and training pairs (default 0)")
     parser.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     parser.add_argument("--report-queries", type=int, default=100,
@@ -45,7 +49,13 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
 
 def config_from_args(args: argparse.Namespace, dim: int) -> FieldConfig:
     """FieldConfig from parsed ``train`` arguments (validated)."""
-    cfg = FieldConfig(robot_radius=float(args.robot_radius))
+    cfg = _config_file(args.config) if getattr(args, "config", None) else FieldConfig()
+    cfg.robot_radius = float(args.robot_radius)
+    if getattr(args, "hidden", None):
+        try:
+            cfg.model.hidden = tuple(int(v) for v in args.hidden.split(","))
+        except ValueError:
+            raise InputError(f"--hidden '{args.hidden}': expected comma-separated widths like 32,32") from None
     if args.subdomains:
         sub = parse_subdomains(args.subdomains)
         cfg.decomposition.subdomains = sub * dim if len(sub) == 1 else sub
@@ -53,6 +63,25 @@ def config_from_args(args: argparse.Namespace, dim: int) -> FieldConfig:
         cfg.train.epochs = int(args.epochs)
     cfg.train.seed = cfg.model.seed = int(args.seed)
     return cfg.validate(dim)
+
+
+def _config_file(path: str) -> FieldConfig:
+    """A FieldConfig from a YAML file (``yaml.safe_load``), with a clear error naming the file."""
+    import yaml
+
+    try:
+        with open(path) as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise InputError(f"{path}: config file not found") from None
+    except yaml.YAMLError as exc:
+        raise InputError(f"{path}: malformed YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: expected a mapping of FieldConfig sections (decomposition, model, speed, train)")
+    try:
+        return FieldConfig.from_dict(data)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{path}: {exc}") from None
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -68,11 +97,11 @@ def run_train(args: argparse.Namespace) -> int:
     log.info("training a field for '%s' (robot radius %.3f m) on %s", world.name, cfg.robot_radius, args.device)
     model, result = train(world, cfg, device=args.device, progress=not args.no_progress)
     model = model.cpu()
-    save_field(args.output, model, world, extra={"train_s": result.seconds, "epochs": result.epochs,
-                                                  "best_loss": result.best_loss})
+    extra = {"train_s": result.seconds, "epochs": result.epochs, "best_loss": result.best_loss}
+    save_field(args.output, model, world, extra=extra)  # saved before the report: no training is lost
     log.info("saved %s", args.output)
     if args.report_queries:
         rep = full_report(model, world, result, n_queries=args.report_queries)
-        save_field(args.output, model, world, extra={"report": rep})
+        save_field(args.output, model, world, extra={**extra, "report": rep})
         print(json.dumps(rep, indent=1, default=float) if args.json else format_report(rep))
     return 0
