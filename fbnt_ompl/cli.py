@@ -236,7 +236,8 @@ def cmd_demo(args) -> int:
     world = load_map(args.map)
     if args.model is None:
         args.model = str(MODELS_DIR / f"{world.name}.pt")
-    specs = [("fbnt", "euclidean"), ("rrtconnect", "euclidean"), ("lazyprm", "euclidean"), ("fmm", "euclidean")]
+    specs = [("fbnt", "euclidean"), ("fbnt", "repair"), ("rrtconnect", "euclidean"), ("lazyprm", "euclidean"),
+             ("fmm", "euclidean")]
     if not Path(args.model).exists():
         raise InputError(f"{args.model}: no trained model; make one with "
                          f"'fbnt-ompl train {world.name} -o {args.model}'")
@@ -315,7 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("demo", help="the main job: fbnt, rrtconnect, lazyprm and fmm on the shipped small house")
+    p = sub.add_parser("demo", help="the main job: fbnt (also with repair), rrtconnect, lazyprm and fmm on the small house")
     p.add_argument("--map", default="small_house")
     p.add_argument("--model", default=None, help="checkpoint (default models/<map>.pt, shipped)")
     p.add_argument("--queries", type=int, default=50)

@@ -107,6 +107,8 @@ class FBNTPlanner(ob.Planner):
         """Replan motions that fail the checks with RRTConnect instead of reporting failure."""
         self.simplify_tolerance = float(simplify_tolerance)
         """Ramer-Douglas-Peucker tolerance in metres applied to the descent path (0: off)."""
+        self.repair_smoothing_s = 0.05
+        """Seconds of OMPL path simplification applied to a repaired path."""
         self.repaired = False
         """Whether the last solve repaired part of its path."""
         self.last_stats: dict = {}
@@ -213,4 +215,7 @@ class FBNTPlanner(ob.Planner):
             last = b + 1
         pieces.append(path[last:])
         self.last_stats["stretches_repaired"] = len(stretches)
-        return np.vstack([p for p in pieces if len(p)])
+        # the kept field stretches of a failed descent can wander: shortcut the joined path (validity is kept)
+        joined = array_to_path(self._si, np.vstack([p for p in pieces if len(p)]))
+        og.PathSimplifier(self._si).simplify(joined, self.repair_smoothing_s)
+        return path_to_array(joined, self.dim)
