@@ -36,12 +36,14 @@ class DescentResult:
 
 def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
                   tol: float | None = None, max_steps: int = 1500, max_move: float | None = None,
-                  should_stop: Callable[[], bool] | None = None) -> DescentResult:
+                  should_stop: Callable[[], bool] | None = None, patience: int = 300) -> DescentResult:
     """Bidirectional descent for queries ``starts, goals [n, d]`` (metres); returns paths of every query.
 
     ``step`` is gamma in metres at unit speed; ``tol`` (default ``2 step``) the meeting distance;
     ``max_move`` (default ``2 step``) caps one move where the field's gradient is nearly zero.
     Unconverged queries get their two traces joined by a straight segment (the validator judges them).
+    A query whose two ends have not come ``step`` closer for ``patience`` steps is stopped as stalled
+    (not converged); it would not have met within the budget either, and it costs less planning time.
     ``should_stop`` (e.g. an OMPL termination condition) is polled every :data:`CHUNK` steps and ends the
     descent. The steps run compiled (:class:`~fbnt_ompl.field.fast.FastField`); ``model`` may be either.
     """
@@ -54,18 +56,20 @@ def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step:
     trace_s, trace_g = [[q[None].copy()] for q in qs], [[q[None].copy()] for q in qg]
     active = np.linalg.norm(qs - qg, axis=1) >= tol  # [n]
     steps = np.zeros(n, np.int64)
+    best = np.linalg.norm(qs - qg, axis=1)  # [n] closest the two ends have come
+    since = np.zeros(n, np.int64)  # [n] steps without progress
     done = 0
     while done < max_steps and active.any():
         if should_stop is not None and should_stop():
             break
         chunk = min(CHUNK, max_steps - done)
-        new_s, new_g = fast.descend(qs, qg, active, steps, chunk, step, tol, max_move)
+        new_s, new_g = fast.descend(qs, qg, active, steps, best, since, patience, chunk, step, tol, max_move)
         for i in range(n):
             if len(new_s[i]):
                 trace_s[i].append(new_s[i])
                 trace_g[i].append(new_g[i])
         done += chunk
-    converged = ~active
+    converged = np.linalg.norm(qs - qg, axis=1) < tol  # stalled queries are inactive but not converged
     paths = []
     for i in range(n):
         p = np.vstack(trace_s[i] + [t[::-1] for t in trace_g[i][::-1]])

@@ -203,13 +203,15 @@ def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, stri
 
 
 @njit(cache=True)
-def _descend(qs, qg, active, steps, n_steps, step, tol, max_move, trace_s, trace_g, lo, cell, counts, half, kind,
-             sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k, alpha, beta):
+def _descend(qs, qg, active, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g, lo, cell,
+             counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k,
+             alpha, beta):
     """Up to ``n_steps`` of eq. 9 for the ``active`` queries, in place; traces into ``trace_* [n, n_steps, d]``.
 
     Each end moves ``step * grad T / |grad T|^2`` (``gamma S^2 grad T``, i.e. ``step * S`` metres),
-    capped at ``max_move``; a query stops when its ends are closer than ``tol``. Returns how many
-    points each query recorded.
+    capped at ``max_move``; a query stops when its ends are closer than ``tol``, or (stalled) when
+    their distance has not dropped below ``best`` by ``step`` for ``patience`` steps (``since`` counts
+    them; both carry over between calls). Returns how many points each query recorded.
     """
     n, d = qs.shape
     rec = np.zeros(n, np.int64)
@@ -242,8 +244,16 @@ def _descend(qs, qg, active, steps, n_steps, step, tol, max_move, trace_s, trace
             dist2 = 0.0
             for a in range(d):
                 dist2 += (qs[i, a] - qg[i, a]) ** 2
-            if math.sqrt(dist2) < tol:
+            dist = math.sqrt(dist2)
+            if dist < tol:
                 active[i] = False
+            elif dist < best[i] - step:
+                best[i] = dist
+                since[i] = 0
+            else:
+                since[i] += 1
+                if since[i] > patience:
+                    active[i] = False
     return rec
 
 
@@ -281,17 +291,19 @@ class FastField:
         qg = np.ascontiguousarray(np.atleast_2d(qg), dtype=float)
         return _both(qs, qg, *self._args, self.alpha, self.beta)
 
-    def descend(self, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray, n_steps: int,
-                step: float, tol: float, max_move: float) -> tuple[np.ndarray, np.ndarray]:
+    def descend(self, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray, best: np.ndarray,
+                since: np.ndarray, patience: int, n_steps: int, step: float, tol: float,
+                max_move: float) -> tuple[list, list]:
         """Up to ``n_steps`` descent steps in place on ``qs, qg [n, d]``; returns the new trace points of each end.
 
-        ``active [n]`` and ``steps [n]`` are updated in place. The traces are ``[n, m_i, d]`` as lists.
+        ``active``, ``steps``, ``best`` (closest distance of the two ends so far) and ``since`` (steps without
+        progress) ``[n]`` are updated in place. The traces are lists of ``[m_i, d]`` arrays.
         """
         n, d = qs.shape
         ts = np.empty((n, n_steps, d))
         tg = np.empty((n, n_steps, d))
-        rec = _descend(qs, qg, active, steps, int(n_steps), float(step), float(tol), float(max_move), ts, tg,
-                       *self._args, self.alpha, self.beta)
+        rec = _descend(qs, qg, active, steps, best, since, int(patience), int(n_steps), float(step), float(tol),
+                       float(max_move), ts, tg, *self._args, self.alpha, self.beta)
         return [ts[i, : rec[i]] for i in range(n)], [tg[i, : rec[i]] for i in range(n)]
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
