@@ -160,17 +160,7 @@ class TimeField(nn.Module):
         if len(q) > chunk:
             parts = [self.time_and_grad(q[i:i + chunk], qo[i:i + chunk], chunk) for i in range(0, len(q), chunk)]
             return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-        n = len(q)
-        emb, demb = self.embed_np(np.concatenate([q, qo], 0))
-        delta = emb[:n] - emb[n:]  # [N, k]
-        a, b = self.cfg.model.alpha, self.cfg.model.beta
-        z = b * np.abs(delta)
-        zmax = z.max(1, keepdims=True)
-        e = np.exp(z - zmax)
-        se = e.sum(1, keepdims=True)
-        t = a * (np.log(se[:, 0]) + zmax[:, 0] - math.log(delta.shape[1]))  # [N]
-        coef = a * b * (e / se) * np.sign(delta)  # [N, k]
-        grad = np.matmul(demb[:n], coef[:, :, None])[..., 0]  # [N, d]
+        t, grad, _ = self.both_grads(q, qo)
         return t, grad
 
     def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
