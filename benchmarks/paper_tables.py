@@ -130,7 +130,7 @@ def scaling(args) -> None:
     out = HERE / "results" / "scaling"
     rows = []
     print("| free area [m^2] | train [s] | fbnt params | fbnt model [MB] | FMM grid [MB] | "
-          "fbnt median [s] | fmm median [s] | rrtconnect median [s] |\n|---|---|---|---|---|---|---|---|")
+          "fbnt median* [s] | fmm median* [s] | rrtconnect median* [s] |\n|---|---|---|---|---|---|---|---|")
     for area in areas:
         cfg = FloorPlanConfig(target_area=float(area), rooms=max(2, area // 15), corridor=area >= 250, seed=area)
         world = generate_floorplan(cfg, name=f"plan{area}")
@@ -148,6 +148,7 @@ def scaling(args) -> None:
         print(f"| {world.free_area:.0f} | {train_s:.0f} | {n_params} | {n_params * 4 / 1e6:.3f} | {grid_mb:.1f} | "
               + " | ".join("-" if v is None else f"{v:.3f}" for v in med.values()) + " |", flush=True)
     _scaling_plot(rows, out / "scaling.png")
+    print("* planning-time medians over each planner's successful (validated) runs")
     print(f"plot: {out / 'scaling.png'}")
 
 
