@@ -16,7 +16,6 @@ import argparse
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -41,13 +40,12 @@ def train_cmd(map_spec: str, out: Path, extra: list[str]) -> list[str]:
 
 
 def ensure_model(map_spec: str, out: Path, extra: list[str] = ()) -> tuple[Path, float]:
-    """Train ``out`` with the project's CLI unless it exists; returns the path and the training seconds."""
+    """Train ``out`` with the project's CLI unless it exists; returns the path and the training seconds (from the
+    checkpoint: the optimisation loop alone, without the report)."""
     if not out.exists():
         cmd = train_cmd(map_spec, out, list(extra))
         print("  $ " + " ".join(cmd[2:]), flush=True)
-        t0 = time.perf_counter()
         subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-        return out, time.perf_counter() - t0
     from fbnt_ompl.field.checkpoint import read_checkpoint
 
     info = read_checkpoint(out).get("extra", {})
