@@ -13,7 +13,6 @@ minutes; results go to ``benchmarks/results/<table>/`` and the table is printed 
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 from pathlib import Path
