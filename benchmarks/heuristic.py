@@ -37,7 +37,6 @@ def run_one(session: PlanSession, start, goal, budgets) -> dict:
     ss.clear()
     ss.setStartAndGoalStates(to_state(ss.getStateSpace(), start), to_state(ss.getStateSpace(), goal))
     ss.setup()
-    inner_pdef = {}
     marks = {b: None for b in budgets}
     first = [None]
     t0 = time.perf_counter()
@@ -45,7 +44,6 @@ def run_one(session: PlanSession, start, goal, budgets) -> dict:
 
     def best_length():
         pdef = planner.inner.getProblemDefinition() if hasattr(planner, "inner") else ss.getProblemDefinition()
-        inner_pdef["p"] = pdef
         if pdef is None or not pdef.hasExactSolution():
             return None
         return pdef.getSolutionPath().length()

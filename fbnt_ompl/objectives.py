@@ -101,17 +101,19 @@ def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int =
 
     Geodesic lengths come from unit-speed fast marching on the robot's free cells.
     """
+    from fbnt_ompl.collision import CollisionModel
     from fbnt_ompl.planners.fmm import travel_time
     from fbnt_ompl.queries import sample_free_points
 
     rng = np.random.default_rng(seed)
     grid = world.planning_grid(robot_radius)
     blocked = ~grid.robot_free_mask(robot_radius)
+    collision, labels = CollisionModel(world, robot_radius), grid.components(robot_radius)  # built once
     ratios = []
     for _ in range(n_goals):
-        (goal,), _ = sample_free_points(world, robot_radius, 1, rng)
+        (goal,), _ = sample_free_points(world, robot_radius, 1, rng, collision, labels)
         geo = travel_time(grid, goal, np.ones(grid.occupied.shape), blocked)
-        pts, _ = sample_free_points(world, robot_radius, n_per_goal, rng)
+        pts, _ = sample_free_points(world, robot_radius, n_per_goal, rng, collision, labels)
         d = geo[tuple(grid.to_cell(pts).T)]
         t, _ = model.time_and_grad(pts, np.repeat(goal[None], len(pts), 0))
         ok = np.isfinite(d) & (t > 1e-6) & (d > 4 * grid.resolution)

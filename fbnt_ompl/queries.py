@@ -27,6 +27,8 @@ def sample_free_points(world: GridWorld, robot_radius: float, n: int, rng: np.ra
     collision = collision or CollisionModel(world, robot_radius)
     grid = world.planning_grid(robot_radius)
     labels = grid.components(robot_radius) if labels is None else labels
+    if labels.shape != grid.occupied.shape:
+        raise ValueError(f"component labels {labels.shape} do not match the planning grid {grid.occupied.shape}")
     cells = np.argwhere(labels > 0)
     if len(cells) == 0:
         raise InputError(f"map '{world.name}': no free space fits a robot of radius {robot_radius} m")

@@ -82,7 +82,7 @@ def fmm_relative_error(model: TimeField, world: GridWorld, n_pairs: int = 200, n
     """Relative error of T against FMM on ``n_pairs`` seeded pairs, ``n_pairs / n_goals`` starts per goal."""
     r = model.cfg.robot_radius
     rng = np.random.default_rng(seed)
-    labels = world.components(r + world.resolution)
+    labels = world.planning_grid(r).components(r + world.resolution)  # the grid sample_free_points draws on
     goals, glab = sample_free_points(world, r, n_goals, rng, labels=labels)
     per = int(np.ceil(n_pairs / n_goals))
     pts, lab = sample_free_points(world, r, 20 * n_pairs, rng, labels=labels)
