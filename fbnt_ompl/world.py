@@ -124,7 +124,10 @@ class GridWorld:
                          mesh=self.mesh, meta=dict(self.meta))
 
     def planning_grid(self, robot_radius: float) -> "GridWorld":
-        """This world refined so one cell is at most half the robot radius (metres); itself if already fine."""
+        """This world refined so one cell is at most half the robot radius (metres); itself if already fine
+        (or for a point robot, radius 0)."""
+        if robot_radius <= 0:
+            return self
         return self.refined(max(1, int(np.ceil(self.resolution / (0.5 * robot_radius) - 1e-9))))
 
     def robot_free_mask(self, robot_radius: float) -> np.ndarray:

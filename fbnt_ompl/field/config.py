@@ -161,10 +161,11 @@ class TrainConfig:
     """Largest start-goal distance in metres of local pairs."""
     loss: str = "inverse"
     """'paper' = (sqrt(S/S*) - 1)^2 (eq. 8); 'inverse' = (sqrt(S*/S) - 1)^2; 'symmetric' = their sum;
-    'mixed' = inverse + ``paper_weight`` x paper.
+    'mixed' = inverse + ``paper_weight`` x paper; 'log' = (log sqrt(S/S*))^2 (unbounded both ways).
     Measured on small_house (robot 0.2 m): eq. 8 is bounded by 1 when the field is too slow and training fell
     into that trivial minimum (|grad T| S* ~ 14 in free space instead of 1); 'symmetric' still came out ~3x
-    too slow; 'inverse' (the form of the earlier FB-NTFields prototype) gave |grad T| S* within ~0.27 of 1."""
+    too slow; 'inverse' (the form of the earlier FB-NTFields prototype) gave |grad T| S* within ~0.27 of 1;
+    'log' made the whole field slower (median T error against FMM 0.15 instead of 0.03)."""
     paper_weight: float = 0.1
     """Weight of the eq.-8 term in the 'mixed' loss (it penalises a field that is too fast, e.g. leaky walls)."""
     lower_bound_weight: float = 1.0
@@ -181,6 +182,15 @@ class TrainConfig:
     """Fraction of the steps over which the progressive speed reaches the true target."""
     time_weight: float = 0.0
     """Per-pair loss weight exp(-time_weight T) (0 = off; >0 de-emphasises far pairs)."""
+    mine_fraction: float = 0.25
+    """Fraction of each epoch's pairs taken from descents of the field being trained
+    (:mod:`fbnt_ompl.field.mining`; 0 = off). They concentrate the loss where descents stall."""
+    mine_every: int = 10
+    """Epochs between mining rounds (each round runs ``mine_queries`` compiled descents)."""
+    mine_queries: int = 256
+    """Descents per mining round."""
+    mine_from: float = 0.2
+    """Fraction of the steps after which mining starts (the field needs a rough shape first)."""
     rollback: float = 3.0
     """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
     seed: int = 0
@@ -205,14 +215,18 @@ class TrainConfig:
         _check(self.near_fraction + self.inside_fraction <= 1,
                f"near_fraction + inside_fraction = {self.near_fraction + self.inside_fraction}: expected <= 1")
         _check(self.local_extent > 0, f"local_extent {self.local_extent}: expected a positive distance in metres")
-        _check(self.loss in ("paper", "inverse", "symmetric", "mixed"),
-               f"loss '{self.loss}': expected 'paper', 'inverse', 'symmetric' or 'mixed'")
+        _check(self.loss in ("paper", "inverse", "symmetric", "mixed", "log"),
+               f"loss '{self.loss}': expected 'paper', 'inverse', 'symmetric', 'mixed' or 'log'")
         _check(self.paper_weight >= 0, f"paper_weight {self.paper_weight}: expected >= 0")
         _check(self.lower_bound_weight >= 0, f"lower_bound_weight {self.lower_bound_weight}: expected >= 0")
         _check(0 < self.progressive_start <= 1, f"progressive_start {self.progressive_start}: expected in (0, 1]")
         _check(0 < self.progressive_fraction <= 1,
                f"progressive_fraction {self.progressive_fraction}: expected in (0, 1]")
         _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
+        _check(0 <= self.mine_fraction < 1, f"mine_fraction {self.mine_fraction}: expected a fraction in [0, 1)")
+        _check(self.mine_every >= 1, f"mine_every {self.mine_every}: expected >= 1 epoch")
+        _check(self.mine_queries >= 1, f"mine_queries {self.mine_queries}: expected >= 1")
+        _check(0 <= self.mine_from <= 1, f"mine_from {self.mine_from}: expected a fraction in [0, 1]")
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
         _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")
         return self

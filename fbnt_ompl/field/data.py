@@ -117,9 +117,21 @@ class PairSampler:
             todo = todo[~ok]
         return qs, qg
 
-    def batch(self, n: int, device: str | torch.device = "cpu", dtype=torch.float32) -> PairBatch:
-        """``n`` pairs with their target speeds as tensors on ``device``."""
-        qs, qg = self.pairs(n)
+    def batch(self, n: int, device: str | torch.device = "cpu", dtype=torch.float32,
+              extra: tuple[np.ndarray, np.ndarray] | None = None) -> PairBatch:
+        """``n`` pairs with their target speeds as tensors on ``device``.
+
+        ``extra`` (starts, goals ``[m, d]``, e.g. mined pairs) replaces up to ``m`` of the sampled pairs;
+        those with an end outside the covered map are dropped.
+        """
+        if extra is not None and len(extra[0]):
+            es, eg = extra
+            ok = self.dec.covers(es) & self.dec.covers(eg) & self.world.in_bounds(es) & self.world.in_bounds(eg)
+            es, eg = es[ok][:n], eg[ok][:n]
+            qs, qg = self.pairs(n - len(es)) if n > len(es) else (es[:0], eg[:0])
+            qs, qg = np.concatenate([qs, es]), np.concatenate([qg, eg])
+        else:
+            qs, qg = self.pairs(n)
         sp = self.cfg.speed
         ss = target_speed(self.world.distance(qs), self.r, sp)
         sg = target_speed(self.world.distance(qg), self.r, sp)

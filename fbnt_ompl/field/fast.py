@@ -203,18 +203,71 @@ def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, stri
 
 
 @njit(cache=True)
-def _descend(qs, qg, active, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g, lo, cell,
+def _clearance(x, grid, shape, gstrides, origin, res, grad):
+    """Multilinear interpolation of the clearance ``grid`` (flat, cell centres) at ``x [d]``; gradient into ``grad``."""
+    d = x.shape[0]
+    i0 = np.empty(d, np.int64)
+    t = np.empty(d)
+    for a in range(d):
+        u = (x[a] - origin[a]) / res - 0.5
+        i = min(max(math.floor(u), 0.0), max(shape[a] - 2.0, 0.0))
+        i0[a] = int(i)
+        t[a] = min(max(u - i, 0.0), 1.0)
+        grad[a] = 0.0
+    val = 0.0
+    for c in range(1 << d):
+        flat = 0
+        w = 1.0
+        for a in range(d):
+            b = (c >> a) & 1
+            flat += min(i0[a] + b, shape[a] - 1) * gstrides[a]
+            w *= t[a] if b else 1.0 - t[a]
+        v = grid[flat]
+        val += w * v
+        for a in range(d):
+            g = v / res if (c >> a) & 1 else -v / res
+            for e in range(d):
+                if e != a:
+                    g *= t[e] if (c >> e) & 1 else 1.0 - t[e]
+            grad[a] += g
+    return val
+
+
+@njit(cache=True)
+def _guard(x, guard, grid, shape, gstrides, origin, res, grad):
+    """Push ``x [d]`` in place up the clearance gradient until its clearance is at least ``guard`` (3 tries)."""
+    for _ in range(3):
+        c = _clearance(x, grid, shape, gstrides, origin, res, grad)
+        if c >= guard:
+            return
+        gn = 0.0
+        for a in range(x.shape[0]):
+            gn += grad[a] * grad[a]
+        gn = math.sqrt(gn)
+        if gn < 1e-9:
+            return
+        for a in range(x.shape[0]):
+            x[a] += (guard - c) * grad[a] / gn
+
+
+@njit(cache=True)
+def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
+             guard, cgrid, cshape, cstrides, corigin, cres, lo, cell,
              counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k,
              alpha, beta):
     """Up to ``n_steps`` of eq. 9 for the ``active`` queries, in place; traces into ``trace_* [n, n_steps, d]``.
 
+    ``moves [n]``: 0 moves both ends (bidirectional), 1 only the start, 2 only the goal.
     Each end moves ``step * grad T / |grad T|^2`` (``gamma S^2 grad T``, i.e. ``step * S`` metres),
-    capped at ``max_move``; a query stops when its ends are closer than ``tol``, or (stalled) when
+    capped at ``max_move``, then (when ``guard`` is finite) pushed up the clearance grid ``cgrid`` until its
+    clearance is at least ``guard`` metres; a query stops when its ends are closer than ``tol``, or (stalled) when
     their distance has not dropped below ``best`` by ``step`` for ``patience`` steps (``since`` counts
     them; both carry over between calls). Returns how many points each query recorded.
     """
     n, d = qs.shape
     rec = np.zeros(n, np.int64)
+    cg = np.empty(d)
+    use_guard = guard > -math.inf
     for _ in range(n_steps):
         idx = np.nonzero(active)[0]
         if len(idx) == 0:
@@ -224,6 +277,8 @@ def _descend(qs, qg, active, steps, best, since, patience, n_steps, step, tol, m
         for j in range(len(idx)):
             i = idx[j]
             for end in range(2):
+                if moves[i] == 2 - end:  # 1: only the start moves, 2: only the goal
+                    continue
                 g = gs[j] if end == 0 else gg[j]
                 g2 = 1e-12
                 for a in range(d):
@@ -236,6 +291,8 @@ def _descend(qs, qg, active, steps, best, since, patience, n_steps, step, tol, m
                         qs[i, a] -= mv
                     else:
                         qg[i, a] -= mv
+                if use_guard:
+                    _guard(qs[i] if end == 0 else qg[i], guard, cgrid, cshape, cstrides, corigin, cres, cg)
             for a in range(d):
                 trace_s[i, rec[i], a] = qs[i, a]
                 trace_g[i, rec[i], a] = qg[i, a]
@@ -255,6 +312,10 @@ def _descend(qs, qg, active, steps, best, since, patience, n_steps, step, tol, m
                 if since[i] > patience:
                     active[i] = False
     return rec
+
+
+def _NO_GUARD(d: int) -> tuple:  # noqa: N802 - arguments of _descend that switch the guard off
+    return (-math.inf, np.zeros(1), np.ones(d, np.int64), np.ones(d, np.int64), np.zeros(d), 1.0)
 
 
 class FastField:
@@ -293,17 +354,21 @@ class FastField:
 
     def descend(self, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray, best: np.ndarray,
                 since: np.ndarray, patience: int, n_steps: int, step: float, tol: float,
-                max_move: float) -> tuple[list, list]:
+                max_move: float, guard=None, moves: np.ndarray | None = None) -> tuple[list, list]:
         """Up to ``n_steps`` descent steps in place on ``qs, qg [n, d]``; returns the new trace points of each end.
 
         ``active``, ``steps``, ``best`` (closest distance of the two ends so far) and ``since`` (steps without
-        progress) ``[n]`` are updated in place. The traces are lists of ``[m_i, d]`` arrays.
+        progress) ``[n]`` are updated in place. The traces are lists of ``[m_i, d]`` arrays. ``guard`` is an
+        optional :class:`~fbnt_ompl.field.descent.ClearanceGuard`; ``moves [n]`` which ends move (0 both,
+        1 the start, 2 the goal; default both).
         """
         n, d = qs.shape
         ts = np.empty((n, n_steps, d))
         tg = np.empty((n, n_steps, d))
-        rec = _descend(qs, qg, active, steps, best, since, int(patience), int(n_steps), float(step), float(tol),
-                       float(max_move), ts, tg, *self._args, self.alpha, self.beta)
+        g = guard.compiled_args(d) if guard is not None else _NO_GUARD(d)
+        moves = np.zeros(n, np.int64) if moves is None else np.asarray(moves, np.int64)
+        rec = _descend(qs, qg, active, moves, steps, best, since, int(patience), int(n_steps), float(step), float(tol),
+                       float(max_move), ts, tg, *g, *self._args, self.alpha, self.beta)
         return [ts[i, : rec[i]] for i in range(n)], [tg[i, : rec[i]] for i in range(n)]
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

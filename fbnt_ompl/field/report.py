@@ -17,7 +17,7 @@ import torch
 from scipy import ndimage
 
 from fbnt_ompl.field.data import PairSampler
-from fbnt_ompl.field.descent import extract_paths
+from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard, extract_paths
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.queries import sample_free_points, sample_queries
@@ -28,13 +28,19 @@ log = logging.getLogger(__name__)
 
 
 def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0, step: float = 0.03,
-                 max_steps: int = 1500, validator: Validator | None = None) -> dict:
-    """Fraction of ``n`` seeded queries whose descent path the Validator accepts, with timings."""
+                 max_steps: int = 1500, validator: Validator | None = None, guard: float | None = None,
+                 fallback: bool = False) -> dict:
+    """Fraction of ``n`` seeded queries whose descent path the Validator accepts, with timings.
+
+    ``guard`` (metres, None = off) turns on the :class:`~fbnt_ompl.field.descent.ClearanceGuard` with that
+    margin; ``fallback`` the one-sided descents of stalled queries (as the planner does).
+    """
     r = model.cfg.robot_radius
     q = sample_queries(world, r, n, seed=seed)
     d = world.dim
+    cg = ClearanceGuard.from_world(world, r, guard) if guard is not None else None
     t0 = time.perf_counter()
-    res = extract_paths(model, q[:, :d], q[:, d:], step=step, max_steps=max_steps)
+    res = extract_paths(model, q[:, :d], q[:, d:], step=step, max_steps=max_steps, guard=cg, fallback=fallback)
     dt = time.perf_counter() - t0
     v = validator or Validator(world, r)
     verdicts = [v(p, q[i, :d], q[i, d:]) for i, p in enumerate(res.paths)]
@@ -45,7 +51,7 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
         if not (vd.valid and conv):
             key = "not converged" if not conv else vd.reason.split(" at ")[0].split(" [")[0]
             reasons[key] = reasons.get(key, 0) + 1
-    return {"queries": n, "seed": seed, "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
+    return {"queries": n, "seed": seed, "guard": guard, "fallback": fallback, "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
             "converged": int(res.converged.sum()),
             "mean_length_m": float(np.mean([vd.length for vd, o in zip(verdicts, ok) if o])) if ok.any() else None,
             "descent_s": dt, "failures": reasons}
@@ -111,12 +117,14 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         rep.update({"train_s": round(train_result.seconds, 2), "epochs": train_result.epochs,
                     "steps": train_result.steps, "best_loss": train_result.best_loss,
                     "pairs_per_s": round(train_result.pairs_per_s, 1), "interrupted": train_result.interrupted,
-                    "rollbacks": train_result.rollbacks})
+                    "rollbacks": train_result.rollbacks, "mined_s": round(train_result.mined_s, 2)})
     rep["eikonal_residual"] = eikonal_residual(model, world)
     if fmm_pairs:
         rep["fmm_relative_error"] = fmm_relative_error(model, world, n_pairs=fmm_pairs)
     if n_queries:
         rep["success"] = success_rate(model, world, n=n_queries, seed=query_seed)
+        rep["success_guarded"] = success_rate(model, world, n=n_queries, seed=query_seed, guard=DEFAULT_GUARD,
+                                              fallback=True)
     return rep
 
 
@@ -128,6 +136,7 @@ def format_report(rep: dict) -> str:
     if "train_s" in rep:
         lines.append(f"training {rep['train_s']:.1f} s, {rep['epochs']} epochs, {rep['steps']} steps, "
                      f"{rep['pairs_per_s']:.0f} pairs/s, best loss {rep['best_loss']:.4f}"
+                     + (f", {rep['mined_s']:.1f} s of it mining descents" if rep.get("mined_s") else "")
                      + (" (interrupted)" if rep.get("interrupted") else ""))
     e = rep["eikonal_residual"]
     lines.append(f"Eikonal residual | |grad T| S* - 1 |: mean {e['mean']:.3f}, median {e['median']:.3f} "
@@ -136,9 +145,13 @@ def format_report(rep: dict) -> str:
         f = rep["fmm_relative_error"]
         lines.append(f"T vs FMM relative error: mean {f['mean']:.3f}, median {f['median']:.3f}, p90 {f['p90']:.3f} "
                      f"on {f['pairs']} pairs")
-    if "success" in rep:
-        s = rep["success"]
-        lines.append(f"success {s['solved']}/{s['queries']} = {100 * s['success']:.1f}% validator-valid "
+    for key in ("success", "success_guarded"):
+        if key not in rep:
+            continue
+        s = rep[key]
+        how = "eq. 9 descent" if s.get("guard") is None else f"eq. 9 + clearance guard {s['guard']} m"
+        how += " + one-sided fallback" if s.get("fallback") else ""
+        lines.append(f"success ({how}) {s['solved']}/{s['queries']} = {100 * s['success']:.1f}% validator-valid "
                      f"(converged {s['converged']}, descent {s['descent_s']:.1f} s)"
                      + (f", failures {s['failures']}" if s["failures"] else ""))
     return "\n".join(lines)

@@ -3,7 +3,7 @@
 Each step draws ``batch_size`` pairs, predicts ``T`` and the speeds at both ends by autograd
 (Eikonal equation) and minimises at start and goal eq. 8 ``(sqrt(S/S*) - 1)^2`` (``loss='paper'``), its
 inverse ``(sqrt(S*/S) - 1)^2`` (``'inverse'``, the default: see ``TrainConfig.loss`` for the measurements)
-their sum (``'symmetric'``) or ``inverse + paper_weight x paper`` (``'mixed'``). Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
+their sum (``'symmetric'``), ``inverse + paper_weight x paper`` (``'mixed'``) or ``(log sqrt(S/S*))^2`` (``'log'``). Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
 fresh pairs every epoch (``resample``), cosine learning-rate schedule with warm-up (``schedule``),
 gradient clipping (``grad_clip``), a Euclidean lower bound on T (``lower_bound_weight``), a progressive speed rising
 from a blend with the top speed to S* (``progressive_start``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
@@ -26,6 +26,7 @@ from fbnt_ompl.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.data import PairBatch, PairSampler
 from fbnt_ompl.field.decomposition import Decomposition
+from fbnt_ompl.field.mining import DescentMiner
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import max_speed
 from fbnt_ompl.world import GridWorld
@@ -55,6 +56,8 @@ class TrainResult:
     """Training throughput (pairs per second)."""
     history: list = field(default_factory=list)
     """Epoch losses."""
+    mined_s: float = 0.0
+    """Seconds spent mining pairs from descents (part of ``seconds``)."""
 
 
 def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = False, progress: float = 1.0
@@ -71,8 +74,11 @@ def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = Fa
     rs, rg = ss / (a * b.ss + (1 - a) * top), sg / (a * b.sg + (1 - a) * top)  # S / S*
     paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
     inverse = (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2  # [N]
-    loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse,
-            "mixed": inverse + cfg.train.paper_weight * paper}[cfg.train.loss]
+    if cfg.train.loss == "log":  # (log sqrt(S/S*))^2: eq. 8 near S = S*, unbounded when too fast or too slow
+        loss = 0.25 * (torch.log(rs) ** 2 + torch.log(rg) ** 2)
+    else:
+        loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse,
+                "mixed": inverse + cfg.train.paper_weight * paper}[cfg.train.loss]
     if cfg.train.lower_bound_weight > 0:
         lb = torch.linalg.vector_norm(b.qs - b.qg, dim=-1) / max_speed(cfg.speed)  # [N] straight line at top speed
         loss = loss + cfg.train.lower_bound_weight * (torch.relu(lb - t) / (lb + 0.1)) ** 2
@@ -128,11 +134,21 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     gen = torch.Generator(device="cpu").manual_seed(tc.seed)
     t0 = time.perf_counter()
     data = None
+    miner = DescentMiner(world, cfg.robot_radius, queries=tc.mine_queries, seed=tc.seed + 1) \
+        if tc.mine_fraction > 0 and world.dim in (2, 3) else None
     bar = tqdm(total=total, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
     try:
         for epoch in range(tc.epochs):
-            if data is None or tc.resample:
-                data = sampler.batch(tc.pairs_per_epoch, device=dev)
+            extra = None
+            if miner is not None and res.steps >= tc.mine_from * total:
+                if (epoch - math.ceil(tc.mine_from * tc.epochs)) % tc.mine_every == 0 or len(miner.pool_s) == 0:
+                    tm = time.perf_counter()
+                    miner.mine(model)
+                    res.mined_s += time.perf_counter() - tm
+                    bar.set_description(f"train (mined, {miner.stalled}/{tc.mine_queries} stalled)")
+                extra = miner.draw(int(round(tc.mine_fraction * tc.pairs_per_epoch)))
+            if data is None or tc.resample or extra is not None:
+                data = sampler.batch(tc.pairs_per_epoch, device=dev, extra=extra)
             perm = torch.randperm(len(data), generator=gen).to(dev)
             tot, cnt = 0.0, 0
             for s in range(steps_per_epoch):

@@ -5,7 +5,8 @@ descent of the learned time field (paper eq. 9: ``q <- q - gamma S^2(q) grad_q T
 goal together), joins the two halves and hands OMPL a ``PathGeometric``. The path is reported as an
 exact solution only when every motion passes the space information's checks; otherwise the longest
 valid prefix is an approximate solution, or, with ``repair`` on, each invalid stretch is replanned by
-RRTConnect and the planner data says it repaired.
+RRTConnect and the planner data says it repaired. Given the ``world``, the descent keeps its points
+``guard`` metres clear of obstacles (:class:`~fbnt_ompl.field.descent.ClearanceGuard`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Optional, Union
 import numpy as np
 
 from fbnt_ompl._ompl import ob, og
-from fbnt_ompl.field.descent import extract_paths
+from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard, extract_paths
 from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.ompl_setup import array_to_path, path_to_array, state_to_array, to_state
@@ -81,13 +82,16 @@ class FBNTPlanner(ob.Planner):
     Settings (documented attributes): ``step`` (gamma, metres per descent step at unit speed),
     ``tolerance`` (start and goal halves join when closer, metres), ``max_steps`` (descent step
     budget), ``repair`` (replan invalid stretches with RRTConnect), ``simplify_tolerance`` (metres:
-    waypoints within it of the line through their neighbours are dropped before the checks; 0 keeps all).
+    waypoints within it of the line through their neighbours are dropped before the checks; 0 keeps all),
+    ``guard`` (metres of robot clearance the descent keeps, using ``world``'s distance grid; None = off,
+    and off when no ``world`` is given), ``fallback`` (a stalled bidirectional descent is retried moving only
+    the start, then only the goal).
     """
 
     def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
                  robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
                  tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
-                 simplify_tolerance: float = 0.01):
+                 simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True):
         super().__init__(si, "FBNT")
         self._si = si
         self.model = load_model(model, world, robot_radius, force)
@@ -107,6 +111,11 @@ class FBNTPlanner(ob.Planner):
         """Replan motions that fail the checks with RRTConnect instead of reporting failure."""
         self.simplify_tolerance = float(simplify_tolerance)
         """Ramer-Douglas-Peucker tolerance in metres applied to the descent path (0: off)."""
+        self.guard = ClearanceGuard.from_world(world, self.model.cfg.robot_radius, guard) \
+            if world is not None and guard is not None else None
+        """The :class:`~fbnt_ompl.field.descent.ClearanceGuard` of the descent, or None."""
+        self.fallback = bool(fallback)
+        """Retry a stalled descent one-sided (start only, then goal only) before giving up."""
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
         self.repaired = False
@@ -167,12 +176,14 @@ class FBNTPlanner(ob.Planner):
         if not self._si.isValid(g_state()):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         res = extract_paths(self.fast, start[None], goal[None], step=self.step, tol=self.tolerance,
-                            max_steps=self.max_steps, should_stop=ptc)
+                            max_steps=self.max_steps, should_stop=ptc, guard=self.guard,
+                            fallback=self.fallback)
         path = res.paths[0]
         if self.simplify_tolerance > 0:
             path = rdp(path, self.simplify_tolerance)
         converged = bool(res.converged[0])
-        self.last_stats = {"descent_steps": int(res.steps[0]), "converged": int(converged)}
+        self.last_stats = {"descent_steps": int(res.steps[0]), "converged": int(converged),
+                           "descent_mode": int(res.mode[0])}
         if ptc() and not converged:
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         stretches = invalid_stretches(self._si, path)

@@ -21,6 +21,8 @@ from fbnt_ompl.field.config import DecompositionConfig, FieldConfig, SpeedConfig
     (lambda c: setattr(c.train, "near_fraction", 1.5), "near_fraction"),
     (lambda c: setattr(c.train, "loss", "l2"), "loss"),
     (lambda c: setattr(c.train, "rollback", 0.5), "rollback"),
+    (lambda c: setattr(c.train, "mine_fraction", 1.0), "mine_fraction"),
+    (lambda c: setattr(c.train, "mine_every", 0), "mine_every"),
 ])
 def test_bad_values_give_one_line_errors(mutate, word):
     cfg = FieldConfig()

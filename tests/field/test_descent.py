@@ -25,3 +25,52 @@ def test_descent_of_already_met_query_is_trivial(empty_field):
     s = np.array([[1.0, 1.0]])
     res = extract_paths(empty_field, s, s + 0.01, step=0.03)
     assert res.converged.all() and res.steps[0] == 0 and len(res.paths[0]) == 2
+
+
+def test_clearance_guard_keeps_descent_out_of_walls(empty_field):
+    # the constant-speed field knows nothing of the wall at x = 2 m, so it heads straight through it
+    from fbnt_ompl.field.descent import ClearanceGuard
+
+    from fieldtest_helpers import walls_world
+
+    world = walls_world()
+    s = np.column_stack([np.full(6, 1.5), np.linspace(1.5, 2.4, 6)])
+    g = s + [1.2, 0.0]
+    r, margin = 0.1, 0.03
+    free = extract_paths(empty_field, s, g, step=0.03, max_steps=300)
+    assert min(world.distance(p).min() for p in free.paths) < r  # unguarded: the robot enters the wall
+    guard = ClearanceGuard.from_world(world, r, margin)
+    res = extract_paths(empty_field, s, g, step=0.03, max_steps=300, guard=guard, keep_traces=True)
+    for ends_s, ends_g in res.traces:
+        for ends in (ends_s, ends_g):
+            assert world.distance(ends).min() >= r + margin - 0.01  # every descent point keeps the margin
+    assert not res.converged.any()  # the wall is in the way: they stall instead of cutting through
+
+
+def test_clearance_guard_rejects_grid_of_other_dimension(small_house):
+    import pytest
+
+    from fbnt_ompl.field.descent import ClearanceGuard
+
+    guard = ClearanceGuard.from_world(small_house, 0.2)
+    with pytest.raises(ValueError, match="2D but the points are 3D"):
+        guard.compiled_args(3)
+
+
+def test_fallback_retries_only_stalled_queries_one_sided(empty_field):
+    from fbnt_ompl.field.descent import ClearanceGuard
+
+    from fieldtest_helpers import walls_world
+
+    world = walls_world()
+    guard = ClearanceGuard.from_world(world, 0.1, 0.03)
+    s = np.array([[1.5, 1.8], [2.6, 3.3]])  # the first is blocked by the wall, the second is in the open
+    g = np.array([[2.7, 1.8], [3.4, 3.5]])
+    one = extract_paths(empty_field, s, g, max_steps=400, guard=guard)
+    both = extract_paths(empty_field, s, g, max_steps=400, guard=guard, fallback=True)
+    assert list(one.converged) == [False, True] and list(both.converged) == [False, True]
+    assert both.steps[1] == one.steps[1] and both.mode[1] == 0  # solved by the bidirectional pass alone
+    assert both.steps[0] > one.steps[0]  # the stalled one was descended again, start only and goal only
+    for p, q0, q1 in zip(both.paths, s, g):
+        np.testing.assert_array_equal(p[0], q0)
+        np.testing.assert_array_equal(p[-1], q1)

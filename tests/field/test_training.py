@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from fbnt_ompl.field.data import PairSampler
 from fbnt_ompl.field.trainer import build_model, pair_loss, train
@@ -6,8 +7,9 @@ from fbnt_ompl.field.trainer import build_model, pair_loss, train
 from fieldtest_helpers import small_config
 
 
-def test_a_few_dozen_steps_lower_the_loss(world):
-    cfg = small_config(epochs=1, pairs_per_epoch=20000, batch_size=500, warmup_steps=5)
+@pytest.mark.parametrize("loss", ["inverse", "log"])
+def test_a_few_dozen_steps_lower_the_loss(world, loss):
+    cfg = small_config(epochs=1, pairs_per_epoch=20000, batch_size=500, warmup_steps=5, loss=loss)
     model = build_model(world, cfg)
     held = PairSampler(world, model.dec, cfg, seed=99).batch(2000)
     before = float(pair_loss(model, held, cfg).detach())
