@@ -41,14 +41,14 @@ def _load(args):
                     unknown_is_free=args.unknown_free)
 
 
-def _positive(kind: str):
+def _positive(kind: str, allow_zero: bool = False):
     def parse(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{kind} {text!r}: expected a number") from None
-        if not v > 0:
-            raise argparse.ArgumentTypeError(f"{kind} {text}: expected a positive number")
+        if not (v >= 0 if allow_zero else v > 0):
+            raise argparse.ArgumentTypeError(f"{kind} {text}: expected a {'number >= 0' if allow_zero else 'positive number'}")
         return v
 
     return parse
@@ -105,7 +105,9 @@ def cmd_plan(args) -> int:
     if args.planner == "fmm":
         options["speed_model"] = args.fmm_speed
     if args.planner == "fbnt":
-        options["repair"] = args.repair
+        options.update(repair=args.repair, fallback=not args.no_fallback)
+        if args.guard is not None:
+            options["guard"] = args.guard or None  # 0 switches the guard off
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
                           model=args.model, heuristic_scale=args.heuristic_scale, force=args.force, **options)
     d = world.dim
@@ -282,6 +284,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="factor on the learned heuristic (< 1 is closer to admissible), or 'auto' to calibrate it "
                         "so it under-estimates geodesic lengths on 95%% of held-out pairs")
     p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
+    p.add_argument("--guard", type=_positive("guard", allow_zero=True), default=None, metavar="M",
+                   help="fbnt: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
+    p.add_argument("--no-fallback", action="store_true",
+                   help="fbnt: do not retry a stalled descent one-sided (start only, then goal only)")
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("validate", help="validate paths (exit 0: all valid, 1: some invalid, 2: bad input)")

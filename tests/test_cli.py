@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -160,3 +161,22 @@ def test_show_writes_png(tmp_path):
     assert r.returncode == 0, r.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert out.stat().st_size > 1000
+
+
+MODEL = Path(__file__).resolve().parents[1] / "models" / "small_house.pt"
+
+
+@pytest.mark.parametrize("extra", [(), ("--guard", 0, "--no-fallback")])
+def test_plan_fbnt_with_shipped_model_and_descent_switches(tmp_path, extra):
+    out = tmp_path / "fbnt.json"
+    r = cli("plan", "small_house", "--planner", "fbnt", "--model", MODEL, "--queries", 4, "--seed", 2,
+            "--json", out, *extra)
+    assert r.returncode == 0, r.stderr[-2000:]
+    recs = json.loads(out.read_text())
+    assert len(recs) == 4 and all(CONTRACT <= set(rec) for rec in recs)
+    assert all(rec["valid"] == (rec["status"] == "exact") for rec in recs)
+
+
+def test_plan_rejects_negative_guard():
+    r = cli("plan", "small_house", "--planner", "fbnt", "--model", MODEL, "--guard", -1, "--queries", 1)
+    assert_input_error(r, "guard -1", ">= 0")
