@@ -91,14 +91,15 @@ def table(maps: list[str], args, label: str) -> None:
 def ablation(args) -> None:
     """Success rate and epoch time against model size (about 18k, 41k, 68k parameters)."""
     from fbnt_ompl.field.checkpoint import load_field
-    from fbnt_ompl.field.report import success_rate
-
     from fbnt_ompl.field.config import FieldConfig
     from fbnt_ompl.field.decomposition import Decomposition
+    from fbnt_ompl.field.descent import DEFAULT_GUARD
+    from fbnt_ompl.field.report import success_rate
 
     maps = ["aloha"] if args.quick else ["aloha", "hercules", "calavo"]
     out = HERE / "results" / "ablation"
-    print("| map | size | parameters | epoch time [s] | success (validated) |\n|---|---|---|---|---|")
+    print("| map | size | parameters | epoch time [s] | success (validated; guarded descent with fallback) |\n"
+          "|---|---|---|---|---|")
     for name in maps:
         world = load_map(name)
         cfg = FieldConfig()
@@ -113,7 +114,7 @@ def ablation(args) -> None:
             path, train_s = ensure_model(name, out / f"{name}_{label}.pt", extra + args.train_args)
             model = load_field(path, world, 0.2)
             epochs = max(1, int(model.meta["extra"].get("epochs", 1)))
-            sr = success_rate(model, world, n=args.queries, seed=args.seed)
+            sr = success_rate(model, world, n=args.queries, seed=args.seed, guard=DEFAULT_GUARD, fallback=True)
             print(f"| {name} | {label} | {model.n_params()} | {train_s / epochs:.2f} | {100 * sr['success']:.0f}% |",
                   flush=True)
 

@@ -3,13 +3,18 @@
 Start and goal move together: ``qs <- qs - gamma S^2(qs) grad_qs T(qs, qg)`` and the same for ``qg``,
 with ``S = 1 / |grad T|``, so each end moves ``gamma S`` metres per step (slower near obstacles).
 A query stops when its two ends are closer than ``tol``; its path is the start's trace followed by
-the reversed goal's trace, ending exactly at the query's start and goal. Nothing but the field
-moves the points; the only post-processing drops waypoints closer than ``1e-9`` m to the previous one.
+the reversed goal's trace, ending exactly at the query's start and goal. Without the options below
+nothing but the field moves the points; the only post-processing drops waypoints closer than
+``1e-9`` m to the previous one.
 
-Optionally (:class:`ClearanceGuard`, an addition to eq. 9) each moved point is pushed back up the map's
-clearance gradient when its robot clearance falls below a small margin. The learnt field is smoother
-than the walls it models (its speed at contact is a few times the target), so unguarded descents clip
-corners; the guard removes the part of a step that enters the wall and keeps the part along it.
+Two switchable additions to eq. 9 (both on in :class:`~fbnt_ompl.planners.fbnt.FBNTPlanner`):
+
+* :class:`ClearanceGuard`: each moved point is pushed back up the map's clearance gradient when its
+  robot clearance falls below a small margin. The learnt field is smoother than the walls it models
+  (its speed at contact is a few times the target), so unguarded descents clip corners; the guard
+  removes the part of a step that enters the wall and keeps the part along it.
+* ``fallback``: a query whose bidirectional descent stalls is descended again one-sided (only the
+  start moves, then only the goal); the three descents get stuck in different spurious minima.
 """
 
 from __future__ import annotations

@@ -56,8 +56,12 @@ class DescentMiner:
         a = self.rng.integers(len(self._cells), size=4 * n)
         b = self.rng.integers(len(self._cells), size=4 * n)
         ok = np.nonzero(self._labels[a] == self._labels[b])[0][:n]
-        to_m = lambda idx: self._origin + (self._cells[idx] + self.rng.uniform(0.25, 0.75, (len(idx), self.world.dim))) * self._res  # noqa: E731
-        return to_m(a[ok]), to_m(b[ok])
+        return self._in_cells(a[ok]), self._in_cells(b[ok])
+
+    def _in_cells(self, idx: np.ndarray) -> np.ndarray:
+        """A random point ``[m, d]`` (metres) in the middle half of each robot-free cell ``idx [m]``."""
+        frac = self.rng.uniform(0.25, 0.75, (len(idx), self.world.dim))
+        return self._origin + (self._cells[idx] + frac) * self._res
 
     def mine(self, model: TimeField) -> int:
         """Run one round on ``model``'s current weights; returns the number of pairs in the pool."""
@@ -77,5 +81,6 @@ class DescentMiner:
         if len(self.pool_s) == 0 or n <= 0:
             return np.empty((0, self.world.dim)), np.empty((0, self.world.dim))
         idx = self.rng.integers(len(self.pool_s), size=n)
-        j = lambda: self.rng.normal(scale=self.jitter, size=(n, self.world.dim))  # noqa: E731
-        return self.pool_s[idx] + j(), self.pool_g[idx] + j()
+        shape = (n, self.world.dim)
+        return (self.pool_s[idx] + self.rng.normal(scale=self.jitter, size=shape),
+                self.pool_g[idx] + self.rng.normal(scale=self.jitter, size=shape))

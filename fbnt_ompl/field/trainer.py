@@ -135,7 +135,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     t0 = time.perf_counter()
     data = None
     miner = DescentMiner(world, cfg.robot_radius, queries=tc.mine_queries, seed=tc.seed + 1) \
-        if tc.mine_fraction > 0 and world.dim in (2, 3) else None
+        if tc.mine_fraction > 0 else None
     bar = tqdm(total=total, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
     try:
         for epoch in range(tc.epochs):

@@ -47,3 +47,22 @@ def test_training_with_mining_records_its_time():
     cfg.train.mine_fraction = 0.0
     _, res0 = train(world, cfg, progress=False)
     assert res0.mined_s == 0.0
+
+
+def test_three_dimensional_training_mines_and_descends_with_the_guard():
+    from fbnt_ompl.field.descent import ClearanceGuard, extract_paths
+    from fbnt_ompl.world import GridWorld
+
+    occ = np.zeros((12, 12, 12), bool)
+    occ[5:7, :8, :] = True  # a wall across x with an opening at large y
+    world = GridWorld(occupied=occ, resolution=0.2, origin=np.zeros(3), name="box3d")
+    cfg = small_config(epochs=3, mine_fraction=0.3, mine_every=1, mine_queries=8, mine_from=0.3)
+    cfg.decomposition.subdomains = (2, 2, 2)
+    model, res = train(world, cfg, progress=False)
+    assert res.mined_s > 0 and np.isfinite(res.best_loss)
+    guard = ClearanceGuard.from_world(world, 0.1, 0.03)
+    s, g = np.array([[0.5, 0.5, 1.2]]), np.array([[1.9, 0.5, 1.2]])
+    out = extract_paths(model, s, g, max_steps=100, guard=guard, keep_traces=True, fallback=True)
+    for ends in out.traces[0]:
+        assert ends.shape[1] == 3
+        assert world.distance(ends).min() >= 0.1 + 0.03 - 0.02
