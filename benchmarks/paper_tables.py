@@ -5,6 +5,8 @@
     python benchmarks/paper_tables.py ablation [--quick]   # success and epoch time vs model size
     python benchmarks/paper_tables.py scaling  [--quick]   # training/planning time and memory vs map size
 
+``--maps A B`` runs a table on some of its maps only (e.g. two processes, one per core).
+
 Models come from the project's own ``fbnt-ompl train`` (run here when ``models/<map>.pt`` is missing,
 with the command printed). ``--quick`` uses fewer queries, maps and epochs so each table finishes in
 minutes; results go to ``benchmarks/results/<table>/`` and the table is printed as markdown.
@@ -96,7 +98,7 @@ def ablation(args) -> None:
     from fbnt_ompl.field.descent import DEFAULT_GUARD
     from fbnt_ompl.field.report import success_rate
 
-    maps = ["aloha"] if args.quick else ["aloha", "hercules", "calavo"]
+    maps = args.maps or (["aloha"] if args.quick else ["aloha", "hercules", "calavo"])
     out = HERE / "results" / "ablation"
     print("| map | size | parameters | epoch time [s] | success (validated; guarded descent with fallback) |\n"
           "|---|---|---|---|---|")
@@ -124,11 +126,11 @@ def scaling(args) -> None:
     from fbnt_ompl.maps.floorplan import FloorPlanConfig, generate_floorplan
     from fbnt_ompl.maps.ros import save_ros_map
 
-    areas = [100, 300] if args.quick else [100, 250, 500, 1000, 2000]
+    areas = args.areas or ([100, 300] if args.quick else [100, 250, 500, 1000, 2000])
     out = HERE / "results" / "scaling"
     rows = []
-    print("| free area [m^2] | train [s] | fbnt params | fbnt model [MB] | FMM grid [MB] | "
-          "fbnt median* [s] | fmm median* [s] | rrtconnect median* [s] |\n|---|---|---|---|---|---|---|---|")
+    print("| free area [m^2] | train [s] | fbnt params | fbnt model [MB] | FMM grid [MB] | fbnt success | "
+          "fbnt median* [s] | fmm median* [s] | rrtconnect median* [s] |\n|---|---|---|---|---|---|---|---|---|")
     for area in areas:
         cfg = FloorPlanConfig(target_area=float(area), rooms=max(2, area // 15), corridor=area >= 250, seed=area)
         world = generate_floorplan(cfg, name=f"plan{area}")
@@ -144,6 +146,7 @@ def scaling(args) -> None:
         med = {k: s["planners"][k]["time"]["median"] for k in ("fbnt", "fmm", "rrtconnect")}
         rows.append((world.free_area, train_s, n_params, med))
         print(f"| {world.free_area:.0f} | {train_s:.0f} | {n_params} | {n_params * 4 / 1e6:.3f} | {grid_mb:.1f} | "
+              f"{100 * s['planners']['fbnt']['success_rate']:.0f}% | "
               + " | ".join("-" if v is None else f"{v:.3f}" for v in med.values()) + " |", flush=True)
     _scaling_plot(rows, out / "scaling.png")
     print("* planning-time medians over each planner's successful (validated) runs")
@@ -175,6 +178,8 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--train-args", default="", help="extra arguments for 'fbnt-ompl train', e.g. '--epochs 20'")
+    ap.add_argument("--maps", nargs="+", default=None, help="only these maps (gibson, realworld, ablation)")
+    ap.add_argument("--areas", nargs="+", type=int, default=None, help="scaling: only these free areas [m^2]")
     args = ap.parse_args()
     args.train_args = args.train_args.split()
     if args.queries is None:
@@ -184,9 +189,9 @@ def main() -> None:
     print(f"table {args.table}, {args.queries} queries per map, time limit {args.time_limit} s, seed {args.seed}"
           + (" (quick)" if args.quick else ""))
     if args.table == "gibson":
-        table(list(GIBSON_LIKE[:2] if args.quick else GIBSON_LIKE), args, "gibson")
+        table(args.maps or list(GIBSON_LIKE[:2] if args.quick else GIBSON_LIKE), args, "gibson")
     elif args.table == "realworld":
-        table(["depot"] if args.quick else ["willow_garage", "depot"], args, "realworld")
+        table(args.maps or (["depot"] if args.quick else ["willow_garage", "depot"]), args, "realworld")
     elif args.table == "ablation":
         ablation(args)
     else:
