@@ -53,7 +53,7 @@ def main() -> None:
     t0 = time.perf_counter()
     for q in queries:
         extract_paths(planner.fast, q[None, :d], q[None, d:], step=planner.step, tol=planner.tolerance,
-                      max_steps=planner.max_steps)
+                      max_steps=planner.max_steps, guard=planner.guard, fallback=planner.fallback)
     descent = (time.perf_counter() - t0) / len(queries)
     print(machine_line())
     print(f"map {world.name}, model {args.model} ({planner.model.n_params()} parameters), {len(queries)} seeded "
@@ -61,6 +61,10 @@ def main() -> None:
     print(f"success (exact and valid): {ok.mean():.1%}")
     print(f"planning time: median {np.median(times) * 1e3:.1f} ms, mean {times.mean() * 1e3:.1f} ms, "
           f"p90 {np.percentile(times, 90) * 1e3:.1f} ms")
+    if ok.any():
+        print(f"planning time of the solved queries: median {np.median(times[ok]) * 1e3:.1f} ms, "
+              f"mean {times[ok].mean() * 1e3:.1f} ms")
+    print(f"descent: guard {planner.guard.margin if planner.guard else None} m, fallback {planner.fallback}")
     print(f"descent steps: median {int(np.median(steps))}, max {int(np.max(steps))}; "
           f"descent alone {descent * 1e3:.1f} ms/query (mean), so OMPL checks and bookkeeping ~"
           f"{(times.mean() - descent) * 1e3:.1f} ms")
