@@ -34,7 +34,10 @@ _OMPL_SEED: Optional[int] = None
 LEARNED_HEURISTIC_PLANNERS = ("aitstar", "eitstar", "lazyprmstar", "rrtstar")
 """Planners that take the learned heuristic. BIT* is left out: in ompl 1.7.0 it segfaults in
 ``BITstar::publishSolution`` with a Python objective whose heuristic is the learned field (seen on 5 of 6
-seeds; scaled Euclidean heuristics in Python ran fine)."""
+seeds; scaled Euclidean heuristics in Python ran fine). The trigger is that T over-estimates the length of
+short straight edges near walls (slow speed there), i.e. ``motionCostHeuristic > motionCost``, even at scale
+0.5; clamping it to the Euclidean length stopped the crashes (12 of 12 solves), but this BIT* never called
+the cost-to-go heuristic, so nothing learned would be left for it."""
 
 
 def make_objective(ss, heuristic: str, model=None, scale: float = 1.0, planner: Optional[str] = None):
