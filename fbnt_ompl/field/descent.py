@@ -55,9 +55,10 @@ class ClearanceGuard:
     """Points whose clearance is below this (metres) are pushed up the clearance gradient to it."""
 
     @classmethod
-    def from_world(cls, world: GridWorld, robot_radius: float, margin: float = DEFAULT_GUARD) -> "ClearanceGuard":
-        """The guard of a robot of ``robot_radius`` metres in ``world``."""
-        g = world.planning_grid(robot_radius)
+    def from_world(cls, world: GridWorld, robot_radius: float, margin: float = DEFAULT_GUARD,
+                   grid: GridWorld | None = None) -> "ClearanceGuard":
+        """The guard of a robot of ``robot_radius`` metres in ``world`` (``grid``: its planning grid, if at hand)."""
+        g = world.planning_grid(robot_radius) if grid is None else grid
         return cls(np.ascontiguousarray(g.signed_distance_grid - robot_radius, dtype=float),
                    np.asarray(g.origin, float), float(g.resolution), float(margin))
 

@@ -36,7 +36,7 @@ class DescentMiner:
         self.queries, self.max_steps, self.jitter = int(queries), int(max_steps), float(jitter)
         self.rng = np.random.default_rng(seed)
         grid = world.planning_grid(robot_radius)
-        self.guard = ClearanceGuard.from_world(world, robot_radius)
+        self.guard = ClearanceGuard.from_world(world, robot_radius, grid=grid)
         labels = grid.components(robot_radius)
         self._cells = np.argwhere(labels > 0)  # [c, d] robot-free cells of the planning grid
         self._labels = labels[tuple(self._cells.T)]  # [c]
