@@ -36,13 +36,13 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
     margin; ``fallback`` the one-sided descents of stalled queries (as the planner does).
     """
     r = model.cfg.robot_radius
-    q = sample_queries(world, r, n, seed=seed)
+    v = validator or Validator(world, r)
+    q = sample_queries(world, r, n, seed=seed, collision=v.collision)  # one FCL model for sampling and judging
     d = world.dim
     cg = ClearanceGuard.from_world(world, r, guard) if guard is not None else None
     t0 = time.perf_counter()
     res = extract_paths(model, q[:, :d], q[:, d:], step=step, max_steps=max_steps, guard=cg, fallback=fallback)
     dt = time.perf_counter() - t0
-    v = validator or Validator(world, r)
     verdicts = [v(p, q[i, :d], q[i, d:]) for i, p in enumerate(res.paths)]
     # a query counts only when the field itself joined the ends (no straight-line repair) and the Validator agrees
     ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
@@ -122,9 +122,10 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
     if fmm_pairs:
         rep["fmm_relative_error"] = fmm_relative_error(model, world, n_pairs=fmm_pairs)
     if n_queries:
-        rep["success"] = success_rate(model, world, n=n_queries, seed=query_seed)
-        rep["success_guarded"] = success_rate(model, world, n=n_queries, seed=query_seed, guard=DEFAULT_GUARD,
-                                              fallback=True)
+        v = Validator(world, model.cfg.robot_radius)  # shared by both rates: the same queries, judged alike
+        rep["success"] = success_rate(model, world, n=n_queries, seed=query_seed, validator=v)
+        rep["success_guarded"] = success_rate(model, world, n=n_queries, seed=query_seed, validator=v,
+                                              guard=DEFAULT_GUARD, fallback=True)
     return rep
 
 
