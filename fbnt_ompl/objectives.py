@@ -102,7 +102,7 @@ def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int =
     Geodesic lengths come from unit-speed fast marching on the robot's free cells.
     """
     from fbnt_ompl.collision import CollisionModel
-    from fbnt_ompl.planners.fmm import travel_time
+    from fbnt_ompl.geodesic import travel_time
     from fbnt_ompl.queries import sample_free_points
 
     rng = np.random.default_rng(seed)

@@ -191,6 +191,24 @@ class TrainConfig:
     """Descents per mining round."""
     mine_from: float = 0.2
     """Fraction of the steps after which mining starts (the field needs a rough shape first)."""
+    td_weight: float = 1.0
+    """Weight of the temporal-difference term (:mod:`fbnt_ompl.field.td`; 0 = off): T at a pair's start must
+    exceed T after ``td_horizon`` guarded descent steps by the travel time of those steps."""
+    td_pairs: int = 1500
+    """Pairs of each batch that get a TD rollout (the first ones of the batch, which is shuffled)."""
+    td_step: float = 0.3
+    """Length in metres of one rollout step (the descent direction -grad T / |grad T|)."""
+    td_horizon: int = 1
+    """Rollout steps per TD target (n-step TD: longer horizons see broader spurious minima)."""
+    td_guard: float = 0.03
+    """Clearance margin in metres the rollout's points are pushed back to, as the planner's guard does."""
+    td_cost_points: int = 4
+    """Points per step at which 1/S is averaged for the step's travel time."""
+    td_from: float = 0.1
+    """Fraction of the steps after which the TD term is switched on (the field needs a rough shape first)."""
+    pairs_per_m2: float = 0.0
+    """Training budget that grows with the map: an epoch has ``max(pairs_per_epoch, pairs_per_m2 x free area)``
+    pairs (0 = fixed ``pairs_per_epoch``); mining rounds grow in the same proportion."""
     rollback: float = 3.0
     """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
     seed: int = 0
@@ -227,6 +245,15 @@ class TrainConfig:
         _check(self.mine_every >= 1, f"mine_every {self.mine_every}: expected >= 1 epoch")
         _check(self.mine_queries >= 1, f"mine_queries {self.mine_queries}: expected >= 1")
         _check(0 <= self.mine_from <= 1, f"mine_from {self.mine_from}: expected a fraction in [0, 1]")
+        _check(self.td_weight >= 0, f"td_weight {self.td_weight}: expected >= 0")
+        _check(self.td_pairs >= 1, f"td_pairs {self.td_pairs}: expected >= 1")
+        _check(self.td_step > 0, f"td_step {self.td_step}: expected a positive distance in metres")
+        _check(self.td_horizon >= 1, f"td_horizon {self.td_horizon}: expected >= 1 step")
+        _check(self.td_guard >= 0, f"td_guard {self.td_guard}: expected a distance >= 0 in metres")
+        _check(self.td_cost_points >= 1, f"td_cost_points {self.td_cost_points}: expected >= 1")
+        _check(0 <= self.td_from <= 1, f"td_from {self.td_from}: expected a fraction in [0, 1]")
+        _check(self.pairs_per_m2 >= 0 and math.isfinite(self.pairs_per_m2),
+               f"pairs_per_m2 {self.pairs_per_m2}: expected a number >= 0")
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
         _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")
         return self

@@ -20,6 +20,7 @@ from fbnt_ompl.field.data import PairSampler
 from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard, extract_paths
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import target_speed
+from fbnt_ompl.geodesic import geodesic_lengths
 from fbnt_ompl.queries import sample_free_points, sample_queries
 from fbnt_ompl.validate import Validator
 from fbnt_ompl.world import GridWorld
@@ -27,17 +28,42 @@ from fbnt_ompl.world import GridWorld
 log = logging.getLogger(__name__)
 
 
+RANGE_BINS = (0.0, 6.0, 12.0, 25.0, 50.0, np.inf)
+"""Edges in metres of the geodesic-length bins success is reported in (0-6, 6-12, 12-25, 25-50, 50+ m)."""
+
+
+def bin_label(lo: float, hi: float) -> str:
+    """``'6-12'`` or ``'50+'`` for a bin of :data:`RANGE_BINS`."""
+    return f"{lo:g}+" if not np.isfinite(hi) else f"{lo:g}-{hi:g}"
+
+
+def by_range(ok: np.ndarray, lengths: np.ndarray, edges=RANGE_BINS) -> list[dict]:
+    """Success per geodesic-length bin: ``[{'bin', 'queries', 'solved', 'success'}]`` (success None for an empty bin)."""
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (lengths >= lo) & (lengths < hi)
+        k = int(m.sum())
+        out.append({"bin": bin_label(lo, hi), "queries": k, "solved": int(ok[m].sum()),
+                    "success": float(ok[m].mean()) if k else None})
+    return out
+
+
 def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0, step: float = 0.03,
                  max_steps: int = 1500, validator: Validator | None = None, guard: float | None = None,
-                 fallback: bool = False) -> dict:
+                 fallback: bool = False, queries: np.ndarray | None = None,
+                 lengths: np.ndarray | None = None) -> dict:
     """Fraction of ``n`` seeded queries whose descent path the Validator accepts, with timings.
 
     ``guard`` (metres, None = off) turns on the :class:`~fbnt_ompl.field.descent.ClearanceGuard` with that
-    margin; ``fallback`` the one-sided descents of stalled queries (as the planner does).
+    margin; ``fallback`` the one-sided descents of stalled queries (as the planner does). ``queries``
+    (``[n, 2d]``) replaces the seeded sample; with ``lengths`` (their geodesic lengths in metres,
+    :func:`~fbnt_ompl.geodesic.geodesic_lengths`) the result also holds success per range bin.
+    The per-query verdicts are under ``ok`` (bool list) and ``kinds`` (the failure of each query or None).
     """
     r = model.cfg.robot_radius
     v = validator or Validator(world, r)
-    q = sample_queries(world, r, n, seed=seed, collision=v.collision)  # one FCL model for sampling and judging
+    q = sample_queries(world, r, n, seed=seed, collision=v.collision) if queries is None else queries
+    n = len(q)
     d = world.dim
     cg = ClearanceGuard.from_world(world, r, guard) if guard is not None else None
     t0 = time.perf_counter()
@@ -47,14 +73,21 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
     # a query counts only when the field itself joined the ends (no straight-line repair) and the Validator agrees
     ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
     reasons: dict[str, int] = {}
+    kinds: list = []
     for vd, conv in zip(verdicts, res.converged):
+        key = None
         if not (vd.valid and conv):
             key = "not converged" if not conv else vd.reason.split(" at ")[0].split(" [")[0]
             reasons[key] = reasons.get(key, 0) + 1
-    return {"queries": n, "seed": seed, "guard": guard, "fallback": fallback, "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
-            "converged": int(res.converged.sum()),
-            "mean_length_m": float(np.mean([vd.length for vd, o in zip(verdicts, ok) if o])) if ok.any() else None,
-            "descent_s": dt, "failures": reasons}
+        kinds.append(key)
+    out = {"queries": n, "seed": seed, "guard": guard, "fallback": fallback,
+           "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
+           "converged": int(res.converged.sum()),
+           "mean_length_m": float(np.mean([vd.length for vd, o in zip(verdicts, ok) if o])) if ok.any() else None,
+           "descent_s": dt, "failures": reasons, "ok": ok.tolist(), "kinds": kinds}
+    if lengths is not None:
+        out["by_range"] = by_range(ok, np.asarray(lengths, float))
+    return out
 
 
 def eikonal_residual(model: TimeField, world: GridWorld, n: int = 2000, seed: int = 12345) -> dict:
@@ -122,11 +155,22 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
     if fmm_pairs:
         rep["fmm_relative_error"] = fmm_relative_error(model, world, n_pairs=fmm_pairs)
     if n_queries:
-        v = Validator(world, model.cfg.robot_radius)  # shared by both rates: the same queries, judged alike
-        rep["success"] = success_rate(model, world, n=n_queries, seed=query_seed, validator=v)
-        rep["success_guarded"] = success_rate(model, world, n=n_queries, seed=query_seed, validator=v,
+        r = model.cfg.robot_radius
+        v = Validator(world, r)  # shared by both rates: the same queries, judged alike
+        q = sample_queries(world, r, n_queries, seed=query_seed, collision=v.collision)
+        d = world.dim
+        lengths = geodesic_lengths(world, r, q[:, :d], q[:, d:])
+        rep["success"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths)
+        rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
                                               guard=DEFAULT_GUARD, fallback=True)
+        rep["geodesic_m"] = [round(float(x), 3) for x in lengths]
     return rep
+
+
+def format_ranges(rows: list[dict]) -> str:
+    """``0-6 m 98% (50) | 6-12 m 90% (61) | ...`` for :func:`by_range` rows (``-`` for an empty bin)."""
+    return " | ".join(f"{r['bin']} m " + (f"{100 * r['success']:.0f}% ({r['queries']})" if r["queries"] else "-")
+                      for r in rows)
 
 
 def format_report(rep: dict) -> str:
@@ -155,4 +199,6 @@ def format_report(rep: dict) -> str:
         lines.append(f"success ({how}) {s['solved']}/{s['queries']} = {100 * s['success']:.1f}% validator-valid "
                      f"(converged {s['converged']}, descent {s['descent_s']:.1f} s)"
                      + (f", failures {s['failures']}" if s["failures"] else ""))
+        if s.get("by_range"):
+            lines.append("  by geodesic length: " + format_ranges(s["by_range"]))
     return "\n".join(lines)

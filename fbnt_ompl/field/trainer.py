@@ -29,6 +29,7 @@ from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.mining import DescentMiner
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import max_speed
+from fbnt_ompl.field.td import TDRollout, td_loss
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -60,6 +61,20 @@ class TrainResult:
     """Seconds spent mining pairs from descents (part of ``seconds``)."""
 
 
+def speed_blend(cfg: FieldConfig, progress: float) -> float:
+    """Weight a of the progressive speed ``a S* + (1 - a) S*_max`` at ``progress`` in [0, 1] of training."""
+    tc = cfg.train
+    if tc.progressive_start >= 1:
+        return 1.0
+    return tc.progressive_start + (1 - tc.progressive_start) * min(1.0, progress / tc.progressive_fraction)
+
+
+def epoch_pairs(world: GridWorld, cfg: FieldConfig) -> int:
+    """Pairs per epoch: ``max(pairs_per_epoch, pairs_per_m2 x free area in m^2)`` (the budget rule)."""
+    tc = cfg.train
+    return max(int(tc.pairs_per_epoch), int(round(tc.pairs_per_m2 * world.free_area)))
+
+
 def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = False, progress: float = 1.0
               ) -> torch.Tensor:
     """Mean loss over a batch (differentiable in the weights); ``dense`` evaluates every subdomain.
@@ -68,8 +83,7 @@ def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = Fa
     """
     t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True, dense=dense)
     tc = cfg.train
-    a = 1.0 if tc.progressive_start >= 1 else \
-        tc.progressive_start + (1 - tc.progressive_start) * min(1.0, progress / tc.progressive_fraction)
+    a = speed_blend(cfg, progress)
     top = max_speed(cfg.speed)
     rs, rg = ss / (a * b.ss + (1 - a) * top), sg / (a * b.sg + (1 - a) * top)  # S / S*
     paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
@@ -126,7 +140,9 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     model = (model or build_model(world, cfg)).to(dev)
     sampler = PairSampler(world, model.dec, cfg, seed=tc.seed)
     opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
-    steps_per_epoch = math.ceil(tc.pairs_per_epoch / tc.batch_size)
+    n_pairs = epoch_pairs(world, cfg)
+    scale = n_pairs / tc.pairs_per_epoch  # the budget's growth with the map, also applied to mining
+    steps_per_epoch = math.ceil(n_pairs / tc.batch_size)
     total = tc.epochs * steps_per_epoch
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: _lr_factor(s, total, cfg))
     res = TrainResult()
@@ -134,8 +150,9 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     gen = torch.Generator(device="cpu").manual_seed(tc.seed)
     t0 = time.perf_counter()
     data = None
-    miner = DescentMiner(world, cfg.robot_radius, queries=tc.mine_queries, seed=tc.seed + 1) \
+    miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1) \
         if tc.mine_fraction > 0 else None
+    rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
     bar = tqdm(total=total, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
     try:
         for epoch in range(tc.epochs):
@@ -145,15 +162,19 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                     tm = time.perf_counter()
                     miner.mine(model)
                     res.mined_s += time.perf_counter() - tm
-                    bar.set_description(f"train (mined, {miner.stalled}/{tc.mine_queries} stalled)")
-                extra = miner.draw(int(round(tc.mine_fraction * tc.pairs_per_epoch)))
+                    bar.set_description(f"train (mined, {miner.stalled}/{miner.queries} stalled)")
+                extra = miner.draw(int(round(tc.mine_fraction * n_pairs)))
             if data is None or tc.resample or extra is not None:
-                data = sampler.batch(tc.pairs_per_epoch, device=dev, extra=extra)
+                data = sampler.batch(n_pairs, device=dev, extra=extra)
             perm = torch.randperm(len(data), generator=gen).to(dev)
             tot, cnt = 0.0, 0
             for s in range(steps_per_epoch):
                 b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
-                loss = pair_loss(model, b, cfg, progress=res.steps / max(total, 1))
+                prog = res.steps / max(total, 1)
+                loss = pair_loss(model, b, cfg, progress=prog)
+                if rollout is not None and prog >= tc.td_from:
+                    m = min(tc.td_pairs, len(b))
+                    loss = loss + tc.td_weight * td_loss(model, rollout, b.qs[:m], b.qg[:m], speed_blend(cfg, prog))
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if tc.grad_clip > 0:

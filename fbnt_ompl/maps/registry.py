@@ -33,8 +33,13 @@ SHIPPED: tuple[ShippedMap, ...] = (
     ShippedMap("small_house", "real/small_house.yaml", "AWS RoboMaker small house SLAM map, Apache-2.0"),
     ShippedMap("willow_garage", "real/willow-2010-02-18-0.10.yaml", "Willow Garage office (turtlebot_apps), BSD"),
     ShippedMap("depot", "real/depot.yaml", "Nav2 depot (navigation2), Apache-2.0"),
+    ShippedMap("building_31", "real/building_31.yaml", "MIT building 31 SLAM map (mit-racecar/racecar_simulator), MIT"),
+    ShippedMap("atkinson_1f", "real/ucsd_atkinson_1f_full_tuned.yaml",
+               "UCSD Atkinson Hall 1F SLAM map (mit-racecar/racecar_simulator), MIT"),
+    ShippedMap("smoothers_world", "real/smoothers_world.yaml", "Nav2 smoother benchmark world (navigation2), Apache-2.0"),
     ShippedMap("room-32-32-4", "movingai/room-32-32-4.map", "Moving AI Lab benchmark, ODC-By", cell_size=1.0),
     ShippedMap("room-64-64-8", "movingai/room-64-64-8.map", "Moving AI Lab benchmark, ODC-By", cell_size=1.0),
+    ShippedMap("den520d", "movingai/den520d.map", "Moving AI Lab benchmark (Dragon Age: Origins), ODC-By", cell_size=0.5),
 ) + tuple(
     ShippedMap(n, f"generated/{n}.yaml", "generated floor plan (fbnt_ompl.maps.floorplan), Gibson-like stand-in")
     for n in GIBSON_LIKE

@@ -14,33 +14,17 @@ import time
 from typing import Callable, Optional
 
 import numpy as np
-import skfmm
 from scipy import ndimage
 
 from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import target_speed
+from fbnt_ompl.geodesic import travel_time  # noqa: F401 (re-exported: the baseline's solver)
 from fbnt_ompl.ompl_setup import array_to_path, state_to_array
 from fbnt_ompl.paths import rdp
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
-
-
-def travel_time(grid: GridWorld, goal: np.ndarray, speed: np.ndarray, blocked: np.ndarray) -> np.ndarray:
-    """Arrival time in seconds from ``goal`` (metres) on ``grid`` cell centres; ``inf`` where blocked/unreached.
-
-    ``speed`` is in metres per second per cell ``[*shape]``; ``blocked`` marks masked cells.
-    """
-    centres = grid.cell_centres()  # [*shape, d]
-    phi = np.linalg.norm(centres - goal, axis=-1) - 0.75 * grid.resolution
-    if np.all(phi > 0):
-        raise ValueError("goal lies outside the planning grid")
-    phi = np.ma.MaskedArray(phi, mask=blocked & (phi > 0))
-    t = skfmm.travel_time(phi, np.maximum(speed, 1e-6), dx=grid.resolution, order=2)
-    t = np.ma.filled(t.astype(float), np.inf)
-    t[phi.data <= 0] = 0.0  # inside the goal disc
-    return t
 
 
 def descend(grid: GridWorld, time_field: np.ndarray, start: np.ndarray, goal: np.ndarray, step: float,

@@ -1,0 +1,161 @@
+"""The field on the whole development suite: train (or load) a field per map, report success by query range.
+
+    python benchmarks/field_suite.py [--name default] [--config FIELD.yaml] [--maps MAP ...] [--jobs 2]
+                                     [--queries 200] [--evaluate MODELS_DIR] [--out DIR]
+
+Each map runs in its own process (``--jobs`` at a time, one torch thread each) and writes
+``OUT/MAP.json`` (and ``OUT/MAP.pt`` when it trains) atomically, so an interrupted suite resumes where it
+stopped: maps whose JSON exists are skipped (``--force`` redoes them). ``--evaluate DIR`` loads
+``DIR/MAP.pt`` instead of training. Figures per map: parameters, subdomains kept, training time,
+T against FMM (median relative error), Eikonal residual, and validator-judged success of the
+planner's descent (eq. 9 + clearance guard + one-sided fallback) on ``--queries`` seeded queries,
+per geodesic-length bin (unit-speed FMM from the start) and overall. The table goes to stdout and
+``OUT/summary.md`` with the machine and commit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from machine import machine_line  # noqa: E402
+
+SUITE = ("small_house", "depot", "willow_garage", "building_31", "atkinson_1f", "smoothers_world", "den520d",
+         "room-64-64-8", "cabin", "auburn")
+"""The development suite: every real map of the project's shared maps, plus two generated plans."""
+
+RESULTS = Path(__file__).resolve().parent / "results" / "field_suite"
+
+
+def worker(args: argparse.Namespace) -> int:
+    """Train (or load) the field of one map and write its report JSON."""
+    import torch
+
+    from fbnt_ompl.field.checkpoint import load_field, save_field
+    from fbnt_ompl.field.cli import _config_file
+    from fbnt_ompl.field.config import FieldConfig
+    from fbnt_ompl.field.report import full_report
+    from fbnt_ompl.field.trainer import epoch_pairs, train
+    from fbnt_ompl.io import write_json
+    from fbnt_ompl.maps import load_map
+
+    torch.set_num_threads(1)
+    out = Path(args.out)
+    world = load_map(args.worker)
+    if args.evaluate:
+        model = load_field(Path(args.evaluate) / f"{args.worker}.pt", world)
+        result = None
+        meta = getattr(model, "meta", {}) or {}
+        train_s = (meta.get("extra") or {}).get("train_s")
+    else:
+        cfg = _config_file(args.config) if args.config else FieldConfig()
+        cfg.robot_radius = args.robot_radius
+        cfg.validate(world.dim)
+        model, result = train(world, cfg, progress=False)
+        save_field(out / f"{args.worker}.pt", model, world, extra={"train_s": result.seconds})
+        train_s = result.seconds
+    t0 = time.perf_counter()
+    rep = full_report(model, world, result, n_queries=args.queries)
+    rep.update({"free_area_m2": round(world.free_area, 1), "variant": args.name, "train_s": train_s,
+                "pairs_per_epoch": epoch_pairs(world, model.cfg), "report_s": round(time.perf_counter() - t0, 1),
+                "config": model.cfg.to_dict()})
+    write_json(out / f"{args.worker}.json", rep)
+    return 0
+
+
+def _cell(rows: list, i: int) -> str:
+    r = rows[i]
+    return f"{100 * r['success']:.0f} % ({r['queries']})" if r["queries"] else "-"
+
+
+def table(out: Path, maps: list[str]) -> str:
+    """Markdown table of the reports in ``out`` for ``maps`` (missing maps say so)."""
+    from fbnt_ompl.field.report import RANGE_BINS, bin_label
+
+    bins = [bin_label(lo, hi) for lo, hi in zip(RANGE_BINS[:-1], RANGE_BINS[1:])]
+    head = ["map", "free m^2", "parameters (subdomains)", "training [s]", "T vs FMM median", "Eikonal mean"]
+    head += [f"{b} m" for b in bins] + ["overall", "bins >= 97 %"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m in maps:
+        p = out / f"{m}.json"
+        if not p.exists():
+            lines.append(f"| {m} | " + " | ".join(["not run"] + [""] * (len(head) - 2)) + " |")
+            continue
+        rep = json.loads(p.read_text())
+        s = rep["success_guarded"]
+        rows = s["by_range"]
+        counted = [r for r in rows if r["queries"] >= 10]
+        met = sum(r["success"] >= 0.97 for r in counted)
+        ts = rep.get("train_s")
+        cells = [m, f"{rep['free_area_m2']:.0f}", f"{rep['parameters']:,} ({rep['subdomains_kept']})",
+                 f"{ts:.0f}" if ts is not None else "-", f"{rep['fmm_relative_error']['median']:.3f}",
+                 f"{rep['eikonal_residual']['mean']:.3f}"]
+        cells += [_cell(rows, i) for i in range(len(rows))]
+        cells += [f"**{100 * s['success']:.1f} %** ({s['solved']}/{s['queries']})", f"{met} of {len(counted)}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--name", default="default", help="variant name (results go to results/field_suite/NAME)")
+    ap.add_argument("--config", default=None, help="FieldConfig YAML of the variant (default: the defaults)")
+    ap.add_argument("--maps", nargs="+", default=list(SUITE))
+    ap.add_argument("--jobs", type=int, default=2, help="maps at a time (one process and torch thread each)")
+    ap.add_argument("--queries", type=int, default=200)
+    ap.add_argument("--robot-radius", type=float, default=0.2)
+    ap.add_argument("--evaluate", default=None, metavar="MODELS_DIR", help="load MODELS_DIR/MAP.pt, do not train")
+    ap.add_argument("--out", default=None, help="results folder (default results/field_suite/NAME)")
+    ap.add_argument("--force", action="store_true", help="redo maps whose results exist")
+    ap.add_argument("--table-only", action="store_true", help="print the table of what exists, run nothing")
+    ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    out = Path(args.out) if args.out else RESULTS / args.name
+    args.out = str(out)
+    if args.worker:
+        return worker(args)
+    out.mkdir(parents=True, exist_ok=True)
+    todo = [m for m in args.maps if args.force or not (out / f"{m}.json").exists()]
+    running: list[tuple[str, subprocess.Popen, float]] = []
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(todo), unit="map", desc=f"suite {args.name}", disable=args.table_only)
+    while (todo or running) and not args.table_only:
+        while todo and len(running) < args.jobs:
+            m = todo.pop(0)
+            cmd = [sys.executable, __file__, "--worker", m, "--name", args.name, "--out", str(out),
+                   "--queries", str(args.queries), "--robot-radius", str(args.robot_radius)]
+            cmd += ["--config", args.config] if args.config else []
+            cmd += ["--evaluate", args.evaluate] if args.evaluate else []
+            log = open(out / f"{m}.log", "w")
+            running.append((m, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), time.time()))
+        time.sleep(2)
+        for item in list(running):
+            m, proc, t0 = item
+            if proc.poll() is not None:
+                running.remove(item)
+                bar.update(1)
+                bar.write(f"{m}: {'done' if proc.returncode == 0 else f'failed (exit {proc.returncode}), see {m}.log'}"
+                          f" in {time.time() - t0:.0f} s")
+    bar.close()
+    text = f"Field suite, variant `{args.name}`" + (f" (`{args.config}`)" if args.config else "") + \
+        f", {args.queries} seeded queries per map, robot radius {args.robot_radius} m\n\n" + \
+        table(out, list(args.maps)) + f"\n\n{machine_line()}\n"
+    print(text)
+    if not args.table_only:
+        (out / "summary.md").write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
