@@ -106,6 +106,8 @@ def cmd_plan(args) -> int:
         options["speed_model"] = args.fmm_speed
     if args.planner == "fbnt":
         options.update(repair=args.repair, fallback=not args.no_fallback)
+        if args.no_follow:
+            options["follow"] = 0
         if args.guard is not None:
             options["guard"] = args.guard or None  # 0 switches the guard off
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
@@ -286,6 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
     p.add_argument("--guard", type=_positive("guard", allow_zero=True), default=None, metavar="M",
                    help="fbnt: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
+    p.add_argument("--no-follow", action="store_true",
+                   help="fbnt: do not follow an obstacle's boundary from a stalled descent (2D)")
     p.add_argument("--no-fallback", action="store_true",
                    help="fbnt: do not retry a stalled descent one-sided (start only, then goal only)")
     p.set_defaults(func=cmd_plan)
@@ -333,13 +337,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     try:
-        from fbnt_ompl.field.cli import add_train_arguments, run_train
+        from fbnt_ompl.field.cli import add_diagnose_arguments, add_train_arguments, run_diagnose, run_train
     except ImportError:  # the field package is optional at this stage
         pass
     else:
         p = sub.add_parser("train", help="train an FB-NTFields model for a map")
         add_train_arguments(p)
         p.set_defaults(func=run_train)
+        p = sub.add_parser("diagnose", help="why the field's descents fail: failure kinds and a figure per failed query")
+        add_diagnose_arguments(p)
+        p.set_defaults(func=run_diagnose)
     return parser
 
 

@@ -105,3 +105,63 @@ def run_train(args: argparse.Namespace) -> int:
         save_field(args.output, model, world, extra={**extra, "report": rep})
         print(json.dumps(rep, indent=1, default=float) if args.json else format_report(rep))
     return 0
+
+
+def add_diagnose_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``diagnose``: MAP, --model, queries, seed, output folder, figure limit."""
+    parser.add_argument("map", metavar="MAP", help="shipped map name or map file")
+    parser.add_argument("--model", required=True, metavar="MODEL.pt", help="a checkpoint from 'fbnt-ompl train'")
+    parser.add_argument("--queries", type=int, default=200, help="seeded queries (default 200)")
+    parser.add_argument("--seed", type=int, default=0, help="query seed (default 0)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="folder for summary.json and one figure per failure")
+    parser.add_argument("--max-figures", type=int, default=30, help="figures at most (default 30; 0 = none)")
+
+
+def run_diagnose(args: argparse.Namespace) -> int:
+    """Descend seeded queries as the planner does, classify each failure, draw a figure per failed query."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from fbnt_ompl.field.checkpoint import load_field
+    from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
+    from fbnt_ompl.field.diagnose import count_kinds, plot_failure
+    from fbnt_ompl.field.report import by_range, format_ranges, judge_queries
+    from fbnt_ompl.geodesic import geodesic_lengths
+    from fbnt_ompl.io import write_json
+    from fbnt_ompl.maps import load_map
+    from fbnt_ompl.queries import sample_queries
+    from fbnt_ompl.validate import Validator
+
+    if args.queries < 1:
+        raise InputError(f"--queries {args.queries}: expected at least 1 query")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
+    world = load_map(args.map)
+    model = load_field(args.model, world)
+    out.mkdir(parents=True, exist_ok=True)
+    r = model.cfg.robot_radius
+    v = Validator(world, r)
+    q = sample_queries(world, r, args.queries, seed=args.seed, collision=v.collision)
+    d = world.dim
+    lengths = geodesic_lengths(world, r, q[:, :d], q[:, d:])
+    res, _, ok, kinds, _ = judge_queries(model, world, q, v, guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
+    failed = [i for i in range(len(q)) if not ok[i]]
+    drawn = []
+    if world.dim == 2:
+        for i in failed[: max(args.max_figures, 0)]:
+            name = f"query_{i:03d}_{kinds[i].replace(' ', '_')}.png"
+            plot_failure(world, model, q[i, :d], q[i, d:], res.traces[i], kinds[i], out / name,
+                         title=f"{world.name} query {i}: {kinds[i]} (geodesic {lengths[i]:.1f} m)")
+            drawn.append(name)
+    summary = {"map": world.name, "model": str(args.model), "queries": len(q), "seed": args.seed,
+               "solved": int(ok.sum()), "failure_kinds": count_kinds(kinds), "by_range": by_range(ok, lengths),
+               "failed": [{"query": i, "kind": kinds[i], "geodesic_m": float(lengths[i]), "start": q[i, :d].tolist(),
+                           "goal": q[i, d:].tolist()} for i in failed], "figures": drawn}
+    write_json(out / "summary.json", summary)
+    print(f"{world.name}: {int(ok.sum())}/{len(q)} solved; failures "
+          + ", ".join(f"{k} {n}" for k, n in summary["failure_kinds"].items()))
+    print("by geodesic length: " + format_ranges(summary["by_range"]))
+    print(f"{len(drawn)} figures and summary.json in {out}")
+    return 0

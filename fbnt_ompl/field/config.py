@@ -200,6 +200,9 @@ class TrainConfig:
     """Length in metres of one rollout step (the descent direction -grad T / |grad T|)."""
     td_horizon: int = 1
     """Rollout steps per TD target (n-step TD: longer horizons see broader spurious minima)."""
+    td_directions: int = 0
+    """Extra random first-step directions per TD pair (0 = the descent direction only); the target is the
+    smallest over all (Bellman optimality over the first step instead of the descent's own step)."""
     td_guard: float = 0.03
     """Clearance margin in metres the rollout's points are pushed back to, as the planner's guard does."""
     td_cost_points: int = 4
@@ -249,6 +252,7 @@ class TrainConfig:
         _check(self.td_pairs >= 1, f"td_pairs {self.td_pairs}: expected >= 1")
         _check(self.td_step > 0, f"td_step {self.td_step}: expected a positive distance in metres")
         _check(self.td_horizon >= 1, f"td_horizon {self.td_horizon}: expected >= 1 step")
+        _check(self.td_directions >= 0, f"td_directions {self.td_directions}: expected >= 0")
         _check(self.td_guard >= 0, f"td_guard {self.td_guard}: expected a distance >= 0 in metres")
         _check(self.td_cost_points >= 1, f"td_cost_points {self.td_cost_points}: expected >= 1")
         _check(0 <= self.td_from <= 1, f"td_from {self.td_from}: expected a fraction in [0, 1]")

@@ -7,7 +7,7 @@ the reversed goal's trace, ending exactly at the query's start and goal. Without
 nothing but the field moves the points; the only post-processing drops waypoints closer than
 ``1e-9`` m to the previous one.
 
-Two switchable additions to eq. 9 (both on in :class:`~fbnt_ompl.planners.fbnt.FBNTPlanner`):
+Three switchable additions to eq. 9 (all on in :class:`~fbnt_ompl.planners.fbnt.FBNTPlanner`):
 
 * :class:`ClearanceGuard`: each moved point is pushed back up the map's clearance gradient when its
   robot clearance falls below a small margin. The learnt field is smoother than the walls it models
@@ -15,6 +15,9 @@ Two switchable additions to eq. 9 (both on in :class:`~fbnt_ompl.planners.fbnt.F
   removes the part of a step that enters the wall and keeps the part along it.
 * ``fallback``: a query whose bidirectional descent stalls is descended again one-sided (only the
   start moves, then only the goal); the three descents get stuck in different spurious minima.
+* ``follow`` (2D, with the guard): an end still stalled against an obstacle follows the obstacle's
+  boundary, both ways round, until T falls below its value at the stall and the field points away from
+  the obstacle (the leave rule of the Bug planners); then the bidirectional descent resumes. A few rounds.
 """
 
 from __future__ import annotations
@@ -35,6 +38,10 @@ CHUNK = 64
 
 DEFAULT_GUARD = 0.03
 """Default clearance margin of :class:`ClearanceGuard` in metres."""
+
+
+DEFAULT_FOLLOW = 3
+"""Default rounds of boundary following (:func:`follow_boundary`) for stalled 2D descents."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +69,31 @@ class ClearanceGuard:
         return cls(np.ascontiguousarray(g.signed_distance_grid - robot_radius, dtype=float),
                    np.asarray(g.origin, float), float(g.resolution), float(margin))
 
+    def clearance_and_normal(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Clearance ``[n]`` (metres) and its unit gradient ``[n, d]`` (away from obstacles) at points ``x [n, d]``.
+
+        Multilinear interpolation of the grid (as the compiled guard does); the gradient is that of the
+        interpolant, so a point moved along it gains clearance at once.
+        """
+        x = np.atleast_2d(np.asarray(x, float))
+        n, d = x.shape
+        shape = np.asarray(self.clearance.shape)
+        u = (x - self.origin) / self.resolution - 0.5  # [n, d] cell-centre units
+        i0 = np.clip(np.floor(u), 0, np.maximum(shape - 2, 0)).astype(int)  # [n, d]
+        t = np.clip(u - i0, 0.0, 1.0)
+        val = np.zeros(n)
+        grad = np.zeros((n, d))
+        for c in range(1 << d):
+            bits = np.array([(c >> a) & 1 for a in range(d)])
+            v = self.clearance[tuple(np.minimum(i0 + bits, shape - 1).T)]  # [n]
+            w = np.where(bits, t, 1 - t)  # [n, d] per-axis weights
+            val += v * w.prod(1)
+            for a in range(d):
+                others = np.prod(np.delete(w, a, axis=1), axis=1) if d > 1 else 1.0
+                grad[:, a] += v * others * (1.0 if bits[a] else -1.0) / self.resolution
+        norm = np.linalg.norm(grad, axis=1, keepdims=True)
+        return val, grad / np.maximum(norm, 1e-12)
+
     def compiled_args(self, dim: int) -> tuple:
         """Arguments of the compiled descent: margin, flat grid, shape, strides, origin, cell size."""
         if self.clearance.ndim != dim:
@@ -85,7 +117,8 @@ class DescentResult:
     """With ``keep_traces``: per query ``(ends_s, ends_g)``, two ``[m_i, d]`` arrays; row t is the pair at step t
     (of the pass that produced the path)."""
     mode: np.ndarray | None = None
-    """``[n]`` int: the pass whose path is returned: 0 bidirectional, 1 start only, 2 goal only (see ``fallback``)."""
+    """``[n]`` int: the pass whose path is returned: 0 bidirectional, 1 start only, 2 goal only (see ``fallback``),
+    3 bidirectional after boundary following (see ``follow``)."""
 
 
 def _descent_pass(fast: FastField, qs: np.ndarray, qg: np.ndarray, mode: int, step: float, tol: float,
@@ -120,11 +153,57 @@ def _descent_pass(fast: FastField, qs: np.ndarray, qg: np.ndarray, mode: int, st
     return trace_s, trace_g, converged, steps, stopped
 
 
+WALL_CONTACT = 0.1
+"""Robot clearance in metres below which a stalled end counts as pressed against an obstacle (wall following)."""
+
+
+def follow_boundary(fast: FastField, guard: ClearanceGuard, p: np.ndarray, other: np.ndarray, step: float,
+                    max_length: float, tol: float) -> tuple[np.ndarray, list, np.ndarray]:
+    """Bug-style boundary following (2D) from stalled points ``p [m, 2]`` towards fixed ``other [m, 2]``.
+
+    Each point walks along the level set of its robot clearance (never below the guard's margin) both
+    ways round the obstacle it presses against, in steps of ``step`` metres, until ``T(., other)`` has
+    dropped ``2 step`` below its value at ``p`` while ``-grad T`` points away from the obstacle (the
+    descent can go on from there), or it comes within ``tol`` of ``other``, or ``max_length`` is walked.
+    The side that leaves first wins. Returns the leave points ``[m, 2]`` (``p`` where neither side left),
+    the walked traces (``[k_i, 2]`` each, empty where neither left) and which points left ``[m]``.
+    """
+    m = len(p)
+    walk = np.concatenate([p, p]).astype(float)  # [2m, 2] two walkers per point
+    goal = np.concatenate([other, other]).astype(float)
+    side = np.r_[np.ones(m), -np.ones(m)]  # [2m] +1 anticlockwise round the obstacle, -1 clockwise
+    level = np.maximum(guard.clearance_and_normal(walk)[0], guard.margin)  # [2m] clearance to keep
+    t_hit = fast.both_grads(walk, goal)[0]  # [2m]
+    done = np.zeros(2 * m, bool)
+    steps_to_leave = np.full(2 * m, np.iinfo(np.int64).max)
+    traces = [[] for _ in range(2 * m)]
+    for k in range(int(np.ceil(max_length / step))):
+        act = np.nonzero(~done)[0]
+        if len(act) == 0:
+            break
+        _, nrm = guard.clearance_and_normal(walk[act])
+        tangent = side[act, None] * np.stack([-nrm[:, 1], nrm[:, 0]], axis=1)
+        q = walk[act] + step * tangent
+        c, nrm = guard.clearance_and_normal(q)
+        q = q + (level[act] - c)[:, None] * nrm  # back onto the clearance level
+        walk[act] = q
+        t, g, _ = fast.both_grads(q, goal[act])
+        leave = ((t < t_hit[act] - 2 * step) & ((-g * nrm).sum(1) > 0)) | (np.linalg.norm(q - goal[act], axis=1) < tol)
+        for j, i in enumerate(act):
+            traces[i].append(q[j])
+        done[act[leave]] = True
+        steps_to_leave[act[leave]] = k
+    first = np.where(steps_to_leave[:m] <= steps_to_leave[m:], np.arange(m), np.arange(m) + m)  # [m] winning walker
+    left = done[first]
+    out = np.where(left[:, None], walk[first], p)
+    return out, [np.array(traces[w]) if ok else np.empty((0, p.shape[1])) for w, ok in zip(first, left)], left
+
+
 def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
                   tol: float | None = None, max_steps: int = 1500, max_move: float | None = None,
                   should_stop: Callable[[], bool] | None = None, patience: int = 300,
                   guard: ClearanceGuard | None = None, keep_traces: bool = False,
-                  fallback: bool = False) -> DescentResult:
+                  fallback: bool = False, follow: int = 0, follow_length: float = 8.0) -> DescentResult:
     """Bidirectional descent for queries ``starts, goals [n, d]`` (metres); returns paths of every query.
 
     ``step`` is gamma in metres at unit speed; ``tol`` (default ``2 step``) the meeting distance;
@@ -137,6 +216,9 @@ def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step:
     ``fallback``: a query whose bidirectional descent stalls is descended again from its start towards
     the fixed goal, and if that stalls too, from the goal towards the fixed start (one-sided eq. 9; the
     learnt field's spurious minima differ between the three, so together they solve more queries).
+    ``follow`` (2D, needs ``guard``): up to that many rounds, for queries still stalled, each end pressed
+    against an obstacle follows its boundary (:func:`follow_boundary`, at most ``follow_length`` metres)
+    until the field descends again, and the bidirectional descent resumes from there.
     The steps run compiled (:class:`~fbnt_ompl.field.fast.FastField`); ``model`` may be either.
     """
     fast = model if isinstance(model, FastField) else FastField(model)  # compiled steps, same values
@@ -158,6 +240,33 @@ def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step:
         for j, i in enumerate(todo):
             if conv[j]:
                 trace_s[i], trace_g[i], converged[i], mode[i] = ts[j], tg[j], True, m
+    for _ in range(follow if guard is not None and qs.shape[1] == 2 else 0):
+        todo = np.nonzero(~converged)[0]
+        if stopped or len(todo) == 0:
+            break
+        ends = [np.array([trace_s[i][-1][-1] for i in todo]), np.array([trace_g[i][-1][-1] for i in todo])]
+        moved = np.zeros(len(todo), bool)
+        for e, traces_e in ((0, trace_s), (1, trace_g)):
+            press = np.nonzero(guard.clearance_and_normal(ends[e])[0] < WALL_CONTACT)[0]
+            if len(press) == 0:
+                continue
+            new, walked, left = follow_boundary(fast, guard, ends[e][press], ends[1 - e][press], max(step, 0.05),
+                                                follow_length, tol)
+            for j in np.nonzero(left)[0]:
+                traces_e[todo[press[j]]].append(walked[j])
+            ends[e][press] = new
+            moved[press] |= left
+        go = todo[moved]
+        if len(go) == 0:
+            break
+        ts, tg, conv, st, stopped = _descent_pass(fast, ends[0][moved], ends[1][moved], 0, step, tol, max_steps,
+                                                  max_move, should_stop, patience, guard)
+        steps[go] += st
+        for j, i in enumerate(go):
+            trace_s[i].extend(ts[j][1:])
+            trace_g[i].extend(tg[j][1:])
+            if conv[j]:
+                converged[i], mode[i] = True, 3
     traces = [(np.vstack(trace_s[i]), np.vstack(trace_g[i])) for i in range(n)] if keep_traces else None
     paths = []
     for i in range(n):

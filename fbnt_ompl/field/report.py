@@ -17,7 +17,8 @@ import torch
 from scipy import ndimage
 
 from fbnt_ompl.field.data import PairSampler
-from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard, extract_paths
+from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard, extract_paths
+from fbnt_ompl.field.diagnose import count_kinds, failure_kinds
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.geodesic import geodesic_lengths
@@ -48,43 +49,55 @@ def by_range(ok: np.ndarray, lengths: np.ndarray, edges=RANGE_BINS) -> list[dict
     return out
 
 
+def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: Validator, step: float = 0.03,
+                  max_steps: int = 1500, guard: float | None = None, fallback: bool = False,
+                  follow: int = 0) -> tuple:
+    """Descend queries ``q [n, 2d]`` and judge them: ``(DescentResult with traces, verdicts, ok [n], kinds, seconds)``.
+
+    A query is ok only when the field itself joined the ends (no straight-line repair) and the
+    Validator accepts the path; ``kinds`` are :func:`~fbnt_ompl.field.diagnose.failure_kind` (None = ok).
+    """
+    d = world.dim
+    cg = ClearanceGuard.from_world(world, model.cfg.robot_radius, guard) if guard is not None else None
+    t0 = time.perf_counter()
+    res = extract_paths(model, q[:, :d], q[:, d:], step=step, max_steps=max_steps, guard=cg, fallback=fallback,
+                        follow=follow, keep_traces=True)
+    dt = time.perf_counter() - t0
+    verdicts = [validator(p, q[i, :d], q[i, d:]) for i, p in enumerate(res.paths)]
+    ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
+    kinds = failure_kinds(model, world, res, [vd.valid for vd in verdicts])
+    return res, verdicts, ok, kinds, dt
+
+
 def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0, step: float = 0.03,
                  max_steps: int = 1500, validator: Validator | None = None, guard: float | None = None,
                  fallback: bool = False, queries: np.ndarray | None = None,
-                 lengths: np.ndarray | None = None) -> dict:
+                 lengths: np.ndarray | None = None, follow: int = 0) -> dict:
     """Fraction of ``n`` seeded queries whose descent path the Validator accepts, with timings.
 
     ``guard`` (metres, None = off) turns on the :class:`~fbnt_ompl.field.descent.ClearanceGuard` with that
-    margin; ``fallback`` the one-sided descents of stalled queries (as the planner does). ``queries``
+    margin; ``fallback`` the one-sided descents of stalled queries and ``follow`` the rounds of boundary
+    following (as the planner does). ``queries``
     (``[n, 2d]``) replaces the seeded sample; with ``lengths`` (their geodesic lengths in metres,
     :func:`~fbnt_ompl.geodesic.geodesic_lengths`) the result also holds success per range bin.
-    The per-query verdicts are under ``ok`` (bool list) and ``kinds`` (the failure of each query or None).
+    The per-query verdicts are under ``ok`` (bool list) and ``kinds`` (the failure kind of each query or None).
     """
     r = model.cfg.robot_radius
     v = validator or Validator(world, r)
     q = sample_queries(world, r, n, seed=seed, collision=v.collision) if queries is None else queries
     n = len(q)
-    d = world.dim
-    cg = ClearanceGuard.from_world(world, r, guard) if guard is not None else None
-    t0 = time.perf_counter()
-    res = extract_paths(model, q[:, :d], q[:, d:], step=step, max_steps=max_steps, guard=cg, fallback=fallback)
-    dt = time.perf_counter() - t0
-    verdicts = [v(p, q[i, :d], q[i, d:]) for i, p in enumerate(res.paths)]
-    # a query counts only when the field itself joined the ends (no straight-line repair) and the Validator agrees
-    ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
+    res, verdicts, ok, kinds, dt = judge_queries(model, world, q, v, step, max_steps, guard, fallback, follow)
     reasons: dict[str, int] = {}
-    kinds: list = []
     for vd, conv in zip(verdicts, res.converged):
-        key = None
         if not (vd.valid and conv):
             key = "not converged" if not conv else vd.reason.split(" at ")[0].split(" [")[0]
             reasons[key] = reasons.get(key, 0) + 1
-        kinds.append(key)
-    out = {"queries": n, "seed": seed, "guard": guard, "fallback": fallback,
+    out = {"queries": n, "seed": seed, "guard": guard, "fallback": fallback, "follow": follow,
            "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
            "converged": int(res.converged.sum()),
            "mean_length_m": float(np.mean([vd.length for vd, o in zip(verdicts, ok) if o])) if ok.any() else None,
-           "descent_s": dt, "failures": reasons, "ok": ok.tolist(), "kinds": kinds}
+           "descent_s": dt, "failures": reasons, "failure_kinds": count_kinds(kinds), "ok": ok.tolist(),
+           "kinds": kinds}
     if lengths is not None:
         out["by_range"] = by_range(ok, np.asarray(lengths, float))
     return out
@@ -162,7 +175,7 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         lengths = geodesic_lengths(world, r, q[:, :d], q[:, d:])
         rep["success"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths)
         rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
-                                              guard=DEFAULT_GUARD, fallback=True)
+                                              guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
         rep["geodesic_m"] = [round(float(x), 3) for x in lengths]
     return rep
 
@@ -196,9 +209,12 @@ def format_report(rep: dict) -> str:
         s = rep[key]
         how = "eq. 9 descent" if s.get("guard") is None else f"eq. 9 + clearance guard {s['guard']} m"
         how += " + one-sided fallback" if s.get("fallback") else ""
+        how += " + boundary following" if s.get("follow") else ""
         lines.append(f"success ({how}) {s['solved']}/{s['queries']} = {100 * s['success']:.1f}% validator-valid "
                      f"(converged {s['converged']}, descent {s['descent_s']:.1f} s)"
                      + (f", failures {s['failures']}" if s["failures"] else ""))
+        if s.get("failure_kinds") and s["solved"] < s["queries"]:
+            lines.append("  failure kinds: " + ", ".join(f"{k} {v}" for k, v in s["failure_kinds"].items()))
         if s.get("by_range"):
             lines.append("  by geodesic length: " + format_ranges(s["by_range"]))
     return "\n".join(lines)

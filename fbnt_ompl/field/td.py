@@ -110,33 +110,39 @@ class TDRollout:
                 ) -> tuple[torch.Tensor, torch.Tensor]:
         """Rollouts from ``q0`` towards fixed ``goal`` (``[N, d]``); returns the TD targets ``[N]`` and a mask ``[N]``.
 
+        With ``td_directions`` = K > 0 the first step is also taken in K random directions and each
+        candidate continues greedily; the target is the smallest (Bellman optimality over the first step).
         The mask keeps pairs whose rollout took at least one step (ends farther apart than a step).
         """
         tc = self.cfg.train
         h = tc.td_step
+        n, d = q0.shape
+        c = 1 + tc.td_directions  # candidates per pair
+        goal_c = goal.detach().repeat(c, 1)  # [c N, d]
         with torch.no_grad():
-            pg = model.embed(goal)  # [N, k] the goal's embedding, fixed for the rollout
-        q = q0.detach()
+            pg = model.embed(goal.detach()).repeat(c, 1)  # [c N, k] the goal's embedding, fixed for the rollout
+        q = q0.detach().repeat(c, 1)  # [c N, d]
         cost = torch.zeros(len(q), device=q.device, dtype=q.dtype)
         moved = torch.zeros(len(q), dtype=torch.bool, device=q.device)
-        for _ in range(tc.td_horizon):
-            gap = torch.linalg.vector_norm(q - goal, dim=-1)  # [N]
-            live = gap > h
+        for k in range(tc.td_horizon):
+            live = torch.linalg.vector_norm(q - goal_c, dim=-1) > h  # [c N]
             if not bool(live.any()):
                 break
             qv = q.clone().requires_grad_(True)
             t = model.time_from_embeddings(model.embed(qv), pg)
-            (g,) = torch.autograd.grad(t.sum(), [qv])  # [N, d]
-            g = g.detach()
+            (g,) = torch.autograd.grad(t.sum(), [qv])  # [c N, d]
             u = -g / torch.linalg.vector_norm(g, dim=-1, keepdim=True).clamp(min=1e-9)
+            if k == 0 and c > 1:  # candidates 1.. take a random first direction
+                r = torch.randn(len(q) - n, d, device=q.device, dtype=q.dtype)
+                u = torch.cat([u[:n], r / torch.linalg.vector_norm(r, dim=-1, keepdim=True).clamp(min=1e-9)])
             nxt = self.guard(q + h * u, tc.td_guard)
             nxt = torch.where(live[:, None], nxt, q)
             cost = cost + torch.where(live, self.step_cost(q, nxt, blend, tc.td_cost_points), torch.zeros_like(cost))
             moved |= live
             q = nxt
         with torch.no_grad():
-            target = model.time_from_embeddings(model.embed(q), pg) + cost  # [N]
-        return target, moved
+            target = model.time_from_embeddings(model.embed(q), pg) + cost  # [c N]
+        return target.reshape(c, n).min(0).values, moved.reshape(c, n).any(0)
 
 
 def td_loss(model: TimeField, rollout: TDRollout, qs: torch.Tensor, qg: torch.Tensor, blend: float) -> torch.Tensor:

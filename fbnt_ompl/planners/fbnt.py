@@ -19,7 +19,7 @@ from typing import Optional, Union
 import numpy as np
 
 from fbnt_ompl._ompl import ob, og
-from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard, extract_paths
+from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard, extract_paths
 from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.ompl_setup import array_to_path, path_to_array, state_to_array, to_state
@@ -85,13 +85,15 @@ class FBNTPlanner(ob.Planner):
     waypoints within it of the line through their neighbours are dropped before the checks; 0 keeps all),
     ``guard`` (metres of robot clearance the descent keeps, using ``world``'s distance grid; None = off,
     and off when no ``world`` is given), ``fallback`` (a stalled bidirectional descent is retried moving only
-    the start, then only the goal).
+    the start, then only the goal), ``follow`` (rounds of boundary following for ends still stalled against an
+    obstacle, 2D with the guard; 0 = off).
     """
 
     def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
                  robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
                  tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
-                 simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True):
+                 simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True,
+                 follow: int = DEFAULT_FOLLOW):
         super().__init__(si, "FBNT")
         self._si = si
         self.model = load_model(model, world, robot_radius, force)
@@ -116,6 +118,8 @@ class FBNTPlanner(ob.Planner):
         """The :class:`~fbnt_ompl.field.descent.ClearanceGuard` of the descent, or None."""
         self.fallback = bool(fallback)
         """Retry a stalled descent one-sided (start only, then goal only) before giving up."""
+        self.follow = int(follow)
+        """Rounds of boundary following (Bug-style) for descents still stalled against an obstacle (0 = off)."""
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
         self.repaired = False
@@ -177,7 +181,7 @@ class FBNTPlanner(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         res = extract_paths(self.fast, start[None], goal[None], step=self.step, tol=self.tolerance,
                             max_steps=self.max_steps, should_stop=ptc, guard=self.guard,
-                            fallback=self.fallback)
+                            fallback=self.fallback, follow=self.follow)
         path = res.paths[0]
         if self.simplify_tolerance > 0:
             path = rdp(path, self.simplify_tolerance)

@@ -1,0 +1,101 @@
+"""The temporal-difference term: grid lookups, rollout targets, and its effect on a spurious minimum."""
+
+import numpy as np
+import pytest
+import torch
+
+from fieldtest_helpers import empty_world, small_config, walls_world
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.td import GridSampler, TDRollout, td_loss
+from fbnt_ompl.field.trainer import build_model, epoch_pairs
+
+
+def test_grid_sampler_matches_world_distance():
+    w = walls_world()
+    gs = GridSampler(w, dtype=torch.float64)
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-0.5, 4.5, size=(500, 2))  # also outside the map
+    got = gs.distance(torch.as_tensor(q)).numpy()
+    np.testing.assert_allclose(got, w.distance(q), atol=1e-9)
+
+
+def test_guard_pushes_points_out_of_the_wall_band():
+    w = walls_world()
+    cfg = small_config()
+    ro = TDRollout(w, cfg)
+    q = torch.tensor([[1.95, 1.0], [2.05, 1.5], [3.0, 3.5]])  # two at the wall, one in the open
+    out = ro.guard(q, 0.03)
+    clear = ro.grid.distance(out) - cfg.robot_radius
+    assert bool((clear[:2] >= 0.03 - 0.02).all())
+    assert torch.allclose(out[2], q[2])
+
+
+def test_step_cost_is_length_over_speed_in_free_space_and_slower_at_walls():
+    w = empty_world(60)
+    cfg = small_config()
+    ro = TDRollout(w, cfg)
+    a = torch.tensor([[2.0, 2.0]])
+    b = torch.tensor([[2.3, 2.4]])
+    assert ro.step_cost(a, b, 1.0, 4).item() == pytest.approx(0.5, rel=1e-5)  # speed 1: time = length
+    near = ro.step_cost(torch.tensor([[0.15, 2.0]]), torch.tensor([[0.15, 2.5]]), 1.0, 4)  # along the border
+    assert near.item() > 2 * 0.5
+
+
+def test_targets_on_a_constant_speed_field_equal_the_time_left_plus_the_step(empty_field):
+    w = empty_world(40)
+    ro = TDRollout(w, empty_field.cfg)
+    q0 = torch.tensor([[1.0, 1.0], [1.2, 2.8]])
+    g = torch.tensor([[3.0, 3.0], [2.9, 1.1]])
+    target, moved = ro.targets(empty_field, q0, g, 1.0)
+    t0 = empty_field.time(q0, g).detach()
+    assert bool(moved.all())
+    # the field is close to Euclidean, so one step of 0.3 m towards the goal keeps T consistent
+    np.testing.assert_allclose(target.numpy(), t0.numpy(), rtol=0.1)
+
+
+def test_td_loss_sees_a_spurious_minimum_the_eikonal_loss_does_not():
+    """A hand-built T(q, g) = ||q - g| - 1| has |grad T| = 1 everywhere (the Eikonal loss is 0 at unit speed)
+    but a ring of minima at distance 1 from the goal; the TD target over a 0.3 m step exposes it."""
+    w = empty_world(60)
+    cfg = FieldConfig(robot_radius=0.0)
+    cfg.speed.d_min, cfg.speed.d_max = 0.005, 0.02
+    cfg.train.td_step = 0.3
+
+    class Ring(torch.nn.Module):
+        cfg = None
+
+        def embed(self, q):
+            return q
+
+        def time_from_embeddings(self, a, b):
+            return (torch.linalg.vector_norm(a - b, dim=-1) - 1.0).abs()
+
+        def time(self, a, b):
+            return self.time_from_embeddings(a, b)
+
+    ring = Ring()
+    ro = TDRollout(w, cfg)
+    g = torch.tensor([[3.0, 3.0]] * 2)
+    at_ring = torch.tensor([[4.05, 3.0], [3.0, 1.95]])  # just outside the ring of spurious minima
+    far = torch.tensor([[5.5, 3.0], [3.0, 0.5]])  # descending towards the ring, consistent
+    assert td_loss(ring, ro, far, g, 1.0).item() < 1e-3
+    assert td_loss(ring, ro, at_ring, g, 1.0).item() > 0.3  # the step crosses the ring: T rises again
+
+
+def test_budget_grows_with_the_free_area():
+    w = walls_world()  # about 13 m^2 free
+    cfg = small_config()
+    cfg.train.pairs_per_epoch = 1000
+    cfg.train.pairs_per_m2 = 0.0
+    assert epoch_pairs(w, cfg) == 1000
+    cfg.train.pairs_per_m2 = 500.0
+    assert epoch_pairs(w, cfg) == int(round(500 * w.free_area)) > 1000
+
+
+def test_training_with_td_runs_and_reports_finite_loss(world):
+    from fbnt_ompl.field.trainer import train
+
+    cfg = small_config(epochs=3, td_weight=1.0, td_pairs=200, td_horizon=2, td_from=0.0)
+    model, res = train(world, cfg, progress=False)
+    assert np.isfinite(res.best_loss) and res.steps == 6
+    assert build_model(world, cfg).n_params() == model.n_params()
