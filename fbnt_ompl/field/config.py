@@ -198,7 +198,7 @@ class TrainConfig:
     """Pairs of each batch that get a TD rollout (the first ones of the batch, which is shuffled)."""
     td_step: float = 0.3
     """Length in metres of one rollout step (the descent direction -grad T / |grad T|)."""
-    td_horizon: int = 1
+    td_horizon: int = 4
     """Rollout steps per TD target (n-step TD: longer horizons see broader spurious minima)."""
     td_directions: int = 0
     """Extra random first-step directions per TD pair (0 = the descent direction only); the target is the

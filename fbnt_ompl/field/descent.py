@@ -203,7 +203,7 @@ def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step:
                   tol: float | None = None, max_steps: int = 1500, max_move: float | None = None,
                   should_stop: Callable[[], bool] | None = None, patience: int = 300,
                   guard: ClearanceGuard | None = None, keep_traces: bool = False,
-                  fallback: bool = False, follow: int = 0, follow_length: float = 8.0) -> DescentResult:
+                  fallback: bool = False, follow: int = 0, follow_length: float = 20.0) -> DescentResult:
     """Bidirectional descent for queries ``starts, goals [n, d]`` (metres); returns paths of every query.
 
     ``step`` is gamma in metres at unit speed; ``tol`` (default ``2 step``) the meeting distance;

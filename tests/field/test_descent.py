@@ -74,3 +74,22 @@ def test_fallback_retries_only_stalled_queries_one_sided(empty_field):
     for p, q0, q1 in zip(both.paths, s, g):
         np.testing.assert_array_equal(p[0], q0)
         np.testing.assert_array_equal(p[-1], q1)
+
+
+def test_boundary_following_gets_round_a_wall_the_field_leaks_through(empty_field):
+    """The constant-speed field knows no walls: its descent presses both ends on the wall of ``walls_world``.
+    Following the wall's boundary takes them round its open end; without it the query stays stalled."""
+    from fieldtest_helpers import walls_world
+
+    from fbnt_ompl.field.descent import ClearanceGuard, extract_paths
+
+    w = walls_world()  # wall at x in [1.9, 2.1] m up to y = 2.8 m
+    guard = ClearanceGuard.from_world(w, 0.1)
+    s, g = np.array([[1.4, 1.2]]), np.array([[2.6, 1.2]])
+    off = extract_paths(empty_field, s, g, guard=guard, fallback=True, follow=0)
+    on = extract_paths(empty_field, s, g, guard=guard, fallback=True, follow=3)
+    assert not off.converged[0]
+    assert on.converged[0] and on.mode[0] == 3
+    path = on.paths[0]
+    assert (w.distance(path) >= 0.1).all()  # the robot (0.1 m) stays clear of the wall all the way
+    assert path[:, 1].max() > 2.8  # it went round the wall's end
