@@ -69,10 +69,13 @@ class ModelConfig:
     fourier_scale: float = 0.5
     """Standard deviation of the frequencies c (cycles per normalised subdomain width). 0.5 learnt a constant-speed
     field ~3x more accurately than 1.0 in the same steps; the sine layers still make higher frequencies."""
-    hidden: tuple[int, ...] = (24, 24)
+    hidden: tuple[int, ...] = (20, 20)
     """Widths of the sine layers of each subdomain SIREN."""
-    embedding: int = 16
-    """Dimension k of the latent embedding Phi(q) (output of a linear last layer)."""
+    embedding: int = 32
+    """Dimension k of the latent embedding Phi(q) (output of a linear last layer). T is a smooth L-infinity
+    distance between embeddings, and a geodesic metric with many walls needs many coordinates to be embedded
+    without leaks; on the cabin plan (TD on) k = 32 with sine layers of 20 solved the descent alone on 61 %
+    of 200 queries where k = 16 with layers of 24 (the same parameter count) solved 35 %."""
     omega: float = 1.0
     """Sine frequency factor omega in sin(omega (W x + b)) of the hidden layers."""
     alpha: float = 3.0
@@ -209,7 +212,7 @@ class TrainConfig:
     """Points per step at which 1/S is averaged for the step's travel time."""
     td_from: float = 0.1
     """Fraction of the steps after which the TD term is switched on (the field needs a rough shape first)."""
-    pairs_per_m2: float = 0.0
+    pairs_per_m2: float = 180.0
     """Training budget that grows with the map: an epoch has ``max(pairs_per_epoch, pairs_per_m2 x free area)``
     pairs (0 = fixed ``pairs_per_epoch``); mining rounds grow in the same proportion."""
     rollback: float = 3.0
