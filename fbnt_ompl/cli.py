@@ -108,6 +108,8 @@ def cmd_plan(args) -> int:
         options.update(repair=args.repair, fallback=not args.no_fallback)
         if args.no_follow:
             options["follow"] = 0
+        if args.no_subgoals:
+            options["subgoals"] = False
         if args.guard is not None:
             options["guard"] = args.guard or None  # 0 switches the guard off
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
@@ -288,6 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
     p.add_argument("--guard", type=_positive("guard", allow_zero=True), default=None, metavar="M",
                    help="fbnt: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
+    p.add_argument("--no-subgoals", action="store_true",
+                   help="fbnt: do not chain descents through the field's subgoal graph when the direct descent fails")
     p.add_argument("--no-follow", action="store_true",
                    help="fbnt: do not follow an obstacle's boundary from a stalled descent (2D)")
     p.add_argument("--no-fallback", action="store_true",

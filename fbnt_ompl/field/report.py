@@ -17,8 +17,10 @@ import torch
 from scipy import ndimage
 
 from fbnt_ompl.field.data import PairSampler
-from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard, extract_paths
+from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
 from fbnt_ompl.field.diagnose import count_kinds, failure_kinds
+from fbnt_ompl.field.fast import FastField
+from fbnt_ompl.field.subgoals import build_graph, descend_or_chain
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.geodesic import geodesic_lengths
@@ -51,17 +53,20 @@ def by_range(ok: np.ndarray, lengths: np.ndarray, edges=RANGE_BINS) -> list[dict
 
 def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: Validator, step: float = 0.03,
                   max_steps: int = 1500, guard: float | None = None, fallback: bool = False,
-                  follow: int = 0) -> tuple:
+                  follow: int = 0, graph=None) -> tuple:
     """Descend queries ``q [n, 2d]`` and judge them: ``(DescentResult with traces, verdicts, ok [n], kinds, seconds)``.
 
     A query is ok only when the field itself joined the ends (no straight-line repair) and the
     Validator accepts the path; ``kinds`` are :func:`~fbnt_ompl.field.diagnose.failure_kind` (None = ok).
+    ``graph`` (a :class:`~fbnt_ompl.field.subgoals.SubgoalGraph`) chains the queries whose descent failed.
     """
     d = world.dim
-    cg = ClearanceGuard.from_world(world, model.cfg.robot_radius, guard) if guard is not None else None
+    r = model.cfg.robot_radius
+    cg = ClearanceGuard.from_world(world, r, guard) if guard is not None else None
+    fast = FastField(model)
     t0 = time.perf_counter()
-    res = extract_paths(model, q[:, :d], q[:, d:], step=step, max_steps=max_steps, guard=cg, fallback=fallback,
-                        follow=follow, keep_traces=True)
+    res = descend_or_chain(fast, world, r, cg, graph, q[:, :d], q[:, d:], step=step, max_steps=max_steps,
+                           fallback=fallback, follow=follow, keep_traces=True)
     dt = time.perf_counter() - t0
     verdicts = [validator(p, q[i, :d], q[i, d:]) for i, p in enumerate(res.paths)]
     ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
@@ -72,12 +77,12 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
 def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0, step: float = 0.03,
                  max_steps: int = 1500, validator: Validator | None = None, guard: float | None = None,
                  fallback: bool = False, queries: np.ndarray | None = None,
-                 lengths: np.ndarray | None = None, follow: int = 0) -> dict:
+                 lengths: np.ndarray | None = None, follow: int = 0, graph=None) -> dict:
     """Fraction of ``n`` seeded queries whose descent path the Validator accepts, with timings.
 
     ``guard`` (metres, None = off) turns on the :class:`~fbnt_ompl.field.descent.ClearanceGuard` with that
     margin; ``fallback`` the one-sided descents of stalled queries and ``follow`` the rounds of boundary
-    following (as the planner does). ``queries``
+    following, ``graph`` the subgoal chains of queries whose descent failed (as the planner does). ``queries``
     (``[n, 2d]``) replaces the seeded sample; with ``lengths`` (their geodesic lengths in metres,
     :func:`~fbnt_ompl.geodesic.geodesic_lengths`) the result also holds success per range bin.
     The per-query verdicts are under ``ok`` (bool list) and ``kinds`` (the failure kind of each query or None).
@@ -86,13 +91,14 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
     v = validator or Validator(world, r)
     q = sample_queries(world, r, n, seed=seed, collision=v.collision) if queries is None else queries
     n = len(q)
-    res, verdicts, ok, kinds, dt = judge_queries(model, world, q, v, step, max_steps, guard, fallback, follow)
+    res, verdicts, ok, kinds, dt = judge_queries(model, world, q, v, step, max_steps, guard, fallback, follow, graph)
     reasons: dict[str, int] = {}
     for vd, conv in zip(verdicts, res.converged):
         if not (vd.valid and conv):
             key = "not converged" if not conv else vd.reason.split(" at ")[0].split(" [")[0]
             reasons[key] = reasons.get(key, 0) + 1
     out = {"queries": n, "seed": seed, "guard": guard, "fallback": fallback, "follow": follow,
+           "subgoals": graph is not None, "chained": int((res.mode == 4).sum()),
            "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
            "converged": int(res.converged.sum()),
            "mean_length_m": float(np.mean([vd.length for vd, o in zip(verdicts, ok) if o])) if ok.any() else None,
@@ -155,8 +161,11 @@ def fmm_relative_error(model: TimeField, world: GridWorld, n_pairs: int = 200, n
 
 
 def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries: int = 100, query_seed: int = 0,
-                fmm_pairs: int = 200) -> dict:
-    """Parameter count, subdomains kept, training time and all quality figures as one dict."""
+                fmm_pairs: int = 200, graph=None) -> dict:
+    """Parameter count, subdomains kept, training time and all quality figures as one dict.
+
+    ``graph``: the field's :class:`~fbnt_ompl.field.subgoals.SubgoalGraph` (built here when None).
+    """
     rep = {"map": world.name, "robot_radius": model.cfg.robot_radius, "parameters": model.n_params(),
            "subdomains_kept": model.dec.n_sub, "subdomain_grid": model.dec.counts.tolist()}
     if train_result is not None:
@@ -174,8 +183,13 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         d = world.dim
         lengths = geodesic_lengths(world, r, q[:, :d], q[:, d:])
         rep["success"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths)
+        rep["success_field"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
+                                            guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
+        if graph is None:
+            graph = build_graph(FastField(model), world, r, ClearanceGuard.from_world(world, r, DEFAULT_GUARD))
+        rep["subgoal_graph"] = {"nodes": len(graph.nodes), "edges": len(graph.edges), "build_s": round(graph.build_s, 2)}
         rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
-                                              guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
+                                              guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW, graph=graph)
         rep["geodesic_m"] = [round(float(x), 3) for x in lengths]
     return rep
 
@@ -203,13 +217,17 @@ def format_report(rep: dict) -> str:
         f = rep["fmm_relative_error"]
         lines.append(f"T vs FMM relative error: mean {f['mean']:.3f}, median {f['median']:.3f}, p90 {f['p90']:.3f} "
                      f"on {f['pairs']} pairs")
-    for key in ("success", "success_guarded"):
+    if "subgoal_graph" in rep:
+        sg = rep["subgoal_graph"]
+        lines.append(f"subgoal graph {sg['nodes']} nodes, {sg['edges']} edges, built in {sg['build_s']:.1f} s")
+    for key in ("success", "success_field", "success_guarded"):
         if key not in rep:
             continue
         s = rep[key]
         how = "eq. 9 descent" if s.get("guard") is None else f"eq. 9 + clearance guard {s['guard']} m"
         how += " + one-sided fallback" if s.get("fallback") else ""
         how += " + boundary following" if s.get("follow") else ""
+        how += f" + subgoal chains ({s.get('chained', 0)} chained)" if s.get("subgoals") else ""
         lines.append(f"success ({how}) {s['solved']}/{s['queries']} = {100 * s['success']:.1f}% validator-valid "
                      f"(converged {s['converged']}, descent {s['descent_s']:.1f} s)"
                      + (f", failures {s['failures']}" if s["failures"] else ""))

@@ -19,7 +19,8 @@ from typing import Optional, Union
 import numpy as np
 
 from fbnt_ompl._ompl import ob, og
-from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard, extract_paths
+from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
+from fbnt_ompl.field.subgoals import SubgoalGraph, build_graph, descend_or_chain, graph_from_dict
 from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.ompl_setup import array_to_path, path_to_array, state_to_array, to_state
@@ -86,14 +87,15 @@ class FBNTPlanner(ob.Planner):
     ``guard`` (metres of robot clearance the descent keeps, using ``world``'s distance grid; None = off,
     and off when no ``world`` is given), ``fallback`` (a stalled bidirectional descent is retried moving only
     the start, then only the goal), ``follow`` (rounds of boundary following for ends still stalled against an
-    obstacle, 2D with the guard; 0 = off).
+    obstacle, 2D with the guard; 0 = off), ``subgoals`` (chain short descents through the field's subgoal graph
+    when the direct descent fails; needs ``world``; the graph comes from the checkpoint or is built in ``setup``).
     """
 
     def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
                  robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
                  tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
                  simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True,
-                 follow: int = DEFAULT_FOLLOW):
+                 follow: int = DEFAULT_FOLLOW, subgoals: bool = True):
         super().__init__(si, "FBNT")
         self._si = si
         self.model = load_model(model, world, robot_radius, force)
@@ -120,6 +122,15 @@ class FBNTPlanner(ob.Planner):
         """Retry a stalled descent one-sided (start only, then goal only) before giving up."""
         self.follow = int(follow)
         """Rounds of boundary following (Bug-style) for descents still stalled against an obstacle (0 = off)."""
+        self.world = world
+        self.subgoals = bool(subgoals) and world is not None
+        """Chain descents through the subgoal graph when the direct descent fails (needs ``world``)."""
+        self.graph: Optional[SubgoalGraph] = None
+        """The field's :class:`~fbnt_ompl.field.subgoals.SubgoalGraph` (from the checkpoint or built in ``setup``)."""
+        cached = ((getattr(self.model, "meta", None) or {}).get("extra") or {}).get("subgoals")
+        if self.subgoals and cached is not None and self.guard is not None \
+                and abs(float(cached.get("guard_margin", -1)) - self.guard.margin) < 1e-12:
+            self.graph = graph_from_dict(cached)
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
         self.repaired = False
@@ -134,6 +145,14 @@ class FBNTPlanner(ob.Planner):
         except Exception as exc:  # OMPL convention: log and return a status, never throw
             log.exception("FBNT planner crashed: %s", exc)
             return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+
+    def setup(self) -> None:  # noqa: D102
+        super().setup()
+        self._ensure_graph()
+
+    def _ensure_graph(self) -> None:
+        if self.subgoals and self.graph is None:
+            self.graph = build_graph(self.fast, self.world, self.model.cfg.robot_radius, self.guard, step=self.step)
 
     def clear(self) -> None:  # noqa: D102
         super().clear()
@@ -179,9 +198,11 @@ class FBNTPlanner(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         if not self._si.isValid(g_state()):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
-        res = extract_paths(self.fast, start[None], goal[None], step=self.step, tol=self.tolerance,
-                            max_steps=self.max_steps, should_stop=ptc, guard=self.guard,
-                            fallback=self.fallback, follow=self.follow)
+        self._ensure_graph()
+        res = descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard,
+                               self.graph if self.subgoals else None, start[None], goal[None], step=self.step,
+                               tol=self.tolerance, max_steps=self.max_steps, should_stop=ptc,
+                               fallback=self.fallback, follow=self.follow)
         path = res.paths[0]
         if self.simplify_tolerance > 0:
             path = rdp(path, self.simplify_tolerance)

@@ -1,0 +1,234 @@
+"""Subgoals from the subdomain adjacency: chain short descents where one long descent stalls (2D and 3D).
+
+The learnt field is most reliable over short distances (a subdomain or two), and its failures grow
+with the length of the query. This module builds, once per field, a sparse graph over the
+decomposition: one node per connected piece of robot-free space inside each kept subdomain's core
+cell (at its most open point), and an edge between nodes of the same or neighbouring core cells
+whose bidirectional descent of the field (with the planner's guard, fallback and boundary
+following) converges on a collision-free path; the edge keeps that path and its length. A query
+whose own descent failed is joined by descents to the nodes around its start and its goal, and
+the shortest chain through the graph (Dijkstra on path length) gives the path. Everything comes
+from the field and the map's distance grid: no travel times from a solver.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from fbnt_ompl.field.descent import DEFAULT_FOLLOW, ClearanceGuard, extract_paths
+from fbnt_ompl.field.fast import FastField
+from fbnt_ompl.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+
+def path_clear(world: GridWorld, robot_radius: float, path: np.ndarray, step: float | None = None) -> bool:
+    """True when the robot keeps clear of obstacles along the polyline ``path [n, d]`` (distance grid)."""
+    step = step or 0.5 * world.resolution
+    seg = np.diff(path, axis=0)
+    lens = np.linalg.norm(seg, axis=1)
+    k = np.maximum(1, np.ceil(lens / step).astype(int))
+    pts = [path[:1]] + [path[i] + np.linspace(0, 1, k[i] + 1)[1:, None] * seg[i] for i in range(len(seg))]
+    return bool((world.distance(np.concatenate(pts)) >= robot_radius).all())
+
+
+def path_length(path: np.ndarray) -> float:
+    """Length of a polyline in metres."""
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+@dataclass
+class SubgoalGraph:
+    """Nodes ``[m, d]`` (metres), their core cells, and descent-validated edges with their paths."""
+
+    nodes: np.ndarray
+    """Node positions ``[m, d]`` in metres."""
+    cells: np.ndarray
+    """Core-cell grid index of each node ``[m, d]``."""
+    edges: dict = field(default_factory=dict)
+    """``{(i, j): path [n, d]}`` for i < j, path from node i to node j."""
+    build_s: float = 0.0
+    """Seconds the build took."""
+
+    @property
+    def adjacency(self) -> dict:
+        adj: dict[int, list] = {}
+        for (i, j), p in self.edges.items():
+            w = path_length(p)
+            adj.setdefault(i, []).append((j, w))
+            adj.setdefault(j, []).append((i, w))
+        return adj
+
+    def near(self, q: np.ndarray, dec, k: int) -> np.ndarray:
+        """Up to ``k`` nodes in the core cell of ``q [d]`` and its neighbours, nearest first."""
+        cell = np.clip(np.floor((q - dec.lo) / dec.cell).astype(int), 0, dec.counts - 1)
+        close = np.nonzero(np.abs(self.cells - cell).max(1) <= 1)[0]
+        order = np.argsort(np.linalg.norm(self.nodes[close] - q, axis=1))
+        return close[order[:k]]
+
+
+def _descend_pairs(fast: FastField, a: np.ndarray, b: np.ndarray, guard: ClearanceGuard, step: float,
+                   max_steps: int, should_stop=None):
+    """Short descents between nearby points (node to node, query end to node): patience of 100 steps."""
+    return extract_paths(fast, a, b, step=step, max_steps=max_steps, guard=guard, fallback=True, patience=100,
+                         follow=DEFAULT_FOLLOW if a.shape[1] == 2 else 0, follow_length=8.0, should_stop=should_stop)
+
+
+def build_graph(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard, step: float = 0.03,
+                max_steps: int = 500, min_area: float = 0.05) -> SubgoalGraph:
+    """The subgoal graph of a field (see the module docstring); ``min_area`` (m^2) drops tiny free pieces."""
+    t0 = time.perf_counter()
+    dec = fast.model.dec
+    grid = world.planning_grid(robot_radius)
+    free = grid.robot_free_mask(robot_radius)
+    clear = grid.signed_distance_grid
+    centres = grid.cell_centres()  # [*shape, d]
+    nodes, cells = [], []
+    cell_area = grid.resolution ** grid.dim
+    for g in dec.kept:
+        lo = dec.lo + g * dec.cell
+        hi = lo + dec.cell
+        a = np.clip(np.ceil((lo - grid.origin) / grid.resolution - 0.5), 0, free.shape).astype(int)
+        b = np.clip(np.ceil((hi - grid.origin) / grid.resolution - 0.5), 0, free.shape).astype(int)
+        box = tuple(slice(i, j) for i, j in zip(a, b))
+        lab, n = ndimage.label(free[box], structure=np.ones((3,) * grid.dim, bool))
+        for c in range(1, n + 1):
+            piece = lab == c
+            if piece.sum() * cell_area < min_area:
+                continue
+            best = np.unravel_index(np.argmax(np.where(piece, clear[box], -np.inf)), piece.shape)
+            nodes.append(centres[box][best])
+            cells.append(g)
+    nodes_a = np.array(nodes, float).reshape(-1, world.dim)
+    cells_a = np.array(cells, np.int64).reshape(-1, world.dim)
+    pairs = [(i, j) for i, j in itertools.combinations(range(len(nodes_a)), 2)
+             if np.abs(cells_a[i] - cells_a[j]).max() <= 1]
+    graph = SubgoalGraph(nodes_a, cells_a)
+    if pairs:
+        ii, jj = np.array(pairs).T
+        res = _descend_pairs(fast, nodes_a[ii], nodes_a[jj], guard, step, max_steps)
+        for k, (i, j) in enumerate(pairs):
+            if res.converged[k] and path_clear(world, robot_radius, res.paths[k]):
+                graph.edges[(i, j)] = res.paths[k]
+    graph.build_s = time.perf_counter() - t0
+    log.info("subgoal graph: %d nodes, %d of %d candidate edges kept (%.1f s)", len(nodes_a), len(graph.edges),
+             len(pairs), graph.build_s)
+    return graph
+
+
+def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard, graph: SubgoalGraph,
+          starts: np.ndarray, goals: np.ndarray, step: float = 0.03, max_steps: int = 500, k: int = 4,
+          should_stop=None) -> list:
+    """Paths ``[n_i, d]`` for queries ``starts, goals [n, d]`` through the graph; None where no chain was found."""
+    dec = fast.model.dec
+    n = len(starts)
+    out: list = [None] * n
+    if len(graph.nodes) == 0 or n == 0:
+        return out
+    ends, links = [], []  # (query, side 0 start / 1 goal, node)
+    for qi in range(n):
+        for side, q in ((0, starts[qi]), (1, goals[qi])):
+            for v in graph.near(q, dec, k):
+                ends.append(q)
+                links.append((qi, side, int(v)))
+    if not links:
+        return out
+    lk = np.array(links)
+    res = _descend_pairs(fast, np.array(ends), graph.nodes[lk[:, 2]], guard, step, max_steps, should_stop)
+    adj = graph.adjacency
+    for qi in range(n):
+        mine = np.nonzero(lk[:, 0] == qi)[0]
+        src, dst = {}, {}
+        for e in mine:
+            if res.converged[e] and path_clear(world, robot_radius, res.paths[e]):
+                (src if lk[e, 1] == 0 else dst)[int(lk[e, 2])] = res.paths[e]
+        if not src or not dst:
+            continue
+        dist = {v: path_length(p) for v, p in src.items()}
+        prev: dict = {}
+        heap = [(d, v) for v, d in dist.items()]
+        heapq.heapify(heap)
+        best, best_v = np.inf, None
+        while heap:
+            d, v = heapq.heappop(heap)
+            if d > dist.get(v, np.inf) or d >= best:
+                continue
+            if v in dst:
+                tot = d + path_length(dst[v])
+                if tot < best:
+                    best, best_v = tot, v
+            for u, w in adj.get(v, ()):
+                if d + w < dist.get(u, np.inf):
+                    dist[u], prev[u] = d + w, v
+                    heapq.heappush(heap, (d + w, u))
+        if best_v is None:
+            continue
+        seq = [best_v]
+        while seq[-1] in prev:
+            seq.append(prev[seq[-1]])
+        seq.reverse()  # first node (joined to the start) ... best_v (joined to the goal)
+        parts = [src[seq[0]]]
+        for a, b in zip(seq[:-1], seq[1:]):
+            p = graph.edges[(a, b)] if a < b else graph.edges[(b, a)][::-1]
+            parts.append(p[1:])
+        parts.append(dst[best_v][::-1][1:])
+        out[qi] = np.concatenate(parts)
+    return out
+
+
+def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard,
+                     graph: SubgoalGraph | None, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
+                     max_steps: int = 1500, tol: float | None = None, should_stop=None, fallback: bool = True,
+                     follow: int = DEFAULT_FOLLOW, keep_traces: bool = False):
+    """The planner's descent: :func:`~fbnt_ompl.field.descent.extract_paths` (guard, fallback, following), then,
+    for queries that did not converge on a collision-free path, a chain through ``graph`` (None = no chain).
+
+    Returns the :class:`~fbnt_ompl.field.descent.DescentResult`; chained queries count as converged and
+    have ``mode`` 4 (their traces stay those of the failed direct descent).
+    """
+    res = extract_paths(fast, starts, goals, step=step, tol=tol, max_steps=max_steps, should_stop=should_stop,
+                        guard=guard, fallback=fallback, follow=follow, keep_traces=keep_traces)
+    if graph is None:
+        return res
+    todo = [i for i in range(len(res.paths))
+            if not (res.converged[i] and path_clear(world, robot_radius, res.paths[i]))]
+    if not todo or (should_stop is not None and should_stop()):
+        return res
+    found = chain(fast, world, robot_radius, guard, graph, starts[todo], goals[todo], step=step,
+                  should_stop=should_stop)
+    for i, p in zip(todo, found):
+        if p is not None:
+            res.paths[i], res.converged[i], res.mode[i] = p, True, 4
+    return res
+
+
+def graph_to_dict(graph: SubgoalGraph, guard_margin: float) -> dict:
+    """Checkpoint form of a graph (tensors and ints only: ``torch.load(weights_only=True)`` reads it back)."""
+    import torch
+
+    keys = sorted(graph.edges)
+    paths = [graph.edges[k] for k in keys]
+    lens = [len(p) for p in paths]
+    d = graph.nodes.shape[1]
+    return {"nodes": torch.as_tensor(graph.nodes, dtype=torch.float64),
+            "cells": torch.as_tensor(graph.cells, dtype=torch.int64),
+            "edges": torch.as_tensor(np.array(keys, np.int64).reshape(-1, 2)),
+            "lengths": torch.as_tensor(np.array(lens, np.int64)),
+            "points": torch.as_tensor(np.concatenate(paths) if paths else np.empty((0, d)), dtype=torch.float32),
+            "guard_margin": float(guard_margin), "build_s": float(graph.build_s)}
+
+
+def graph_from_dict(data: dict) -> SubgoalGraph:
+    """Inverse of :func:`graph_to_dict`."""
+    pts = data["points"].double().numpy()
+    ends = np.cumsum(data["lengths"].numpy())
+    starts = ends - data["lengths"].numpy()
+    edges = {(int(i), int(j)): pts[a:b] for (i, j), a, b in zip(data["edges"].numpy(), starts, ends)}
+    return SubgoalGraph(data["nodes"].numpy(), data["cells"].numpy(), edges, float(data.get("build_s", 0.0)))
