@@ -40,6 +40,9 @@ def worker(args: argparse.Namespace) -> int:
     import torch
 
     from fbnt_ompl.field.checkpoint import load_field, save_field
+    from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard
+    from fbnt_ompl.field.fast import FastField
+    from fbnt_ompl.field.subgoals import build_graph, graph_from_dict, graph_to_dict
     from fbnt_ompl.field.cli import _config_file
     from fbnt_ompl.field.config import FieldConfig
     from fbnt_ompl.field.report import full_report
@@ -63,7 +66,14 @@ def worker(args: argparse.Namespace) -> int:
         save_field(out / f"{args.worker}.pt", model, world, extra={"train_s": result.seconds})
         train_s = result.seconds
     t0 = time.perf_counter()
-    rep = full_report(model, world, result, n_queries=args.queries)
+    cached = (getattr(model, "meta", None) or {}).get("extra", {}).get("subgoals") if args.evaluate else None
+    r = model.cfg.robot_radius
+    graph = graph_from_dict(cached) if cached is not None else \
+        build_graph(FastField(model), world, r, ClearanceGuard.from_world(world, r, DEFAULT_GUARD))
+    if not args.evaluate:
+        save_field(out / f"{args.worker}.pt", model, world,
+                   extra={"train_s": result.seconds, "subgoals": graph_to_dict(graph, DEFAULT_GUARD)})
+    rep = full_report(model, world, result, n_queries=args.queries, graph=graph)
     rep.update({"free_area_m2": round(world.free_area, 1), "variant": args.name, "train_s": train_s,
                 "pairs_per_epoch": epoch_pairs(world, model.cfg), "report_s": round(time.perf_counter() - t0, 1),
                 "config": model.cfg.to_dict()})
@@ -76,8 +86,9 @@ def _cell(rows: list, i: int) -> str:
     return f"{100 * r['success']:.0f} % ({r['queries']})" if r["queries"] else "-"
 
 
-def table(out: Path, maps: list[str]) -> str:
-    """Markdown table of the reports in ``out`` for ``maps`` (missing maps say so)."""
+def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
+    """Markdown table of the reports in ``out`` for ``maps`` (missing maps say so); ``key`` picks the descent:
+    ``success_guarded`` the planner's (with subgoal chains), ``success_field`` the field's own (no chains)."""
     from fbnt_ompl.field.report import RANGE_BINS, bin_label
 
     bins = [bin_label(lo, hi) for lo, hi in zip(RANGE_BINS[:-1], RANGE_BINS[1:])]
@@ -86,11 +97,11 @@ def table(out: Path, maps: list[str]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m in maps:
         p = out / f"{m}.json"
-        if not p.exists():
+        rep = json.loads(p.read_text()) if p.exists() else {}
+        if key not in rep:
             lines.append(f"| {m} | " + " | ".join(["not run"] + [""] * (len(head) - 2)) + " |")
             continue
-        rep = json.loads(p.read_text())
-        s = rep["success_guarded"]
+        s = rep[key]
         rows = s["by_range"]
         counted = [r for r in rows if r["queries"] >= 10]
         met = sum(r["success"] >= 0.97 for r in counted)
@@ -101,6 +112,25 @@ def table(out: Path, maps: list[str]) -> str:
         cells += [_cell(rows, i) for i in range(len(rows))]
         cells += [f"**{100 * s['success']:.1f} %** ({s['solved']}/{s['queries']})", f"{met} of {len(counted)}"]
         lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def kinds_table(out: Path, maps: list[str]) -> str:
+    """Failure kinds of the field's own descent per map, and how many queries the subgoal chains added."""
+    from fbnt_ompl.field.diagnose import KINDS
+
+    lines = ["| map | " + " | ".join(KINDS) + " | chained by subgoals | subgoal graph (nodes, edges, build s) |",
+             "|" + "---|" * (len(KINDS) + 3)]
+    for m in maps:
+        p = out / f"{m}.json"
+        rep = json.loads(p.read_text()) if p.exists() else {}
+        if "success_field" not in rep:
+            continue
+        k = rep["success_field"]["failure_kinds"]
+        g = rep.get("subgoal_graph", {})
+        lines.append(f"| {m} | " + " | ".join(str(k.get(x, 0)) for x in KINDS)
+                     + f" | {rep['success_guarded'].get('chained', 0)} | {g.get('nodes')}, {g.get('edges')}, "
+                       f"{g.get('build_s')} |")
     return "\n".join(lines)
 
 
@@ -148,9 +178,13 @@ def main(argv=None) -> int:
                 bar.write(f"{m}: {'done' if proc.returncode == 0 else f'failed (exit {proc.returncode}), see {m}.log'}"
                           f" in {time.time() - t0:.0f} s")
     bar.close()
+    maps = list(args.maps)
     text = f"Field suite, variant `{args.name}`" + (f" (`{args.config}`)" if args.config else "") + \
         f", {args.queries} seeded queries per map, robot radius {args.robot_radius} m\n\n" + \
-        table(out, list(args.maps)) + f"\n\n{machine_line()}\n"
+        "Planner's descent (eq. 9 + guard + one-sided fallback + boundary following + subgoal chains):\n\n" + \
+        table(out, maps) + "\n\nThe field's own descent (the same without subgoal chains):\n\n" + \
+        table(out, maps, "success_field") + "\n\nFailure kinds of the field's own descent:\n\n" + \
+        kinds_table(out, maps) + f"\n\n{machine_line()}\n"
     print(text)
     if not args.table_only:
         (out / "summary.md").write_text(text)

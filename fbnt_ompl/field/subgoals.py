@@ -6,7 +6,8 @@ decomposition: one node per connected piece of robot-free space inside each kept
 cell (at its most open point), and an edge between nodes of the same or neighbouring core cells
 whose bidirectional descent of the field (with the planner's guard, fallback and boundary
 following) converges on a collision-free path; the edge keeps that path and its length. A query
-whose own descent failed is joined by descents to the nodes around its start and its goal, and
+whose own descent failed is joined to the nodes around its start and its goal (by the straight
+segment where it is collision-free, else by a descent of the field), and
 the shortest chain through the graph (Dijkstra on path length) gives the path. Everything comes
 from the field and the map's distance grid: no travel times from a solver.
 """
@@ -132,21 +133,26 @@ def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: Clearan
     out: list = [None] * n
     if len(graph.nodes) == 0 or n == 0:
         return out
-    ends, links = [], []  # (query, side 0 start / 1 goal, node)
+    ends, links, direct = [], [], {}  # links: (query, side 0 start / 1 goal, node) needing a descent
     for qi in range(n):
         for side, q in ((0, starts[qi]), (1, goals[qi])):
             for v in graph.near(q, dec, k):
-                ends.append(q)
-                links.append((qi, side, int(v)))
-    if not links:
-        return out
-    lk = np.array(links)
-    res = _descend_pairs(fast, np.array(ends), graph.nodes[lk[:, 2]], guard, step, max_steps, should_stop)
+                seg = np.stack([q, graph.nodes[v]])
+                if path_clear(world, robot_radius, seg):  # in sight: the straight segment is the link
+                    direct[(qi, side, int(v))] = seg
+                else:
+                    ends.append(q)
+                    links.append((qi, side, int(v)))
+    lk = np.array(links, np.int64).reshape(-1, 3)
+    res = _descend_pairs(fast, np.array(ends), graph.nodes[lk[:, 2]], guard, step, max_steps, should_stop) \
+        if len(lk) else None
     adj = graph.adjacency
     for qi in range(n):
-        mine = np.nonzero(lk[:, 0] == qi)[0]
         src, dst = {}, {}
-        for e in mine:
+        for (qj, side, v), seg in direct.items():
+            if qj == qi:
+                (src if side == 0 else dst)[v] = seg
+        for e in np.nonzero(lk[:, 0] == qi)[0]:
             if res.converged[e] and path_clear(world, robot_radius, res.paths[e]):
                 (src if lk[e, 1] == 0 else dst)[int(lk[e, 2])] = res.paths[e]
         if not src or not dst:
