@@ -4,7 +4,9 @@
     python benchmarks/fbnt_planner.py --map willow_garage --model models/willow_garage.pt --queries 100
 
 Prints the machine, the median/mean/p90 planning time, the success rate (exact AND validator-valid),
-descent steps and the cost split: descent (field evaluation) versus OMPL motion checks.
+how the solved queries were solved (direct descent, one-sided fallback, boundary following, subgoal chain),
+descent steps and the cost split: descent (field evaluation) versus OMPL motion checks. The subgoal graph
+is ready before the first query (OMPL's setup), read from the checkpoint or built, and not counted.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine_line  # noqa: E402
 
 from fbnt_ompl._ompl import set_log_level  # noqa: E402
-from fbnt_ompl.field.descent import extract_paths  # noqa: E402
+from fbnt_ompl.field.subgoals import descend_or_chain  # noqa: E402
 from fbnt_ompl.maps import load_map  # noqa: E402
 from fbnt_ompl.planning import PlanSession  # noqa: E402
 from fbnt_ompl.queries import sample_queries  # noqa: E402
@@ -43,17 +45,23 @@ def main() -> None:
     session = PlanSession(world, args.robot_radius, "fbnt", seed=args.seed, model=args.model, repair=args.repair)
     planner = session.planner
     d = world.dim
+    t0 = time.perf_counter()
+    planner._ensure_graph()  # setup: the subgoal graph (from the checkpoint, or built here)
+    graph_s = time.perf_counter() - t0
     session.solve(queries[0, :d], queries[0, d:], args.time_limit)  # warm caches (not counted)
-    recs, steps = [], []
+    recs, steps, modes = [], [], []
     for q in queries:
         recs.append(session.solve(q[:d], q[d:], args.time_limit))
         steps.append(planner.last_stats.get("descent_steps", 0))
+        modes.append(planner.last_stats.get("descent_mode", 0))
     times = np.array([r["time_s"] for r in recs])
     ok = np.array([r["valid"] and r["status"] == "exact" for r in recs])
     t0 = time.perf_counter()
     for q in queries:
-        extract_paths(planner.fast, q[None, :d], q[None, d:], step=planner.step, tol=planner.tolerance,
-                      max_steps=planner.max_steps, guard=planner.guard, fallback=planner.fallback)
+        descend_or_chain(planner.fast, world, args.robot_radius, planner.guard,
+                         planner.graph if planner.subgoals else None, q[None, :d], q[None, d:], step=planner.step,
+                         tol=planner.tolerance, max_steps=planner.max_steps, fallback=planner.fallback,
+                         follow=planner.follow)
     descent = (time.perf_counter() - t0) / len(queries)
     print(machine_line())
     print(f"map {world.name}, model {args.model} ({planner.model.n_params()} parameters), {len(queries)} seeded "
@@ -64,7 +72,13 @@ def main() -> None:
     if ok.any():
         print(f"planning time of the solved queries: median {np.median(times[ok]) * 1e3:.1f} ms, "
               f"mean {times[ok].mean() * 1e3:.1f} ms")
-    print(f"descent: guard {planner.guard.margin if planner.guard else None} m, fallback {planner.fallback}")
+    print(f"descent: guard {planner.guard.margin if planner.guard else None} m, fallback {planner.fallback}, "
+          f"follow {planner.follow}, subgoals {planner.subgoals}"
+          + (f" (graph {len(planner.graph.nodes)} nodes, {len(planner.graph.edges)} edges, ready in {graph_s:.2f} s)"
+             if planner.graph is not None else ""))
+    names = ("direct", "start only", "goal only", "after following", "subgoal chain")
+    counts = np.bincount(np.array(modes, int)[ok], minlength=5)
+    print("solved by: " + ", ".join(f"{n} {c}" for n, c in zip(names, counts)))
     print(f"descent steps: median {int(np.median(steps))}, max {int(np.max(steps))}; "
           f"descent alone {descent * 1e3:.1f} ms/query (mean), so OMPL checks and bookkeeping ~"
           f"{(times.mean() - descent) * 1e3:.1f} ms")

@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from fbnt_ompl.field.fast import FastField
+from fbnt_ompl.field.fast import FastField, clearance_batch
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.world import GridWorld
 
@@ -72,27 +72,12 @@ class ClearanceGuard:
     def clearance_and_normal(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Clearance ``[n]`` (metres) and its unit gradient ``[n, d]`` (away from obstacles) at points ``x [n, d]``.
 
-        Multilinear interpolation of the grid (as the compiled guard does); the gradient is that of the
+        The compiled guard's multilinear interpolation of the grid; the gradient is that of the
         interpolant, so a point moved along it gains clearance at once.
         """
-        x = np.atleast_2d(np.asarray(x, float))
-        n, d = x.shape
-        shape = np.asarray(self.clearance.shape)
-        u = (x - self.origin) / self.resolution - 0.5  # [n, d] cell-centre units
-        i0 = np.clip(np.floor(u), 0, np.maximum(shape - 2, 0)).astype(int)  # [n, d]
-        t = np.clip(u - i0, 0.0, 1.0)
-        val = np.zeros(n)
-        grad = np.zeros((n, d))
-        for c in range(1 << d):
-            bits = np.array([(c >> a) & 1 for a in range(d)])
-            v = self.clearance[tuple(np.minimum(i0 + bits, shape - 1).T)]  # [n]
-            w = np.where(bits, t, 1 - t)  # [n, d] per-axis weights
-            val += v * w.prod(1)
-            for a in range(d):
-                others = np.prod(np.delete(w, a, axis=1), axis=1) if d > 1 else 1.0
-                grad[:, a] += v * others * (1.0 if bits[a] else -1.0) / self.resolution
-        norm = np.linalg.norm(grad, axis=1, keepdims=True)
-        return val, grad / np.maximum(norm, 1e-12)
+        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        val, grad = clearance_batch(x, *self.compiled_args(x.shape[1])[1:])
+        return val, grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
 
     def compiled_args(self, dim: int) -> tuple:
         """Arguments of the compiled descent: margin, flat grid, shape, strides, origin, cell size."""

@@ -234,6 +234,19 @@ def _clearance(x, grid, shape, gstrides, origin, res, grad):
 
 
 @njit(cache=True)
+def clearance_batch(X, grid, shape, gstrides, origin, res):
+    """:func:`_clearance` at every row of ``X [n, d]``: values ``[n]`` and gradients ``[n, d]``."""
+    n, d = X.shape
+    vals = np.empty(n)
+    grads = np.empty((n, d))
+    g = np.empty(d)
+    for i in range(n):
+        vals[i] = _clearance(X[i], grid, shape, gstrides, origin, res, g)
+        grads[i] = g
+    return vals, grads
+
+
+@njit(cache=True)
 def _guard(x, guard, grid, shape, gstrides, origin, res, grad):
     """Push ``x [d]`` in place up the clearance gradient until its clearance is at least ``guard`` (3 tries)."""
     for _ in range(3):

@@ -93,3 +93,17 @@ def test_boundary_following_gets_round_a_wall_the_field_leaks_through(empty_fiel
     path = on.paths[0]
     assert (w.distance(path) >= 0.1).all()  # the robot (0.1 m) stays clear of the wall all the way
     assert path[:, 1].max() > 2.8  # it went round the wall's end
+
+
+def test_clearance_and_normal_match_the_distance_grid():
+    from fieldtest_helpers import walls_world
+
+    from fbnt_ompl.field.descent import ClearanceGuard
+
+    w = walls_world()
+    guard = ClearanceGuard.from_world(w, 0.1)
+    pts = np.array([[1.7, 2.0], [2.5, 1.2], [3.2, 3.5]])
+    c, n = guard.clearance_and_normal(pts)
+    np.testing.assert_allclose(c, w.planning_grid(0.1).distance(pts) - 0.1, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0)
+    assert n[0, 0] < -0.9 and n[1, 0] > 0.9  # away from the wall at x = 2 m
