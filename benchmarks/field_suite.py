@@ -134,6 +134,41 @@ def kinds_table(out: Path, maps: list[str]) -> str:
     return "\n".join(lines)
 
 
+def plot(out: Path, maps: list[str], path: Path) -> bool:
+    """Success per range bin, one line per map: the planner's descent (solid) and the field's own (dashed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from fbnt_ompl.plot import COLOURS, save_figure
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    drawn = False
+    for k, m in enumerate(maps):
+        p = out / f"{m}.json"
+        rep = json.loads(p.read_text()) if p.exists() else {}
+        for key, style in (("success_guarded", "-o"), ("success_field", "--x")):
+            if key not in rep:
+                continue
+            rows = [(i, r) for i, r in enumerate(rep[key]["by_range"]) if r["queries"] >= 10]
+            if rows:
+                ax.plot([i for i, _ in rows], [100 * r["success"] for _, r in rows], style,
+                        color=COLOURS[k % len(COLOURS)], label=m if key == "success_guarded" else None)
+                drawn = True
+    if not drawn:
+        plt.close(fig)
+        return False
+    ax.set_xticks(range(5), ["0-6", "6-12", "12-25", "25-50", "50+"])
+    ax.set_xlabel("geodesic length of the query [m] (bins with >= 10 queries)")
+    ax.set_ylabel("validated success [%]")
+    ax.axhline(97, color="grey", lw=0.8, ls=":")
+    ax.set_title("solid: planner's descent (with subgoal chains); dashed: the field's own descent")
+    ax.legend(fontsize=8, loc="lower left")
+    save_figure(fig, path)
+    return True
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--name", default="default", help="variant name (results go to results/field_suite/NAME)")
@@ -188,6 +223,7 @@ def main(argv=None) -> int:
     print(text)
     if not args.table_only:
         (out / "summary.md").write_text(text)
+        plot(out, maps, out / "success_by_range.png")
     return 0
 
 

@@ -3,9 +3,10 @@
 The learnt field is most reliable over short distances (a subdomain or two), and its failures grow
 with the length of the query. This module builds, once per field, a sparse graph over the
 decomposition: one node per connected piece of robot-free space inside each kept subdomain's core
-cell (at its most open point), and an edge between nodes of the same or neighbouring core cells
-whose bidirectional descent of the field (with the planner's guard, fallback and boundary
-following) converges on a collision-free path; the edge keeps that path and its length. A query
+cell (at its most open point), and an edge between nodes of the same or neighbouring core cells:
+the straight segment where it is collision-free, else the bidirectional descent of the field (with
+the planner's guard, fallback and boundary following) where it converges on a collision-free path;
+the edge keeps that path and its length. A query
 whose own descent failed is joined to the nodes around its start and its goal (by the straight
 segment where it is collision-free, else by a descent of the field), and
 the shortest chain through the graph (Dijkstra on path length) gives the path. Everything comes
@@ -112,10 +113,17 @@ def build_graph(fast: FastField, world: GridWorld, robot_radius: float, guard: C
     pairs = [(i, j) for i, j in itertools.combinations(range(len(nodes_a)), 2)
              if np.abs(cells_a[i] - cells_a[j]).max() <= 1]
     graph = SubgoalGraph(nodes_a, cells_a)
-    if pairs:
-        ii, jj = np.array(pairs).T
+    hidden = []
+    for i, j in pairs:  # nodes in sight of each other: the straight segment is the edge
+        seg = np.stack([nodes_a[i], nodes_a[j]])
+        if path_clear(world, robot_radius, seg):
+            graph.edges[(i, j)] = seg
+        else:
+            hidden.append((i, j))
+    if hidden:
+        ii, jj = np.array(hidden).T
         res = _descend_pairs(fast, nodes_a[ii], nodes_a[jj], guard, step, max_steps)
-        for k, (i, j) in enumerate(pairs):
+        for k, (i, j) in enumerate(hidden):
             if res.converged[k] and path_clear(world, robot_radius, res.paths[k]):
                 graph.edges[(i, j)] = res.paths[k]
     graph.build_s = time.perf_counter() - t0
@@ -125,7 +133,7 @@ def build_graph(fast: FastField, world: GridWorld, robot_radius: float, guard: C
 
 
 def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard, graph: SubgoalGraph,
-          starts: np.ndarray, goals: np.ndarray, step: float = 0.03, max_steps: int = 500, k: int = 4,
+          starts: np.ndarray, goals: np.ndarray, step: float = 0.03, max_steps: int = 500, k: int = 6,
           should_stop=None) -> list:
     """Paths ``[n_i, d]`` for queries ``starts, goals [n, d]`` through the graph; None where no chain was found."""
     dec = fast.model.dec
@@ -192,9 +200,12 @@ def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: Clearan
 def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard,
                      graph: SubgoalGraph | None, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
                      max_steps: int = 1500, tol: float | None = None, should_stop=None, fallback: bool = True,
-                     follow: int = DEFAULT_FOLLOW, keep_traces: bool = False):
+                     follow: int = DEFAULT_FOLLOW, keep_traces: bool = False, is_valid=None):
     """The planner's descent: :func:`~fbnt_ompl.field.descent.extract_paths` (guard, fallback, following), then,
     for queries that did not converge on a collision-free path, a chain through ``graph`` (None = no chain).
+
+    ``is_valid(i, path)`` is the caller's collision check of query ``i``'s path (the Validator, OMPL's motion
+    checks); without it :func:`path_clear` on the distance grid decides.
 
     Returns the :class:`~fbnt_ompl.field.descent.DescentResult`; chained queries count as converged and
     have ``mode`` 4 (their traces stay those of the failed direct descent).
@@ -203,8 +214,8 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
                         guard=guard, fallback=fallback, follow=follow, keep_traces=keep_traces)
     if graph is None:
         return res
-    todo = [i for i in range(len(res.paths))
-            if not (res.converged[i] and path_clear(world, robot_radius, res.paths[i]))]
+    check = is_valid or (lambda i, p: path_clear(world, robot_radius, p))
+    todo = [i for i in range(len(res.paths)) if not (res.converged[i] and check(i, res.paths[i]))]
     if not todo or (should_stop is not None and should_stop()):
         return res
     found = chain(fast, world, robot_radius, guard, graph, starts[todo], goals[todo], step=step,

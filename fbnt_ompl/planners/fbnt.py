@@ -131,6 +131,7 @@ class FBNTPlanner(ob.Planner):
         if self.subgoals and cached is not None and self.guard is not None \
                 and abs(float(cached.get("guard_margin", -1)) - self.guard.margin) < 1e-12:
             self.graph = graph_from_dict(cached)
+        self._checked: Optional[tuple] = None
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
         self.repaired = False
@@ -185,6 +186,16 @@ class FBNTPlanner(ob.Planner):
             goal_obj.sampleGoal(gstate)
         return start, state_to_array(gstate, self.dim)
 
+    def _simplified(self, path: np.ndarray) -> np.ndarray:
+        return rdp(path, self.simplify_tolerance) if self.simplify_tolerance > 0 else path
+
+    def _stretches(self, path: np.ndarray) -> list:
+        """:func:`invalid_stretches` of ``path``, remembered for the last path checked (checked once per solve)."""
+        key = path.tobytes()
+        if self._checked is None or self._checked[0] != key:
+            self._checked = (key, invalid_stretches(self._si, path))
+        return self._checked[1]
+
     def _solve(self, ptc) -> ob.PlannerStatus:
         t0 = time.perf_counter()
         self.repaired = False
@@ -202,16 +213,15 @@ class FBNTPlanner(ob.Planner):
         res = descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard,
                                self.graph if self.subgoals else None, start[None], goal[None], step=self.step,
                                tol=self.tolerance, max_steps=self.max_steps, should_stop=ptc,
-                               fallback=self.fallback, follow=self.follow)
-        path = res.paths[0]
-        if self.simplify_tolerance > 0:
-            path = rdp(path, self.simplify_tolerance)
+                               fallback=self.fallback, follow=self.follow,
+                               is_valid=lambda i, p: not self._stretches(self._simplified(p)))
+        path = self._simplified(res.paths[0])
         converged = bool(res.converged[0])
         self.last_stats = {"descent_steps": int(res.steps[0]), "converged": int(converged),
                            "descent_mode": int(res.mode[0])}
         if ptc() and not converged:
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
-        stretches = invalid_stretches(self._si, path)
+        stretches = self._stretches(path)
         if stretches and self.repair and stretches != [(-1, -1)]:
             fixed = self._repair(path, stretches, ptc)
             if fixed is not None:
