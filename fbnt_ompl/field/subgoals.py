@@ -59,14 +59,19 @@ class SubgoalGraph:
     build_s: float = 0.0
     """Seconds the build took."""
 
+    _adjacency: dict | None = None
+
     @property
     def adjacency(self) -> dict:
-        adj: dict[int, list] = {}
-        for (i, j), p in self.edges.items():
-            w = path_length(p)
-            adj.setdefault(i, []).append((j, w))
-            adj.setdefault(j, []).append((i, w))
-        return adj
+        """``{node: [(neighbour, path length in metres)]}`` (computed once)."""
+        if self._adjacency is None:
+            adj: dict[int, list] = {}
+            for (i, j), p in self.edges.items():
+                w = path_length(p)
+                adj.setdefault(i, []).append((j, w))
+                adj.setdefault(j, []).append((i, w))
+            self._adjacency = adj
+        return self._adjacency
 
     def near(self, q: np.ndarray, dec, k: int) -> np.ndarray:
         """Up to ``k`` nodes in the core cell of ``q [d]`` and its neighbours, nearest first."""
@@ -132,68 +137,76 @@ def build_graph(fast: FastField, world: GridWorld, robot_radius: float, guard: C
     return graph
 
 
+def _route(graph: SubgoalGraph, src: dict, dst: dict) -> np.ndarray | None:
+    """Shortest chain (Dijkstra on path length) from links ``src {node: path from the start}`` to
+    ``dst {node: path from the goal}``; the joined path or None."""
+    if not src or not dst:
+        return None
+    adj = graph.adjacency
+    dist = {v: path_length(p) for v, p in src.items()}
+    prev: dict = {}
+    heap = [(d, v) for v, d in dist.items()]
+    heapq.heapify(heap)
+    best, best_v = np.inf, None
+    while heap:
+        d, v = heapq.heappop(heap)
+        if d > dist.get(v, np.inf) or d >= best:
+            continue
+        if v in dst and d + path_length(dst[v]) < best:
+            best, best_v = d + path_length(dst[v]), v
+        for u, w in adj.get(v, ()):
+            if d + w < dist.get(u, np.inf):
+                dist[u], prev[u] = d + w, v
+                heapq.heappush(heap, (d + w, u))
+    if best_v is None:
+        return None
+    seq = [best_v]
+    while seq[-1] in prev:
+        seq.append(prev[seq[-1]])
+    seq.reverse()  # first node (joined to the start) ... best_v (joined to the goal)
+    parts = [src[seq[0]]]
+    for a, b in zip(seq[:-1], seq[1:]):
+        parts.append((graph.edges[(a, b)] if a < b else graph.edges[(b, a)][::-1])[1:])
+    parts.append(dst[best_v][::-1][1:])
+    return np.concatenate(parts)
+
+
 def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard, graph: SubgoalGraph,
           starts: np.ndarray, goals: np.ndarray, step: float = 0.03, max_steps: int = 500, k: int = 6,
           should_stop=None) -> list:
-    """Paths ``[n_i, d]`` for queries ``starts, goals [n, d]`` through the graph; None where no chain was found."""
+    """Paths ``[n_i, d]`` for queries ``starts, goals [n, d]`` through the graph; None where no chain was found.
+
+    Each end links to up to ``k`` nodes around it: first only those in sight (straight segments); for the
+    queries that finds no chain, the hidden ones too, by descents of the field.
+    """
     dec = fast.model.dec
     n = len(starts)
     out: list = [None] * n
     if len(graph.nodes) == 0 or n == 0:
         return out
-    ends, links, direct = [], [], {}  # links: (query, side 0 start / 1 goal, node) needing a descent
+    links = [({}, {}) for _ in range(n)]  # per query: {node: path} from the start, from the goal
+    hidden = []  # (query, side 0 start / 1 goal, node) not in sight
     for qi in range(n):
         for side, q in ((0, starts[qi]), (1, goals[qi])):
             for v in graph.near(q, dec, k):
                 seg = np.stack([q, graph.nodes[v]])
-                if path_clear(world, robot_radius, seg):  # in sight: the straight segment is the link
-                    direct[(qi, side, int(v))] = seg
+                if path_clear(world, robot_radius, seg):
+                    links[qi][side][int(v)] = seg
                 else:
-                    ends.append(q)
-                    links.append((qi, side, int(v)))
-    lk = np.array(links, np.int64).reshape(-1, 3)
-    res = _descend_pairs(fast, np.array(ends), graph.nodes[lk[:, 2]], guard, step, max_steps, should_stop) \
-        if len(lk) else None
-    adj = graph.adjacency
+                    hidden.append((qi, side, int(v)))
     for qi in range(n):
-        src, dst = {}, {}
-        for (qj, side, v), seg in direct.items():
-            if qj == qi:
-                (src if side == 0 else dst)[v] = seg
-        for e in np.nonzero(lk[:, 0] == qi)[0]:
-            if res.converged[e] and path_clear(world, robot_radius, res.paths[e]):
-                (src if lk[e, 1] == 0 else dst)[int(lk[e, 2])] = res.paths[e]
-        if not src or not dst:
-            continue
-        dist = {v: path_length(p) for v, p in src.items()}
-        prev: dict = {}
-        heap = [(d, v) for v, d in dist.items()]
-        heapq.heapify(heap)
-        best, best_v = np.inf, None
-        while heap:
-            d, v = heapq.heappop(heap)
-            if d > dist.get(v, np.inf) or d >= best:
-                continue
-            if v in dst:
-                tot = d + path_length(dst[v])
-                if tot < best:
-                    best, best_v = tot, v
-            for u, w in adj.get(v, ()):
-                if d + w < dist.get(u, np.inf):
-                    dist[u], prev[u] = d + w, v
-                    heapq.heappush(heap, (d + w, u))
-        if best_v is None:
-            continue
-        seq = [best_v]
-        while seq[-1] in prev:
-            seq.append(prev[seq[-1]])
-        seq.reverse()  # first node (joined to the start) ... best_v (joined to the goal)
-        parts = [src[seq[0]]]
-        for a, b in zip(seq[:-1], seq[1:]):
-            p = graph.edges[(a, b)] if a < b else graph.edges[(b, a)][::-1]
-            parts.append(p[1:])
-        parts.append(dst[best_v][::-1][1:])
-        out[qi] = np.concatenate(parts)
+        out[qi] = _route(graph, *links[qi])
+    hidden = [h for h in hidden if out[h[0]] is None]
+    if not hidden or (should_stop is not None and should_stop()):
+        return out
+    lk = np.array(hidden, np.int64)
+    ends = np.where(lk[:, 1:2] == 0, starts[lk[:, 0]], goals[lk[:, 0]])
+    res = _descend_pairs(fast, ends, graph.nodes[lk[:, 2]], guard, step, max_steps, should_stop)
+    for e, (qi, side, v) in enumerate(hidden):
+        if res.converged[e] and path_clear(world, robot_radius, res.paths[e]):
+            links[qi][side][v] = res.paths[e]
+    for qi in set(lk[:, 0].tolist()):
+        out[qi] = _route(graph, *links[qi])
     return out
 
 
@@ -201,8 +214,9 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
                      graph: SubgoalGraph | None, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
                      max_steps: int = 1500, tol: float | None = None, should_stop=None, fallback: bool = True,
                      follow: int = DEFAULT_FOLLOW, keep_traces: bool = False, is_valid=None):
-    """The planner's descent: :func:`~fbnt_ompl.field.descent.extract_paths` (guard, fallback, following), then,
-    for queries that did not converge on a collision-free path, a chain through ``graph`` (None = no chain).
+    """The planner's descent. Without ``graph``: :func:`~fbnt_ompl.field.descent.extract_paths` with the guard,
+    ``fallback`` and ``follow``. With it: the bidirectional descent alone, then for the queries it did not solve
+    a chain through ``graph``, then for those still unsolved the one-sided fallback and boundary following.
 
     ``is_valid(i, path)`` is the caller's collision check of query ``i``'s path (the Validator, OMPL's motion
     checks); without it :func:`path_clear` on the distance grid decides.
@@ -210,19 +224,32 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
     Returns the :class:`~fbnt_ompl.field.descent.DescentResult`; chained queries count as converged and
     have ``mode`` 4 (their traces stay those of the failed direct descent).
     """
-    res = extract_paths(fast, starts, goals, step=step, tol=tol, max_steps=max_steps, should_stop=should_stop,
-                        guard=guard, fallback=fallback, follow=follow, keep_traces=keep_traces)
-    if graph is None:
-        return res
+    def direct(a, b, full):
+        return extract_paths(fast, a, b, step=step, tol=tol, max_steps=max_steps, should_stop=should_stop,
+                             guard=guard, fallback=fallback and full, follow=follow if full else 0,
+                             keep_traces=keep_traces)
+
     check = is_valid or (lambda i, p: path_clear(world, robot_radius, p))
+    if graph is None:
+        return direct(starts, goals, True)
+    res = direct(starts, goals, False)  # the bidirectional descent alone first: cheap, and enough for most queries
     todo = [i for i in range(len(res.paths)) if not (res.converged[i] and check(i, res.paths[i]))]
     if not todo or (should_stop is not None and should_stop()):
         return res
     found = chain(fast, world, robot_radius, guard, graph, starts[todo], goals[todo], step=step,
                   should_stop=should_stop)
     for i, p in zip(todo, found):
-        if p is not None:
+        if p is not None and check(i, p):
             res.paths[i], res.converged[i], res.mode[i] = p, True, 4
+    rest = [i for i in todo if res.mode[i] != 4]
+    if rest and (fallback or follow) and not (should_stop is not None and should_stop()):
+        again = direct(starts[rest], goals[rest], True)  # where no chain was found: fallback and following
+        for j, i in enumerate(rest):
+            if again.converged[j] and check(i, again.paths[j]):
+                res.paths[i], res.converged[i], res.mode[i] = again.paths[j], True, again.mode[j]
+                res.steps[i] += again.steps[j]
+                if keep_traces:
+                    res.traces[i] = again.traces[j]
     return res
 
 
