@@ -141,20 +141,21 @@ def plot(out: Path, maps: list[str], path: Path) -> bool:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from fbnt_ompl.plot import COLOURS, save_figure
+    from fbnt_ompl.plot import save_figure
 
     fig, ax = plt.subplots(figsize=(8, 5))
     drawn = False
-    for k, m in enumerate(maps):
-        p = out / f"{m}.json"
-        rep = json.loads(p.read_text()) if p.exists() else {}
+    present = [m for m in maps if (out / f"{m}.json").exists()]
+    colours = plt.get_cmap("tab10").colors
+    for k, m in enumerate(present):
+        rep = json.loads((out / f"{m}.json").read_text())
         for key, style in (("success_guarded", "-o"), ("success_field", "--x")):
             if key not in rep:
                 continue
             rows = [(i, r) for i, r in enumerate(rep[key]["by_range"]) if r["queries"] >= 10]
             if rows:
                 ax.plot([i for i, _ in rows], [100 * r["success"] for _, r in rows], style,
-                        color=COLOURS[k % len(COLOURS)], label=m if key == "success_guarded" else None)
+                        color=colours[k % len(colours)], label=m if key == "success_guarded" else None)
                 drawn = True
     if not drawn:
         plt.close(fig)
@@ -180,7 +181,8 @@ def main(argv=None) -> int:
     ap.add_argument("--evaluate", default=None, metavar="MODELS_DIR", help="load MODELS_DIR/MAP.pt, do not train")
     ap.add_argument("--out", default=None, help="results folder (default results/field_suite/NAME)")
     ap.add_argument("--force", action="store_true", help="redo maps whose results exist")
-    ap.add_argument("--table-only", action="store_true", help="print the table of what exists, run nothing")
+    ap.add_argument("--table-only", action="store_true",
+                    help="run nothing: write the tables (summary.md) and the figure of what exists")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -221,9 +223,8 @@ def main(argv=None) -> int:
         table(out, maps, "success_field") + "\n\nFailure kinds of the field's own descent:\n\n" + \
         kinds_table(out, maps) + f"\n\n{machine_line()}\n"
     print(text)
-    if not args.table_only:
-        (out / "summary.md").write_text(text)
-        plot(out, maps, out / "success_by_range.png")
+    (out / "summary.md").write_text(text)
+    plot(out, maps, out / "success_by_range.png")
     return 0
 
 

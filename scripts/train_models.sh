@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup_venv.sh
 maps=("$@")
-[ ${#maps[@]} -gt 0 ] || maps=(willow_garage small_house depot aloha cabin foyil dalcour hercules badger kerrtown
+[ ${#maps[@]} -gt 0 ] || maps=(willow_garage building_31 atkinson_1f small_house depot smoothers_world aloha cabin foyil dalcour hercules badger kerrtown
                               chireno calavo auburn)
 jobs_max=${JOBS:-2}
 mkdir -p models

@@ -206,11 +206,13 @@ def format_report(rep: dict) -> str:
     lines = [f"map {rep['map']}  robot radius {rep['robot_radius']} m",
              f"parameters {rep['parameters']}  subdomains kept {rep['subdomains_kept']} of grid "
              f"{'x'.join(map(str, rep['subdomain_grid']))}"]
-    if "train_s" in rep:
+    if "epochs" in rep:
         lines.append(f"training {rep['train_s']:.1f} s, {rep['epochs']} epochs, {rep['steps']} steps, "
                      f"{rep['pairs_per_s']:.0f} pairs/s, best loss {rep['best_loss']:.4f}"
                      + (f", {rep['mined_s']:.1f} s of it mining descents" if rep.get("mined_s") else "")
                      + (" (interrupted)" if rep.get("interrupted") else ""))
+    elif rep.get("train_s") is not None:
+        lines.append(f"training {rep['train_s']:.1f} s")
     e = rep["eikonal_residual"]
     lines.append(f"Eikonal residual | |grad T| S* - 1 |: mean {e['mean']:.3f}, median {e['median']:.3f} "
                  f"on {e['pairs']} held-out pairs")
