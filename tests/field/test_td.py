@@ -97,5 +97,6 @@ def test_training_with_td_runs_and_reports_finite_loss(world):
 
     cfg = small_config(epochs=3, td_weight=1.0, td_pairs=200, td_horizon=2, td_from=0.0)
     model, res = train(world, cfg, progress=False)
-    assert np.isfinite(res.best_loss) and res.steps == 6
+    steps_per_epoch = -(-epoch_pairs(world, cfg) // cfg.train.batch_size)
+    assert np.isfinite(res.best_loss) and res.steps == 3 * steps_per_epoch
     assert build_model(world, cfg).n_params() == model.n_params()
