@@ -40,9 +40,8 @@ def worker(args: argparse.Namespace) -> int:
     import torch
 
     from fbnt_ompl.field.checkpoint import load_field, save_field
-    from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard
-    from fbnt_ompl.field.fast import FastField
-    from fbnt_ompl.field.subgoals import build_graph, graph_from_dict, graph_to_dict
+    from fbnt_ompl.field.descent import DEFAULT_GUARD
+    from fbnt_ompl.field.subgoals import field_graph, graph_to_dict
     from fbnt_ompl.field.cli import _config_file
     from fbnt_ompl.field.config import FieldConfig
     from fbnt_ompl.field.report import full_report
@@ -66,10 +65,7 @@ def worker(args: argparse.Namespace) -> int:
         save_field(out / f"{args.worker}.pt", model, world, extra={"train_s": result.seconds})
         train_s = result.seconds
     t0 = time.perf_counter()
-    cached = (getattr(model, "meta", None) or {}).get("extra", {}).get("subgoals") if args.evaluate else None
-    r = model.cfg.robot_radius
-    graph = graph_from_dict(cached) if cached is not None else \
-        build_graph(FastField(model), world, r, ClearanceGuard.from_world(world, r, DEFAULT_GUARD))
+    graph = field_graph(model, world)
     if not args.evaluate:
         save_field(out / f"{args.worker}.pt", model, world,
                    extra={"train_s": result.seconds, "subgoals": graph_to_dict(graph, DEFAULT_GUARD)})

@@ -15,10 +15,9 @@ import sys
 from pathlib import Path
 
 from fbnt_ompl.field.checkpoint import load_field, save_field
-from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard
-from fbnt_ompl.field.fast import FastField
+from fbnt_ompl.field.descent import DEFAULT_GUARD
 from fbnt_ompl.field.report import format_report
-from fbnt_ompl.field.subgoals import build_graph, graph_to_dict
+from fbnt_ompl.field.subgoals import field_graph, graph_to_dict
 from fbnt_ompl.maps import load_map
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,9 +35,7 @@ def main(argv=None) -> int:
         model = load_field(suite / f"{m}.pt", world)
         extra = dict(model.meta["extra"])
         if "subgoals" not in extra:
-            r = model.cfg.robot_radius
-            g = build_graph(FastField(model), world, r, ClearanceGuard.from_world(world, r, DEFAULT_GUARD))
-            extra["subgoals"] = graph_to_dict(g, DEFAULT_GUARD)
+            extra["subgoals"] = graph_to_dict(field_graph(model, world), DEFAULT_GUARD)
         rep = json.loads((suite / f"{m}.json").read_text())
         extra["report"] = {k: v for k, v in rep.items() if k not in ("geodesic_m",)}
         save_field(ROOT / "models" / f"{m}.pt", model, world, extra=extra)

@@ -87,10 +87,9 @@ def _config_file(path: str) -> FieldConfig:
 def run_train(args: argparse.Namespace) -> int:
     """Train, save and report; returns the exit code (0). Bad input raises InputError."""
     from fbnt_ompl.field.checkpoint import save_field
-    from fbnt_ompl.field.descent import DEFAULT_GUARD, ClearanceGuard
-    from fbnt_ompl.field.fast import FastField
+    from fbnt_ompl.field.descent import DEFAULT_GUARD
     from fbnt_ompl.field.report import format_report, full_report
-    from fbnt_ompl.field.subgoals import build_graph, graph_to_dict
+    from fbnt_ompl.field.subgoals import field_graph, graph_to_dict
     from fbnt_ompl.field.trainer import resolve_device, train
     from fbnt_ompl.maps import load_map
 
@@ -103,12 +102,9 @@ def run_train(args: argparse.Namespace) -> int:
     extra = {"train_s": result.seconds, "epochs": result.epochs, "best_loss": result.best_loss}
     save_field(args.output, model, world, extra=extra)  # saved before the report: no training is lost
     log.info("saved %s", args.output)
-    graph = None
-    if world.dim == 2 or args.report_queries:
-        graph = build_graph(FastField(model), world, cfg.robot_radius,
-                            ClearanceGuard.from_world(world, cfg.robot_radius, DEFAULT_GUARD))
-        extra["subgoals"] = graph_to_dict(graph, DEFAULT_GUARD)
-        save_field(args.output, model, world, extra=extra)
+    graph = field_graph(model, world)  # stored with the field: the planner reads it instead of building it
+    extra["subgoals"] = graph_to_dict(graph, DEFAULT_GUARD)
+    save_field(args.output, model, world, extra=extra)
     if args.report_queries:
         rep = full_report(model, world, result, n_queries=args.report_queries, graph=graph)
         save_field(args.output, model, world, extra={**extra, "report": rep})

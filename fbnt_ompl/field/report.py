@@ -20,7 +20,7 @@ from fbnt_ompl.field.data import PairSampler
 from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
 from fbnt_ompl.field.diagnose import count_kinds, failure_kinds
 from fbnt_ompl.field.fast import FastField
-from fbnt_ompl.field.subgoals import build_graph, descend_or_chain
+from fbnt_ompl.field.subgoals import descend_or_chain, field_graph
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.geodesic import geodesic_lengths
@@ -64,12 +64,19 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
     r = model.cfg.robot_radius
     cg = ClearanceGuard.from_world(world, r, guard) if guard is not None else None
     fast = FastField(model)
+    judged: dict = {}  # (query, path bytes) -> Verdict: each path is validated once
+
+    def verdict(i: int, p: np.ndarray):
+        key = (i, p.tobytes())
+        if key not in judged:
+            judged[key] = validator(p, q[i, :d], q[i, d:])
+        return judged[key]
+
     t0 = time.perf_counter()
     res = descend_or_chain(fast, world, r, cg, graph, q[:, :d], q[:, d:], step=step, max_steps=max_steps,
-                           fallback=fallback, follow=follow, keep_traces=True,
-                           is_valid=lambda i, p: validator(p, q[i, :d], q[i, d:]).valid)
+                           fallback=fallback, follow=follow, keep_traces=True, is_valid=lambda i, p: verdict(i, p).valid)
     dt = time.perf_counter() - t0
-    verdicts = [validator(p, q[i, :d], q[i, d:]) for i, p in enumerate(res.paths)]
+    verdicts = [verdict(i, p) for i, p in enumerate(res.paths)]
     ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
     kinds = failure_kinds(model, world, res, [vd.valid for vd in verdicts])
     return res, verdicts, ok, kinds, dt
@@ -187,7 +194,7 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         rep["success_field"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
                                             guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
         if graph is None:
-            graph = build_graph(FastField(model), world, r, ClearanceGuard.from_world(world, r, DEFAULT_GUARD))
+            graph = field_graph(model, world)
         rep["subgoal_graph"] = {"nodes": len(graph.nodes), "edges": len(graph.edges), "build_s": round(graph.build_s, 2)}
         rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
                                               guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW, graph=graph)

@@ -276,3 +276,16 @@ def graph_from_dict(data: dict) -> SubgoalGraph:
     starts = ends - data["lengths"].numpy()
     edges = {(int(i), int(j)): pts[a:b] for (i, j), a, b in zip(data["edges"].numpy(), starts, ends)}
     return SubgoalGraph(data["nodes"].numpy(), data["cells"].numpy(), edges, float(data.get("build_s", 0.0)))
+
+
+def field_graph(model, world: GridWorld, guard: ClearanceGuard | None = None, step: float = 0.03) -> SubgoalGraph:
+    """The subgoal graph of a trained field: the one stored in its checkpoint when it was built with the same guard
+    margin, else built now (with ``guard``, default the planner's default guard)."""
+    from fbnt_ompl.field.descent import DEFAULT_GUARD
+
+    r = model.cfg.robot_radius
+    guard = guard or ClearanceGuard.from_world(world, r, DEFAULT_GUARD)
+    cached = ((getattr(model, "meta", None) or {}).get("extra") or {}).get("subgoals")
+    if cached is not None and abs(float(cached.get("guard_margin", -1)) - guard.margin) < 1e-12:
+        return graph_from_dict(cached)
+    return build_graph(FastField(model), world, r, guard, step=step)

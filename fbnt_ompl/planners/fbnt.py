@@ -20,7 +20,7 @@ import numpy as np
 
 from fbnt_ompl._ompl import ob, og
 from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
-from fbnt_ompl.field.subgoals import SubgoalGraph, build_graph, descend_or_chain, graph_from_dict
+from fbnt_ompl.field.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
 from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.ompl_setup import array_to_path, path_to_array, state_to_array, to_state
@@ -127,10 +127,6 @@ class FBNTPlanner(ob.Planner):
         """Chain descents through the subgoal graph when the direct descent fails (needs ``world``)."""
         self.graph: Optional[SubgoalGraph] = None
         """The field's :class:`~fbnt_ompl.field.subgoals.SubgoalGraph` (from the checkpoint or built in ``setup``)."""
-        cached = ((getattr(self.model, "meta", None) or {}).get("extra") or {}).get("subgoals")
-        if self.subgoals and cached is not None and self.guard is not None \
-                and abs(float(cached.get("guard_margin", -1)) - self.guard.margin) < 1e-12:
-            self.graph = graph_from_dict(cached)
         self._checked: Optional[tuple] = None
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
@@ -153,7 +149,8 @@ class FBNTPlanner(ob.Planner):
 
     def _ensure_graph(self) -> None:
         if self.subgoals and self.graph is None:
-            self.graph = build_graph(self.fast, self.world, self.model.cfg.robot_radius, self.guard, step=self.step)
+            self.graph = field_graph(self.model, self.world, self.guard, step=self.step) if self.guard is not None \
+                else build_graph(self.fast, self.world, self.model.cfg.robot_radius, None, step=self.step)
 
     def clear(self) -> None:  # noqa: D102
         super().clear()
