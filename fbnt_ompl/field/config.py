@@ -214,7 +214,12 @@ class TrainConfig:
     """Fraction of the steps after which the TD term is switched on (the field needs a rough shape first)."""
     pairs_per_m2: float = 180.0
     """Training budget that grows with the map: an epoch has ``max(pairs_per_epoch, pairs_per_m2 x free area)``
-    pairs (0 = fixed ``pairs_per_epoch``); mining rounds grow in the same proportion."""
+    pairs (0 = fixed ``pairs_per_epoch``), at most ``max_pairs_per_epoch``; mining rounds grow in the same
+    proportion."""
+    max_pairs_per_epoch: int = 400_000
+    """Upper bound on an epoch's pairs: a bound on training time (about 60 us per pair and epoch on one CPU core,
+    so 200 epochs of 400k pairs take about 1.4 h); it reaches only maps above 2,222 m^2 of free space at the
+    default ``pairs_per_m2``. 0 = no bound."""
     rollback: float = 3.0
     """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
     seed: int = 0
@@ -261,6 +266,7 @@ class TrainConfig:
         _check(0 <= self.td_from <= 1, f"td_from {self.td_from}: expected a fraction in [0, 1]")
         _check(self.pairs_per_m2 >= 0 and math.isfinite(self.pairs_per_m2),
                f"pairs_per_m2 {self.pairs_per_m2}: expected a number >= 0")
+        _check(self.max_pairs_per_epoch >= 0, f"max_pairs_per_epoch {self.max_pairs_per_epoch}: expected >= 0")
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
         _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")
         return self

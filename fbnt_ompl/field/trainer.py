@@ -70,9 +70,13 @@ def speed_blend(cfg: FieldConfig, progress: float) -> float:
 
 
 def epoch_pairs(world: GridWorld, cfg: FieldConfig) -> int:
-    """Pairs per epoch: ``max(pairs_per_epoch, pairs_per_m2 x free area in m^2)`` (the budget rule)."""
+    """Pairs per epoch: ``max(pairs_per_epoch, pairs_per_m2 x free area in m^2)``, at most
+    ``max_pairs_per_epoch`` when that is set (the budget rule)."""
     tc = cfg.train
-    return max(int(tc.pairs_per_epoch), int(round(tc.pairs_per_m2 * world.free_area)))
+    n = max(int(tc.pairs_per_epoch), int(round(tc.pairs_per_m2 * world.free_area)))
+    if tc.max_pairs_per_epoch > 0:
+        n = min(n, max(int(tc.max_pairs_per_epoch), int(tc.pairs_per_epoch)))
+    return n
 
 
 def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = False, progress: float = 1.0

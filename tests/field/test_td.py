@@ -90,6 +90,10 @@ def test_budget_grows_with_the_free_area():
     assert epoch_pairs(w, cfg) == 1000
     cfg.train.pairs_per_m2 = 500.0
     assert epoch_pairs(w, cfg) == int(round(500 * w.free_area)) > 1000
+    cfg.train.max_pairs_per_epoch = 2000  # the time bound caps the growth, never below pairs_per_epoch
+    assert epoch_pairs(w, cfg) == 2000
+    cfg.train.max_pairs_per_epoch = 10
+    assert epoch_pairs(w, cfg) == 1000
 
 
 def test_training_with_td_runs_and_reports_finite_loss(world):
