@@ -1,4 +1,9 @@
-"""The ``fbnt-ompl`` command line. Bad input: one line on stderr and exit code 2, never a traceback."""
+"""The ``fbnt-ompl`` command line. Bad input: one line on stderr and exit code 2, never a traceback.
+
+Exit codes: 0 done; 1 ``validate`` found invalid paths; 2 bad input (a file, value or option);
+3 an internal error (a bug: rerun with ``--debug`` for the traceback); 130 interrupted (Ctrl-C).
+Output paths are checked before any long work, and every file is written atomically.
+"""
 
 from __future__ import annotations
 
@@ -9,14 +14,20 @@ import sys
 from pathlib import Path
 from typing import Optional, Sequence
 
-import numpy as np
-
+from fbnt_ompl.cli_args import (DEFAULT_RADIUS, add_map_arguments, count, heuristic_scale, load_map_from_args,
+                                number, queries_or_count, robot_radius, seed, time_limit)
 from fbnt_ompl.errors import InputError
 
 log = logging.getLogger("fbnt_ompl")
 
-DEFAULT_RADIUS = 0.2
-"""Default robot radius in metres (a TurtleBot-sized disc)."""
+EXIT_INVALID = 1
+"""``validate``: some paths are invalid."""
+EXIT_INPUT = 2
+"""Bad input."""
+EXIT_INTERNAL = 3
+"""An internal error."""
+EXIT_INTERRUPTED = 130
+"""Interrupted by Ctrl-C (128 + SIGINT)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -24,38 +35,7 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D102
         print(f"fbnt-ompl: error: {message} (see '{self.prog} --help')", file=sys.stderr)
-        raise SystemExit(2)
-
-
-def _map_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("map", help="a shipped map name (see 'fbnt-ompl maps') or a .yaml/.map/.obj/.stl/.ply file")
-    p.add_argument("--cell-size", type=float, default=None, help="metres per cell for Moving AI .map grids (default 1)")
-    p.add_argument("--slice-height", type=float, default=None, help="plan in the 2D slice of a mesh at this height (m)")
-    p.add_argument("--unknown-free", action="store_true", help="treat unknown cells of ROS maps as free")
-
-
-def _load(args):
-    from fbnt_ompl.maps import load_map
-
-    return load_map(args.map, cell_size=args.cell_size, slice_height=args.slice_height,
-                    unknown_is_free=args.unknown_free)
-
-
-def _positive(kind: str, allow_zero: bool = False):
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} {text!r}: expected a number") from None
-        if not (v >= 0 if allow_zero else v > 0):
-            raise argparse.ArgumentTypeError(f"{kind} {text}: expected a {'number >= 0' if allow_zero else 'positive number'}")
-        return v
-
-    return parse
-
-
-def _scale(text: str):
-    return "auto" if text == "auto" else _positive("heuristic scale")(text)
+        raise SystemExit(EXIT_INPUT)
 
 
 def cmd_maps(args) -> int:
@@ -72,13 +52,19 @@ def cmd_maps(args) -> int:
 def cmd_show(args) -> int:
     from fbnt_ompl.plot import plot_world
 
-    world = _load(args)
+    from fbnt_ompl.io import check_output_file
+
+    check_output_file(args.output, "-o")
+    world = load_map_from_args(args)
     plot_world(world, args.output, title=f"{world.name}: {world.free_area:.1f} m^2 free")
     print(f"wrote {args.output}")
     return 0
 
 
-def _queries_from_args(args, world) -> np.ndarray:
+def _queries_from_args(args, world):
+    """The queries ``[n, 2d]`` of ``--start/--goal`` or ``--queries N|FILE`` (not yet checked against the map)."""
+    import numpy as np
+
     from fbnt_ompl.queries import load_queries, sample_queries
 
     d = world.dim
@@ -89,17 +75,22 @@ def _queries_from_args(args, world) -> np.ndarray:
             raise InputError(f"--start/--goal need {d} coordinates each for this {d}D map")
         return np.array([list(args.start) + list(args.goal)], float)
     if args.queries is not None:
-        if args.queries.isdigit():
-            return sample_queries(world, args.robot_radius, int(args.queries), seed=args.seed)
+        text = args.queries.strip()
+        if text.lstrip("+-").isdigit():
+            return sample_queries(world, args.robot_radius, int(text), seed=args.seed)
         return load_queries(args.queries, world)
     raise InputError("give --start X Y --goal X Y, or --queries FILE|N")
 
 
 def cmd_plan(args) -> int:
-    from fbnt_ompl.io import write_json
+    from fbnt_ompl.io import check_output_file, write_json
     from fbnt_ompl.planning import PlanSession, summarise
+    from fbnt_ompl.queries import check_queries
 
-    world = _load(args)
+    for path, what in ((args.json, "--json"), (args.plot, "--plot")):
+        if path:
+            check_output_file(path, what)
+    world = load_map_from_args(args)
     queries = _queries_from_args(args, world)
     options = {}
     if args.planner == "fmm":
@@ -115,8 +106,8 @@ def cmd_plan(args) -> int:
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
                           model=args.model, heuristic_scale=args.heuristic_scale, force=args.force, **options)
     d = world.dim
-    for k, q in enumerate(queries):
-        session.check_query(q[:d], q[d:], index=k if len(queries) > 1 else None)
+    check_queries(world, session.ss.fbnt_collision, queries,
+                  source=args.queries if args.queries and not args.queries.strip().lstrip('+-').isdigit() else "")
     if args.roadmap_warmup > 0:
         t = session.build_roadmap(args.roadmap_warmup, args.time_limit)
         if t > 0:
@@ -143,6 +134,8 @@ def _progress(items, desc: str):
 
 def _plot_records(world, records, out, model=None) -> None:
     """Paths over the map; with a model, over its speed and T contours from the first query's goal."""
+    import numpy as np
+
     from fbnt_ompl.plot import plot_field, plot_world
 
     paths = [np.asarray(r["path"]) for r in records]
@@ -162,19 +155,25 @@ def _plot_records(world, records, out, model=None) -> None:
 
 
 def cmd_validate(args) -> int:
+    import numpy as np
+
     from fbnt_ompl.validate import Validator
 
-    world = _load(args)
+    world = load_map_from_args(args)
     try:
         data = json.loads(Path(args.paths).read_text())
     except FileNotFoundError:
         raise InputError(f"{args.paths}: paths file not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except IsADirectoryError:
+        raise InputError(f"{args.paths}: is a folder, expected a JSON file of paths") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, ValueError) as exc:
         raise InputError(f"{args.paths}: not valid JSON ({exc})") from None
     if isinstance(data, dict):
         data = [data]
     if not isinstance(data, list):
         raise InputError(f"{args.paths}: expected a JSON list of records with 'path' (and 'start', 'goal') or of paths")
+    if not data:
+        raise InputError(f"{args.paths}: no paths (expected at least one)")
     v = Validator(world, args.robot_radius)
     bad = 0
     for k, item in enumerate(data):
@@ -188,6 +187,10 @@ def cmd_validate(args) -> int:
             goal = None if goal is None else np.asarray(goal, float)
         except (TypeError, ValueError):
             raise InputError(f"{args.paths}: path {k} is not a list of [x, y] points") from None
+        for label, q in (("start", start), ("goal", goal)):
+            if q is not None and (q.shape != (world.dim,) or not np.all(np.isfinite(q))):
+                raise InputError(f"{args.paths}: record {k}: {label} {q.tolist()}: expected {world.dim} finite "
+                                 "coordinates")
         verdict = v(arr, start, goal)
         if not verdict.valid:
             bad += 1
@@ -196,13 +199,15 @@ def cmd_validate(args) -> int:
             print(f"path {k}: valid, length {verdict.length:.3f} m, min clearance {verdict.min_clearance:.3f} m, "
                   f"{verdict.n_waypoints} waypoints, turning {verdict.turning:.2f} rad")
     print(f"{len(data) - bad}/{len(data)} paths valid")
-    return 1 if bad else 0
+    return EXIT_INVALID if bad else 0
 
 
 def cmd_queries(args) -> int:
+    from fbnt_ompl.io import check_output_file
     from fbnt_ompl.queries import sample_queries, save_queries
 
-    world = _load(args)
+    check_output_file(args.output, "-o")
+    world = load_map_from_args(args)
     q = sample_queries(world, args.robot_radius, args.n, seed=args.seed, min_separation=args.min_separation)
     save_queries(args.output, q)
     print(f"wrote {len(q)} queries to {args.output}")
@@ -215,7 +220,9 @@ MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 
 def _bench(world, args, specs, queries) -> int:
     from fbnt_ompl.bench.suite import run_suite
+    from fbnt_ompl.io import check_output_dir
 
+    check_output_dir(args.out, "--out")
     result = run_suite(world, args.robot_radius, specs, queries, args.time_limit, args.out, seed=args.seed,
                        model_path=args.model, force=getattr(args, "force", False),
                        progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0))
@@ -230,15 +237,17 @@ def cmd_bench(args) -> int:
     from fbnt_ompl.bench.suite import parse_specs
 
     specs = parse_specs(args.planners)
-    world = _load(args)
+    world = load_map_from_args(args)
     queries = _queries_from_args(args, world)
     return _bench(world, args, specs, queries)
 
 
 def cmd_demo(args) -> int:
+    from fbnt_ompl.io import check_output_dir
     from fbnt_ompl.maps import load_map
     from fbnt_ompl.queries import sample_queries
 
+    check_output_dir(args.out, "--out")
     world = load_map(args.map)
     if args.model is None:
         args.model = str(MODELS_DIR / f"{world.name}.pt")
@@ -262,33 +271,33 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("maps", help="list the shipped maps").set_defaults(func=cmd_maps)
 
     p = sub.add_parser("show", help="render a map to an image")
-    _map_args(p)
+    add_map_arguments(p)
     p.add_argument("-o", "--output", required=True, help="image file to write (PNG)")
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("plan", help="plan queries with one planner and validate every path")
-    _map_args(p)
+    add_map_arguments(p)
     p.add_argument("--planner", required=True, choices=PLANNERS)
     p.add_argument("--start", type=float, nargs="+", metavar="X", help="start point in metres")
     p.add_argument("--goal", type=float, nargs="+", metavar="X", help="goal point in metres")
-    p.add_argument("--queries", help="a JSON/.scen file of queries, or a number N of seeded random ones")
-    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS, help="metres (default 0.2)")
-    p.add_argument("--time-limit", type=_positive("time limit"), default=10.0, help="seconds per query (default 10)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--queries", type=queries_or_count, help="a JSON/.scen file of queries, or a number N of seeded random ones")
+    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS, help="metres (default 0.2)")
+    p.add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per query (default 10)")
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--json", help="write the records here")
     p.add_argument("--plot", help="draw the paths over the map into this PNG")
-    p.add_argument("--roadmap-warmup", type=int, default=5,
+    p.add_argument("--roadmap-warmup", type=count("roadmap warm-up", 0, 1000), default=5,
                    help="warm-up queries that grow a LazyPRM/PRM roadmap before timing (default 5)")
     p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf", help="FMM speed model (default tsdf)")
     p.add_argument("--model", help="a checkpoint from 'fbnt-ompl train' (for --planner fbnt or --heuristic fbnt)")
     p.add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
     p.add_argument("--heuristic", choices=("euclidean", "fbnt"), default="euclidean",
                    help="cost-to-go heuristic of bitstar/aitstar/eitstar/lazyprmstar (default euclidean)")
-    p.add_argument("--heuristic-scale", type=_scale, default=1.0,
+    p.add_argument("--heuristic-scale", type=heuristic_scale, default=1.0,
                    help="factor on the learned heuristic (< 1 is closer to admissible), or 'auto' to calibrate it "
                         "so it under-estimates geodesic lengths on 95%% of held-out pairs")
     p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
-    p.add_argument("--guard", type=_positive("guard", allow_zero=True), default=None, metavar="M",
+    p.add_argument("--guard", type=number("guard", allow_zero=True, at_most=10.0), default=None, metavar="M",
                    help="fbnt: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
     p.add_argument("--no-subgoals", action="store_true",
                    help="fbnt: do not chain descents through the field's subgoal graph when the direct descent fails")
@@ -299,83 +308,84 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("validate", help="validate paths (exit 0: all valid, 1: some invalid, 2: bad input)")
-    _map_args(p)
+    add_map_arguments(p)
     p.add_argument("paths", help="JSON: records of 'fbnt-ompl plan --json' or a list of paths")
-    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
+    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("queries", help="sample seeded start/goal queries into a JSON file")
-    _map_args(p)
-    p.add_argument("-n", type=int, default=50)
+    add_map_arguments(p)
+    p.add_argument("-n", type=count("number of queries"), default=50, help="queries (default 50)")
     p.add_argument("-o", "--output", required=True)
-    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
-    p.add_argument("--min-separation", type=float, default=None, help="metres (default a tenth of the diagonal)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
+    p.add_argument("--min-separation", type=number("min separation", allow_zero=True), default=None, help="metres (default a tenth of the diagonal)")
+    p.add_argument("--seed", type=seed, default=0)
     p.set_defaults(func=cmd_queries)
 
     p = sub.add_parser("bench", help="benchmark planners through ompl.tools.Benchmark (logs, database, summary, plots)")
-    _map_args(p)
+    add_map_arguments(p)
     p.add_argument("--planners", default="fbnt,rrtconnect,lazyprm,fmm",
                    help="comma-separated planners; aitstar/eitstar/lazyprmstar/rrtstar take +fbnt (learned heuristic); "
                         "fbnt+repair repairs invalid stretches with RRTConnect")
     p.add_argument("--model", help="checkpoint for fbnt and +fbnt planners")
     p.add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
-    p.add_argument("--queries", default="50", help="a number N of seeded queries, or a JSON/.scen file")
+    p.add_argument("--queries", type=queries_or_count, default="50", help="a number N of seeded queries, or a JSON/.scen file")
     p.add_argument("--start", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
     p.add_argument("--goal", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
-    p.add_argument("--time-limit", type=_positive("time limit"), default=10.0, help="seconds per run (default 10)")
-    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
-    p.add_argument("--heuristic-scale", type=_scale, default=1.0, help="factor on the learned heuristic, or 'auto'")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per run (default 10)")
+    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
+    p.add_argument("--heuristic-scale", type=heuristic_scale, default=1.0, help="factor on the learned heuristic, or 'auto'")
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("demo", help="the main job: fbnt (also with repair), rrtconnect, lazyprm and fmm on the small house")
     p.add_argument("--map", default="small_house")
     p.add_argument("--model", default=None, help="checkpoint (default models/<map>.pt, shipped)")
-    p.add_argument("--queries", type=int, default=50)
-    p.add_argument("--robot-radius", type=_positive("robot radius"), default=DEFAULT_RADIUS)
-    p.add_argument("--time-limit", type=_positive("time limit"), default=10.0)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--queries", type=count("number of queries"), default=50)
+    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
+    p.add_argument("--time-limit", type=time_limit, default=10.0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--out", default="demo_out", help="output folder (default ./demo_out)")
     p.set_defaults(func=cmd_demo)
 
-    try:
-        from fbnt_ompl.field.cli import add_diagnose_arguments, add_train_arguments, run_diagnose, run_train
-    except ImportError:  # the field package is optional at this stage
-        pass
-    else:
-        p = sub.add_parser("train", help="train an FB-NTFields model for a map")
-        add_train_arguments(p)
-        p.set_defaults(func=run_train)
-        p = sub.add_parser("diagnose", help="why the field's descents fail: failure kinds and a figure per failed query")
-        add_diagnose_arguments(p)
-        p.set_defaults(func=run_diagnose)
+    from fbnt_ompl.field.cli import add_diagnose_arguments, add_train_arguments, run_diagnose, run_train
+
+    p = sub.add_parser("train", help="train an FB-NTFields model for a map")
+    add_train_arguments(p)
+    p.set_defaults(func=run_train)
+    p = sub.add_parser("diagnose", help="why the field's descents fail: failure kinds and a figure per failed query")
+    add_diagnose_arguments(p)
+    p.set_defaults(func=run_diagnose)
     return parser
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
-                        format="%(levelname)s %(name)s: %(message)s")
-    from fbnt_ompl._ompl import set_log_level
-
-    set_log_level(["error", "info", "debug"][min(args.verbose, 2)])
+    """Run one sub-command; returns the exit code (see the module docstring)."""
+    args = None
     try:
+        args = build_parser().parse_args(argv)
+        logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
+                            format="%(levelname)s %(name)s: %(message)s")
+        from fbnt_ompl._ompl import set_log_level
+
+        set_log_level(["error", "info", "debug"][min(args.verbose, 2)])
         return int(args.func(args) or 0)
     except InputError as exc:
         print(f"fbnt-ompl: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_INPUT
     except KeyboardInterrupt:
         print("fbnt-ompl: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except MemoryError:
+        print("fbnt-ompl: error: out of memory (a count or map too large for this machine?)", file=sys.stderr)
+        return EXIT_INPUT
     except Exception as exc:  # an internal error: one line unless --debug
-        if args.debug:
+        if args is not None and args.debug:
             raise
         print(f"fbnt-ompl: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
               file=sys.stderr)
-        return 1
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ from fbnt_ompl.errors import InputError
 from fbnt_ompl.ompl_setup import make_simple_setup
 from fbnt_ompl.planners import make_planner, plan_query
 from fbnt_ompl.planners.sampling import WrappedPlanner
-from fbnt_ompl.queries import sample_queries
+from fbnt_ompl.queries import check_query, sample_queries
 from fbnt_ompl.validate import Validator
 from fbnt_ompl.world import GridWorld
 
@@ -135,16 +135,7 @@ class PlanSession:
 
     def check_query(self, start, goal, index: Optional[int] = None) -> None:
         """Raise :class:`InputError` when the start or goal is outside the map or in collision."""
-        where = f"query {index}: " if index is not None else ""
-        for label, q in (("start", start), ("goal", goal)):
-            q = np.asarray(q, float)
-            if q.shape != (self.world.dim,):
-                raise InputError(f"{where}{label} {q.tolist()}: expected {self.world.dim} coordinates")
-            if not self.world.in_bounds(q[None])[0]:
-                raise InputError(f"{where}{label} {q.tolist()} is outside the map "
-                                 f"[{self.world.lo.round(3).tolist()}, {self.world.hi.round(3).tolist()}]")
-            if self.ss.fbnt_collision.in_collision(q):
-                raise InputError(f"{where}{label} {q.tolist()} is in collision for a robot of radius {self.robot_radius} m")
+        check_query(self.world, self.ss.fbnt_collision, start, goal, index)
 
     def build_roadmap(self, n_queries: int = 5, time_limit: float = 5.0) -> float:
         """Grow a roadmap planner's graph on seeded warm-up queries (see :func:`warm_up_roadmap`)."""

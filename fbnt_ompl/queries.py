@@ -71,32 +71,74 @@ def sample_queries(world: GridWorld, robot_radius: float, n: int, seed: int = 0,
     return np.array(out[:n]).reshape(n, 2 * world.dim)
 
 
+def check_query(world: GridWorld, collision: CollisionModel, start, goal, index: int | None = None) -> None:
+    """Raise :class:`InputError` when the start or goal is not ``world.dim`` finite coordinates, lies outside the
+    map or puts the robot of ``collision`` in collision."""
+    where = f"query {index}: " if index is not None else ""
+    for label, q in (("start", start), ("goal", goal)):
+        q = np.asarray(q, float)
+        if q.shape != (world.dim,):
+            raise InputError(f"{where}{label} {q.tolist()}: expected {world.dim} coordinates")
+        if not np.all(np.isfinite(q)):
+            raise InputError(f"{where}{label} {q.tolist()}: expected finite coordinates")
+        if not world.in_bounds(q[None])[0]:
+            raise InputError(f"{where}{label} {q.tolist()} is outside the map "
+                             f"[{world.lo.round(3).tolist()}, {world.hi.round(3).tolist()}]")
+        if collision.in_collision(q):
+            raise InputError(f"{where}{label} {q.tolist()} is in collision for a robot of radius "
+                             f"{collision.robot_radius} m")
+
+
+def check_queries(world: GridWorld, collision: CollisionModel, queries: np.ndarray, source: str = "") -> None:
+    """:func:`check_query` for every row of ``queries`` ``[n, 2d]``; an empty set is an InputError too."""
+    where = f"{source}: " if source else ""
+    if len(queries) == 0:
+        raise InputError(f"{where}no queries (expected at least one start/goal pair)")
+    d = world.dim
+    for k, q in enumerate(queries):
+        try:
+            check_query(world, collision, q[:d], q[d:], index=k if len(queries) > 1 else None)
+        except InputError as exc:
+            raise InputError(f"{where}{exc}") from None
+
+
 def save_queries(path: str | os.PathLike, queries: np.ndarray) -> None:
     """Write queries as a JSON list of ``[sx, sy, gx, gy]``, atomically."""
     write_json(path, np.round(np.asarray(queries, float), 6).tolist())
 
 
 def load_queries(path: str | os.PathLike, world: GridWorld) -> np.ndarray:
-    """Read queries ``[n, 2d]`` from JSON (list of ``[sx, sy, gx, gy]``) or a Moving AI ``.scen``."""
+    """Read queries ``[n, 2d]`` from JSON (a list of ``[sx, sy, gx, gy]`` or of records with ``start`` and
+    ``goal``, as ``plan --json`` writes) or a Moving AI ``.scen``. Malformed files are an InputError."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected a queries file (JSON or .scen)")
+    if not path.exists():
+        raise InputError(f"{path}: queries file not found")
     if path.suffix.lower() == ".scen":
         from fbnt_ompl.maps.movingai import load_scenarios
 
-        sc = load_scenarios(path, world)
-        return np.array([np.concatenate([s.start, s.goal]) for s in sc]).reshape(-1, 4)
+        try:
+            sc = load_scenarios(path, world)
+        except UnicodeDecodeError:
+            raise InputError(f"{path}: not a text file, expected a Moving AI .scen") from None
+        return np.array([np.concatenate([s.start, s.goal]) for s in sc]).reshape(-1, 2 * world.dim)
     try:
         data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: queries file not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
-    width = 2 * world.dim
-    if isinstance(data, list) and data and isinstance(data[0], dict):
-        data = [list(d.get("start", [])) + list(d.get("goal", [])) for d in data]
-    try:
-        arr = np.asarray(data, dtype=float).reshape(len(data), -1) if isinstance(data, list) else None
-    except (TypeError, ValueError):
-        arr = None
-    if arr is None or (len(arr) and arr.shape[1] != width):
-        raise InputError(f"{path}: expected a JSON list of [{', '.join(['sx', 'sy', 'sz'][:world.dim] + ['gx', 'gy', 'gz'][:world.dim])}]")
-    return arr.reshape(-1, width)
+    except (json.JSONDecodeError, UnicodeDecodeError, ValueError) as exc:
+        raise InputError(f"{path}: not valid JSON ({str(exc)[:120]})") from None
+    names = ["sx", "sy", "sz"][:world.dim] + ["gx", "gy", "gz"][:world.dim]
+    expected = f"{path}: expected a JSON list of [{', '.join(names)}] or of records with 'start' and 'goal'"
+    if not isinstance(data, list):
+        raise InputError(expected)
+    rows = []
+    for k, item in enumerate(data):
+        if isinstance(item, dict):
+            if not isinstance(item.get("start"), list) or not isinstance(item.get("goal"), list):
+                raise InputError(f"{expected} (item {k} lacks them)")
+            item = item["start"] + item["goal"]
+        if not isinstance(item, list) or len(item) != 2 * world.dim or \
+                not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in item):
+            raise InputError(f"{expected} (item {k} is {json.dumps(item)[:60]})")
+        rows.append(item)
+    return np.array(rows, float).reshape(-1, 2 * world.dim)

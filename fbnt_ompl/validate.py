@@ -65,6 +65,9 @@ class Validator:
 
         if not np.all(np.isfinite(p)):
             return fail("path has non-finite coordinates")
+        for label, q in (("start", start), ("goal", goal)):
+            if q is not None and not np.all(np.isfinite(np.asarray(q, float))):
+                return fail(f"query {label} has non-finite coordinates")
         if not np.all(self.world.in_bounds(p)):
             k = int(np.flatnonzero(~self.world.in_bounds(p))[0])
             return fail(f"waypoint {k} {np.round(p[k], 3).tolist()} is outside the map bounds")

@@ -4,6 +4,11 @@ Axis convention: ``occupied[ix, iy]`` (or ``[ix, iy, iz]``) with index 0 at the 
 corner ``origin``; cell ``i`` along an axis spans ``[origin + i*res, origin + (i+1)*res)``
 in metres. Image rows (top row = max y) are flipped by the loaders, so the arrays here
 follow the coordinates. Plot with ``occupied.T`` and ``origin="lower"``.
+
+Every world is checked when it is made: at least one cell per axis, a finite cell size in
+[``MIN_RESOLUTION``, ``MAX_RESOLUTION``] metres and all of the map within ``MAX_COORDINATE`` metres of
+0 on every axis. Values outside these (inf, NaN, 1e300) would otherwise reach FCL, which crashes
+on them. A bad value raises :class:`~fbnt_ompl.errors.InputError`.
 """
 
 from __future__ import annotations
@@ -17,7 +22,47 @@ from typing import Optional
 import numpy as np
 from scipy import ndimage
 
+from fbnt_ompl.errors import InputError
+
 log = logging.getLogger(__name__)
+
+
+MIN_RESOLUTION = 1e-4
+"""Smallest accepted cell size in metres."""
+MAX_RESOLUTION = 1e3
+"""Largest accepted cell size in metres."""
+MAX_COORDINATE = 1e6
+"""Largest accepted |coordinate| in metres of any map corner (origin and origin + extent)."""
+
+
+def check_resolution(value, what: str = "resolution") -> float:
+    """``value`` as a float if it is a finite cell size in [MIN_RESOLUTION, MAX_RESOLUTION] metres.
+
+    Otherwise raises InputError; ``what`` starts the message (e.g. ``"m.yaml: resolution"``).
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} {value!r}: expected a number of metres") from None
+    if not (np.isfinite(v) and MIN_RESOLUTION <= v <= MAX_RESOLUTION):
+        raise InputError(f"{what} {value!r}: expected a finite cell size between {MIN_RESOLUTION:g} and "
+                         f"{MAX_RESOLUTION:g} m")
+    return v
+
+
+def check_coordinates(values, what: str = "origin") -> np.ndarray:
+    """``values`` as a float array if every entry is finite and within MAX_COORDINATE metres of 0.
+
+    Otherwise raises InputError; ``what`` starts the message (e.g. ``"m.yaml: origin"``).
+    """
+    try:
+        v = np.asarray(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} {values!r}: expected numbers (metres)") from None
+    if not np.all(np.isfinite(v) & (np.abs(v) <= MAX_COORDINATE)):
+        shown = v.tolist() if v.size <= 4 else values
+        raise InputError(f"{what} {shown}: expected finite coordinates within {MAX_COORDINATE:g} m of 0")
+    return v
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -45,14 +90,23 @@ class GridWorld:
     """Free-form extra facts (license, room count, ...)."""
 
     def __post_init__(self) -> None:
+        # the messages start with the map's file (or name): the loaders pass source=path
+        label = self.source or self.name
         self.occupied = np.ascontiguousarray(self.occupied, dtype=bool)
         self.origin = np.asarray(self.origin, dtype=float).reshape(-1)
         if self.occupied.ndim not in (2, 3):
-            raise ValueError(f"occupancy must be 2D or 3D, got shape {self.occupied.shape}")
+            raise InputError(f"{label}: occupancy must be 2D or 3D, got shape {self.occupied.shape}")
+        if min(self.occupied.shape) == 0:
+            raise InputError(f"{label}: empty grid of shape {self.occupied.shape}; expected at least one cell per axis")
         if self.origin.shape != (self.occupied.ndim,):
-            raise ValueError(f"origin {self.origin.tolist()} does not match a {self.occupied.ndim}D grid")
-        if not (self.resolution > 0):
-            raise ValueError(f"resolution {self.resolution}: expected a positive cell size in metres")
+            raise InputError(f"{label}: origin {self.origin.tolist()} does not match a {self.occupied.ndim}D grid")
+        self.resolution = check_resolution(self.resolution, f"{label}: resolution")
+        check_coordinates(self.origin, f"{label}: origin")
+        far = self.origin + np.array(self.occupied.shape) * self.resolution
+        if not np.all(np.abs(far) <= MAX_COORDINATE):
+            raise InputError(f"{label}: the map reaches {far.tolist()} m (origin {self.origin.tolist()}, "
+                             f"{self.occupied.shape} cells of {self.resolution:g} m); expected all of it within "
+                             f"{MAX_COORDINATE:g} m of 0")
 
     # --- frame -------------------------------------------------------------------------
     @property

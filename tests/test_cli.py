@@ -175,6 +175,7 @@ def test_plan_fbnt_with_shipped_model_and_descent_switches(tmp_path, extra):
     recs = json.loads(out.read_text())
     assert len(recs) == 4 and all(CONTRACT <= set(rec) for rec in recs)
     assert all(rec["valid"] == (rec["status"] == "exact") for rec in recs)
+    assert sum(rec["valid"] for rec in recs) >= 3  # measured 4/4 both ways; the planner must actually plan
 
 
 def test_plan_rejects_negative_guard():

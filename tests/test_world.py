@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fbnt_ompl.collision import CollisionModel
+from fbnt_ompl.errors import InputError
 from fbnt_ompl.world import GridWorld
 
 
@@ -38,6 +39,36 @@ def test_3d_free_volume():
 def test_rejects_bad_construction(kwargs, match):
     with pytest.raises(ValueError, match=match):
         GridWorld(**kwargs)
+
+
+G = np.zeros((4, 3), bool)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(occupied=np.zeros((0, 3), bool), resolution=1.0, origin=[0.0, 0.0]), "empty grid"),
+    (dict(occupied=G, resolution=float("inf"), origin=[0.0, 0.0]), "resolution inf"),
+    (dict(occupied=G, resolution=float("nan"), origin=[0.0, 0.0]), "resolution nan"),
+    (dict(occupied=G, resolution=1e300, origin=[0.0, 0.0]), "resolution 1e.300"),
+    (dict(occupied=G, resolution=1e-9, origin=[0.0, 0.0]), "resolution 1e-09"),
+    (dict(occupied=G, resolution=-0.5, origin=[0.0, 0.0]), "resolution -0.5"),
+    (dict(occupied=G, resolution=0.5, origin=[float("nan"), 0.0]), "origin .nan"),
+    (dict(occupied=G, resolution=0.5, origin=[0.0, float("-inf")]), "origin .0.0, -inf"),
+    (dict(occupied=G, resolution=0.5, origin=[1e308, 0.0]), "origin .1e.308"),
+    (dict(occupied=G, resolution=0.5, origin=[0.0, -2e6]), "origin"),
+    (dict(occupied=G, resolution=0.5, origin=[999999.0, 0.0]), "reaches"),  # 4 cells of 0.5 m: 1,000,001 m
+    (dict(occupied=G, resolution=1000.0, origin=[-1e6 + 1.0, 0.0]), None),  # in range: accepted
+])
+def test_rejects_non_finite_and_out_of_range(kwargs, match):
+    """Every loader's world passes here, so inf/NaN/overflowing frames never reach FCL."""
+    if match is None:
+        w = GridWorld(**kwargs, source="ok.yaml")
+        assert np.all(np.isfinite(w.hi))
+        return
+    with pytest.raises(InputError, match=match) as exc:
+        GridWorld(**kwargs, source="m.yaml")
+    assert str(exc.value).startswith("m.yaml: ") and "\n" not in str(exc.value)
+    with pytest.raises(InputError, match="^box: "):  # without a source, the message names the map
+        GridWorld(**kwargs, name="box")
 
 
 def test_to_cell_and_in_bounds(box_world):

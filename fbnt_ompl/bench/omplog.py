@@ -485,6 +485,9 @@ def logs_to_db(db_path: str | os.PathLike, log_paths: Sequence[str | os.PathLike
     try:
         if append and db_path.exists():
             shutil.copyfile(db_path, tmp)
+            mask = os.umask(0)
+            os.umask(mask)
+            os.chmod(tmp, 0o666 & ~mask)  # mkstemp's 0600 would stick to the database
         else:
             os.unlink(tmp)  # sqlite creates it
         conn = sqlite3.connect(tmp)

@@ -13,6 +13,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from fbnt_ompl.errors import InputError
+from fbnt_ompl.queries import check_queries
 from fbnt_ompl.ompl_setup import make_simple_setup
 from fbnt_ompl.planners import PLANNERS, make_planner
 from fbnt_ompl.planning import LEARNED_HEURISTIC_PLANNERS, OPTIMISING, make_objective, seed_ompl, warm_up_roadmap
@@ -73,6 +74,7 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, 
         heuristic_scale = calibrate_scale(model, world, robot_radius, seed=seed)
         extra["learned heuristic scale (calibrated)"] = round(heuristic_scale, 3)
     ss = make_simple_setup(world, robot_radius)
+    check_queries(world, ss.fbnt_collision, np.asarray(queries, float))
     instances = {}
     for name, heuristic in specs:
         key = name if heuristic == "euclidean" else f"{name}+{heuristic}"

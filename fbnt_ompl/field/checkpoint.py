@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import os
 import pickle
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -52,19 +53,30 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     path = Path(path)
     if not path.exists():
         raise InputError(f"{path}: model file not found")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected a model file from 'fbnt-ompl train'")
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError, OSError,
-            AttributeError, TypeError, KeyError) as exc:
+        with warnings.catch_warnings():  # torch warns about the file's contents before it refuses them
+            warnings.simplefilter("ignore")
+            data = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:  # weights_only refused an object: code or a foreign class
+        raise InputError(f"{path}: not a fbnt_ompl checkpoint (or an unsafe one: it holds objects other than "
+                         "tensors and plain containers)") from None
+    except (RuntimeError, EOFError, zipfile.BadZipFile, ValueError, OSError, AttributeError, TypeError,
+            KeyError, IndexError, UnicodeDecodeError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"{path}: not a readable field checkpoint (truncated or foreign file: {msg[:120]})") from None
+        raise InputError(f"{path}: not a fbnt_ompl checkpoint (truncated or foreign file: {msg[:120]})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise InputError(f"{path}: not an fbnt_ompl field checkpoint")
+        raise InputError(f"{path}: not a fbnt_ompl checkpoint")
     if data.get("version") != VERSION:
         raise InputError(f"{path}: checkpoint version {data.get('version')}, this code reads version {VERSION}")
     for key in ("config", "decomposition", "state_dict", "map"):
         if key not in data:
             raise InputError(f"{path}: checkpoint lacks '{key}'")
+        if not isinstance(data[key], dict):
+            raise InputError(f"{path}: checkpoint entry '{key}' is a {type(data[key]).__name__}, expected a mapping")
+    if not isinstance(data.get("extra", {}), dict):
+        raise InputError(f"{path}: checkpoint entry 'extra' is a {type(data['extra']).__name__}, expected a mapping")
     return data
 
 
@@ -81,19 +93,23 @@ def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_ra
             msg = (f"{path}: trained on map '{m.get('name')}' (fingerprint {str(m.get('fingerprint'))[:12]}), "
                    f"not on '{world.name}' ({world.fingerprint()[:12]})")
             if not force:
-                raise InputError(msg + "; pass force=True to use it anyway")
+                raise InputError(msg + "; use it anyway with --force (force=True in Python)")
             log.warning(msg)
-    if robot_radius is not None and abs(float(robot_radius) - float(m.get("robot_radius", -1))) > 1e-9:
+    try:
+        trained_radius = float(m.get("robot_radius", -1))
+    except (TypeError, ValueError):
+        raise InputError(f"{path}: checkpoint's robot radius {m.get('robot_radius')!r} is not a number") from None
+    if robot_radius is not None and abs(float(robot_radius) - trained_radius) > 1e-9:
         msg = f"{path}: trained for robot radius {m.get('robot_radius')} m, not {robot_radius} m"
         if not force:
-            raise InputError(msg + "; pass force=True to use it anyway")
+            raise InputError(msg + "; use it anyway with --force (force=True in Python)")
         log.warning(msg)
     try:
         cfg = FieldConfig.from_dict(data["config"])
         dec = Decomposition.from_dict(data["decomposition"])
         model = TimeField(dec, cfg)
         model.load_state_dict(data["state_dict"])
-    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+    except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as exc:
         raise InputError(f"{path}: inconsistent checkpoint ({str(exc).splitlines()[0][:160]})") from None
     model.meta = {"map": dict(m), "extra": data.get("extra", {})}
     return model.to(device).eval()

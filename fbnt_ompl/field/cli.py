@@ -1,7 +1,7 @@
-"""``fbnt-ompl train MAP -o MODEL.pt``: train a field, save it, print its report.
+"""``fbnt-ompl train MAP -o MODEL.pt`` and ``fbnt-ompl diagnose``: the field's sub-commands.
 
-The lead's ``fbnt_ompl/cli.py`` wires :func:`add_train_arguments` and :func:`run_train` into the
-``train`` sub-command.
+:mod:`fbnt_ompl.cli` adds their arguments (:func:`add_train_arguments`, :func:`add_diagnose_arguments`)
+and calls :func:`run_train` / :func:`run_diagnose`.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import json
 import logging
 import re
 
+from fbnt_ompl.cli_args import DEFAULT_RADIUS, add_map_arguments, count, load_map_from_args, robot_radius, seed
 from fbnt_ompl.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 
@@ -29,19 +30,21 @@ def parse_subdomains(text: str) -> tuple[int, ...]:
 
 def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``train``: MAP, -o MODEL, robot radius, subdomains, epochs, seed, device, report size."""
-    parser.add_argument("map", metavar="MAP", help="shipped map name or map file")
+    add_map_arguments(parser)
     parser.add_argument("-o", "--output", required=True, metavar="MODEL.pt", help="where to write the trained field")
-    parser.add_argument("--robot-radius", type=float, default=0.2, help="robot radius in metres (default 0.2)")
+    parser.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS,
+                        help="robot radius in metres (default 0.2)")
     parser.add_argument("--subdomains", default=None, metavar="NxM",
                         help="subdomains per axis, e.g. 8x5 (default: from a 3 m target width)")
-    parser.add_argument("--epochs", type=int, default=None, help="training epochs (default from the config)")
+    parser.add_argument("--epochs", type=count("epochs", 0, 10**6), default=None,
+                        help="training epochs (default from the config)")
     parser.add_argument("--hidden", default=None, metavar="W,W",
                         help="hidden sine-layer widths of each subdomain's SIREN, e.g. 32,32 (default 24,24)")
     parser.add_argument("--config", default=None, metavar="FIELD.yaml",
                         help="a FieldConfig in YAML (the checkpoint's 'config' form); flags above override it")
-    parser.add_argument("--seed", type=int, default=0, help="seed of weights and training pairs (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, help="seed of weights and training pairs (default 0)")
     parser.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
-    parser.add_argument("--report-queries", type=int, default=100,
+    parser.add_argument("--report-queries", type=count("report queries", 0), default=100,
                         help="seeded queries for the success-rate report (0 = skip the report)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -54,6 +57,8 @@ def config_from_args(args: argparse.Namespace, dim: int) -> FieldConfig:
     if getattr(args, "hidden", None):
         try:
             cfg.model.hidden = tuple(int(v) for v in args.hidden.split(","))
+            if any(not 1 <= w <= 4096 for w in cfg.model.hidden):
+                raise ValueError
         except ValueError:
             raise InputError(f"--hidden '{args.hidden}': expected comma-separated widths like 32,32") from None
     if args.subdomains:
@@ -74,6 +79,10 @@ def _config_file(path: str) -> FieldConfig:
             data = yaml.safe_load(fh)
     except FileNotFoundError:
         raise InputError(f"{path}: config file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, expected a FieldConfig YAML file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file, expected a FieldConfig YAML file") from None
     except yaml.YAMLError as exc:
         raise InputError(f"{path}: malformed YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict):
@@ -91,15 +100,26 @@ def run_train(args: argparse.Namespace) -> int:
     from fbnt_ompl.field.report import format_report, full_report
     from fbnt_ompl.field.subgoals import field_graph, graph_to_dict
     from fbnt_ompl.field.trainer import resolve_device, train
-    from fbnt_ompl.maps import load_map
+    from fbnt_ompl.io import check_output_file
 
+    out = check_output_file(args.output, "-o")
     resolve_device(args.device)
-    world = load_map(args.map)
+    world = load_map_from_args(args)
     cfg = config_from_args(args, world.dim)
     log.info("training a field for '%s' (robot radius %.3f m) on %s", world.name, cfg.robot_radius, args.device)
     model, result = train(world, cfg, device=args.device, progress=not args.no_progress)
     model = model.cpu()
     extra = {"train_s": result.seconds, "epochs": result.epochs, "best_loss": result.best_loss}
+    if result.interrupted:
+        # An interrupted training never replaces a finished one: with no epoch done there is nothing to keep,
+        # else the best state so far goes to the output path only if nothing is there yet.
+        if result.epochs == 0:
+            log.warning("interrupted before the first epoch finished: nothing saved")
+        else:
+            target = out if not out.exists() else out.with_name(out.stem + ".interrupted" + out.suffix)
+            save_field(target, model, world, extra={**extra, "interrupted": True})
+            log.warning("interrupted after %d epochs: saved the best state to %s", result.epochs, target)
+        raise KeyboardInterrupt
     save_field(args.output, model, world, extra=extra)  # saved before the report: no training is lost
     log.info("saved %s", args.output)
     graph = field_graph(model, world)  # stored with the field: the planner reads it instead of building it
@@ -114,18 +134,16 @@ def run_train(args: argparse.Namespace) -> int:
 
 def add_diagnose_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``diagnose``: MAP, --model, queries, seed, output folder, figure limit."""
-    parser.add_argument("map", metavar="MAP", help="shipped map name or map file")
+    add_map_arguments(parser)
     parser.add_argument("--model", required=True, metavar="MODEL.pt", help="a checkpoint from 'fbnt-ompl train'")
-    parser.add_argument("--queries", type=int, default=200, help="seeded queries (default 200)")
-    parser.add_argument("--seed", type=int, default=0, help="query seed (default 0)")
+    parser.add_argument("--queries", type=count("number of queries"), default=200, help="seeded queries (default 200)")
+    parser.add_argument("--seed", type=seed, default=0, help="query seed (default 0)")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for summary.json and one figure per failure")
-    parser.add_argument("--max-figures", type=int, default=30, help="figures at most (default 30; 0 = none)")
+    parser.add_argument("--max-figures", type=count("max figures", 0), default=30, help="figures at most (default 30; 0 = none)")
 
 
 def run_diagnose(args: argparse.Namespace) -> int:
     """Descend seeded queries as the planner does, classify each failure, draw a figure per failed query."""
-    from pathlib import Path
-
     import numpy as np
 
     from fbnt_ompl.field.checkpoint import load_field
@@ -133,17 +151,12 @@ def run_diagnose(args: argparse.Namespace) -> int:
     from fbnt_ompl.field.diagnose import count_kinds, plot_failure
     from fbnt_ompl.field.report import by_range, format_ranges, judge_queries
     from fbnt_ompl.geodesic import geodesic_lengths
-    from fbnt_ompl.io import write_json
-    from fbnt_ompl.maps import load_map
+    from fbnt_ompl.io import check_output_dir, write_json
     from fbnt_ompl.queries import sample_queries
     from fbnt_ompl.validate import Validator
 
-    if args.queries < 1:
-        raise InputError(f"--queries {args.queries}: expected at least 1 query")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a folder")
-    world = load_map(args.map)
+    out = check_output_dir(args.out, "--out")
+    world = load_map_from_args(args)
     model = load_field(args.model, world)
     out.mkdir(parents=True, exist_ok=True)
     r = model.cfg.robot_radius

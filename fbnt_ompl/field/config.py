@@ -272,6 +272,45 @@ class TrainConfig:
         return self
 
 
+def _typed(section: str, name: str, value, default):
+    """``value`` of setting ``name`` as the type of its ``default`` (InputError when it is not one)."""
+    def bad(expected: str):
+        return InputError(f"{section}.{name} {value!r}: expected {expected}")
+
+    if isinstance(value, list):
+        value = tuple(value)
+    if default is None and name == "subdomains":  # optional counts per axis
+        default = (1,)
+        if value is None:
+            return None
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise bad("true or false")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not (isinstance(value, int) or (isinstance(value, float) and value.is_integer())):
+            raise bad("a whole number")
+        return int(value)
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise bad("a finite number")
+        return float(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise bad("a string")
+        return value
+    if isinstance(default, tuple):
+        if not isinstance(value, tuple) or not value:
+            raise bad("a list")
+        kind = type(default[0]) if default else float
+        if kind is int and not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            raise bad("a list of whole numbers")
+        if kind is float and not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise bad("a list of numbers")
+        return tuple(kind(v) for v in value)
+    return value
+
+
 @dataclass
 class FieldConfig:
     """Everything that defines a trained field, stored in its checkpoint."""
@@ -316,12 +355,8 @@ class FieldConfig:
             extra = set(d) - names
             if extra:
                 raise InputError(f"{kls.__name__}: unknown settings {sorted(extra)}")
-            kw = {}
-            for k, v in d.items():
-                if isinstance(v, list):
-                    v = tuple(v)
-                kw[k] = v
-            return kls(**kw)
+            defaults = {f.name: f.default for f in fields(kls)}
+            return kls(**{k: _typed(kls.__name__, k, v, defaults[k]) for k, v in d.items()})
 
         data = dict(data)
         sub = {"decomposition": DecompositionConfig, "model": ModelConfig, "speed": SpeedConfig, "train": TrainConfig}
@@ -329,4 +364,4 @@ class FieldConfig:
         extra = set(data) - {"robot_radius"}
         if extra:
             raise InputError(f"FieldConfig: unknown settings {sorted(extra)}")
-        return cls(robot_radius=float(data.get("robot_radius", 0.2)), **kw)
+        return cls(robot_radius=_typed("FieldConfig", "robot_radius", data.get("robot_radius", 0.2), 0.2), **kw)

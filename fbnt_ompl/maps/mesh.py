@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from fbnt_ompl.errors import InputError
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.world import MAX_COORDINATE, GridWorld, check_resolution
 
 log = logging.getLogger(__name__)
 
@@ -46,14 +46,24 @@ def _read_mesh(path: Path):
         raise InputError(f"{path}: not a file (expected an .obj, .stl or .ply mesh)")
     try:
         loaded = trimesh.load(str(path), force="mesh", process=True)
+    except ImportError as exc:
+        if exc.name != "charset_normalizer":
+            raise InputError(f"{path}: not a readable mesh (trimesh needs the missing package '{exc.name}')") from None
+        # trimesh decodes text that is not UTF-8 with charset_normalizer, an optional package it may lack:
+        # the file is neither a mesh trimesh can parse as binary nor UTF-8 text
+        raise InputError(f"{path}: not a readable mesh (neither a valid binary mesh nor UTF-8 text)") from None
     except Exception as exc:  # trimesh raises many kinds of errors for bad files
-        raise InputError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})".splitlines()[0]) from None
+        raise InputError(f"{path}: not a readable mesh ({type(exc).__name__}: {exc})".splitlines()[0]) from None
     if isinstance(loaded, list):
         loaded = trimesh.util.concatenate(loaded) if loaded else None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise InputError(f"{path}: empty mesh (no triangles); expected an .obj, .stl or .ply with faces")
+        raise InputError(f"{path}: not a readable mesh (no triangles); expected an .obj, .stl or .ply with faces")
     if not np.all(np.isfinite(loaded.vertices)):
         raise InputError(f"{path}: mesh has non-finite vertex coordinates")
+    reach = float(np.abs(loaded.bounds).max())
+    if reach > MAX_COORDINATE:
+        raise InputError(f"{path}: mesh coordinates reach {reach:g} m; expected them within {MAX_COORDINATE:g} m "
+                         "of 0")
     ext = loaded.bounds[1] - loaded.bounds[0]
     if not np.all(ext[:2] > 0):
         raise InputError(f"{path}: mesh is flat in x or y (extent {ext.round(4).tolist()} m); nothing to map")
@@ -171,7 +181,7 @@ def _sample_surface(tri: np.ndarray, step: float) -> np.ndarray:
     return np.concatenate([grid, edge])
 
 
-def _voxelise(mesh, res: float) -> GridWorld:
+def _voxelise(mesh, res: float, source: str = "") -> GridWorld:
     lo, hi = mesh.bounds
     origin, shape = _grid_frame(lo, hi, res)
     occ = np.zeros(tuple(shape), dtype=bool)
@@ -179,7 +189,7 @@ def _voxelise(mesh, res: float) -> GridWorld:
     for body in solid:
         _fill_columns(body, origin, shape, res, occ)
     _mark_surface(mesh, origin, shape, res, occ)
-    return GridWorld(occupied=occ, resolution=res, origin=origin, mesh=mesh,
+    return GridWorld(occupied=occ, resolution=res, origin=origin, mesh=mesh, source=source,
                      meta={"format": "mesh", "watertight_bodies": len(solid), "open_bodies": len(shell)})
 
 
@@ -231,7 +241,7 @@ def _mark_segments(seg: np.ndarray, origin: np.ndarray, shape: np.ndarray, res: 
     occ[tuple(idx[ok].T)] = True
 
 
-def _slice(mesh, z: float, res: float) -> GridWorld:
+def _slice(mesh, z: float, res: float, source: str = "") -> GridWorld:
     lo, hi = mesh.bounds
     origin, shape = _grid_frame(lo[:2], hi[:2], res)
     occ = np.zeros(tuple(shape), dtype=bool)
@@ -246,7 +256,7 @@ def _slice(mesh, z: float, res: float) -> GridWorld:
             _fill_scanlines(seg, origin, shape, res, occ)
         _mark_segments(seg, origin, shape, res, occ)
     log.debug("mesh slice at z=%.3f m: %d segments, %d occupied cells", z, n_seg, int(occ.sum()))
-    return GridWorld(occupied=occ, resolution=res, origin=origin, mesh=None,
+    return GridWorld(occupied=occ, resolution=res, origin=origin, mesh=None, source=source,
                      meta={"format": "mesh-slice", "slice_height": z, "watertight_bodies": len(solid),
                            "open_bodies": len(shell)})
 
@@ -260,8 +270,8 @@ def load_mesh_world(path: str | os.PathLike, resolution: float | None = None,
     the mesh's z range. Raises InputError for a missing/unreadable/empty mesh or a bad value.
     """
     path = Path(path)
-    if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
-        raise InputError(f"mesh resolution {resolution}: expected a positive cell size in metres")
+    if resolution is not None:
+        resolution = check_resolution(resolution, "mesh resolution")
     mesh = _read_mesh(path)
     lo, hi = mesh.bounds
     if slice_height is None:
@@ -269,7 +279,7 @@ def load_mesh_world(path: str | os.PathLike, resolution: float | None = None,
         n = np.ceil((hi - lo) / res) + 2 * PAD_VOXELS
         if np.prod(n) > 64e6:
             raise InputError(f"{path}: resolution {res:g} m gives {int(np.prod(n)):,} voxels (limit 64M); use a coarser one")
-        world = _voxelise(mesh, res)
+        world = _voxelise(mesh, res, str(path))
     else:
         z = float(slice_height)
         if not (np.isfinite(z) and lo[2] <= z <= hi[2]):
@@ -279,7 +289,7 @@ def load_mesh_world(path: str | os.PathLike, resolution: float | None = None,
         n = np.ceil((hi[:2] - lo[:2]) / res) + 2 * PAD_VOXELS
         if np.prod(n) > 64e6:
             raise InputError(f"{path}: resolution {res:g} m gives {int(np.prod(n)):,} cells (limit 64M); use a coarser one")
-        world = _slice(mesh, z, res)
+        world = _slice(mesh, z, res, str(path))
     world.name = path.stem
     world.source = str(path)
     log.info("mesh %s: %s grid at %.4g m, %d occupied cells", path.name, world.occupied.shape, res,

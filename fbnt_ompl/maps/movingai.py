@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from fbnt_ompl.errors import InputError
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.world import GridWorld, check_resolution
 
 PASSABLE = set(".GS")
 
@@ -22,8 +22,7 @@ PASSABLE = set(".GS")
 def load_movingai_map(path: str | os.PathLike, cell_size: float = 1.0, name: str | None = None) -> GridWorld:
     """Load a Moving AI ``.map``; ``cell_size`` is the side of one grid cell in metres."""
     path = Path(path)
-    if cell_size <= 0:
-        raise InputError(f"cell size {cell_size}: expected a positive number of metres")
+    cell_size = check_resolution(cell_size, "cell size")
     try:
         lines = path.read_text().splitlines()
     except FileNotFoundError:
@@ -41,6 +40,8 @@ def load_movingai_map(path: str | os.PathLike, cell_size: float = 1.0, name: str
         h, w = int(header["height"]), int(header["width"])
     except (KeyError, ValueError):
         raise InputError(f"{path}: not a Moving AI map (expected 'type', 'height', 'width', 'map' header)") from None
+    if h < 1 or w < 1:
+        raise InputError(f"{path}: empty Moving AI map (height {h}, width {w}); expected at least one row and column")
     rows = [ln.rstrip("\r\n") for ln in lines[i + 1 : i + 1 + h]]
     if len(rows) != h or any(len(r) < w for r in rows):
         raise InputError(f"{path}: expected {h} rows of {w} cells after the 'map' line")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fbnt_ompl.errors import InputError
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.world import GridWorld, check_resolution
 
 MAPS_DIR = Path(os.environ.get("FBNT_MAPS_DIR", Path(__file__).resolve().parents[2] / "maps"))
 """Folder of the shipped maps (the repository's ``maps/``; override with ``FBNT_MAPS_DIR``)."""
@@ -58,15 +58,19 @@ def load_map(spec: str | os.PathLike, cell_size: float | None = None, slice_heig
              unknown_is_free: bool = False, mesh_resolution: float | None = None) -> GridWorld:
     """Load a shipped map by name, or a file: ``.yaml`` (ROS), ``.map`` (Moving AI), ``.obj/.stl/.ply`` (mesh).
 
-    ``cell_size`` sets the metres per Moving AI cell; ``slice_height`` turns a mesh into the 2D slice at that
-    height (in metres); ``mesh_resolution`` is the voxel/pixel size in metres used for a mesh's grid.
+    ``cell_size`` sets the metres per Moving AI cell (None: the shipped map's own, else 1 m; any value given
+    must be a valid cell size, even for formats that ignore it); ``slice_height`` turns a mesh into the 2D
+    slice at that height (in metres); ``mesh_resolution`` is the voxel/pixel size in metres used for a mesh's grid.
     """
+    if cell_size is not None:
+        cell_size = check_resolution(cell_size, "cell size")
     entry = shipped(str(spec))
     if entry is not None:
         path = MAPS_DIR / entry.path
         if not path.exists():
             raise InputError(f"shipped map '{spec}' is missing its file {path}")
-        world = _load_file(path, cell_size or entry.cell_size, slice_height, unknown_is_free, mesh_resolution)
+        world = _load_file(path, entry.cell_size if cell_size is None else cell_size, slice_height, unknown_is_free,
+                           mesh_resolution)
         world.name = entry.name
         world.meta["shipped_source"] = entry.source
         if entry.name in GIBSON_LIKE:
@@ -78,7 +82,7 @@ def load_map(spec: str | os.PathLike, cell_size: float | None = None, slice_heig
     if not path.exists():
         names = ", ".join(m.name for m in SHIPPED)
         raise InputError(f"map '{spec}': no such file and not a shipped map (shipped: {names})")
-    return _load_file(path, cell_size or 1.0, slice_height, unknown_is_free, mesh_resolution)
+    return _load_file(path, 1.0 if cell_size is None else cell_size, slice_height, unknown_is_free, mesh_resolution)
 
 
 def _load_file(path: Path, cell_size: float, slice_height, unknown_is_free: bool, mesh_resolution) -> GridWorld:

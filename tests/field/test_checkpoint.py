@@ -59,7 +59,7 @@ def test_truncated_and_foreign_files_are_input_errors(saved, tmp_path):
         load_field(junk)
     foreign = tmp_path / "foreign.pt"
     torch.save({"weights": torch.zeros(3)}, foreign)
-    with pytest.raises(InputError, match="not an fbnt_ompl field"):
+    with pytest.raises(InputError, match="not a fbnt_ompl checkpoint"):
         load_field(foreign)
     with pytest.raises(InputError, match="not found"):
         load_field(tmp_path / "missing.pt")

@@ -74,6 +74,9 @@ def test_train_arguments_build_a_config():
     assert cfg.train.epochs == 7 and cfg.train.seed == 3 and cfg.model.seed == 3
     args = ap.parse_args(["m", "-o", "x.pt", "--subdomains", "5"])
     assert config_from_args(args, 2).decomposition.subdomains == (5, 5)
-    args = ap.parse_args(["m", "-o", "x.pt", "--robot-radius", "-1"])
+    with pytest.raises(SystemExit) as exc:  # the parser refuses it ...
+        ap.parse_args(["m", "-o", "x.pt", "--robot-radius", "-1"])
+    assert exc.value.code == 2
+    args.robot_radius = -1.0  # ... and so does the config, for callers that skip the parser
     with pytest.raises(InputError, match="robot radius"):
         config_from_args(args, 2)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+import types
+
 import numpy as np
 import pytest
 import trimesh
@@ -117,5 +120,45 @@ def test_bad_inputs(tmp_path, room_files):
         load_mesh_world(room_files[0], slice_height=3.0)
     with pytest.raises(InputError, match="resolution"):
         load_mesh_world(room_files[0], resolution=-1.0)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="nope.stl"):
         load_map(tmp_path / "nope.stl")
+
+
+@pytest.mark.parametrize("content", [
+    b"solid x\n\xff\xfe\x80 not utf-8 \x81\nendsolid\n",  # trimesh's text path wants charset_normalizer here
+    b"\x00" * 84 + b"\xff\xff\xff\x7f",  # a binary STL header promising far more triangles than follow
+])
+@pytest.mark.parametrize("with_charset_normalizer", [False, True])
+def test_unreadable_mesh(tmp_path, monkeypatch, content, with_charset_normalizer):
+    """The same one-line refusal whether or not trimesh finds charset_normalizer (a stand-in is put in place)."""
+    if with_charset_normalizer:
+        stub = types.ModuleType("charset_normalizer")
+        stub.detect = lambda data: {"encoding": "latin-1", "confidence": 1.0}
+        monkeypatch.setitem(sys.modules, "charset_normalizer", stub)
+    else:
+        monkeypatch.setitem(sys.modules, "charset_normalizer", None)  # import fails, as in this venv
+    junk = tmp_path / "garbage.stl"
+    junk.write_bytes(content)
+    with pytest.raises(InputError, match="garbage.stl: not a readable mesh") as exc:
+        load_map(junk)
+    assert "charset_normalizer" not in str(exc.value) and "\n" not in str(exc.value)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # trimesh's vertex merging overflows on 1e300
+@pytest.mark.parametrize("scale", [1e300, 1e7])
+def test_mesh_coordinates_out_of_range(tmp_path, scale):
+    """A tetrahedron written as OBJ text (an STL's float32 would turn 1e300 into inf)."""
+    verts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float) * scale
+    path = tmp_path / "huge.obj"
+    path.write_text("".join(f"v {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in verts) + "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    with pytest.raises(InputError, match="coordinates reach") as exc:
+        load_mesh_world(path)
+    assert "huge.obj" in str(exc.value)
+
+
+@pytest.mark.parametrize("res", [0.0, -1.0, float("nan"), float("inf"), 1e300, 1e-9])
+def test_bad_mesh_resolution(room_files, res):
+    with pytest.raises(InputError, match="mesh resolution"):
+        load_mesh_world(room_files[0], resolution=res)
+    with pytest.raises(InputError, match="mesh resolution"):
+        load_mesh_world(room_files[0], resolution=res, slice_height=1.0)

@@ -61,12 +61,45 @@ def test_bad_map(tmp_path, text, match):
     assert "bad.map" in str(exc.value)
 
 
-def test_missing_map_and_bad_cell_size(tmp_path):
+@pytest.mark.parametrize("text, match", [
+    ("", "not a Moving AI map"),
+    ("type octile\nheight 0\nwidth 0\nmap\n", "empty Moving AI map .height 0, width 0"),
+    ("type octile\nheight 3\nwidth 0\nmap\n\n\n\n", "empty Moving AI map .height 3, width 0"),
+    ("type octile\nheight -2\nwidth 4\nmap\n....\n", "empty Moving AI map"),
+])
+def test_empty_map(tmp_path, text, match):
+    path = tmp_path / "empty.map"
+    path.write_text(text)
+    with pytest.raises(InputError, match=match) as exc:
+        load_map(path)
+    assert "empty.map" in str(exc.value)
+
+
+def test_missing_map(tmp_path):
     with pytest.raises(InputError, match="gone.map"):
         load_movingai_map(tmp_path / "gone.map")
+
+
+@pytest.mark.parametrize("cell_size", [0.0, -1.0, float("nan"), float("inf"), float("-inf"), 1e300, 1e-9])
+def test_bad_cell_size(tmp_path, cell_size):
+    """Refused by the loader and by load_map (which used to turn 0 into 1 m), for files and shipped maps."""
     (tmp_path / "t.map").write_text(TINY)
-    with pytest.raises(InputError, match="cell size"):
-        load_movingai_map(tmp_path / "t.map", cell_size=0.0)
+    for load in (lambda: load_movingai_map(tmp_path / "t.map", cell_size=cell_size),
+                 lambda: load_map(tmp_path / "t.map", cell_size=cell_size),
+                 lambda: load_map("room-32-32-4", cell_size=cell_size)):
+        with pytest.raises(InputError, match="cell size") as exc:
+            load()
+        assert repr(cell_size) in str(exc.value)
+
+
+def test_extent_beyond_bound(tmp_path):
+    """Each value in range (1000 m cells), but the map would reach 1,001,000 m."""
+    path = tmp_path / "wide.map"
+    path.write_text("type octile\nheight 1\nwidth 1001\nmap\n" + "." * 1001 + "\n")
+    with pytest.raises(InputError, match="reaches") as exc:
+        load_map(path, cell_size=1000.0)
+    assert "wide.map" in str(exc.value)
+    assert load_map(path, cell_size=999.0).hi[0] == pytest.approx(999.0 * 1001)
 
 
 def test_room32_scenarios(room32, scen32):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -84,12 +85,42 @@ def test_negate(tmp_path):
     np.testing.assert_array_equal(blocked_image(w), [[False, True, True, True], [True, True, True, False]])
 
 
-def test_scale_equals_trinary_occupancy(tmp_path):
-    """Scale mode differs from trinary only in the values between the thresholds; blocking is the same."""
-    tri = load_ros_map(write_map(tmp_path, name="t", mode="trinary"))
-    scale = load_ros_map(write_map(tmp_path, name="s", mode="scale"))
-    np.testing.assert_array_equal(scale.occupied, tri.occupied)
+def test_scale_mode_hand_computed(tmp_path):
+    """map_server's scale rule: p = (255 - v)/255; p > occupied_thresh occupied (100), p < free_thresh free (0),
+    between a graded occupancy 99 (p - free)/(occ - free): blocked, and not unknown, so --unknown-free keeps it."""
+    grey = np.array([[0, 60, 130, 200, 255]], np.uint8)  # p = 1.0, 0.765, 0.490, 0.216, 0.0
+    scale = load_ros_map(write_map(tmp_path, grey=grey, name="s", mode="scale"))
     assert scale.meta["mode"] == "scale"
+    np.testing.assert_array_equal(blocked_image(scale), [[True, True, True, True, False]])
+    loose = load_ros_map(write_map(tmp_path, grey=grey, name="s2", mode="scale"), unknown_is_free=True)
+    np.testing.assert_array_equal(blocked_image(loose), [[True, True, True, True, False]])
+    # trinary: the two values between the thresholds are unknown, so --unknown-free frees them
+    tri = load_ros_map(write_map(tmp_path, grey=grey, name="t", mode="trinary"), unknown_is_free=True)
+    np.testing.assert_array_equal(blocked_image(tri), [[True, True, False, False, False]])
+
+
+def test_scale_mode_alpha_is_unknown(tmp_path):
+    """In scale mode any transparency is unknown (map_server); trinary ignores alpha."""
+    rgba = np.array([[[255, 255, 255, 255], [255, 255, 255, 0], [0, 0, 0, 128], [130, 130, 130, 255]]], np.uint8)
+    Image.fromarray(rgba, mode="RGBA").save(tmp_path / "a.png")
+    scale = load_ros_map(write_map(tmp_path, name="a", image="a.png", mode="scale"))
+    np.testing.assert_array_equal(blocked_image(scale), [[False, True, True, True]])
+    loose = load_ros_map(write_map(tmp_path, name="a2", image="a.png", mode="scale"), unknown_is_free=True)
+    np.testing.assert_array_equal(blocked_image(loose), [[False, False, False, True]])
+    tri = load_ros_map(write_map(tmp_path, name="a3", image="a.png", mode="trinary"), unknown_is_free=True)
+    np.testing.assert_array_equal(blocked_image(tri), [[False, False, True, False]])
+
+
+def test_palette_and_bilevel_images(tmp_path):
+    """Palette PNGs are read by colour, not by palette index; bilevel images as 0/255."""
+    pal = Image.fromarray(np.array([[0, 1, 1], [1, 0, 1]], np.uint8), mode="P")
+    pal.putpalette([255, 255, 255, 0, 0, 0])  # index 0 white (free), 1 black (occupied)
+    pal.save(tmp_path / "p.png")
+    w = load_ros_map(write_map(tmp_path, name="p", image="p.png"))
+    np.testing.assert_array_equal(blocked_image(w), [[False, True, True], [True, False, True]])
+    Image.fromarray(np.array([[255, 0, 0], [0, 255, 0]], np.uint8), mode="L").convert("1").save(tmp_path / "b.png")
+    w = load_ros_map(write_map(tmp_path, name="b", image="b.png"))
+    np.testing.assert_array_equal(blocked_image(w), [[False, True, True], [True, False, True]])
 
 
 def test_raw_mode(tmp_path):
@@ -136,7 +167,6 @@ def test_save_round_trip(tmp_path):
 
 
 @pytest.mark.parametrize("cfg, match", [
-    (dict(origin="[0.0, 0.0, 0.5]"), "yaw"),
     (dict(resolution=None), "resolution"),
     (dict(origin=None), "origin"),
     (dict(image=None), "image"),
@@ -198,3 +228,197 @@ def test_unknown_map_format(tmp_path):
     path.write_text("hello")
     with pytest.raises(InputError, match="map.txt"):
         load_map(path)
+
+
+# --- non-finite, out-of-range and oversized inputs -------------------------------------------------------
+
+@pytest.mark.parametrize("cfg, match", [
+    (dict(resolution=".inf"), "resolution inf"),
+    (dict(resolution="-.inf"), "resolution -inf"),
+    (dict(resolution=".nan"), "resolution nan"),
+    (dict(resolution="1e300"), "resolution 1e.300"),
+    (dict(resolution="1e-9"), "resolution 1e-09"),
+    (dict(resolution=0), "resolution 0"),
+    (dict(origin="[.nan, 0.0, 0.0]"), "origin .nan"),
+    (dict(origin="[0.0, .inf, 0.0]"), "origin .0.0, inf"),
+    (dict(origin="[1e308, 0.0, 0.0]"), "origin .1e.308"),
+    (dict(origin="[0.0, -2e6, 0.0]"), "origin"),
+    (dict(origin="[999999.5, 0.0, 0.0]"), "reaches"),  # the origin is in range, the far side (+2 m) is not
+    (dict(origin="[0.0, 0.0, .nan]"), "yaw nan"),
+    (dict(origin="[0.0, 0.0, .inf]"), "yaw inf"),
+    (dict(negate=".nan"), "negate nan"),
+])
+def test_non_finite_and_out_of_range_yaml(tmp_path, cfg, match):
+    path = write_map(tmp_path, name="bad", **cfg)
+    with pytest.raises(InputError, match=match) as exc:
+        load_ros_map(path)
+    assert "bad.yaml" in str(exc.value) and "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("limit", [5, 3])  # 8 pixels: above the limit (PIL warns), above twice it (PIL raises)
+def test_decompression_bomb(tmp_path, monkeypatch, limit):
+    path = write_map(tmp_path, name="big")  # GREY: 2 x 4 = 8 pixels
+    monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", limit)
+    with pytest.raises(InputError, match="too large") as exc:
+        load_ros_map(path)
+    assert "big.pgm" in str(exc.value) and "8 pixels" in str(exc.value)
+
+
+# --- origin yaw: map_server's frame ------------------------------------------------------------------------
+
+RES = 0.5
+OX, OY = 1.0, -2.0
+
+
+def yaw_map(tmp_path, grey, yaw, name="y", **cfg) -> Path:
+    return write_map(tmp_path, grey=grey, name=name, resolution=RES, origin=f"[{OX}, {OY}, {yaw!r}]", **cfg)
+
+
+def map_server_point(i, j, h, yaw) -> np.ndarray:
+    """Where map_server puts the centre of image pixel (row i from the top, column j): origin + R(yaw) q."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    q = np.array([(j + 0.5) * RES, (h - 1 - i + 0.5) * RES])
+    return np.array([OX, OY]) + np.array([[c, -s], [s, c]]) @ q
+
+
+def random_grey(seed, shape=(7, 9)) -> np.ndarray:
+    """Occupied (0), free (254) and unknown (205) pixels."""
+    return np.random.default_rng(seed).choice(np.array([0, 254, 254, 205], np.uint8), size=shape)
+
+
+@pytest.mark.parametrize("yaw, k, origin", [
+    (np.pi / 2, 1, (OX - 7 * RES, OY)),  # image H = 7 rows, W = 9 columns
+    (np.pi, 2, (OX - 9 * RES, OY - 7 * RES)),
+    (-np.pi / 2, 3, (OX, OY - 9 * RES)),
+])
+@pytest.mark.parametrize("unknown_is_free", [False, True])
+def test_quarter_turn_yaw_is_the_rotated_image(tmp_path, yaw, k, origin, unknown_is_free):
+    grey = random_grey(1)
+    turned = load_ros_map(yaw_map(tmp_path, grey, yaw), unknown_is_free=unknown_is_free)
+    ref_path = write_map(tmp_path, grey=np.rot90(grey, k), name="ref", resolution=RES,
+                         origin=f"[{origin[0]}, {origin[1]}, 0.0]")
+    ref = load_ros_map(ref_path, unknown_is_free=unknown_is_free)
+    np.testing.assert_allclose(turned.origin, origin, atol=1e-12)
+    np.testing.assert_array_equal(turned.occupied, ref.occupied)
+    assert turned.meta["origin_yaw"] == pytest.approx(yaw) and not turned.meta["yaw_resampled"]
+
+
+def test_yaw_3_14_is_taken_as_pi(tmp_path, caplog):
+    """The MIT Stata basement map has yaw 3.14: accepted as pi, with a one-line note."""
+    grey = random_grey(2)
+    exact = load_ros_map(yaw_map(tmp_path, grey, np.pi, name="pi"))
+    with caplog.at_level(logging.INFO, logger="fbnt_ompl.maps.ros"):
+        near = load_ros_map(yaw_map(tmp_path, grey, 3.14, name="stata"))
+    np.testing.assert_array_equal(near.occupied, exact.occupied)
+    np.testing.assert_allclose(near.origin, exact.origin)
+    notes = [r.getMessage() for r in caplog.records if "taken as exactly pi" in r.getMessage()]
+    assert len(notes) == 1 and "stata.yaml" in notes[0] and "3.14" in notes[0] and "\n" not in notes[0]
+
+
+@pytest.mark.parametrize("yaw", [0.0, np.pi / 2, np.pi, -np.pi / 2, 0.3, 2.0, -2.5])
+def test_marked_pixel_lands_where_map_server_puts_it(tmp_path, yaw):
+    h, wd = 9, 11
+    grey = np.full((h, wd), 254, np.uint8)
+    i, j = 2, 7
+    grey[i, j] = 0
+    w = load_ros_map(yaw_map(tmp_path, grey, yaw))
+    p = map_server_point(i, j, h, yaw)
+    assert w.is_occupied_cell(p[None])[0]
+    centres = w.cell_centres().reshape(-1, 2)
+    blocked = w.occupied.reshape(-1)
+    if not w.meta.get("yaw_resampled"):
+        # a turned grid is exact: the one blocked cell is the pixel's
+        assert blocked.sum() == 1 and np.linalg.norm(centres[blocked][0] - p) < 1e-9
+    else:
+        # resampled: away from the border, the blocked cells are those overlapping the pixel's square
+        c, s = np.cos(yaw), np.sin(yaw)
+        q = (centres - [OX, OY]) @ np.array([[c, -s], [s, c]])  # image-frame coordinates of the centres
+        inner = np.all((q > 1.5 * RES) & (q < np.array([wd, h]) * RES - 1.5 * RES), axis=1)
+        near = np.linalg.norm(centres - p, axis=1)
+        assert (blocked & inner).sum() >= 1
+        assert np.all(near[blocked & inner] < np.sqrt(2) * RES)
+
+
+@pytest.mark.parametrize("yaw", [0.3, 2.0, -2.5])
+@pytest.mark.parametrize("unknown_is_free", [False, True])
+def test_arbitrary_yaw_is_conservative(tmp_path, yaw, unknown_is_free):
+    """Every free output cell is free in the turned source at its (just inset) corners, centre and 16 random
+    points; every point sampled in a non-free pixel is in a blocked cell; the free area is not lost wholesale."""
+    h, wd = 14, 17
+    grey = np.random.default_rng(3).choice(np.array([0, 205, 254], np.uint8), size=(h, wd), p=[0.04, 0.02, 0.94])
+    grey[3:6, 4:9] = 0  # a block
+    grey[9, 2:15] = 205  # an unknown line
+    source_free = (grey == 254) | ((grey == 205) & unknown_is_free)
+    w = load_ros_map(yaw_map(tmp_path, grey, yaw), unknown_is_free=unknown_is_free)
+    assert w.meta["yaw_resampled"]
+
+    def source_is_free(points):
+        c, s = np.cos(yaw), np.sin(yaw)
+        q = (points - [OX, OY]) @ np.array([[c, -s], [s, c]])
+        col = np.floor(q[:, 0] / RES).astype(int)
+        row = h - 1 - np.floor(q[:, 1] / RES).astype(int)
+        inside = (col >= 0) & (col < wd) & (row >= 0) & (row < h)
+        ok = np.zeros(len(points), bool)
+        ok[inside] = source_free[row[inside], col[inside]]
+        return ok
+
+    rng = np.random.default_rng(0)
+    free_idx = np.argwhere(~w.occupied)
+    inset = 1e-6
+    unit = np.array([[inset, inset], [1 - inset, inset], [inset, 1 - inset], [1 - inset, 1 - inset], [0.5, 0.5]])
+    unit = np.concatenate([unit, rng.uniform(inset, 1 - inset, size=(16, 2))])
+    pts = w.origin + (free_idx[:, None, :] + unit[None]) * RES  # [cells, 21, 2]
+    assert source_is_free(pts.reshape(-1, 2)).all()
+    # the same from the source side: the (just inset) corners and a 5 x 5 lattice of every non-free pixel
+    # lie in blocked cells (a pixel corner poking into a cell is the overlap the cell's own points miss)
+    lattice = np.stack(np.meshgrid(*[np.linspace(inset, 1 - inset, 5)] * 2, indexing="ij"), -1).reshape(-1, 2)
+    c, s = np.cos(yaw), np.sin(yaw)
+    for i, j in np.argwhere(~source_free):
+        q = (np.array([j, h - 1 - i]) + lattice) * RES  # image-frame points of pixel (i, j)
+        points = np.array([OX, OY]) + q @ np.array([[c, -s], [s, c]]).T
+        assert w.is_occupied_cell(points).all(), (i, j)
+        assert w.is_occupied_cell(map_server_point(i, j, h, yaw)[None])[0]
+    # not trivially conservative: at least half of the source's free area survives
+    assert len(free_idx) >= 0.5 * source_free.sum()
+
+
+def _clip_area(poly: np.ndarray, square: np.ndarray) -> float:
+    """Area of convex polygon ``poly`` [k, 2] inside convex ``square`` [4, 2] (counter-clockwise), by
+    Sutherland-Hodgman clipping against each edge of ``square``: an oracle independent of the loader."""
+    pts = list(poly)
+    for a, b in zip(square, np.roll(square, -1, axis=0)):
+        side = [(b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) for p in pts]
+        out = []
+        for k in range(len(pts)):
+            p, q, sp, sq = pts[k], pts[(k + 1) % len(pts)], side[k], side[(k + 1) % len(pts)]
+            if sp >= 0:
+                out.append(p)
+            if (sp >= 0) != (sq >= 0):
+                out.append(p + sp / (sp - sq) * (q - p))
+        pts = out
+        if len(pts) < 3:
+            return 0.0
+    x, y = np.array(pts).T
+    return 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+@pytest.mark.parametrize("yaw", [0.3, 2.0])
+def test_arbitrary_yaw_matches_exact_overlap(tmp_path, yaw):
+    """A cell is blocked exactly when it is not wholly inside the turned image or it overlaps a non-free pixel
+    by a positive area (neither more nor less blocking than that)."""
+    h, wd = 8, 10
+    grey = np.random.default_rng(5).choice(np.array([0, 205, 254], np.uint8), size=(h, wd), p=[0.1, 0.05, 0.85])
+    w = load_ros_map(yaw_map(tmp_path, grey, yaw))
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.array([[c, -s], [s, c]])
+    unit = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    image = np.array([OX, OY]) + (unit * [wd * RES, h * RES]) @ rot.T
+    pixels = [np.array([OX, OY]) + ((np.array([j, h - 1 - i]) + unit) * RES) @ rot.T
+              for i, j in np.argwhere(grey != 254)]
+    expect = np.zeros_like(w.occupied)
+    for a, b in np.ndindex(*w.occupied.shape):
+        cell = w.origin + (np.array([a, b]) + unit) * RES
+        outside = _clip_area(cell, image) < RES**2 * (1 - 1e-9)
+        expect[a, b] = outside or any(_clip_area(cell, px) > 1e-9 * RES**2 for px in pixels)
+    np.testing.assert_array_equal(w.occupied, expect)
+    assert (~expect).sum() > 0.3 * (grey == 254).sum()  # the oracle itself leaves a fair free area
