@@ -104,7 +104,8 @@ def cmd_plan(args) -> int:
         if args.guard is not None:
             options["guard"] = args.guard or None  # 0 switches the guard off
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
-                          model=args.model, heuristic_scale=args.heuristic_scale, force=args.force, **options)
+                          model=args.model, heuristic_scale=args.heuristic_scale, force=args.force,
+                          objective=args.objective, **options)
     d = world.dim
     check_queries(world, session.ss.fbnt_collision, queries,
                   source=args.queries if args.queries and not args.queries.strip().lstrip('+-').isdigit() else "")
@@ -225,7 +226,8 @@ def _bench(world, args, specs, queries) -> int:
     check_output_dir(args.out, "--out")
     result = run_suite(world, args.robot_radius, specs, queries, args.time_limit, args.out, seed=args.seed,
                        model_path=args.model, force=getattr(args, "force", False),
-                       progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0))
+                       progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0),
+                       objective=getattr(args, "objective", "length"))
     print(Path(result["files"]["summary_md"]).read_text())
     for what in ("db", "summary_json", "query_plot", "time", "length"):
         if what in result["files"]:
@@ -296,6 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--heuristic-scale", type=heuristic_scale, default=1.0,
                    help="factor on the learned heuristic (< 1 is closer to admissible), or 'auto' to calibrate it "
                         "so it under-estimates geodesic lengths on 95%% of held-out pairs")
+    p.add_argument("--objective", choices=("length", "time"), default="length",
+                   help="what bitstar/aitstar/eitstar/lazyprmstar/rrtstar minimise: path length (default) or travel "
+                        "time under the TSDF speed, slow near walls (the learned T is its cost-to-go)")
     p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
     p.add_argument("--guard", type=number("guard", allow_zero=True, at_most=10.0), default=None, metavar="M",
                    help="fbnt: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
@@ -335,6 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per run (default 10)")
     p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
     p.add_argument("--heuristic-scale", type=heuristic_scale, default=1.0, help="factor on the learned heuristic, or 'auto'")
+    p.add_argument("--objective", choices=("length", "time"), default="length",
+                   help="what bitstar/aitstar/eitstar/lazyprmstar/rrtstar minimise: path length (default) or travel "
+                        "time under the TSDF speed, slow near walls (the learned T is its cost-to-go)")
     p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")
     p.set_defaults(func=cmd_bench)

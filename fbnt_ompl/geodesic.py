@@ -7,6 +7,8 @@ cell and second-order marching.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 import skfmm
 from scipy import ndimage
@@ -31,16 +33,18 @@ def travel_time(grid: GridWorld, goal: np.ndarray, speed: np.ndarray, blocked: n
 
 
 
-def geodesic_lengths(world: GridWorld, robot_radius: float, starts: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    """Shortest collision-free length in metres of each query ``starts[i] -> goals[i]`` (``[n, d]``) -> ``[n]``.
+def geodesic_lengths(world: GridWorld, robot_radius: float, starts: np.ndarray, goals: np.ndarray,
+                     speed: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+    """Shortest collision-free length in metres of each query ``starts[i] -> goals[i]`` (``[n, d]``) -> ``[n]``;
+    with ``speed`` (signed distance grid in metres -> speed in m/s) the least travel time in seconds instead.
 
-    Unit-speed FMM from each start on the planning grid, with the cells where the robot does not fit
+    FMM from each start on the planning grid, with the cells where the robot does not fit
     masked (``inf`` when the goal is not reached), read at the goal by linear interpolation of the
     reached cells.
     """
     grid = world.planning_grid(robot_radius)
     blocked = ~grid.robot_free_mask(robot_radius)
-    speed = np.ones(grid.occupied.shape)
+    speed = np.ones(grid.occupied.shape) if speed is None else np.asarray(speed(grid.signed_distance_grid), float)
     out = np.full(len(starts), np.inf)
     for i, (s, g) in enumerate(zip(np.atleast_2d(starts), np.atleast_2d(goals))):
         t = travel_time(grid, np.asarray(s, float), speed, blocked)

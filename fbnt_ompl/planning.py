@@ -31,21 +31,41 @@ OPTIMISING = ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar")
 _OMPL_SEED: Optional[int] = None
 
 
-LEARNED_HEURISTIC_PLANNERS = ("aitstar", "eitstar", "lazyprmstar", "rrtstar")
-"""Planners that take the learned heuristic. BIT* is left out: in ompl 1.7.0 it segfaults in
-``BITstar::publishSolution`` with a Python objective whose heuristic is the learned field (seen on 5 of 6
-seeds; scaled Euclidean heuristics in Python ran fine). The trigger is that T over-estimates the length of
-short straight edges near walls (slow speed there), i.e. ``motionCostHeuristic > motionCost``, even at scale
-0.5; clamping it to the Euclidean length stopped the crashes (12 of 12 solves), but this BIT* never called
-the cost-to-go heuristic, so nothing learned would be left for it."""
+LEARNED_HEURISTIC_PLANNERS = ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar")
+"""Planners that take the learned heuristic."""
+
+LEARNED_BITSTAR_PRUNING = False
+"""BIT* runs with graph pruning off when its heuristic is the learned field. In ompl 1.7.0 BIT* takes every
+heuristic from ``motionCostHeuristic`` (cost-to-go = ``motionCostHeuristic(v, goal)``,
+``bitstar/CostHelper.h:190-205``; the function of ``setCostToGoHeuristic`` is never called) and its pruning
+trusts it to be a lower bound: ``ImplicitGraph.cpp:1249`` disconnects every vertex with g(v) + h(v, goal) >
+c_best, which for an over-estimating h includes vertices of the current best path; their children lose their
+parent (``ImplicitGraph.cpp:809-852``) while ``curGoalVertex_`` keeps the chain, and ``publishSolution`` ->
+``bestPathFromGoalToStart`` follows the null parent (``BITstar.cpp:783``): the segfault. The learned T is an
+estimate, not a bound, so a value above the true cost-to-go is possible; without pruning the heuristic still
+orders BIT*'s queue. Measured on a toy problem (1.5 x Euclidean heuristic, 6 seeds): 6 of 6 crash with pruning,
+0 of 6 without."""
 
 
-def make_objective(ss, heuristic: str, model=None, scale: float = 1.0, planner: Optional[str] = None):
-    """Path length with the default (Euclidean) heuristic, or with the learned cost-to-go."""
+OBJECTIVES = ("length", "time")
+"""Objectives of the optimising planners: path length (metres), or travel time under the TSDF speed (seconds,
+:class:`fbnt_ompl.objectives.TravelTimeObjective`, the objective the learned T is the cost-to-go of)."""
+
+
+def make_objective(ss, heuristic: str, model=None, scale: float = 1.0, planner: Optional[str] = None,
+                   objective: str = "length"):
+    """The optimising planners' objective (``length`` or ``time``) with the Euclidean bound or the learned T."""
     si = ss.getSpaceInformation()
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective {objective!r}: expected one of {', '.join(OBJECTIVES)}")
+    if objective == "time":
+        from fbnt_ompl.objectives import TravelTimeObjective
+
+        return TravelTimeObjective(si, ss.fbnt_world, ss.fbnt_collision.robot_radius,
+                                   model=model if heuristic == "fbnt" else None, scale=scale)
     if heuristic == "fbnt" and planner is not None and planner not in LEARNED_HEURISTIC_PLANNERS:
-        raise InputError(f"planner {planner} with the learned heuristic crashes ompl 1.7.0 (segfault in "
-                         f"BITstar::publishSolution); use one of {', '.join(LEARNED_HEURISTIC_PLANNERS)}")
+        raise InputError(f"planner {planner} does not take the learned heuristic; use one of "
+                         f"{', '.join(LEARNED_HEURISTIC_PLANNERS)}")
     if heuristic == "fbnt":
         from fbnt_ompl.objectives import FBNTCostToGo
 
@@ -53,6 +73,12 @@ def make_objective(ss, heuristic: str, model=None, scale: float = 1.0, planner: 
     from fbnt_ompl._ompl import ob
 
     return ob.PathLengthOptimizationObjective(si)
+
+
+def apply_heuristic_rules(planner, name: str, heuristic: str) -> None:
+    """Planner settings the learned heuristic needs: BIT* without pruning (see :data:`LEARNED_BITSTAR_PRUNING`)."""
+    if name == "bitstar" and heuristic == "fbnt":
+        planner.inner.setPruning(LEARNED_BITSTAR_PRUNING)
 
 
 def seed_ompl(seed: int) -> None:
@@ -90,7 +116,7 @@ class PlanSession:
 
     def __init__(self, world: GridWorld, robot_radius: float, planner: str, seed: int = 0,
                  heuristic: str = "euclidean", model=None, heuristic_scale: float = 1.0, force: bool = False,
-                 **planner_options):
+                 objective: str = "length", **planner_options):
         if not robot_radius > 0:
             raise InputError(f"robot radius {robot_radius}: expected a positive number of metres")
         seed_ompl(seed)
@@ -114,11 +140,13 @@ class PlanSession:
         if heuristic_scale == "auto" and self.model is not None:
             from fbnt_ompl.objectives import calibrate_scale
 
-            heuristic_scale = calibrate_scale(self.model, world, robot_radius, seed=seed)
+            heuristic_scale = calibrate_scale(self.model, world, robot_radius, seed=seed, objective=objective)
             log.info("learned heuristic scale calibrated to %.3f", heuristic_scale)
         self.heuristic_scale = float(heuristic_scale) if heuristic_scale != "auto" else 1.0
         """Factor on the learned heuristic (``"auto"``: calibrated on held-out pairs)."""
-        self.objective = (make_objective(self.ss, heuristic, self.model, self.heuristic_scale, planner)
+        self.objective_name = objective
+        """``length`` or ``time`` (see :data:`OBJECTIVES`)."""
+        self.objective = (make_objective(self.ss, heuristic, self.model, self.heuristic_scale, planner, objective)
                           if planner in OPTIMISING else None)
         """The planner's own objective (asymptotically optimal planners only)."""
         if self.objective is not None:
@@ -129,6 +157,7 @@ class PlanSession:
             self.planner = make_planner(planner, self.ss, **planner_options)
         except ValueError as exc:
             raise InputError(str(exc)) from None
+        apply_heuristic_rules(self.planner, planner, heuristic)
         self.ss.setPlanner(self.planner)
         self.roadmap_time_s = 0.0
         """Seconds spent building a roadmap before the timed queries (LazyPRM, PRM), else 0."""

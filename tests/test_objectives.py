@@ -51,9 +51,46 @@ def test_planners_call_the_heuristic(trained_room, planner):
     assert rec["valid"], rec.get("reason")
 
 
-def test_bitstar_with_the_learned_heuristic_is_refused(trained_room):
-    from fbnt_ompl.errors import InputError
+def test_time_objective_motion_cost_is_the_integral_of_inverse_speed(trained_room):
+    from fbnt_ompl.field.speed import motion_time, target_speed
 
     world, model = trained_room
-    with pytest.raises(InputError, match="BITstar"):
-        PlanSession(world, 0.1, "bitstar", heuristic="fbnt", model=model)
+    session = PlanSession(world, 0.1, "aitstar", objective="time")
+    obj = session.objective
+    # a straight motion whose clearance changes along it
+    a, b = np.array([0.2, 0.15]), np.array([1.5, 1.4])  # from near the border wall towards the box
+    s = np.linspace(0.0, 1.0, 20001)
+    pts = a + s[:, None] * (b - a)
+    inv = 1.0 / target_speed(world.distance(pts), 0.1, obj.speed)
+    dense = np.linalg.norm(b - a) * float(np.mean(0.5 * (inv[1:] + inv[:-1])))
+    assert inv.max() > 1.5 * inv.min()  # the speed does vary along this motion
+    assert obj.motion_cost(a, b) == pytest.approx(dense, rel=0.02)  # the compiled integral
+    assert motion_time(world, 0.1, obj.speed, a, b, obj.step) == pytest.approx(dense, rel=0.02)  # numpy twin
+    assert obj.motion_cost(a, b) >= np.linalg.norm(b - a) / obj.s_max
+    sa, sb = to_state(session.ss.getStateSpace(), a), to_state(session.ss.getStateSpace(), b)
+    assert obj.motionCost(sa(), sb()).value() == pytest.approx(obj.motion_cost(a, b))
+
+
+def test_learned_time_heuristic_never_exceeds_the_motion_cost(trained_room):
+    world, model = trained_room
+    session = PlanSession(world, 0.1, "aitstar", heuristic="fbnt", model=model, objective="time")
+    obj = session.objective
+    rng = np.random.default_rng(3)
+    used_field = 0
+    for a, b in rng.uniform(world.lo, world.hi, size=(300, 2, 2)):
+        h, c = obj.motion_heuristic(a, b), obj.motion_cost(a, b)
+        assert h <= c + 1e-12
+        assert h >= np.linalg.norm(b - a) / obj.s_max - 1e-12
+        used_field += h > np.linalg.norm(b - a) / obj.s_max + 1e-9
+    assert used_field > 30  # the learned T does tighten the bound on many pairs
+
+
+@pytest.mark.parametrize("planner", ["bitstar", "aitstar", "lazyprmstar"])
+def test_planners_call_the_learned_time_heuristic_and_solve(trained_room, planner):
+    world, model = trained_room
+    session = PlanSession(world, 0.1, planner, heuristic="fbnt", model=model, objective="time", seed=4)
+    rec = session.solve([0.4, 0.4], [3.5, 2.5], 4.0)  # AIT* with the Python heuristic needs 1-2 s here
+    assert session.objective.calls["motion"] + session.objective.calls["cost_to_go"] > 0
+    assert rec["valid"], rec.get("reason")
+    if planner == "bitstar":
+        assert not session.planner.inner.getPruning()  # see planning.LEARNED_BITSTAR_PRUNING

@@ -16,7 +16,8 @@ from fbnt_ompl.errors import InputError
 from fbnt_ompl.queries import check_queries
 from fbnt_ompl.ompl_setup import make_simple_setup
 from fbnt_ompl.planners import PLANNERS, make_planner
-from fbnt_ompl.planning import LEARNED_HEURISTIC_PLANNERS, OPTIMISING, make_objective, seed_ompl, warm_up_roadmap
+from fbnt_ompl.planning import (LEARNED_HEURISTIC_PLANNERS, OPTIMISING, apply_heuristic_rules, make_objective,
+                                seed_ompl, warm_up_roadmap)
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -36,8 +37,7 @@ def parse_specs(text: str) -> list[tuple[str, str]]:
         if heuristic not in ("euclidean", "fbnt"):
             raise InputError(f"heuristic {heuristic!r} in '{item}': expected 'euclidean' or 'fbnt'")
         if heuristic == "fbnt" and name not in LEARNED_HEURISTIC_PLANNERS:
-            raise InputError(f"'{item}': the learned heuristic applies only to {', '.join(LEARNED_HEURISTIC_PLANNERS)}"
-                             + (" (BIT* crashes ompl 1.7.0 with it)" if name == "bitstar" else ""))
+            raise InputError(f"'{item}': the learned heuristic applies only to {', '.join(LEARNED_HEURISTIC_PLANNERS)}")
         out.append((name, heuristic))
     if not out:
         raise InputError("--planners is empty")
@@ -48,10 +48,11 @@ def parse_specs(text: str) -> list[tuple[str, str]]:
 
 def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, str]], queries: np.ndarray,
               time_limit: float, out_dir: str, seed: int = 0, model_path: Optional[str] = None, force: bool = False,
-              progress: bool = True, heuristic_scale=1.0, roadmap_warmup: int = 5) -> dict:
+              progress: bool = True, heuristic_scale=1.0, roadmap_warmup: int = 5, objective: str = "length") -> dict:
     """Benchmark ``specs`` on ``queries`` (see :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result.
 
-    ``heuristic_scale`` is a factor on the learned heuristic or ``"auto"`` (calibrated on held-out pairs).
+    ``heuristic_scale`` is a factor on the learned heuristic or ``"auto"`` (calibrated on held-out pairs);
+    ``objective`` (``length`` or ``time``) is what the optimising planners minimise.
     """
     from fbnt_ompl.bench.runner import run_benchmark
 
@@ -71,7 +72,7 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, 
     if heuristic_scale == "auto" and model is not None:
         from fbnt_ompl.objectives import calibrate_scale
 
-        heuristic_scale = calibrate_scale(model, world, robot_radius, seed=seed)
+        heuristic_scale = calibrate_scale(model, world, robot_radius, seed=seed, objective=objective)
         extra["learned heuristic scale (calibrated)"] = round(heuristic_scale, 3)
     ss = make_simple_setup(world, robot_radius)
     check_queries(world, ss.fbnt_collision, np.asarray(queries, float))
@@ -80,15 +81,17 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[tuple[str, 
         key = name if heuristic == "euclidean" else f"{name}+{heuristic}"
         options = {}
         if name in OPTIMISING:
-            options["objective"] = make_objective(ss, heuristic, model, heuristic_scale, name)
+            options["objective"] = make_objective(ss, heuristic, model, heuristic_scale, name, objective)
         if name == "fbnt":
             options["model"] = model
             options["repair"] = heuristic == "repair"
         planner = make_planner(name, ss, **options)
+        apply_heuristic_rules(planner, name, heuristic)
         t = warm_up_roadmap(ss, planner, roadmap_warmup, time_limit, seed)
         if t > 0:
             extra[f"{key} roadmap build [s]"] = round(t, 3)
             extra[f"{key} roadmap milestones"] = int(planner.milestoneCount())
         instances[key] = planner
+    extra["objective of the optimising planners"] = objective
     return run_benchmark(world, robot_radius, {k: (lambda si, p=p: p) for k, p in instances.items()}, queries,
                          time_limit, out_dir, seed=seed, ss=ss, progress=progress, extra_info=extra)

@@ -247,6 +247,38 @@ def clearance_batch(X, grid, shape, gstrides, origin, res):
 
 
 @njit(cache=True)
+def motion_time_batch(A, B, step, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
+    """Compiled twin of :func:`fbnt_ompl.field.speed.motion_time` for the motions ``A[i] -> B[i]`` (``[n, d]``):
+    trapezoid rule of 1/S* at pieces of at most ``step`` metres, S* from the signed distance ``grid`` (flat, cell
+    centres, interpolated as :func:`_clearance`) with the TSDF constants; returns seconds ``[n]``."""
+    n, d = A.shape
+    out = np.empty(n)
+    g = np.empty(d)
+    p = np.empty(d)
+    for i in range(n):
+        length = 0.0
+        for a in range(d):
+            length += (B[i, a] - A[i, a]) ** 2
+        length = math.sqrt(length)
+        if length == 0.0:
+            out[i] = 0.0
+            continue
+        m = max(1, int(math.ceil(length / step)))
+        total = 0.0
+        for j in range(m + 1):
+            f = j / m
+            for a in range(d):
+                p[a] = A[i, a] + f * (B[i, a] - A[i, a])
+            c = _clearance(p, grid, shape, gstrides, origin, res, g) - radius
+            c = min(max(c, d_min), d_max)
+            t = s_const / d_max * c
+            inv = 1.0 / (t * t * (2.0 - t) * (2.0 - t))
+            total += 0.5 * inv if j == 0 or j == m else inv
+        out[i] = length / m * total
+    return out
+
+
+@njit(cache=True)
 def _guard(x, guard, grid, shape, gstrides, origin, res, grad):
     """Push ``x [d]`` in place up the clearance gradient until its clearance is at least ``guard`` (3 tries)."""
     for _ in range(3):

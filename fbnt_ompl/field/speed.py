@@ -46,3 +46,20 @@ def free_speed(cfg: SpeedConfig) -> float:
 def max_speed(cfg: SpeedConfig) -> float:
     """The largest target speed over all clearances (1 at TSDF = 1 when s_const >= 1, else the free speed)."""
     return 1.0 if cfg.s_const >= 1 else free_speed(cfg)
+
+
+def motion_time(world, robot_radius: float, cfg: SpeedConfig, a: np.ndarray, b: np.ndarray, step: float) -> float:
+    """Travel time in seconds of the straight motion ``a -> b`` (metres) under S*: the integral of ds / S*(q).
+
+    The motion is cut into pieces of at most ``step`` metres (the validator's resolution); each piece costs
+    its length times the mean of 1/S* at its two ends (trapezoid rule), with S* from the world's
+    interpolated signed distance. Never below ``|b - a| / max_speed(cfg)``, the Euclidean bound.
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    length = float(np.linalg.norm(b - a))
+    if length == 0.0:
+        return 0.0
+    n = max(1, int(np.ceil(length / step)))
+    pts = a + np.linspace(0.0, 1.0, n + 1)[:, None] * (b - a)  # [n + 1, d]
+    inv = 1.0 / target_speed(world.distance(pts), robot_radius, cfg)  # [n + 1]
+    return length / n * float(0.5 * (inv[0] + inv[-1]) + inv[1:-1].sum())

@@ -16,8 +16,9 @@ from fbnt_ompl.errors import InputError
 def test_parse_specs():
     assert parse_specs("fbnt, rrtconnect,aitstar+fbnt") == [("fbnt", "euclidean"), ("rrtconnect", "euclidean"),
                                                          ("aitstar", "fbnt")]
+    assert parse_specs("bitstar+fbnt") == [("bitstar", "fbnt")]  # runs without pruning (planning.py)
     for bad, msg in [("rrt", "expected one of"), ("rrtconnect+fbnt", "learned heuristic"),
-                     ("bitstar+fbnt", "BIT"), ("aitstar+magic", "heuristic"), ("fmm,fmm", "twice"), ("", "empty")]:
+                     ("aitstar+magic", "heuristic"), ("fmm,fmm", "twice"), ("", "empty")]:
         with pytest.raises(InputError, match=msg):
             parse_specs(bad)
 
