@@ -1,19 +1,26 @@
-"""What the learned cost-to-go buys AIT*, EIT* and LazyPRM*: time to first solution and path cost over time.
+"""What the learned cost-to-go buys OMPL's optimising planners: BIT*, AIT*, EIT*, LazyPRM* x {Euclidean bound,
+learned T} on the travel-time objective (or on path length), against the optimum of the same objective.
 
-BIT* is left out: with the learned heuristic it segfaults in ompl 1.7.0 (see fbnt_ompl.planning).
+    python benchmarks/heuristic.py --objective time --queries 30            # house, depot, Willow Garage
+    python benchmarks/heuristic.py --objective length --queries 10 --scale auto
+    python benchmarks/heuristic.py --objective time --table-only            # the table of what exists
 
-    python benchmarks/heuristic.py --map willow_garage --model models/willow_garage.pt --queries 30
-    python benchmarks/heuristic.py --map auburn --model models/auburn.pt --queries 30
-    python benchmarks/heuristic.py --map small_house --model models/small_house.pt --quick
-
-Each planner runs every query once for the largest budget; a termination-condition callback records
-when the first exact solution appeared and the best path length at each budget (1, 2, 5 s). Path
-lengths at a budget count only if the validator accepts the final path of that run.
+Each (map, planner, heuristic) runs in its own process (``--jobs`` at a time, one torch thread each) and writes
+``OUT/MAP__PLANNER__HEURISTIC.json`` atomically, so a rerun resumes. Every query runs once for the largest
+budget; the termination condition's callback samples the planner's own "best cost" progress property (the
+same for all four planners, LazyPRM* included) to give the time of the first solution, the cost at each
+budget and the time to reach within 5 % of the optimum. The optimum of each query is fast marching on the
+planning grid at the objective's speed (unit for length, the field's TSDF speed for time), with the cells
+where the robot does not fit masked. A run counts as solved only if the validator accepts its final path.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -24,86 +31,226 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from machine import machine_line  # noqa: E402
 
-from fbnt_ompl._ompl import ob, set_log_level  # noqa: E402
-from fbnt_ompl.maps import load_map  # noqa: E402
-from fbnt_ompl.ompl_setup import path_to_array, to_state  # noqa: E402
-from fbnt_ompl.planning import PlanSession  # noqa: E402
-from fbnt_ompl.queries import sample_queries  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = Path(__file__).resolve().parent / "results" / "heuristic"
+MAPS = ("small_house", "depot", "willow_garage")
+PLANNERS = ("bitstar", "aitstar", "eitstar", "lazyprmstar")
+HEURISTICS = ("euclidean", "fbnt")
+WITHIN = 1.05
+"""'Near-optimal' means a cost within 5 % of the optimum."""
 
 
-def run_one(session: PlanSession, start, goal, budgets) -> dict:
-    """Solve one query for ``max(budgets)`` seconds, sampling the best solution length over time."""
+def optimum(world, robot_radius: float, queries: np.ndarray, objective: str, model) -> np.ndarray:
+    """The optimal cost of each query under ``objective`` (FMM on the planning grid) -> ``[n]``."""
+    from fbnt_ompl.field.speed import target_speed
+    from fbnt_ompl.geodesic import geodesic_lengths
+
+    d = world.dim
+    speed = None if objective == "length" else (lambda sd: target_speed(sd, robot_radius, model.cfg.speed))
+    return geodesic_lengths(world, robot_radius, queries[:, :d], queries[:, d:], speed=speed)
+
+
+def path_cost(session, path: np.ndarray) -> float:
+    """The objective's cost of a path: metres for length, seconds (``TravelTimeObjective.motion_cost``) for time."""
+    if session.objective_name == "length":
+        return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return float(sum(session.objective.motion_cost(a, b) for a, b in zip(path[:-1], path[1:])))
+
+
+def run_one(session, start, goal, horizon: float, opt: float) -> dict:
+    """Solve one query for ``horizon`` seconds; the best cost over time from the planner's progress property."""
+    from fbnt_ompl._ompl import ob
+    from fbnt_ompl.ompl_setup import path_to_array, to_state
+
     ss, planner = session.ss, session.planner
     ss.clear()
-    ss.setStartAndGoalStates(to_state(ss.getStateSpace(), start), to_state(ss.getStateSpace(), goal))
+    space = ss.getStateSpace()
+    ss.setStartAndGoalStates(to_state(space, start), to_state(space, goal))
     ss.setup()
-    marks = {b: None for b in budgets}
-    first = [None]
+    props = planner.inner.getPlannerProgressProperties()
+    best = props["best cost REAL"] if "best cost REAL" in props else props["best cost DOUBLE"]
+    trace: list[tuple[float, float]] = []  # (seconds, best cost) whenever the best cost changes
+    last = [-1.0]
     t0 = time.perf_counter()
-    horizon = max(budgets)
-
-    def best_length():
-        pdef = planner.inner.getProblemDefinition() if hasattr(planner, "inner") else ss.getProblemDefinition()
-        if pdef is None or not pdef.hasExactSolution():
-            return None
-        return pdef.getSolutionPath().length()
 
     def stop() -> bool:
         t = time.perf_counter() - t0
-        length = best_length()
-        if length is not None and first[0] is None:
-            first[0] = t
-        for b in budgets:
-            if t <= b:
-                marks[b] = length
+        if t - last[0] >= 0.002:
+            last[0] = t
+            try:
+                c = float(best())
+            except (RuntimeError, ValueError):
+                c = math.inf
+            if math.isfinite(c) and (not trace or c < trace[-1][1]):
+                trace.append((t, c))
         return t >= horizon
 
     status = planner.solve(ob.PlannerTerminationCondition(ob.PlannerTerminationConditionFn(stop)))
-    final = ss.getProblemDefinition()
-    valid = False
-    if final.hasExactSolution():
-        path = path_to_array(final.getSolutionPath(), len(start))
+    pdef = ss.getProblemDefinition()
+    valid, final = False, None
+    if pdef.hasExactSolution():
+        path = path_to_array(pdef.getSolutionPath(), len(start))
         valid = session.validator(path, start, goal).valid
-    return {"first": first[0], "marks": marks, "valid": valid, "status": str(status)}
+        final = path_cost(session, path)
+    return {"status": str(status.getStatus()), "valid": bool(valid), "final_cost": final, "optimum": float(opt),
+            "trace": trace}
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--map", default="willow_garage")
-    ap.add_argument("--model", required=True)
-    ap.add_argument("--planners", nargs="+", default=["aitstar", "eitstar", "lazyprmstar"])
-    ap.add_argument("--queries", type=int, default=30)
-    ap.add_argument("--budgets", type=float, nargs="+", default=[1.0, 2.0, 5.0])
-    ap.add_argument("--robot-radius", type=float, default=0.2)
-    ap.add_argument("--scale", type=float, default=1.0, help="factor on the learned heuristic")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--quick", action="store_true", help="5 queries, budgets 0.5 1 2 s")
-    args = ap.parse_args()
-    if args.quick:
-        args.queries, args.budgets = 5, [0.5, 1.0, 2.0]
+def worker(args) -> int:
+    """One (map, planner, heuristic): every query, written to one JSON."""
+    import torch
+
+    from fbnt_ompl._ompl import set_log_level
+    from fbnt_ompl.io import write_json
+    from fbnt_ompl.maps import load_map
+    from fbnt_ompl.planning import PlanSession
+
+    torch.set_num_threads(1)
     set_log_level("error")
-    world = load_map(args.map)
-    queries = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
-    print(machine_line())
-    print(f"map {world.name}, {len(queries)} seeded queries (seed {args.seed}), robot radius {args.robot_radius} m, "
-          f"heuristic scale {args.scale}, model {args.model}")
-    head = " | ".join(f"length @{b:g}s [m] (solved)" for b in args.budgets)
-    print(f"| planner | heuristic | first solution median [s] | {head} | final path valid |")
-    print("|---|---|---|" + "---|" * len(args.budgets) + "---|")
-    for name in args.planners:
-        for heuristic in ("euclidean", "fbnt"):
-            session = PlanSession(world, args.robot_radius, name, seed=args.seed, heuristic=heuristic,
-                                  model=args.model, heuristic_scale=args.scale)
-            rows = [run_one(session, q[:2], q[2:], args.budgets) for q in queries]
-            firsts = [r["first"] for r in rows if r["first"] is not None]
-            cells = []
-            for b in args.budgets:
-                vals = [r["marks"][b] for r in rows if r["marks"][b] is not None and r["valid"]]
-                cells.append(f"{np.mean(vals):.2f} ({len(vals)}/{len(rows)})" if vals else f"- (0/{len(rows)})")
-            med = f"{np.median(firsts):.3f}" if firsts else "-"
-            print(f"| {name} | {heuristic} | {med} ({len(firsts)}/{len(rows)}) | " + " | ".join(cells)
-                  + f" | {sum(r['valid'] for r in rows)}/{len(rows)} |", flush=True)
+    map_name, planner, heuristic = args.worker
+    out = Path(args.out)
+    world = load_map(map_name)
+    opt_data = json.loads((out / f"{map_name}.optimum.json").read_text())
+    queries, opt = np.array(opt_data["queries"]), np.array(opt_data["optimum"])
+    session = PlanSession(world, args.robot_radius, planner, seed=args.seed, heuristic=heuristic,
+                          model=str(ROOT / "models" / f"{map_name}.pt"), heuristic_scale=args.scale,
+                          objective=args.objective)
+    d = world.dim
+    runs = [run_one(session, q[:d], q[d:], max(args.budgets), o) for q, o in zip(queries, opt)]
+    calls = getattr(session.objective, "calls", {})
+    write_json(out / f"{map_name}__{planner}__{heuristic}.json",
+               {"map": map_name, "planner": planner, "heuristic": heuristic, "objective": args.objective,
+                "scale": session.heuristic_scale, "budgets": args.budgets, "runs": runs, "heuristic_calls": calls})
+    return 0
+
+
+def _cost_at(trace, t: float) -> float:
+    """Best cost reached by ``t`` seconds (inf before the first solution)."""
+    c = math.inf
+    for ti, ci in trace:
+        if ti > t:
+            break
+        c = ci
+    return c
+
+
+def _time_to(trace, target: float) -> float:
+    """Seconds until the best cost is at most ``target`` (inf if never)."""
+    return next((t for t, c in trace if c <= target), math.inf)
+
+
+def _fmt_time(v: float, horizon: float) -> str:
+    return f"{v:.2f}" if math.isfinite(v) else f"> {horizon:g}"
+
+
+def table(out: Path, maps, planners, budgets) -> str:
+    """Markdown: per map and planner, both heuristics side by side."""
+    horizon = max(budgets)
+    head = ["map", "planner", "heuristic", "solved", "first solution median [s]"]
+    head += [f"cost / optimum @{b:g} s" for b in budgets]
+    head += [f"time to within 5 % median [s] (reached)", "speed-up to within 5 %"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m in maps:
+        for p in planners:
+            t5 = {}
+            rows = {}
+            for h in HEURISTICS:
+                f = out / f"{m}__{p}__{h}.json"
+                if not f.exists():
+                    continue
+                data = json.loads(f.read_text())
+                runs = data["runs"]
+                ok = [r for r in runs if r["valid"]]
+                firsts = [r["trace"][0][0] if r["trace"] else math.inf for r in ok]
+                cells = [m, p, h + (f" (x{data['scale']:.2f})" if h == "fbnt" and data["scale"] != 1 else ""),
+                         f"{len(ok)}/{len(runs)}", _fmt_time(float(np.median(firsts)) if firsts else math.inf, horizon)]
+                for b in budgets:
+                    ratios = [_cost_at(r["trace"], b) / r["optimum"] for r in ok
+                              if math.isfinite(_cost_at(r["trace"], b)) and r["optimum"] > 0]
+                    cells.append(f"{np.mean(ratios):.3f} ({len(ratios)})" if ratios else "-")
+                times = [(_time_to(r["trace"], WITHIN * r["optimum"]) if r["valid"] else math.inf) for r in runs]
+                t5[h] = float(np.median(times)) if times else math.inf
+                reached = sum(math.isfinite(t) for t in times)
+                cells.append(f"{_fmt_time(t5[h], horizon)} ({reached}/{len(runs)})")
+                rows[h] = cells
+            for h, cells in rows.items():
+                if h == "fbnt" and "euclidean" in t5:
+                    a, b = t5["euclidean"], t5["fbnt"]
+                    if math.isfinite(b):
+                        sp = f"{min(a, horizon) / b:.2f}x" + ("" if math.isfinite(a) else "+")
+                    else:
+                        sp = "-" if not math.isfinite(a) else f"< {a / horizon:.2f}x"
+                    cells.append(sp)
+                else:
+                    cells.append("")
+                lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--maps", nargs="+", default=list(MAPS))
+    ap.add_argument("--planners", nargs="+", default=list(PLANNERS))
+    ap.add_argument("--objective", choices=("time", "length"), default="time")
+    ap.add_argument("--queries", type=int, default=30)
+    ap.add_argument("--budgets", type=float, nargs="+", default=[0.5, 1.0, 2.0, 5.0])
+    ap.add_argument("--robot-radius", type=float, default=0.2)
+    ap.add_argument("--scale", default="1.0", help="factor on the learned heuristic, or 'auto' (calibrated)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=None, help="results folder (default results/heuristic/OBJECTIVE)")
+    ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    args.scale = args.scale if args.scale == "auto" else float(args.scale)
+    out = Path(args.out or RESULTS / args.objective)
+    args.out = str(out)
+    if args.worker:
+        return worker(args)
+    out.mkdir(parents=True, exist_ok=True)
+    if not args.table_only:
+        from fbnt_ompl.field.checkpoint import load_field
+        from fbnt_ompl.io import write_json
+        from fbnt_ompl.maps import load_map
+        from fbnt_ompl.queries import sample_queries
+
+        for m in args.maps:
+            f = out / f"{m}.optimum.json"
+            if not f.exists():
+                world = load_map(m)
+                model = load_field(ROOT / "models" / f"{m}.pt", world)
+                q = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
+                write_json(f, {"queries": q, "optimum": optimum(world, args.robot_radius, q, args.objective, model)})
+        todo = [(m, p, h) for m in args.maps for p in args.planners for h in HEURISTICS
+                if not (out / f"{m}__{p}__{h}.json").exists()]
+        base = [sys.executable, __file__, "--objective", args.objective, "--budgets", *map(str, args.budgets),
+                "--robot-radius", str(args.robot_radius), "--scale", str(args.scale), "--seed", str(args.seed),
+                "--out", str(out)]
+        running: list[tuple[subprocess.Popen, tuple]] = []
+        env = {**os.environ, "OMP_NUM_THREADS": "1"}
+        while todo or running:
+            while todo and len(running) < args.jobs:
+                job = todo.pop(0)
+                log = open(out / f"{'__'.join(job)}.log", "w")
+                running.append((subprocess.Popen(base + ["--worker", *job], stdout=log, stderr=log, env=env), job))
+            time.sleep(1.0)
+            for p, job in list(running):
+                if p.poll() is not None:
+                    running.remove((p, job))
+                    print(f"{'/'.join(job)}: {'done' if p.returncode == 0 else f'failed (exit {p.returncode})'}",
+                          file=sys.stderr, flush=True)
+    text = (f"# Learned heuristic, objective {args.objective}\n\n"
+            f"`python benchmarks/heuristic.py --objective {args.objective} --queries {args.queries}"
+            f" --scale {args.scale}`; {args.queries} seeded queries per map, one run each for "
+            f"{max(args.budgets):g} s; cost / optimum is the mean over queries solved by then (count in brackets).\n\n"
+            + table(out, args.maps, args.planners, args.budgets) + f"\n\n{machine_line()}\n")
+    from fbnt_ompl.io import atomic_write
+
+    with atomic_write(out / "summary.md") as fh:
+        fh.write(text)
+    print(text)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
