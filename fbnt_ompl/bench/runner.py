@@ -13,7 +13,8 @@ for planners that keep state across queries:
   on those not yet set up, then the planner-switch event and ``SimpleSetup.setup()``;
 * before **every** run it calls ``planner.clear()`` (and clears the solution paths and the motion
   counter), then the pre-run event; **after the last run of each planner it calls ``clear()`` again**;
-* it solves with ``planner.solve(ptc, 0.1)`` where ``ptc`` is time limit OR memory limit; Python
+* it solves with ``planner.solve(ptc, 0.1)`` where ``ptc`` is time limit OR memory limit, evaluated by
+  a thread every 0.1 s (a Python planner polling it at a 0.02 s limit saw it turn true after 0.11 s); Python
   planners must poll ``ptc`` themselves, a Python exception escaping ``solve()`` aborts
   ``benchmark()`` (this runner then records a crash and reruns the remaining planners);
 * with ``Request.simplify`` it simplifies the solution *before* the post-run event; this runner
@@ -55,8 +56,8 @@ from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PlannerFactory", "RunRecord", "STATUS_NAMES", "common_queries", "run_benchmark", "summarize",
-           "summary_markdown"]
+__all__ = ["PlannerFactory", "RunRecord", "STATUS_NAMES", "common_queries", "is_over_time", "over_time_threshold",
+           "run_benchmark", "summarize", "summary_markdown"]
 
 PlannerFactory = Callable[[ob.SpaceInformation], ob.Planner]
 """Builds one planner for the shared space information; called once per planner per benchmark."""
@@ -67,9 +68,11 @@ STATUS_NAMES = ["Unknown status", "Invalid start", "Invalid goal", "Unrecognized
 STATUS_TIMEOUT = 4
 STATUS_CRASH = 7
 
-OVER_TIME_SLACK_S = 0.15
-"""Seconds past the time limit a run may take before it counts as over time: Benchmark evaluates
-its termination condition every 0.1 s, so C++ planners that honour it overshoot by up to that."""
+OVER_TIME_FACTOR = 1.1
+"""A run is over time when it took longer than ``OVER_TIME_FACTOR * limit + OVER_TIME_SLACK_S`` seconds
+(:func:`is_over_time`)."""
+OVER_TIME_SLACK_S = 0.005
+"""Seconds added to ``OVER_TIME_FACTOR * limit`` in the over-time rule: the cost of returning from a solve."""
 
 DEFAULT_MEMORY_LIMIT_MB = 1.0e6
 """Per-run memory limit handed to OMPL, in MB: large enough never to stop a run."""
@@ -352,6 +355,25 @@ def _stats(values) -> dict[str, Optional[float]]:
             "min": float(x.min()), "max": float(x.max())}
 
 
+def over_time_threshold(time_limit: float, factor: float = OVER_TIME_FACTOR,
+                        slack: float = OVER_TIME_SLACK_S) -> float:
+    """Seconds above which a run counts as over time: ``factor * time_limit + slack``."""
+    return factor * time_limit + slack
+
+
+def is_over_time(seconds: float, time_limit: float, factor: float = OVER_TIME_FACTOR,
+                 slack: float = OVER_TIME_SLACK_S) -> bool:
+    """Whether a run of ``seconds`` took longer than :func:`over_time_threshold` (False for NaN or inf).
+
+    The rule is relative so that it means the same at every limit: 10 % over, plus 5 ms to return. It counts
+    every such run, whoever is to blame: ``ot.Benchmark`` evaluates its termination condition only every
+    0.1 s, so at limits below about 1 s a planner that runs until that condition turns true can count as over
+    time too. Planners here that know their limit (a ``time_limit`` attribute, set by :func:`run_benchmark`)
+    stop at it.
+    """
+    return math.isfinite(seconds) and seconds > over_time_threshold(time_limit, factor, slack)
+
+
 def common_queries(records: list[RunRecord], planners: list[str], n_queries: int) -> set[int]:
     """Queries solved by every planner that solved at least one query (all queries if none did)."""
     solved = {p: {r.query for r in records if r.planner == p and r.success} for p in planners}
@@ -363,13 +385,14 @@ def common_queries(records: list[RunRecord], planners: list[str], n_queries: int
 
 
 def summarize(records: list[RunRecord], planners: list[str], n_queries: int, time_limit: float,
+              over_time_factor: float = OVER_TIME_FACTOR,
               over_time_slack: float = OVER_TIME_SLACK_S) -> dict[str, dict]:
     """Per-planner statistics over ``records`` (all queries).
 
     Keys per planner: ``n_runs``, ``n_success`` and ``success_rate`` (exact AND valid, over all
     queries), ``n_exact``, ``n_approximate``, ``n_invalid`` (exact but rejected by the validator),
-    ``n_crash``, ``n_timeout`` (status TIMEOUT), ``n_over_time`` (took longer than ``time_limit`` plus
-    ``over_time_slack`` seconds: a planner that ignores the ptc; success does not depend on it),
+    ``n_crash``, ``n_timeout`` (status TIMEOUT), ``n_over_time`` (took longer than
+    ``over_time_factor * time_limit + over_time_slack`` seconds, :func:`is_over_time`; success does not depend on it),
     ``n_repaired``; ``time`` (seconds, over successful runs) and ``time_all`` (over all runs), each
     ``{mean, std, median, min, max}``; ``length`` and ``clearance`` (metres) and ``turning``
     (radians) over successful runs; ``length_common`` over :func:`common_queries` (the queries
@@ -390,7 +413,7 @@ def summarize(records: list[RunRecord], planners: list[str], n_queries: int, tim
             "n_invalid": sum(r.exact and not r.valid for r in rs),
             "n_crash": sum(r.crashed for r in rs),
             "n_timeout": sum(r.status == STATUS_TIMEOUT for r in rs),
-            "n_over_time": sum(r.time > time_limit + over_time_slack for r in rs if math.isfinite(r.time)),
+            "n_over_time": sum(is_over_time(r.time, time_limit, over_time_factor, over_time_slack) for r in rs),
             "n_repaired": sum(r.repaired for r in rs),
             "time": _stats(r.time for r in ok),
             "time_all": _stats(r.time for r in rs),
@@ -424,7 +447,9 @@ def summary_markdown(summary: dict) -> str:
              f"time limit {cfg['time_limit']} s, seed {cfg['seed']})", "",
              "Success = exact solution AND accepted by the validator. Time and length over successful runs; "
              "'common' length over the queries solved by every planner that solved any "
-             f"({summary['n_queries_solved_by_all']}).", "",
+             f"({summary['n_queries_solved_by_all']}). Over time: runs longer than "
+             f"{OVER_TIME_FACTOR:g} x the limit + {OVER_TIME_SLACK_S:g} s "
+             f"({over_time_threshold(cfg['time_limit']):.4g} s).", "",
              "| Planner | Success | Rate | Time mean ± std [s] | Time median [s] | Length mean ± std [m] "
              "| Length common [m] | Min clearance mean [m] | Invalid | Crashes | Timeouts | Over time | Repaired |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -549,7 +574,9 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
         planners: ``{key: factory(si) -> ob.Planner}``; each factory is called once and the instance
             reused for all queries (renamed to ``key``; OMPL logs it as ``geometric_<key>``).
         queries: ``[n, 2d]`` start/goal pairs in metres.
-        time_limit: seconds per run (OMPL's ptc; Python planners must poll it themselves).
+        time_limit: seconds per run (OMPL's ptc; Python planners must poll it themselves). Planners with a
+            ``time_limit`` attribute (:class:`~fbnt_ompl.planners.fmm.FMMPlanner`) have it set to this, so they
+            can stop at the limit although ``ot.Benchmark`` evaluates its ptc only every 0.1 s.
         out_dir: output folder: ``logs/query_XXX.log`` (one OMPL experiment per query),
             ``benchmark.db`` (Planner Arena schema), ``runs.json`` (every run with its path),
             ``summary.json``, ``summary.md``, ``plots/time.png``, ``plots/length.png``,
@@ -590,6 +617,8 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
         p = planners[key](si)
         if p.getName() != key:
             p.setName(key)
+        if hasattr(p, "time_limit"):  # planners that budget their own work (FMMPlanner) get the run's limit
+            p.time_limit = float(time_limit)
         instances[key] = p
     if len({p.getName() for p in instances.values()}) != len(instances):
         raise ValueError("planner names must be unique")
@@ -636,6 +665,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
         "config": {"map": world.name, "map_source": world.source, "n_queries": int(len(queries)),
                    "robot_radius": float(robot_radius), "time_limit": float(time_limit),
                    "memory_limit_mb": float(memory_limit_mb), "seed": int(seed), "planners": names,
+                   "over_time_s": over_time_threshold(time_limit),
                    "ompl_planner_names": {k: f"geometric_{p.getName()}" for k, p in instances.items()}},
         "planners": stats,
         "n_queries_solved_by_all": len(solved_by_all),

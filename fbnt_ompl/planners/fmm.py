@@ -4,12 +4,20 @@ The travel time from the goal is solved by scikit-fmm on the map grid (refined s
 most half the robot radius) under the same speed model the neural field learns (the TSDF speed
 S*, paper eq. 7) or unit speed; cells where the robot does not fit are masked. The path then
 descends the interpolated travel time from the start to the goal. The whole computation counts
-as planning time, and the termination condition is checked throughout the descent.
+as planning time.
+
+The travel-time solve and the descent's gradient field are single library calls that cannot be
+interrupted. Before them the planner estimates their cost from the grid size
+(:meth:`FMMPlanner.estimate_seconds`) and, when it knows its time limit (:attr:`FMMPlanner.time_limit`,
+set by :func:`~fbnt_ompl.planners.sampling.plan_query` and the benchmark runner), returns TIMEOUT at
+once if the estimate exceeds the time left. Between those calls, and every :data:`POLL_STEPS` descent
+steps, it checks the termination condition and its own deadline.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import time
 from typing import Callable, Optional
 
@@ -20,27 +28,46 @@ from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.geodesic import travel_time  # noqa: F401 (re-exported: the baseline's solver)
-from fbnt_ompl.ompl_setup import array_to_path, state_to_array
+from fbnt_ompl.ompl_setup import array_to_path, state_to_array, to_state
 from fbnt_ompl.paths import rdp
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
 
+SECONDS_PER_CELL = 1.5e-7
+"""First estimate of the uninterruptible cost (travel time plus the descent's gradient field) per cell of
+the planning grid, in seconds. Measured on this project's 2-core machine with two trainings running:
+1.6-2.3e-7 s on Willow Garage (344k cells), 1.5-2.2e-7 s on small_house (250k cells). Each planner
+replaces it by what its own solves measure (:attr:`FMMPlanner.seconds_per_cell`)."""
 
-def descend(grid: GridWorld, time_field: np.ndarray, start: np.ndarray, goal: np.ndarray, step: float,
-            max_steps: int, should_stop: Callable[[], bool]) -> tuple[np.ndarray, bool]:
-    """Follow ``-grad T`` from ``start`` in steps of ``step`` metres; returns the path ``[n, d]`` and whether it reached ``goal``.
+POLL_STEPS = 8
+"""Descent steps between two checks of the termination condition (one step costs about 0.1 ms)."""
+
+
+def descent_gradient(grid: GridWorld, time_field: np.ndarray) -> Optional[np.ndarray]:
+    """Gradient ``[d, *shape]`` of the travel time with masked cells filled in, or None when nothing was reached.
 
     Masked cells take the time of the nearest reached cell plus their distance to it (unit
     slowness), so the field stays smooth at the mask's edge and gently points away from obstacles.
     """
     finite = np.isfinite(time_field)
     if not finite.any():
-        return start[None], False
+        return None
     dist, nearest = ndimage.distance_transform_edt(~finite, return_indices=True)
     t = time_field[tuple(nearest)] + dist * grid.resolution
-    grads = np.stack(np.gradient(t, grid.resolution), axis=0)  # [d, *shape]
-    shape = np.array(t.shape)
+    return np.stack(np.gradient(t, grid.resolution), axis=0)
+
+
+def follow_gradient(grid: GridWorld, grads: Optional[np.ndarray], start: np.ndarray, goal: np.ndarray, step: float,
+                    max_steps: int, should_stop: Callable[[], bool]) -> tuple[np.ndarray, bool]:
+    """Follow ``-grads`` (from :func:`descent_gradient`) from ``start`` in steps of ``step`` metres.
+
+    Returns the path ``[n, d]`` and whether it reached ``goal``. ``should_stop`` is checked before the
+    first step and then every :data:`POLL_STEPS` steps; when it returns True the path so far is returned.
+    """
+    if grads is None:
+        return start[None], False
+    shape = np.array(grads.shape[1:])
     res = grid.resolution
     q = start.astype(float).copy()
     pts = [q.copy()]
@@ -49,7 +76,7 @@ def descend(grid: GridWorld, time_field: np.ndarray, start: np.ndarray, goal: np
         if np.linalg.norm(q - goal) <= reach:
             pts.append(goal.astype(float).copy())
             return np.array(pts), True
-        if k % 64 == 0 and should_stop():
+        if k % POLL_STEPS == 0 and should_stop():
             break
         g = _interp_vector(grads, (q - grid.origin) / res - 0.5, shape)
         n = np.linalg.norm(g)
@@ -58,6 +85,15 @@ def descend(grid: GridWorld, time_field: np.ndarray, start: np.ndarray, goal: np
         q = q - step * g / n
         pts.append(q.copy())
     return np.array(pts), False
+
+
+def descend(grid: GridWorld, time_field: np.ndarray, start: np.ndarray, goal: np.ndarray, step: float,
+            max_steps: int, should_stop: Callable[[], bool]) -> tuple[np.ndarray, bool]:
+    """Follow ``-grad T`` from ``start`` in steps of ``step`` metres; returns the path ``[n, d]`` and whether it reached ``goal``.
+
+    :func:`descent_gradient` then :func:`follow_gradient`.
+    """
+    return follow_gradient(grid, descent_gradient(grid, time_field), start, goal, step, max_steps, should_stop)
 
 
 def _interp_vector(field: np.ndarray, x: np.ndarray, shape: np.ndarray) -> np.ndarray:
@@ -80,7 +116,8 @@ class FMMPlanner(ob.Planner):
 
     Settings (attributes): ``speed_model`` ("tsdf" = the neural field's target speed, or "unit"),
     ``step`` (descent step in metres, half a cell of the refined grid),
-    ``max_steps`` (descent step budget).
+    ``max_steps`` (descent step budget), ``time_limit`` (seconds allowed per solve, or None),
+    ``seconds_per_cell`` (the cost model of :meth:`estimate_seconds`).
     """
 
     def __init__(self, si: ob.SpaceInformation, world: GridWorld, robot_radius: float, speed_model: str = "tsdf",
@@ -109,6 +146,19 @@ class FMMPlanner(ob.Planner):
         """Speed per planning cell (metres per time unit)."""
         self.last_time_field: Optional[np.ndarray] = None
         """Travel-time grid of the last query (for plots), or None."""
+        self.time_limit: Optional[float] = None
+        """Seconds each solve may take, or None (then only the termination condition stops it). With it, a solve
+        returns TIMEOUT at once when :meth:`estimate_seconds` exceeds the time left, and stops at this deadline as
+        at the termination condition (``ot.Benchmark`` evaluates its condition only every 0.1 s). ``plan_query``
+        and the benchmark runner set it to their limit and it stays set; whoever calls ``ss.solve`` directly sets
+        it (or None) to match."""
+        self.seconds_per_cell = SECONDS_PER_CELL
+        """Cost model of :meth:`estimate_seconds`: seconds per grid cell; after each solve that got through
+        the travel time and the gradient field, the mean of its old value and the rate just measured."""
+
+    def estimate_seconds(self) -> float:
+        """Estimated seconds of the uninterruptible part of a solve: ``seconds_per_cell`` times the grid's cells."""
+        return self.seconds_per_cell * self.grid.occupied.size
 
     def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102 (OMPL API)
         try:
@@ -118,6 +168,12 @@ class FMMPlanner(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.CRASH)
 
     def _solve(self, ptc) -> ob.PlannerStatus:
+        t0 = time.perf_counter()
+        deadline = t0 + self.time_limit if self.time_limit is not None else math.inf
+
+        def stop() -> bool:
+            return bool(ptc()) or time.perf_counter() >= deadline
+
         pdef = self.getProblemDefinition()
         d = self.world.dim
         pis = self.getPlannerInputStates()
@@ -134,18 +190,28 @@ class FMMPlanner(ob.Planner):
             goal = state_to_array(gs, d)
         if not self._si.isValid(st):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        t0 = time.perf_counter()
-        self.last_time_field = travel_time(self.grid, goal, self.speed, self.blocked)
-        if ptc():
+        g_state = to_state(self._si.getStateSpace(), goal)  # owner outlives the raw pointer
+        if not self._si.isValid(g_state()):
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
+        estimate = self.estimate_seconds()
+        if estimate > deadline - time.perf_counter() or stop():
+            log.debug("FMM: estimated %.4f s, %.4f s left: timeout", estimate, deadline - time.perf_counter())
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
-        path, reached = descend(self.grid, self.last_time_field, start, goal, self.step, self.max_steps, ptc)
+        t_field = time.perf_counter()
+        self.last_time_field = travel_time(self.grid, goal, self.speed, self.blocked)
+        if stop():
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        grads = descent_gradient(self.grid, self.last_time_field)
+        measured = (time.perf_counter() - t_field) / self.grid.occupied.size
+        self.seconds_per_cell = 0.5 * (self.seconds_per_cell + measured)
+        path, reached = follow_gradient(self.grid, grads, start, goal, self.step, self.max_steps, stop)
         log.debug("FMM: %d waypoints in %.3f s, reached=%s", len(path), time.perf_counter() - t0, reached)
         path = rdp(path, self.grid.resolution * 0.25)
         ompl_path = array_to_path(self._si, path)
         if reached and ompl_path.check():
             pdef.addSolutionPath(ompl_path)
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
-        if ptc():
+        if stop():
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         pdef.addSolutionPath(ompl_path, True, float(np.linalg.norm(path[-1] - goal)), self.getName())
         return ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION)

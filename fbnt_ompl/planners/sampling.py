@@ -98,7 +98,9 @@ class WrappedPlanner(ob.Planner):
     planning time). ``smooth``: OMPL's path simplification runs inside ``solve`` on an exact solution,
     within the same termination condition (the paper's "with smoothing" rows). ``objective``: the
     inner planner solves a copy of the query under this objective (so planners with different
-    heuristics share one ``SimpleSetup`` and one Benchmark); its solution is handed back.
+    heuristics share one ``SimpleSetup`` and one Benchmark); its solution is handed back. Before the inner
+    planner runs, an invalid start or goal state is reported as ``INVALID_START`` / ``INVALID_GOAL``, and an
+    exception raised inside ``solve`` (by a validity checker, say) is logged and reported as ``CRASH``.
     """
 
     def __init__(self, si: ob.SpaceInformation, inner: ob.Planner, keep_roadmap: bool = False, smooth: bool = False,
@@ -124,6 +126,9 @@ class WrappedPlanner(ob.Planner):
     def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102
         try:
             pdef = self.getProblemDefinition()
+            invalid = self._invalid_query(pdef)
+            if invalid is not None:
+                return ob.PlannerStatus(invalid)
             target = pdef if self.objective is None else self._own_query(pdef)
             self.inner.setProblemDefinition(target)
             if target is not pdef or not self.inner.isSetup():
@@ -139,6 +144,24 @@ class WrappedPlanner(ob.Planner):
         except Exception as exc:  # never throw out of solve
             log.exception("%s crashed: %s", self.getName(), exc)
             return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+
+    def _invalid_query(self, pdef: ob.ProblemDefinition):
+        """``INVALID_START`` when no start state is valid, ``INVALID_GOAL`` when a goal state is invalid, else None.
+
+        Checked before the inner planner runs, because OMPL's planners disagree here: BIT* reports TIMEOUT
+        for both, RRT* an approximate solution for an invalid goal, and most wait out the time limit for a
+        valid goal. Goals that are regions (no single state) are left to the inner planner.
+        """
+        si = self._si
+        starts = [pdef.getStartState(i) for i in range(pdef.getStartStateCount())]
+        if not any(si.satisfiesBounds(s) and si.isValid(s) for s in starts):
+            return ob.PlannerStatus.INVALID_START
+        goal = pdef.getGoal()
+        if hasattr(goal, "getState"):
+            state = goal.getState()
+            if not (si.satisfiesBounds(state) and si.isValid(state)):
+                return ob.PlannerStatus.INVALID_GOAL
+        return None
 
     def _own_query(self, pdef: ob.ProblemDefinition) -> ob.ProblemDefinition:
         """A copy of ``pdef``'s starts and goal under :attr:`objective`."""
@@ -189,10 +212,13 @@ def reset_query(planner: ob.Planner) -> None:
 def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
     """Solve one query with the planner already set on ``ss``; the record of the CLI contract (no verdict yet).
 
-    The planner keeps what it built (a roadmap) across calls; only the query is cleared. Returns
+    The planner keeps what it built (a roadmap) across calls; only the query is cleared. A planner with a
+    ``time_limit`` attribute (:class:`~fbnt_ompl.planners.fmm.FMMPlanner`) has it set to ``time_limit``. Returns
     ``start``, ``goal``, ``status``, ``time_s`` (the whole solve, smoothing included, seconds) and ``path``.
     """
     planner = ss.getPlanner()
+    if hasattr(planner, "time_limit"):  # planners that budget their own work (FMMPlanner) get the limit
+        planner.time_limit = float(time_limit)
     reset_query(planner)
     ss.getProblemDefinition().clearSolutionPaths()
     space = ss.getStateSpace()

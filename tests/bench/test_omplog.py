@@ -7,7 +7,7 @@ import sqlite3
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import og, ot, ou
+from fbnt_ompl._ompl import og, ot
 from fbnt_ompl.bench.omplog import LogFormatError, format_log, logs_to_db, parse_log, parse_log_text
 from fbnt_ompl.ompl_setup import make_simple_setup, to_state
 from fbnt_ompl.world import GridWorld
@@ -145,8 +145,7 @@ def test_real_benchmark_log(tmp_path):
     occ = np.zeros((30, 20), bool)
     occ[14:16, 0:14] = True
     world = GridWorld(occupied=occ, resolution=0.1, origin=np.zeros(2), name="t")
-    ou.RNG.setSeed(3)
-    ss = make_simple_setup(world, 0.1)
+    ss = make_simple_setup(world, 0.1)  # any OMPL random stream: both planners solve this query within 0.5 s
     si = ss.getSpaceInformation()
     space = ss.getStateSpace()
     ss.setStartAndGoalStates(to_state(space, [0.5, 0.5]), to_state(space, [2.5, 0.5]))

@@ -8,7 +8,7 @@ import sqlite3
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import ob, og, ou
+from fbnt_ompl._ompl import ob, og
 from fbnt_ompl.bench.omplog import parse_log
 from fbnt_ompl.bench.runner import STATUS_CRASH, run_benchmark
 from fbnt_ompl.validate import Validator
@@ -113,7 +113,8 @@ def bench(tmp_path_factory):
         "CaughtCrash": counted("CaughtCrash", CaughtCrash),
     }
     out = tmp_path_factory.mktemp("bench")
-    ou.RNG.setSeed(7)
+    # OMPL takes a seed only before its first random number, i.e. once per process: the assertions below hold
+    # for any random stream (RRTConnect and PRM solve these three queries well within the limit)
     res = run_benchmark(world, RADIUS, planners, QUERIES, TIME_LIMIT, out, seed=7, progress=False,
                         extra_info={"LazyPRM roadmap time [s]": 1.25, "FBNT": {"training time [s]": 60.0}})
     return world, out, res, calls

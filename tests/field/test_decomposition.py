@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,19 @@ def test_boxes_inside_obstacles_are_dropped(world):
     assert len(kept) == 15
 
 
-def test_candidates_match_brute_force_and_partition_of_unity(world):
+def _hand_window(x, centre, half, sigma, power) -> float:
+    """The Gaussian window of one box at one point, axis by axis in plain Python (the windows module's formula)."""
+    g1 = math.exp(-0.5 / sigma**2)
+    w = 1.0
+    for xa, ca, ha in zip(x, centre, half):
+        u = (xa - ca) / ha
+        if abs(u) >= 1:
+            return 0.0
+        w *= ((math.exp(-0.5 * u * u / sigma**2) - g1) / (1 - g1)) ** power
+    return w
+
+
+def test_candidates_match_brute_force_and_hand_windows(world):
     dec = Decomposition.build(world, DecompositionConfig(subdomains=(3, 4), bounds="map", overlap=0.3))
     rng = np.random.default_rng(1)
     x = rng.uniform(-0.2, 4.2, size=(3000, 2))
@@ -25,12 +39,30 @@ def test_candidates_match_brute_force_and_partition_of_unity(world):
     for i in range(len(x)):
         found = {int(s) for s, ww in zip(idx[i], w[i]) if ww > 0}
         assert found == set(np.flatnonzero(inside[i]).tolist())
-    cov = w.sum(1) > 0
-    wn = w[cov] / w[cov].sum(1, keepdims=True)
-    np.testing.assert_allclose(wn.sum(1), 1.0)
-    # every free cell centre is covered
+    # raw windows and their gradients against a hand computation over every kept box (4 x 4 m in 3 x 4 cells,
+    # boxes widened by 0.3 cell on each side: half-widths 1.067 x 0.8 m)
+    assert dec.window == "gaussian" and (dec.sigma, dec.power) == (0.5, 2.0)
+    np.testing.assert_allclose(dec.half[0], [0.8 * 4 / 3, 0.8])
+    eps = 1e-6
+    for i in range(0, len(x), 15):
+        dense = np.zeros(dec.n_sub)
+        np.add.at(dense, idx[i], w[i])
+        hand = [_hand_window(x[i], c, h, 0.5, 2.0) for c, h in zip(dec.centres, dec.half)]
+        np.testing.assert_allclose(dense, hand, rtol=1e-12, atol=1e-15)
+        for k, s in enumerate(idx[i]):
+            if w[i, k] > 0:
+                c, h = dec.centres[s], dec.half[s]
+                fd = [(_hand_window(x[i] + e, c, h, 0.5, 2.0) - _hand_window(x[i] - e, c, h, 0.5, 2.0)) / (2 * eps)
+                      for e in np.eye(2) * eps]
+                np.testing.assert_allclose(dw[i, k], fd, atol=1e-6)
+    # every box's own window is exactly 1 at its centre
+    idx_c, w_c, _ = dec.weights_np(dec.centres)
+    own = np.array([w_c[s][idx_c[s] == s].sum() for s in range(dec.n_sub)])
+    np.testing.assert_allclose(own, 1.0, rtol=1e-12)
+    # every free cell centre has a positive raw window (the kept boxes cover the free space)
     free = world.cell_centres()[~world.occupied]
-    assert dec.covers(free).all()
+    _, w_free, _ = dec.weights_np(free)
+    assert (w_free.max(1) > 0).all() and dec.covers(free).all()
 
 
 def test_target_width_and_free_bounds(world):

@@ -1,6 +1,13 @@
-"""FBNTPlanner inside SimpleSetup: solves, honours time limits, reports statuses, repairs."""
+"""FBNTPlanner inside SimpleSetup: solves, what its switches add, honours time limits, reports statuses, repairs.
+
+The field is the session's tiny trained room (``trained_room``, seeded, about 9 s of training). The descent
+is deterministic; only the repair (RRTConnect) draws from OMPL's random stream, and its assertion holds for
+any stream.
+"""
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import pytest
@@ -8,6 +15,7 @@ import pytest
 from fbnt_ompl._ompl import ob
 from fbnt_ompl.errors import InputError
 from fbnt_ompl.field.checkpoint import save_field
+from fbnt_ompl.field.descent import CHUNK, DEFAULT_GUARD
 from fbnt_ompl.ompl_setup import make_simple_setup, path_to_array, to_state
 from fbnt_ompl.planners.fbnt import FBNTPlanner, load_model
 from fbnt_ompl.queries import sample_queries
@@ -24,31 +32,130 @@ def _solve(ss, planner, start, goal, seconds=2.0):
     return ss.solve(seconds)
 
 
-def test_solves_seeded_queries_with_valid_paths(trained_room):
-    world, model = trained_room
-    ss = make_simple_setup(world, R)
-    planner = FBNTPlanner(ss.getSpaceInformation(), model)
+def _count_exact(ss, planner, world, queries) -> int:
+    """Queries solved exactly by ``planner``; every exact path must also pass the validator."""
     validator = Validator(world, R)
-    queries = sample_queries(world, R, 20, seed=5)
     exact = 0
     for q in queries:
-        status = _solve(ss, planner, q[:2], q[2:])
+        status = _solve(ss, planner, q[:2], q[2:], seconds=10.0)
         if status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION:
             exact += 1
             verdict = validator(path_to_array(ss.getSolutionPath(), 2), q[:2], q[2:])
             assert verdict.valid, verdict.reason  # EXACT is only ever reported for valid paths
-    # This tiny field (5k parameters, seconds of training) solves about half of such queries (15/30
-    # measured on seed 5); the full-size figures are in benchmarks/README_field.md.
-    assert exact >= 6, f"only {exact}/20 queries solved"
+    return exact
 
 
-def test_tiny_time_limit(trained_room):
+@pytest.fixture(scope="module")
+def room_queries(trained_room):
+    """60 seeded queries in the open room (the field's own map)."""
+    world, _ = trained_room
+    return sample_queries(world, R, 60, seed=5)
+
+
+def test_default_planner_with_world_solves_seeded_queries(trained_room, room_queries):
+    """The planner as ``make_planner`` builds it (world given: guard, fallback, boundary following, subgoals)."""
     world, model = trained_room
     ss = make_simple_setup(world, R)
-    planner = FBNTPlanner(ss.getSpaceInformation(), model, max_steps=10**6, tolerance=1e-9)
-    status = _solve(ss, planner, [0.3, 0.3], [3.7, 2.7], seconds=0.05)
-    assert status.getStatus() in (ob.PlannerStatus.TIMEOUT, ob.PlannerStatus.APPROXIMATE_SOLUTION)
-    assert planner.last_stats["descent_steps"] < 10**6
+    planner = FBNTPlanner(ss.getSpaceInformation(), model, world=world, robot_radius=R)
+    assert planner.guard is not None and planner.fallback and planner.follow > 0 and planner.subgoals
+    exact = _count_exact(ss, planner, world, room_queries)
+    # measured 60/60 with the fixture's field (training seeds 1-3 also gave 60/60)
+    assert exact >= 58, f"only {exact}/60 queries solved"
+
+
+def test_clearance_guard_adds_successes(trained_room, room_queries):
+    """Guard on against off, the rest equal (world given, fallback on, no subgoals, no boundary following)."""
+    world, model = trained_room
+    ss = make_simple_setup(world, R)
+    si = ss.getSpaceInformation()
+    counts = {}
+    for guard in (DEFAULT_GUARD, None):
+        planner = FBNTPlanner(si, model, world=world, robot_radius=R, guard=guard, subgoals=False, follow=0)
+        assert (planner.guard is not None) == (guard is not None)
+        counts[guard] = _count_exact(ss, planner, world, room_queries)
+    # measured 58/60 with the guard and 45/60 without (training seeds 1-3: 58-60 against 37-39)
+    assert counts[DEFAULT_GUARD] > counts[None], counts
+    assert counts[DEFAULT_GUARD] >= 55, counts
+
+
+def test_fallback_adds_successes(trained_room, room_queries):
+    """Fallback on against off for the planner without a world (no guard, no subgoals, no boundary following).
+
+    With the guard on this map the fallback changes nothing (58/60 both ways): the guarded descent stalls
+    elsewhere than in the field's spurious minima that the one-sided descents escape.
+    """
+    world, model = trained_room
+    ss = make_simple_setup(world, R)
+    si = ss.getSpaceInformation()
+    counts = {}
+    for fallback in (True, False):
+        planner = FBNTPlanner(si, model, fallback=fallback)
+        assert planner.guard is None and not planner.subgoals
+        counts[fallback] = _count_exact(ss, planner, world, room_queries)
+    # measured 45/60 with the fallback and 39/60 without (training seeds 1-3: 37-39 against 33-35)
+    assert counts[True] > counts[False], counts
+    assert counts[True] >= 42, counts
+
+
+TINY_LIMIT_S = 1e-6
+TINY_SLACK_S = 0.05
+"""1 us has passed before the descent's first poll (the start and goal checks alone take longer); the solve
+must then return at once: within the limit plus this slack."""
+
+
+@pytest.mark.parametrize("with_world", [False, True])
+def test_tiny_time_limit_returns_timeout(trained_room, with_world):
+    world, model = trained_room
+    ss = make_simple_setup(world, R)
+    planner = FBNTPlanner(ss.getSpaceInformation(), model, world=world if with_world else None, robot_radius=R,
+                          max_steps=10**6, tolerance=1e-9)
+    ss.setPlanner(planner)
+    ss.setup()  # the subgoal graph (with the world) is built here, outside the timed solve
+    t0 = time.perf_counter()
+    status = _solve(ss, planner, [0.3, 0.3], [3.7, 2.7], seconds=TINY_LIMIT_S)
+    wall = time.perf_counter() - t0
+    assert status.getStatus() == ob.PlannerStatus.TIMEOUT
+    assert planner.last_stats["descent_steps"] == 0
+    assert wall < TINY_LIMIT_S + TINY_SLACK_S, wall
+
+
+class CountingCondition:
+    """An OMPL termination condition from a Python function: False for the first ``fire_at - 1`` calls."""
+
+    def __init__(self, fire_at: int):
+        self.fire_at = fire_at
+        self.calls = 0
+        self.ptc = ob.PlannerTerminationCondition(ob.PlannerTerminationConditionFn(self))
+
+    def __call__(self) -> bool:
+        self.calls += 1
+        return self.calls >= self.fire_at
+
+
+@pytest.mark.parametrize("with_world", [False, True])
+def test_polls_the_termination_condition(trained_room, with_world):
+    """The descent polls before each chunk of CHUNK steps and ends at the first poll that says stop.
+
+    With ``tolerance`` 1e-9 the ends never meet and a stall needs 300 steps without progress, so without the
+    condition this descent would run past 2 chunks; stopped by the 3rd poll it took exactly 2 chunks.
+    """
+    world, model = trained_room
+    ss = make_simple_setup(world, R)
+    planner = FBNTPlanner(ss.getSpaceInformation(), model, world=world if with_world else None, robot_radius=R,
+                          max_steps=10**6, tolerance=1e-9)
+    ss.setPlanner(planner)
+    space = ss.getStateSpace()
+    ss.setStartAndGoalStates(to_state(space, [0.3, 0.3]), to_state(space, [3.7, 2.7]))
+    cond = CountingCondition(3)
+    status = ss.solve(cond.ptc)
+    assert status.getStatus() == ob.PlannerStatus.TIMEOUT
+    assert planner.last_stats["descent_steps"] == 2 * CHUNK
+    # after the poll that said stop, the subgoal step (with the world) and the status check poll again
+    assert 3 <= cond.calls <= 5, cond.calls
+    free_run = CountingCondition(10**9)
+    ss.clear()
+    ss.solve(free_run.ptc)
+    assert planner.last_stats["descent_steps"] > 2 * CHUNK  # the same query, unstopped, goes on
 
 
 def test_invalid_start_and_goal(trained_room):
@@ -58,6 +165,20 @@ def test_invalid_start_and_goal(trained_room):
     inside_box = [2.0, 1.5]
     assert _solve(ss, planner, inside_box, [0.5, 0.5]).getStatus() == ob.PlannerStatus.INVALID_START
     assert _solve(ss, planner, [0.5, 0.5], inside_box).getStatus() == ob.PlannerStatus.INVALID_GOAL
+
+
+def test_field_that_raises_is_a_crash(trained_room):
+    """An exception inside the field's descent is caught in ``solve``: CRASH, no solution path."""
+    world, model = trained_room
+    ss = make_simple_setup(world, R)
+    planner = FBNTPlanner(ss.getSpaceInformation(), model)
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("field bug")
+
+    planner.fast.descend = broken  # this planner's own compiled twin
+    assert _solve(ss, planner, [0.5, 0.5], [3.5, 2.5]).getStatus() == ob.PlannerStatus.CRASH
+    assert not ss.haveSolutionPath()
 
 
 def test_model_for_another_map_is_an_error(trained_room, walled_room_world, tmp_path):
@@ -79,8 +200,12 @@ def test_broken_path_is_repaired(trained_room, walled_room_world):
     ss = make_simple_setup(world, R)
     start, goal = np.array([1.0, 0.6]), np.array([3.0, 0.6])
     plain = FBNTPlanner(ss.getSpaceInformation(), model)
-    assert _solve(ss, plain, start, goal).getStatus() != ob.PlannerStatus.EXACT_SOLUTION
+    assert _solve(ss, plain, start, goal).getStatus() == ob.PlannerStatus.APPROXIMATE_SOLUTION
     assert not plain.repaired
+    # the approximate solution is the valid prefix up to the wall: every motion passes, it stops short of the goal
+    prefix = ss.getSolutionPath()
+    assert prefix.check()
+    assert np.allclose(path_to_array(prefix, 2)[0], start) and path_to_array(prefix, 2)[-1, 0] < 1.9 - R
     fixing = FBNTPlanner(ss.getSpaceInformation(), model, repair=True)
     assert _solve(ss, fixing, start, goal, seconds=5.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
     assert fixing.repaired

@@ -1,4 +1,7 @@
-"""The fast-marching baseline: near-optimal on Moving AI room-32-32-4, valid on small_house, honours time limits."""
+"""The fast-marching baseline: near-optimal on Moving AI room-32-32-4, valid on small_house, honours time limits.
+
+Every test builds its own session (FMM is deterministic: no test depends on OMPL's random stream).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +10,10 @@ import time
 import numpy as np
 import pytest
 
+from fbnt_ompl._ompl import ob
+from fbnt_ompl.errors import InputError
 from fbnt_ompl.maps.movingai import load_scenarios
+from fbnt_ompl.ompl_setup import to_state
 from fbnt_ompl.paths import rdp
 from fbnt_ompl.planners.fmm import FMMPlanner, travel_time
 from fbnt_ompl.planning import PlanSession
@@ -17,7 +23,7 @@ from fbnt_ompl.world import GridWorld
 
 @pytest.fixture(scope="module")
 def room_session(room32):
-    return PlanSession(room32, 0.3, "fmm", speed_model="unit", seed=0)
+    return PlanSession(room32, 0.3, "fmm", speed_model="unit")
 
 
 def test_room32_every_4th_scenario_near_optimal(room32, room_session, scen32):
@@ -36,17 +42,22 @@ def test_room32_every_4th_scenario_near_optimal(room32, room_session, scen32):
     assert np.median(ratios) < 1.0  # cutting corners: most paths are strictly shorter than the grid optimum
 
 
-def test_room32_planner_settings(room_session):
-    p = room_session.planner
+def test_room32_planner_settings(room32):
+    session = PlanSession(room32, 0.3, "fmm", speed_model="unit")
+    p = session.planner
     assert isinstance(p, FMMPlanner)
     assert p.grid.occupied.shape == (224, 224)  # 1 m cells refined 7x: at most half the 0.3 m radius
     assert p.step == pytest.approx(0.5 / 7)
     assert np.all(p.speed == 1.0)
+    assert p.last_time_field is None
+    q = sample_queries(room32, 0.3, 1, seed=0)[0]
+    rec = session.solve(q[:2], q[2:], 10.0)
+    assert rec["status"] == "exact" and rec["valid"]
     assert p.last_time_field is not None and p.last_time_field.shape == (224, 224)
 
 
 def test_small_house_tsdf_speed(small_house):
-    session = PlanSession(small_house, 0.2, "fmm", seed=0)  # default speed model: tsdf
+    session = PlanSession(small_house, 0.2, "fmm")  # default speed model: tsdf
     assert session.planner.speed_model == "tsdf"
     speed = session.planner.speed
     assert speed.max() <= 1.0 + 1e-9 and speed.min() >= 0
@@ -58,28 +69,96 @@ def test_small_house_tsdf_speed(small_house):
         assert rec["min_clearance"] > 0
 
 
-def test_tiny_time_limit(small_house):
-    """With 1e-4 s the planner stops after the travel-time solve: status 'timeout', no path, quickly."""
-    session = PlanSession(small_house, 0.2, "fmm", seed=0)
+TINY_LIMIT_S = 1e-3
+TINY_SLACK_S = 0.05
+"""A solve refused on its estimate returns within the limit plus this (the whole session call, on a 2-core
+machine shared with other work). That it never started the travel time (25-40 ms on small_house here) is
+checked directly."""
+
+
+def test_tiny_time_limit_returns_timeout_before_marching(small_house):
+    """1 ms is far below the estimate for small_house (250k cells): 'timeout' at once, no travel time computed."""
+    session = PlanSession(small_house, 0.2, "fmm")
+    planner = session.planner
+    assert planner.estimate_seconds() > 10 * TINY_LIMIT_S
     q = sample_queries(small_house, 0.2, 1, seed=78)[0]
     t0 = time.perf_counter()
-    rec = session.solve(q[:2], q[2:], 1e-4)
+    rec = session.solve(q[:2], q[2:], TINY_LIMIT_S)
     wall = time.perf_counter() - t0
     assert rec["status"] == "timeout"
     assert rec["path"] == [] and not rec["valid"] and rec["length"] == 0.0
-    assert wall < 2.0
+    assert planner.last_time_field is None  # refused before the travel-time solve
+    assert planner.time_limit == TINY_LIMIT_S  # plan_query handed the planner its limit
+    assert wall < TINY_LIMIT_S + TINY_SLACK_S, wall
     # the same session still solves the query afterwards
     again = session.solve(q[:2], q[2:], 10.0)
     assert again["status"] == "exact" and again["valid"]
 
 
-def test_invalid_start_and_bad_speed_model(room32):
-    with pytest.raises(Exception, match="speed model"):
+def test_estimate_from_grid_size_decides_and_learns(room32):
+    session = PlanSession(room32, 0.3, "fmm", speed_model="unit")
+    planner = session.planner
+    cells = 224 * 224
+    assert planner.estimate_seconds() == pytest.approx(planner.seconds_per_cell * cells)
+    q = sample_queries(room32, 0.3, 1, seed=0)[0]
+    a, b = q[:2], q[2:]
+    planner.seconds_per_cell = 1e-3  # 50 s for this grid: more than the 10 s allowed
+    rec = session.solve(a, b, 10.0)
+    assert rec["status"] == "timeout" and planner.last_time_field is None
+    assert rec["time_s"] < 1.0
+    planner.seconds_per_cell = 0.0
+    rec = session.solve(a, b, 10.0)
+    assert rec["status"] == "exact" and rec["valid"]
+    # the new rate is half the measured one (mean with 0): the measured part is part of the whole solve
+    assert 0 < 2 * planner.estimate_seconds() < rec["time_s"]
+
+
+class CountingCondition:
+    """An OMPL termination condition from a Python function: False for the first ``fire_at - 1`` calls."""
+
+    def __init__(self, fire_at: int):
+        self.fire_at = fire_at
+        self.calls = 0
+        self.ptc = ob.PlannerTerminationCondition(ob.PlannerTerminationConditionFn(self))
+
+    def __call__(self) -> bool:
+        self.calls += 1
+        return self.calls >= self.fire_at
+
+
+@pytest.mark.parametrize("fire_at", [1, 2, 6])
+def test_polls_the_termination_condition(room32, fire_at):
+    """Without a time limit only the condition stops it: polled before and after the travel time and during the
+    descent, and the solve ends at the first poll that says stop (one more poll decides the status)."""
+    session = PlanSession(room32, 0.3, "fmm", speed_model="unit")
+    planner = session.planner
+    assert planner.time_limit is None
+    ss = session.ss
+    space = ss.getStateSpace()
+    q = sample_queries(room32, 0.3, 1, seed=0)[0]  # 34 m apart: about 480 descent steps
+    ss.setStartAndGoalStates(to_state(space, q[:2]), to_state(space, q[2:]))
+    cond = CountingCondition(fire_at)
+    status = ss.solve(cond.ptc)
+    assert status.getStatus() == ob.PlannerStatus.TIMEOUT
+    assert cond.calls in (fire_at, fire_at + 1), cond.calls
+    assert (planner.last_time_field is None) == (fire_at == 1)  # the first poll comes before the travel time
+    free_run = CountingCondition(10**9)
+    ss.clear()
+    assert ss.solve(free_run.ptc).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    assert free_run.calls > 6  # the 6th poll above falls inside the descent
+
+
+def test_invalid_start_goal_and_bad_speed_model(room32):
+    with pytest.raises(InputError, match="speed model"):
         PlanSession(room32, 0.3, "fmm", speed_model="fast")
     session = PlanSession(room32, 0.3, "fmm", speed_model="unit")
     wall = np.array([0.5, 31.5])  # map row 0 col 0 is '@'
-    rec = session.solve(wall, np.array([3.5, 28.5]), 5.0)
+    free = sample_queries(room32, 0.3, 1, seed=0)[0][:2]
+    rec = session.solve(wall, free, 5.0)
     assert rec["status"] == "invalid_start" and not rec["valid"]
+    rec = session.solve(free, wall, 5.0)
+    assert rec["status"] == "invalid_goal" and not rec["valid"]
+    assert session.planner.last_time_field is None
 
 
 def test_travel_time_unit_speed_is_distance():

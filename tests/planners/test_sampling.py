@@ -1,4 +1,8 @@
-"""OMPL's RRTConnect and LazyPRM through PlanSession on small_house: every path valid, LazyPRM keeps its roadmap."""
+"""OMPL's RRTConnect and LazyPRM through PlanSession on small_house: every path valid, LazyPRM keeps its roadmap.
+
+OMPL's random generator takes a seed only once per process (before its first number), so these planners
+draw from a stream that depends on which tests ran before: every assertion here holds for any stream.
+"""
 
 from __future__ import annotations
 
@@ -24,7 +28,7 @@ def queries(small_house):
 
 @pytest.mark.parametrize("planner", ["rrtconnect", "lazyprm"])
 def test_solves_20_queries_validly(small_house, queries, planner):
-    session = PlanSession(small_house, R, planner, seed=1)
+    session = PlanSession(small_house, R, planner)
     records = []
     for q in queries:
         session.check_query(q[:2], q[2:])
@@ -47,7 +51,7 @@ def test_solves_20_queries_validly(small_house, queries, planner):
 
 
 def test_lazyprm_keeps_roadmap(small_house, queries):
-    session = PlanSession(small_house, R, "lazyprm", seed=3)
+    session = PlanSession(small_house, R, "lazyprm")
     planner = session.planner
     counts = []
     for q in queries[:10]:
@@ -74,7 +78,7 @@ def test_build_roadmap(small_house):
 
 def test_rrtconnect_is_cleared_between_queries(small_house, queries):
     """RRTConnect's trees go between queries (its clearQuery recurses in the 1.7.0 bindings; clear() is used)."""
-    session = PlanSession(small_house, R, "rrtconnect", seed=5)
+    session = PlanSession(small_house, R, "rrtconnect")
     for q in queries[:3]:
         assert session.solve(q[:2], q[2:], 5.0)["valid"]
     pd = ob.PlannerData(session.ss.getSpaceInformation())
@@ -89,13 +93,13 @@ def test_unreachable_goal_is_not_valid():
     occ[28:32, :] = True
     w = GridWorld(occ, 0.1, np.zeros(2))
     a, b = np.array([1.0, 1.5]), np.array([5.0, 1.5])
-    session = PlanSession(w, R, "rrtconnect", seed=6)
+    session = PlanSession(w, R, "rrtconnect")
     session.check_query(a, b)  # both ends are free: the query is well-formed, just infeasible
     rec = session.solve(a, b, 0.3)
-    assert rec["status"] in ("approximate", "timeout")
-    assert not rec["valid"]
-    if rec["status"] == "approximate":
-        assert "goal" in rec["reason"]
+    # RRTConnect hands over its tree's closest approach when the time is up: never exact, never a bare timeout
+    assert rec["status"] == "approximate"
+    assert not rec["valid"] and "goal" in rec["reason"]
+    assert 0.3 <= rec["time_s"] < 0.3 + 1.0
 
 
 def test_session_input_errors(small_house):
@@ -121,7 +125,7 @@ def test_factory_and_status_names(small_house):
     session = PlanSession(small_house, R, "rrtconnect")
     lazy = make_planner("lazyprm", session.ss)
     assert isinstance(lazy, ob.Planner) and lazy.getName() == "LazyPRM"
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="planner 'bogus': expected one of"):
         make_planner("bogus", session.ss)
     assert status_name(ob.PlannerStatus.EXACT_SOLUTION) == "exact"
     assert status_name(ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)) == "timeout"
