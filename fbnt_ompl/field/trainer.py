@@ -159,6 +159,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
     bar = tqdm(total=total, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
     try:
+        log.info("training: %d epochs of %d pairs (%d steps)", tc.epochs, n_pairs, total)
         for epoch in range(tc.epochs):
             extra = None
             if miner is not None and res.steps >= tc.mine_from * total:

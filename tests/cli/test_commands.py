@@ -119,10 +119,10 @@ def test_ctrl_c_in_the_first_epoch_keeps_an_existing_model(tiny, tmp_path):
                           "--config", slow, "--robot-radius", "0.1", "--no-progress"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        for line in p.stderr:  # the trainer logs this line when the first epoch starts
-            if "training a field" in line:
+        for line in p.stderr:  # the trainer logs this line as its first epoch starts
+            if "training:" in line and "epochs of" in line:
                 break
-        time.sleep(1.0)
+        time.sleep(0.5)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=120)
     finally:
