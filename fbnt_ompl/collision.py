@@ -125,3 +125,8 @@ class CollisionModel:
         data = fcl.DistanceData()
         self.manager.distance(self.robot, data, fcl.defaultDistanceCallback)
         return float(data.result.min_distance)
+
+
+def motion_resolution(world: GridWorld, robot_radius: float) -> float:
+    """Motion-check step in metres: a quarter of the robot radius or half a cell, whichever is smaller."""
+    return min(robot_radius / 4.0, world.resolution / 2.0)

@@ -9,13 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from fbnt_ompl._ompl import ob, og
-from fbnt_ompl.collision import CollisionModel
+from fbnt_ompl.collision import CollisionModel, motion_resolution  # noqa: F401 (part of this layer's API)
 from fbnt_ompl.world import GridWorld
-
-
-def motion_resolution(world: GridWorld, robot_radius: float) -> float:
-    """Motion-check step in metres: a quarter of the robot radius or half a cell, whichever is smaller."""
-    return min(robot_radius / 4.0, world.resolution / 2.0)
 
 
 SURE_FREE_CELLS = 2.0

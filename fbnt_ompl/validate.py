@@ -12,8 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from fbnt_ompl.collision import CollisionModel
-from fbnt_ompl.ompl_setup import motion_resolution
+from fbnt_ompl.collision import CollisionModel, motion_resolution
 from fbnt_ompl.paths import densify, path_length, turning_angle
 from fbnt_ompl.world import GridWorld
 

@@ -27,7 +27,7 @@ def test_import_exits_zero(code):
 
 def test_exit_code_is_honest():
     """A non-zero exit code survives the interpreter shutdown after OMPL was imported."""
-    r = _run(["-c", "import sys, fbnt_ompl; sys.exit(3)"])
+    r = _run(["-c", "import sys, fbnt_ompl._ompl; sys.exit(3)"])
     assert r.returncode == 3, r.stderr[-2000:]
 
 
@@ -38,3 +38,15 @@ def test_cli_maps_lists_shipped_maps():
     names = {line.split()[0] for line in r.stdout.splitlines()[1:] if line.strip()}
     assert {"small_house", "room-32-32-4"} <= names
     assert names <= {m.name for m in SHIPPED}
+
+
+def test_the_core_does_not_load_ompl():
+    """World, maps, collision, validator, field training and report work without OMPL (and the CLI module
+    itself imports nothing heavy, so Ctrl-C from its first moment is caught)."""
+    code = ("import sys; import fbnt_ompl.cli; heavy = [m for m in ('numpy', 'torch', 'ompl') if m in sys.modules]; "
+            "assert not heavy, heavy; "
+            "import fbnt_ompl.world, fbnt_ompl.maps, fbnt_ompl.collision, fbnt_ompl.validate, fbnt_ompl.geodesic, "
+            "fbnt_ompl.queries, fbnt_ompl.field.trainer, fbnt_ompl.field.report, fbnt_ompl.field.checkpoint; "
+            "assert 'ompl' not in sys.modules")
+    r = _run(["-c", code])
+    assert r.returncode == 0, r.stderr[-2000:]

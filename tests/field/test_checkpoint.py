@@ -1,3 +1,5 @@
+import pickle
+
 import numpy as np
 import pytest
 import torch
@@ -68,7 +70,7 @@ def test_truncated_and_foreign_files_are_input_errors(saved, tmp_path):
 def test_save_is_atomic(saved, world, tmp_path):
     model, path = saved
     before = path.read_bytes()
-    with pytest.raises(Exception):
-        save_field(path, model, world, extra={"unpicklable": lambda: 0})  # fails while writing
+    with pytest.raises((AttributeError, TypeError, pickle.PicklingError)):  # fails while writing
+        save_field(path, model, world, extra={"unpicklable": lambda: 0})
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
