@@ -9,9 +9,11 @@ Each (map, planner, heuristic) runs in its own process (``--jobs`` at a time, on
 ``OUT/MAP__PLANNER__HEURISTIC.json`` atomically, so a rerun resumes. Every query runs once for the largest
 budget; the termination condition's callback samples the planner's own "best cost" progress property (the
 same for all four planners, LazyPRM* included) to give the time of the first solution, the cost at each
-budget and the time to reach within 5 % of the optimum. The optimum of each query is fast marching on the
-planning grid at the objective's speed (unit for length, the field's TSDF speed for time), with the cells
-where the robot does not fit masked. A run counts as solved only if the validator accepts its final path.
+budget and the time to reach within 5 % of the optimum. The optimum of each query is the smaller of fast
+marching on the planning grid at the objective's speed (unit for length, the field's TSDF speed for time,
+the cells where the robot does not fit masked) and the best validated cost any run reached (the grid's
+optimum over-estimates the continuous one by a few per cent). A run counts as solved only if the
+validator accepts its final path.
 """
 
 from __future__ import annotations
@@ -143,6 +145,20 @@ def _fmt_time(v: float, horizon: float) -> str:
     return f"{v:.2f}" if math.isfinite(v) else f"> {horizon:g}"
 
 
+def best_known(out: Path, m: str) -> np.ndarray | None:
+    """Per query of map ``m``: the smaller of FMM's grid optimum and the lowest validated final cost of any
+    run in ``out`` (FMM on the grid over-estimates the continuous optimum by a few per cent)."""
+    f = out / f"{m}.optimum.json"
+    if not f.exists():
+        return None
+    best = np.array(json.loads(f.read_text())["optimum"], float)
+    for g in out.glob(f"{m}__*__*.json"):
+        for i, r in enumerate(json.loads(g.read_text())["runs"]):
+            if r["valid"] and r["final_cost"] is not None:
+                best[i] = min(best[i], r["final_cost"])
+    return best
+
+
 def table(out: Path, maps, planners, budgets) -> str:
     """Markdown: per map and planner, both heuristics side by side."""
     horizon = max(budgets)
@@ -151,6 +167,7 @@ def table(out: Path, maps, planners, budgets) -> str:
     head += [f"time to within 5 % median [s] (reached)", "speed-up to within 5 %"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m in maps:
+        opt = best_known(out, m)
         for p in planners:
             t5 = {}
             rows = {}
@@ -159,7 +176,7 @@ def table(out: Path, maps, planners, budgets) -> str:
                 if not f.exists():
                     continue
                 data = json.loads(f.read_text())
-                runs = data["runs"]
+                runs = [{**r, "optimum": float(o)} for r, o in zip(data["runs"], opt)]
                 ok = [r for r in runs if r["valid"]]
                 firsts = [r["trace"][0][0] if r["trace"] else math.inf for r in ok]
                 cells = [m, p, h + (f" (x{data['scale']:.2f})" if h == "fbnt" and data["scale"] != 1 else ""),
@@ -242,7 +259,8 @@ def main() -> int:
     text = (f"# Learned heuristic, objective {args.objective}\n\n"
             f"`python benchmarks/heuristic.py --objective {args.objective} --queries {args.queries}"
             f" --scale {args.scale}`; {args.queries} seeded queries per map, one run each for "
-            f"{max(args.budgets):g} s; cost / optimum is the mean over queries solved by then (count in brackets).\n\n"
+            f"{max(args.budgets):g} s; cost / optimum is the mean over queries solved by then (count in brackets); "
+            "the optimum is the smaller of FMM's on the grid and the best cost any run reached.\n\n"
             + table(out, args.maps, args.planners, args.budgets) + f"\n\n{machine_line()}\n")
     from fbnt_ompl.io import atomic_write
 
