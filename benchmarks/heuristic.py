@@ -38,6 +38,9 @@ RESULTS = Path(__file__).resolve().parent / "results" / "heuristic"
 MAPS = ("small_house", "depot", "willow_garage")
 PLANNERS = ("bitstar", "aitstar", "eitstar", "lazyprmstar")
 HEURISTICS = ("euclidean", "fbnt")
+CONTROL = "euclidean-nopruning"
+"""``--control``: BIT* with the Euclidean bound and pruning off, as it runs with the learned heuristic (which
+separates the effect of the heuristic from that of switching pruning off)."""
 WITHIN = 1.05
 """'Near-optimal' means a cost within 5 % of the optimum."""
 
@@ -114,9 +117,12 @@ def worker(args) -> int:
     world = load_map(map_name)
     opt_data = json.loads((out / f"{map_name}.optimum.json").read_text())
     queries, opt = np.array(opt_data["queries"]), np.array(opt_data["optimum"])
-    session = PlanSession(world, args.robot_radius, planner, seed=args.seed, heuristic=heuristic,
+    session = PlanSession(world, args.robot_radius, planner, seed=args.seed,
+                          heuristic="euclidean" if heuristic == CONTROL else heuristic,
                           model=str(ROOT / "models" / f"{map_name}.pt"), heuristic_scale=args.scale,
                           objective=args.objective)
+    if heuristic == CONTROL:
+        session.planner.inner.setPruning(False)
     d = world.dim
     runs = [run_one(session, q[:d], q[d:], max(args.budgets), o) for q, o in zip(queries, opt)]
     calls = getattr(session.objective, "calls", {})
@@ -164,14 +170,14 @@ def table(out: Path, maps, planners, budgets) -> str:
     horizon = max(budgets)
     head = ["map", "planner", "heuristic", "solved", "first solution median [s]"]
     head += [f"cost / optimum @{b:g} s" for b in budgets]
-    head += [f"time to within 5 % median [s] (reached)", "speed-up to within 5 %"]
+    head += ["time to within 5 % median [s] (reached)", "speed-up to within 5 % vs euclidean"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m in maps:
         opt = best_known(out, m)
         for p in planners:
             t5 = {}
             rows = {}
-            for h in HEURISTICS:
+            for h in HEURISTICS + (CONTROL,):
                 f = out / f"{m}__{p}__{h}.json"
                 if not f.exists():
                     continue
@@ -191,7 +197,7 @@ def table(out: Path, maps, planners, budgets) -> str:
                 cells.append(f"{_fmt_time(t5[h], horizon)} ({reached}/{len(runs)})")
                 rows[h] = cells
             for h, cells in rows.items():
-                if h == "fbnt" and "euclidean" in t5:
+                if h != "euclidean" and "euclidean" in t5:
                     a, b = t5["euclidean"], t5["fbnt"]
                     if math.isfinite(b):
                         sp = f"{min(a, horizon) / b:.2f}x" + ("" if math.isfinite(a) else "+")
@@ -217,6 +223,7 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=None, help="results folder (default results/heuristic/OBJECTIVE)")
     ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--control", action="store_true", help=f"also run BIT* as '{CONTROL}' (see CONTROL)")
     ap.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     args.scale = args.scale if args.scale == "auto" else float(args.scale)
@@ -238,7 +245,8 @@ def main() -> int:
                 model = load_field(ROOT / "models" / f"{m}.pt", world)
                 q = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
                 write_json(f, {"queries": q, "optimum": optimum(world, args.robot_radius, q, args.objective, model)})
-        todo = [(m, p, h) for m in args.maps for p in args.planners for h in HEURISTICS
+        todo = [(m, p, h) for m in args.maps for p in args.planners
+                for h in HEURISTICS + ((CONTROL,) if args.control and p == "bitstar" else ())
                 if not (out / f"{m}__{p}__{h}.json").exists()]
         base = [sys.executable, __file__, "--objective", args.objective, "--budgets", *map(str, args.budgets),
                 "--robot-radius", str(args.robot_radius), "--scale", str(args.scale), "--seed", str(args.seed),
