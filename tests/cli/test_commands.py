@@ -26,6 +26,9 @@ ROOT = Path(__file__).resolve().parents[2]
 HOUSE_MODEL = ROOT / "models" / "small_house.pt"
 SCEN_32 = ROOT / "maps" / "movingai" / "room-32-32-4-random-1.scen"
 PNG = b"\x89PNG\r\n\x1a\n"
+INTERRUPTED = (130, -signal.SIGINT)
+"""Exit statuses of an interrupted command: 130, or death by SIGINT, which CPython chooses itself after a
+KeyboardInterrupt passed through code it evaluated from C (its shell status is 130 too)."""
 
 
 def run(argv, capsys) -> tuple[int, str, str]:
@@ -127,27 +130,36 @@ def test_ctrl_c_in_the_first_epoch_keeps_an_existing_model(tiny, tmp_path):
         _, err = p.communicate(timeout=120)
     finally:
         p.kill()
-    assert p.returncode == 130, err[-2000:]
-    assert "Traceback" not in err and "interrupted" in err
+    assert p.returncode in INTERRUPTED, err[-2000:]
+    assert "Traceback" not in err and "fbnt-ompl: interrupted" in err
     assert hashlib.sha256(model.read_bytes()).hexdigest() == digest
     assert not list(tmp_path.glob("*.tmp")) and not list(tmp_path.glob(".keep.pt.*"))
 
 
-@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
-@pytest.mark.parametrize("delay", [0.3, 1.0])  # earlier, Python itself is still starting (site.py)
+def _in_main(pid: int) -> bool:
+    """True once the command runs inside ``main`` (it maps libompl there: the CLI module imports nothing heavy
+    at its top, so before this only CPython's start-up and two small modules run)."""
+    try:
+        return "libompl" in Path(f"/proc/{pid}/maps").read_text()
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("delay", [0.0, 0.3, 1.0])
 def test_ctrl_c_at_start_up_is_one_line_and_130(delay):
     p = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "plan", "small_house", "--planner", "rrtconnect",
                           "--queries", "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         t0 = time.monotonic()
-        while not _catches_sigint(p.pid) and time.monotonic() - t0 < 30:
-            time.sleep(0.005)
+        while not (_catches_sigint(p.pid) and _in_main(p.pid)) and time.monotonic() - t0 < 60:
+            time.sleep(0.002)
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
     finally:
         p.kill()
-    assert p.returncode == 130, err
+    assert p.returncode in INTERRUPTED, err
     assert "Traceback" not in err
     assert [line for line in err.splitlines() if line.strip()] == ["fbnt-ompl: interrupted"]
 
