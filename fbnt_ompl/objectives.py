@@ -24,13 +24,14 @@ call on states seen before costs a few vector operations.
 from __future__ import annotations
 
 import logging
+import math
 from typing import Optional
 
 import numpy as np
 
 from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.field.fast import FastField, motion_time_batch
+from fbnt_ompl.field.fast import FastField, motion_time_batch, time_pair
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import max_speed, target_speed
 from fbnt_ompl.ompl_setup import motion_resolution, state_to_array
@@ -133,15 +134,17 @@ class TravelTimeObjective(ob.PathLengthOptimizationObjective):
         self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
         self.setCostToGoHeuristic(self._heuristic)
 
-    def motion_cost(self, a: np.ndarray, b: np.ndarray) -> float:
-        """Seconds of the straight motion ``a -> b``: :func:`fbnt_ompl.field.speed.motion_time`, compiled
-        (:func:`fbnt_ompl.field.fast.motion_time_batch`, about 20x faster per call)."""
-        return float(motion_time_batch(np.asarray(a, float)[None], np.asarray(b, float)[None], self.step,
-                                       *self._compiled)[0])
+    def motion_cost(self, a: np.ndarray, b: np.ndarray, cap: float = math.inf) -> float:
+        """Seconds of the straight motion ``a -> b``, or ``cap`` once it reaches it:
+        :func:`fbnt_ompl.field.speed.motion_time`, compiled (:func:`fbnt_ompl.field.fast.motion_time_batch`,
+        about 20x faster per call)."""
+        return float(motion_time_batch(np.asarray(a, float)[None], np.asarray(b, float)[None],
+                                       np.array([cap]), self.step, *self._compiled)[0])
 
     def learned(self, a: np.ndarray, b: np.ndarray) -> float:
         """``scale * T(a, b)`` (eq. 6) with cached embeddings."""
-        return self.scale * float(self.model.time_from_embeddings_np(self._embed(a), self._embed(b)))
+        m = self.model.cfg.model
+        return self.scale * time_pair(self._embed(a), self._embed(b), m.alpha, m.beta)
 
     def _embed(self, q: np.ndarray) -> np.ndarray:
         key = q.tobytes()
@@ -158,7 +161,7 @@ class TravelTimeObjective(ob.PathLengthOptimizationObjective):
         if self.model is None:
             return euclid
         t = self.learned(a, b)
-        return euclid if t <= euclid else min(t, self.motion_cost(a, b))
+        return euclid if t <= euclid else self.motion_cost(a, b, cap=t)  # min(T, motion cost), stopped at T
 
     def motionCost(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
         return ob.Cost(self.motion_cost(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))

@@ -71,6 +71,20 @@ def test_time_objective_motion_cost_is_the_integral_of_inverse_speed(trained_roo
     assert obj.motionCost(sa(), sb()).value() == pytest.approx(obj.motion_cost(a, b))
 
 
+def test_compiled_eq6_matches_the_model(trained_room):
+    from fbnt_ompl.field.fast import time_pair
+
+    world, model = trained_room
+    rng = np.random.default_rng(5)
+    m = model.cfg.model
+    for ea, eb in rng.normal(size=(20, 2, m.embedding)):
+        assert time_pair(ea, eb, m.alpha, m.beta) == pytest.approx(float(model.time_from_embeddings_np(ea, eb)))
+    session = PlanSession(world, 0.1, "aitstar", heuristic="fbnt", model=model, objective="time", heuristic_scale=0.7)
+    for a, b in rng.uniform(world.lo, world.hi, size=(10, 2, 2)):
+        t, _ = model.time_and_grad(a[None], b[None])
+        assert session.objective.learned(a, b) == pytest.approx(0.7 * t[0], rel=1e-6)
+
+
 def test_learned_time_heuristic_never_exceeds_the_motion_cost(trained_room):
     world, model = trained_room
     session = PlanSession(world, 0.1, "aitstar", heuristic="fbnt", model=model, objective="time")
@@ -80,6 +94,7 @@ def test_learned_time_heuristic_never_exceeds_the_motion_cost(trained_room):
     for a, b in rng.uniform(world.lo, world.hi, size=(300, 2, 2)):
         h, c = obj.motion_heuristic(a, b), obj.motion_cost(a, b)
         assert h <= c + 1e-12
+        assert obj.motion_cost(a, b, cap=0.5 * c) == pytest.approx(0.5 * c)  # stops at the cap
         assert h >= np.linalg.norm(b - a) / obj.s_max - 1e-12
         used_field += h > np.linalg.norm(b - a) / obj.s_max + 1e-9
     assert used_field > 30  # the learned T does tighten the bound on many pairs

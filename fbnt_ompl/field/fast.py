@@ -192,6 +192,19 @@ def _time_grads(es, des, eg, deg, alpha, beta):
 
 
 @njit(cache=True)
+def time_pair(ea, eb, alpha, beta):
+    """Eq. 6 for one pair of embeddings ``[k]`` (compiled twin of ``TimeField.time_from_embeddings_np``)."""
+    k = ea.shape[0]
+    zmax = -1e300
+    for o in range(k):
+        zmax = max(zmax, beta * abs(ea[o] - eb[o]))
+    tot = 0.0
+    for o in range(k):
+        tot += math.exp(beta * abs(ea[o] - eb[o]) - zmax)
+    return alpha * (math.log(tot) + zmax - math.log(k))
+
+
+@njit(cache=True)
 def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
           freqs, Ws, bs, omega, k, alpha, beta):
     """Embeddings of both ends and eq. 6 with its gradients, in one compiled call."""
@@ -247,10 +260,11 @@ def clearance_batch(X, grid, shape, gstrides, origin, res):
 
 
 @njit(cache=True)
-def motion_time_batch(A, B, step, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
+def motion_time_batch(A, B, cap, step, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
     """Compiled twin of :func:`fbnt_ompl.field.speed.motion_time` for the motions ``A[i] -> B[i]`` (``[n, d]``):
     trapezoid rule of 1/S* at pieces of at most ``step`` metres, S* from the signed distance ``grid`` (flat, cell
-    centres, interpolated as :func:`_clearance`) with the TSDF constants; returns seconds ``[n]``."""
+    centres, interpolated as :func:`_clearance`) with the TSDF constants; returns seconds ``[n]``, or ``cap[i]``
+    as soon as the integral reaches it (``min(time, cap)``: a motion through a wall stops early)."""
     n, d = A.shape
     out = np.empty(n)
     g = np.empty(d)
@@ -264,7 +278,9 @@ def motion_time_batch(A, B, step, grid, shape, gstrides, origin, res, radius, d_
             out[i] = 0.0
             continue
         m = max(1, int(math.ceil(length / step)))
+        piece = length / m
         total = 0.0
+        out[i] = -1.0
         for j in range(m + 1):
             f = j / m
             for a in range(d):
@@ -274,7 +290,11 @@ def motion_time_batch(A, B, step, grid, shape, gstrides, origin, res, radius, d_
             t = s_const / d_max * c
             inv = 1.0 / (t * t * (2.0 - t) * (2.0 - t))
             total += 0.5 * inv if j == 0 or j == m else inv
-        out[i] = length / m * total
+            if piece * total >= cap[i]:
+                out[i] = cap[i]
+                break
+        if out[i] < 0.0:
+            out[i] = piece * total
     return out
 
 
