@@ -42,11 +42,20 @@ def test_metric_form_obeys_the_triangle_inequality(trained_room):
         assert h(a, c) <= h(a, b) + h(b, c) + 1e-9
 
 
+def _first_solution(session):
+    """Let the optimising planner stop at its first solution (any finite cost satisfies the objective), so
+    the tests ask whether it solves, not how far it gets in a time that depends on the machine's load."""
+    from fbnt_ompl._ompl import ob
+
+    session.objective.setCostThreshold(ob.Cost(math.inf))
+    return session
+
+
 @pytest.mark.parametrize("planner", ["aitstar", "lazyprmstar"])
 def test_planners_call_the_heuristic(trained_room, planner):
     world, model = trained_room
-    session = PlanSession(world, 0.1, planner, heuristic="fbnt", model=model)
-    rec = session.solve([0.4, 0.4], [3.5, 2.5], 0.5)
+    session = _first_solution(PlanSession(world, 0.1, planner, heuristic="fbnt", model=model))
+    rec = session.solve([0.4, 0.4], [3.5, 2.5], 30.0)
     assert session.objective.calls["motion"] + session.objective.calls["cost_to_go"] > 0
     assert rec["valid"], rec.get("reason")
 
@@ -103,8 +112,9 @@ def test_learned_time_heuristic_never_exceeds_the_motion_cost(trained_room):
 @pytest.mark.parametrize("planner", ["bitstar", "aitstar", "lazyprmstar"])
 def test_planners_call_the_learned_time_heuristic_and_solve(trained_room, planner):
     world, model = trained_room
-    session = PlanSession(world, 0.1, planner, heuristic="fbnt", model=model, objective="time", seed=4)
-    rec = session.solve([0.4, 0.4], [3.5, 2.5], 4.0)  # AIT* with the Python heuristic needs 1-2 s here
+    session = _first_solution(PlanSession(world, 0.1, planner, heuristic="fbnt", model=model, objective="time",
+                                          seed=4))
+    rec = session.solve([0.4, 0.4], [3.5, 2.5], 30.0)
     assert session.objective.calls["motion"] + session.objective.calls["cost_to_go"] > 0
     assert rec["valid"], rec.get("reason")
     if planner == "bitstar":

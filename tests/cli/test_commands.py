@@ -301,7 +301,7 @@ def test_bench_seed_changes_the_queries(tmp_path, capsys):
 
 def test_validate_exit_codes(tmp_path, capsys):
     good = tmp_path / "good.json"
-    code, _, _ = run(["plan", "room-32-32-4", "--planner", "rrtconnect", "--queries", 1, "--json", good], capsys)
+    code, _, _ = run(["plan", "room-32-32-4", "--planner", "fmm", "--queries", 1, "--json", good], capsys)
     assert code == 0
     code, out, _ = run(["validate", "room-32-32-4", good], capsys)
     assert code == 0 and "1/1 paths valid" in out
