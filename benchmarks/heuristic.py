@@ -198,7 +198,7 @@ def table(out: Path, maps, planners, budgets) -> str:
                 rows[h] = cells
             for h, cells in rows.items():
                 if h != "euclidean" and "euclidean" in t5:
-                    a, b = t5["euclidean"], t5["fbnt"]
+                    a, b = t5["euclidean"], t5[h]
                     if math.isfinite(b):
                         sp = f"{min(a, horizon) / b:.2f}x" + ("" if math.isfinite(a) else "+")
                     else:
