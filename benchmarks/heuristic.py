@@ -58,7 +58,9 @@ def optimum(world, robot_radius: float, queries: np.ndarray, objective: str, mod
 def path_cost(session, path: np.ndarray) -> float:
     """The objective's cost of a path: metres for length, seconds (``TravelTimeObjective.motion_cost``) for time."""
     if session.objective_name == "length":
-        return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        from fbnt_ompl.paths import path_length
+
+        return float(path_length(path))
     return float(sum(session.objective.motion_cost(a, b) for a, b in zip(path[:-1], path[1:])))
 
 

@@ -14,8 +14,8 @@ import sys
 from pathlib import Path
 from typing import Optional, Sequence
 
-from fbnt_ompl.cli_args import (DEFAULT_RADIUS, add_map_arguments, count, heuristic_scale, load_map_from_args,
-                                number, queries_or_count, robot_radius, seed, time_limit)
+from fbnt_ompl.cli_args import (DEFAULT_RADIUS, add_map_arguments, count, heuristic_scale, is_count,
+                                load_map_from_args, number, queries_or_count, robot_radius, seed, time_limit)
 from fbnt_ompl.errors import InputError
 
 log = logging.getLogger("fbnt_ompl")
@@ -75,9 +75,8 @@ def _queries_from_args(args, world):
             raise InputError(f"--start/--goal need {d} coordinates each for this {d}D map")
         return np.array([list(args.start) + list(args.goal)], float)
     if args.queries is not None:
-        text = args.queries.strip()
-        if text.lstrip("+-").isdigit():
-            return sample_queries(world, args.robot_radius, int(text), seed=args.seed)
+        if is_count(args.queries):
+            return sample_queries(world, args.robot_radius, int(args.queries), seed=args.seed)
         return load_queries(args.queries, world)
     raise InputError("give --start X Y --goal X Y, or --queries FILE|N")
 
@@ -108,7 +107,7 @@ def cmd_plan(args) -> int:
                           objective=args.objective, **options)
     d = world.dim
     check_queries(world, session.ss.fbnt_collision, queries,
-                  source=args.queries if args.queries and not args.queries.strip().lstrip('+-').isdigit() else "")
+                  source=args.queries if args.queries and not is_count(args.queries) else "")
     if args.roadmap_warmup > 0:
         t = session.build_roadmap(args.roadmap_warmup, args.time_limit)
         if t > 0:

@@ -68,9 +68,14 @@ def heuristic_scale(text: str):
     return "auto" if text == "auto" else number("heuristic scale")(text)
 
 
+def is_count(text: str) -> bool:
+    """Whether ``--queries TEXT`` is a number (of seeded queries) rather than a file."""
+    return re.fullmatch(r"\s*[+-]?\d+\s*", text) is not None
+
+
 def queries_or_count(text: str) -> str:
     """``--queries``: a number of seeded queries (checked here) or a file (checked when read)."""
-    if re.fullmatch(r"\s*[+-]?\d+\s*", text):
+    if is_count(text):
         count("number of queries")(text)
     return text
 

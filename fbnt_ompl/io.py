@@ -14,10 +14,11 @@ import numpy as np
 from fbnt_ompl.errors import InputError
 
 
-def _umask() -> int:
+def default_file_mode() -> int:
+    """The permissions a plain ``open`` gives a new file: 0666 less the process's umask."""
     mask = os.umask(0)
     os.umask(mask)
-    return mask
+    return 0o666 & ~mask
 
 
 def _probe(folder: Path, what: str, path: Path) -> None:
@@ -68,7 +69,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[Any]:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        os.fchmod(fd, 0o666 & ~_umask())
+        os.fchmod(fd, default_file_mode())
         with os.fdopen(fd, mode) as fh:
             yield fh
             fh.flush()

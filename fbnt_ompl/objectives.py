@@ -31,12 +31,32 @@ import numpy as np
 
 from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.field.fast import FastField, motion_time_batch, time_pair
+from fbnt_ompl.field.fast import FastField, flat_grid, motion_time_batch, time_pair
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import max_speed, target_speed
 from fbnt_ompl.ompl_setup import motion_resolution, state_to_array
 
 log = logging.getLogger(__name__)
+
+
+class EmbeddingCache:
+    """Embeddings ``[k]`` of single points, cached by their coordinates (sampling planners revisit their samples);
+    emptied when it holds ``size`` of them."""
+
+    def __init__(self, model: TimeField, size: int = 200_000):
+        self.fast = FastField(model)
+        """Compiled evaluation of the field."""
+        self.size = size
+        self._cache: dict[bytes, np.ndarray] = {}
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        key = q.tobytes()
+        e = self._cache.get(key)
+        if e is None:
+            if len(self._cache) >= self.size:
+                self._cache.clear()
+            e = self._cache[key] = self.fast.embed_np(q[None])[0][0]
+        return e
 
 
 class FBNTCostToGo(ob.PathLengthOptimizationObjective):
@@ -49,8 +69,7 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
         if form not in ("metric", "time"):
             raise ValueError(f"heuristic form {form!r}: expected 'metric' or 'time'")
         self.model = model
-        self.fast = FastField(model)
-        """Compiled evaluation of the field (embeddings of single states)."""
+        self._embed = EmbeddingCache(model)
         self.scale = float(scale)
         """Factor applied to the field (<= 1 moves the heuristic towards admissible)."""
         self.form = form
@@ -61,9 +80,6 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
         self.dim = si.getStateDimension()
         self.calls = {"motion": 0, "cost_to_go": 0}
         """How often OMPL called each heuristic (for profiling and tests)."""
-        self.cache_size = 200_000
-        """Most embeddings kept (the cache is emptied when full)."""
-        self._cache: dict[bytes, np.ndarray] = {}
         self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
         self.setCostToGoHeuristic(self._heuristic)
 
@@ -74,16 +90,6 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
             return self.scale * float(self.model.time_from_embeddings_np(ea, eb))
         m = self.model.cfg.model
         return self.scale * m.alpha * m.beta * float(np.abs(ea - eb).max())
-
-    def _embed(self, q: np.ndarray) -> np.ndarray:
-        """Embedding ``[k]`` of one point, cached by its coordinates (sampling planners revisit their samples)."""
-        key = q.tobytes()
-        e = self._cache.get(key)
-        if e is None:
-            if len(self._cache) >= self.cache_size:
-                self._cache.clear()
-            e = self._cache[key] = self.fast.embed_np(q[None])[0][0]
-        return e
 
     def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
         self.calls["motion"] += 1
@@ -123,21 +129,17 @@ class TravelTimeObjective(ob.PathLengthOptimizationObjective):
         self.dim = si.getStateDimension()
         self.calls = {"motion": 0, "cost_to_go": 0}
         """How often OMPL called each heuristic (for profiling and tests)."""
-        self._fast = FastField(model) if model is not None else None
-        sd = np.ascontiguousarray(world.signed_distance_grid, dtype=float)
-        shape = np.asarray(sd.shape, np.int64)
-        strides = np.asarray([int(np.prod(shape[a + 1:])) for a in range(sd.ndim)], np.int64)
+        self._embed = EmbeddingCache(model) if model is not None else None
         sp = self.speed
-        self._compiled = (sd.reshape(-1), shape, strides, np.asarray(world.origin, float), float(world.resolution),
-                          self.robot_radius + sp.margin, sp.d_min, sp.d_max, sp.s_const)
-        self._cache: dict[bytes, np.ndarray] = {}
+        self._compiled = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float),
+                          float(world.resolution), self.robot_radius + sp.margin, sp.d_min, sp.d_max, sp.s_const)
         self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
         self.setCostToGoHeuristic(self._heuristic)
 
     def motion_cost(self, a: np.ndarray, b: np.ndarray, cap: float = math.inf) -> float:
         """Seconds of the straight motion ``a -> b``, or ``cap`` once it reaches it:
-        :func:`fbnt_ompl.field.speed.motion_time`, compiled (:func:`fbnt_ompl.field.fast.motion_time_batch`,
-        about 20x faster per call)."""
+        :func:`fbnt_ompl.field.speed.motion_time`, compiled (:func:`fbnt_ompl.field.fast.motion_time_batch`;
+        18 against 76 us per call on random pairs of the tests' 4 x 3 m room, a loaded machine)."""
         return float(motion_time_batch(np.asarray(a, float)[None], np.asarray(b, float)[None],
                                        np.array([cap]), self.step, *self._compiled)[0])
 
@@ -145,15 +147,6 @@ class TravelTimeObjective(ob.PathLengthOptimizationObjective):
         """``scale * T(a, b)`` (eq. 6) with cached embeddings."""
         m = self.model.cfg.model
         return self.scale * time_pair(self._embed(a), self._embed(b), m.alpha, m.beta)
-
-    def _embed(self, q: np.ndarray) -> np.ndarray:
-        key = q.tobytes()
-        e = self._cache.get(key)
-        if e is None:
-            if len(self._cache) >= 200_000:
-                self._cache.clear()
-            e = self._cache[key] = self._fast.embed_np(q[None])[0][0]
-        return e
 
     def motion_heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
         """A lower bound on the time of ``a -> b``: never above :meth:`motion_cost`."""

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from fbnt_ompl._ompl import set_log_level
+from fbnt_ompl._ompl import ob, set_log_level
 from fbnt_ompl.maps.registry import MAPS_DIR, load_map
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.world import GridWorld
@@ -158,3 +158,22 @@ def trained_room():
     world = _open_room()
     model, _ = train(world, _small_field_config(), progress=False)
     return world, model
+
+
+class CountingCondition:
+    """An OMPL termination condition from a Python function: False for the first ``fire_at - 1`` calls."""
+
+    def __init__(self, fire_at: int):
+        self.fire_at = fire_at
+        self.calls = 0
+        self.ptc = ob.PlannerTerminationCondition(ob.PlannerTerminationConditionFn(self))
+
+    def __call__(self) -> bool:
+        self.calls += 1
+        return self.calls >= self.fire_at
+
+
+@pytest.fixture
+def counting_condition():
+    """:class:`CountingCondition`: ``counting_condition(n).ptc`` says stop from its ``n``-th poll on."""
+    return CountingCondition

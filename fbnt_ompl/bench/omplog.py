@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Optional, Sequence
 
-from fbnt_ompl.io import atomic_write
+from fbnt_ompl.io import atomic_write, default_file_mode
 
 log = logging.getLogger(__name__)
 
@@ -485,9 +485,7 @@ def logs_to_db(db_path: str | os.PathLike, log_paths: Sequence[str | os.PathLike
     try:
         if append and db_path.exists():
             shutil.copyfile(db_path, tmp)
-            mask = os.umask(0)
-            os.umask(mask)
-            os.chmod(tmp, 0o666 & ~mask)  # mkstemp's 0600 would stick to the database
+            os.chmod(tmp, default_file_mode())  # mkstemp's 0600 would stick to the database
         else:
             os.unlink(tmp)  # sqlite creates it
         conn = sqlite3.connect(tmp)

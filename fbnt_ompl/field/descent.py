@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from fbnt_ompl.field.fast import FastField, clearance_batch
+from fbnt_ompl.field.fast import FastField, clearance_batch, flat_grid
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.world import GridWorld
 
@@ -83,9 +83,7 @@ class ClearanceGuard:
         """Arguments of the compiled descent: margin, flat grid, shape, strides, origin, cell size."""
         if self.clearance.ndim != dim:
             raise ValueError(f"clearance grid is {self.clearance.ndim}D but the points are {dim}D")
-        shape = np.asarray(self.clearance.shape, np.int64)
-        strides = np.asarray([int(np.prod(shape[a + 1:])) for a in range(dim)], np.int64)
-        return (float(self.margin), self.clearance.reshape(-1), shape, strides, self.origin, self.resolution)
+        return (float(self.margin), *flat_grid(self.clearance), self.origin, self.resolution)
 
 
 @dataclass

@@ -215,6 +215,14 @@ def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, stri
     return _time_grads(es, des, eg, deg, alpha, beta)
 
 
+def flat_grid(grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A grid as the compiled interpolation takes it: flat values, shape and row-major strides (``int64``)."""
+    grid = np.ascontiguousarray(grid, dtype=float)
+    shape = np.asarray(grid.shape, np.int64)
+    strides = np.asarray([int(np.prod(shape[a + 1:])) for a in range(grid.ndim)], np.int64)
+    return grid.reshape(-1), shape, strides
+
+
 @njit(cache=True)
 def _clearance(x, grid, shape, gstrides, origin, res, grad):
     """Multilinear interpolation of the clearance ``grid`` (flat, cell centres) at ``x [d]``; gradient into ``grad``."""

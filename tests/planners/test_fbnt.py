@@ -119,21 +119,8 @@ def test_tiny_time_limit_returns_timeout(trained_room, with_world):
     assert wall < TINY_LIMIT_S + TINY_SLACK_S, wall
 
 
-class CountingCondition:
-    """An OMPL termination condition from a Python function: False for the first ``fire_at - 1`` calls."""
-
-    def __init__(self, fire_at: int):
-        self.fire_at = fire_at
-        self.calls = 0
-        self.ptc = ob.PlannerTerminationCondition(ob.PlannerTerminationConditionFn(self))
-
-    def __call__(self) -> bool:
-        self.calls += 1
-        return self.calls >= self.fire_at
-
-
 @pytest.mark.parametrize("with_world", [False, True])
-def test_polls_the_termination_condition(trained_room, with_world):
+def test_polls_the_termination_condition(trained_room, with_world, counting_condition):
     """The descent polls before each chunk of CHUNK steps and ends at the first poll that says stop.
 
     With ``tolerance`` 1e-9 the ends never meet and a stall needs 300 steps without progress, so without the
@@ -146,13 +133,13 @@ def test_polls_the_termination_condition(trained_room, with_world):
     ss.setPlanner(planner)
     space = ss.getStateSpace()
     ss.setStartAndGoalStates(to_state(space, [0.3, 0.3]), to_state(space, [3.7, 2.7]))
-    cond = CountingCondition(3)
+    cond = counting_condition(3)
     status = ss.solve(cond.ptc)
     assert status.getStatus() == ob.PlannerStatus.TIMEOUT
     assert planner.last_stats["descent_steps"] == 2 * CHUNK
     # after the poll that said stop, the subgoal step (with the world) and the status check poll again
     assert 3 <= cond.calls <= 5, cond.calls
-    free_run = CountingCondition(10**9)
+    free_run = counting_condition(10**9)
     ss.clear()
     ss.solve(free_run.ptc)
     assert planner.last_stats["descent_steps"] > 2 * CHUNK  # the same query, unstopped, goes on

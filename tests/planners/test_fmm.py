@@ -113,21 +113,8 @@ def test_estimate_from_grid_size_decides_and_learns(room32):
     assert 0 < 2 * planner.estimate_seconds() < rec["time_s"]
 
 
-class CountingCondition:
-    """An OMPL termination condition from a Python function: False for the first ``fire_at - 1`` calls."""
-
-    def __init__(self, fire_at: int):
-        self.fire_at = fire_at
-        self.calls = 0
-        self.ptc = ob.PlannerTerminationCondition(ob.PlannerTerminationConditionFn(self))
-
-    def __call__(self) -> bool:
-        self.calls += 1
-        return self.calls >= self.fire_at
-
-
 @pytest.mark.parametrize("fire_at", [1, 2, 6])
-def test_polls_the_termination_condition(room32, fire_at):
+def test_polls_the_termination_condition(room32, fire_at, counting_condition):
     """Without a time limit only the condition stops it: polled before and after the travel time and during the
     descent, and the solve ends at the first poll that says stop (one more poll decides the status)."""
     session = PlanSession(room32, 0.3, "fmm", speed_model="unit")
@@ -137,12 +124,12 @@ def test_polls_the_termination_condition(room32, fire_at):
     space = ss.getStateSpace()
     q = sample_queries(room32, 0.3, 1, seed=0)[0]  # 34 m apart: about 480 descent steps
     ss.setStartAndGoalStates(to_state(space, q[:2]), to_state(space, q[2:]))
-    cond = CountingCondition(fire_at)
+    cond = counting_condition(fire_at)
     status = ss.solve(cond.ptc)
     assert status.getStatus() == ob.PlannerStatus.TIMEOUT
     assert cond.calls in (fire_at, fire_at + 1), cond.calls
     assert (planner.last_time_field is None) == (fire_at == 1)  # the first poll comes before the travel time
-    free_run = CountingCondition(10**9)
+    free_run = counting_condition(10**9)
     ss.clear()
     assert ss.solve(free_run.ptc).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
     assert free_run.calls > 6  # the 6th poll above falls inside the descent
