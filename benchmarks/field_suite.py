@@ -6,7 +6,8 @@
 Each map runs in its own process (``--jobs`` at a time, one torch thread each) and writes
 ``OUT/MAP.json`` (and ``OUT/MAP.pt`` when it trains) atomically, so an interrupted suite resumes where it
 stopped: maps whose JSON exists are skipped (``--force`` redoes them). ``--evaluate DIR`` loads
-``DIR/MAP.pt`` instead of training. Figures per map: parameters, subdomains kept, training time,
+``DIR/MAP.pt`` instead of training (into the same folder, it keeps the training run's figures and
+log). Figures per map: parameters, subdomains kept, training time,
 T against FMM (median relative error), Eikonal residual, and validator-judged success of the
 planner's descent (eq. 9 + clearance guard + one-sided fallback) on ``--queries`` seeded queries,
 per geodesic-length bin (unit-speed FMM from the start) and overall. The table goes to stdout and
@@ -33,6 +34,9 @@ SUITE = ("small_house", "depot", "willow_garage", "building_31", "atkinson_1f", 
 """The development suite: every real map of the project's shared maps, plus two generated plans."""
 
 RESULTS = Path(__file__).resolve().parent / "results" / "field_suite"
+
+TRAINING_KEYS = ("epochs", "steps", "best_loss", "pairs_per_s", "interrupted", "rollbacks", "mined_s")
+"""Report fields only a training run knows: ``--evaluate`` into the same folder keeps them."""
 
 
 def worker(args: argparse.Namespace) -> int:
@@ -70,6 +74,12 @@ def worker(args: argparse.Namespace) -> int:
         save_field(out / f"{args.worker}.pt", model, world,
                    extra={"train_s": result.seconds, "subgoals": graph_to_dict(graph, DEFAULT_GUARD)})
     rep = full_report(model, world, result, n_queries=args.queries, graph=graph)
+    earlier = out / f"{args.worker}.json"
+    if args.evaluate and earlier.exists():  # keep the figures of the training run that made the checkpoint
+        trained = json.loads(earlier.read_text())
+        for k in TRAINING_KEYS:
+            if k in trained:
+                rep.setdefault(k, trained[k])
     rep.update({"free_area_m2": round(world.free_area, 1), "variant": args.name, "train_s": train_s,
                 "pairs_per_epoch": epoch_pairs(world, model.cfg), "report_s": round(time.perf_counter() - t0, 1),
                 "config": model.cfg.to_dict()})
@@ -188,7 +198,7 @@ def main(argv=None) -> int:
         return worker(args)
     out.mkdir(parents=True, exist_ok=True)
     todo = [m for m in args.maps if args.force or not (out / f"{m}.json").exists()]
-    running: list[tuple[str, subprocess.Popen, float]] = []
+    running: list[tuple] = []  # (map, process, start time, log file)
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     from tqdm import tqdm
 
@@ -200,15 +210,15 @@ def main(argv=None) -> int:
                    "--queries", str(args.queries), "--robot-radius", str(args.robot_radius)]
             cmd += ["--config", args.config] if args.config else []
             cmd += ["--evaluate", args.evaluate] if args.evaluate else []
-            log = open(out / f"{m}.log", "w")
-            running.append((m, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), time.time()))
+            log = open(out / (f"{m}.evaluate.log" if args.evaluate else f"{m}.log"), "w")  # keeps the training log
+            running.append((m, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), time.time(), log))
         time.sleep(2)
         for item in list(running):
-            m, proc, t0 = item
+            m, proc, t0, log = item
             if proc.poll() is not None:
                 running.remove(item)
                 bar.update(1)
-                bar.write(f"{m}: {'done' if proc.returncode == 0 else f'failed (exit {proc.returncode}), see {m}.log'}"
+                bar.write(f"{m}: {'done' if proc.returncode == 0 else f'failed (exit {proc.returncode}), see {log.name}'}"
                           f" in {time.time() - t0:.0f} s")
     bar.close()
     maps = list(args.maps)

@@ -74,7 +74,8 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
 
     t0 = time.perf_counter()
     res = descend_or_chain(fast, world, r, cg, graph, q[:, :d], q[:, d:], step=step, max_steps=max_steps,
-                           fallback=fallback, follow=follow, keep_traces=True, is_valid=lambda i, p: verdict(i, p).valid)
+                           fallback=fallback, follow=follow, keep_traces=True, is_valid=lambda i, p: verdict(i, p).valid,
+                           is_clear=lambda p: validator(p).valid)
     dt = time.perf_counter() - t0
     verdicts = [verdict(i, p) for i, p in enumerate(res.paths)]
     ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)

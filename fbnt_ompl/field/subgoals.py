@@ -9,8 +9,11 @@ the planner's guard, fallback and boundary following) where it converges on a co
 the edge keeps that path and its length. A query
 whose own descent failed is joined to the nodes around its start and its goal (by the straight
 segment where it is collision-free, else by a descent of the field), and
-the shortest chain through the graph (Dijkstra on path length) gives the path. Everything comes
-from the field and the map's distance grid: no travel times from a solver.
+the shortest chain through the graph (Dijkstra on path length) gives the path. Edges and links are
+built against the map's distance grid and checked lazily against the caller's collision check (the
+Validator, OMPL's motion checks) when a chain uses them, as LazyPRM does: an edge that fails is dropped
+from the graph for good and the chain is routed again. Everything comes from the field and the map:
+no travel times from a solver.
 """
 
 from __future__ import annotations
@@ -58,6 +61,10 @@ class SubgoalGraph:
     """``{(i, j): path [n, d]}`` for i < j, path from node i to node j."""
     build_s: float = 0.0
     """Seconds the build took."""
+    verified: set = field(default_factory=set)
+    """Edges ``(i, j)`` that passed the caller's collision check in :func:`chain` (checked once)."""
+    dropped: int = 0
+    """Edges removed because they failed the caller's collision check."""
 
     _adjacency: dict | None = None
 
@@ -72,6 +79,16 @@ class SubgoalGraph:
                 adj.setdefault(j, []).append((i, w))
             self._adjacency = adj
         return self._adjacency
+
+    def copy(self) -> "SubgoalGraph":
+        """A copy whose edges can be dropped without touching this graph's (the paths are shared, read-only)."""
+        return SubgoalGraph(self.nodes, self.cells, dict(self.edges), self.build_s)
+
+    def drop(self, edge: tuple) -> None:
+        """Remove ``edge (i, j)``, i < j, from the graph (it failed the caller's collision check)."""
+        if self.edges.pop(edge, None) is not None:
+            self.dropped += 1
+            self._adjacency = None
 
     def near(self, q: np.ndarray, dec, k: int) -> np.ndarray:
         """Up to ``k`` nodes in the core cell of ``q [d]`` and its neighbours, nearest first."""
@@ -137,9 +154,9 @@ def build_graph(fast: FastField, world: GridWorld, robot_radius: float, guard: C
     return graph
 
 
-def _route(graph: SubgoalGraph, src: dict, dst: dict) -> np.ndarray | None:
+def _route(graph: SubgoalGraph, src: dict, dst: dict) -> list | None:
     """Shortest chain (Dijkstra on path length) from links ``src {node: path from the start}`` to
-    ``dst {node: path from the goal}``; the joined path or None."""
+    ``dst {node: path from the goal}``: the node sequence (first joined to the start, last to the goal) or None."""
     if not src or not dst:
         return None
     adj = graph.adjacency
@@ -163,22 +180,61 @@ def _route(graph: SubgoalGraph, src: dict, dst: dict) -> np.ndarray | None:
     seq = [best_v]
     while seq[-1] in prev:
         seq.append(prev[seq[-1]])
-    seq.reverse()  # first node (joined to the start) ... best_v (joined to the goal)
-    parts = [src[seq[0]]]
-    for a, b in zip(seq[:-1], seq[1:]):
-        parts.append((graph.edges[(a, b)] if a < b else graph.edges[(b, a)][::-1])[1:])
-    parts.append(dst[best_v][::-1][1:])
-    return np.concatenate(parts)
+    return seq[::-1]
+
+
+def _edge_path(graph: SubgoalGraph, a: int, b: int) -> np.ndarray:
+    """The stored path of the edge between nodes ``a`` and ``b``, oriented from a to b."""
+    return graph.edges[(a, b)] if a < b else graph.edges[(b, a)][::-1]
+
+
+def _checked_route(graph: SubgoalGraph, src: dict, dst: dict, is_clear, max_routes: int = 50) -> np.ndarray | None:
+    """The joined path of the shortest chain whose links and edges all pass ``is_clear(path [n, d])``.
+
+    Links and edges of a chain are checked lazily, once each: an edge that fails is dropped from the
+    graph (:meth:`SubgoalGraph.drop`), a link that fails from ``src``/``dst``; then the chain is routed
+    again, at most ``max_routes`` times.
+    """
+    for _ in range(max_routes):
+        seq = _route(graph, src, dst)
+        if seq is None:
+            return None
+        ok = True
+        if not is_clear(src[seq[0]]):
+            del src[seq[0]]
+            ok = False
+        if not is_clear(dst[seq[-1]]):
+            del dst[seq[-1]]
+            ok = False
+        for a, b in zip(seq[:-1], seq[1:]):
+            e = (min(a, b), max(a, b))
+            if e in graph.verified:
+                continue
+            if is_clear(graph.edges[e]):
+                graph.verified.add(e)
+            else:
+                graph.drop(e)
+                ok = False
+        if ok:
+            parts = [src[seq[0]]] + [_edge_path(graph, a, b)[1:] for a, b in zip(seq[:-1], seq[1:])]
+            parts.append(dst[seq[-1]][::-1][1:])
+            return np.concatenate(parts)
+    return None
 
 
 def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard, graph: SubgoalGraph,
           starts: np.ndarray, goals: np.ndarray, step: float = 0.03, max_steps: int = 500, k: int = 6,
-          should_stop=None) -> list:
+          should_stop=None, is_clear=None) -> list:
     """Paths ``[n_i, d]`` for queries ``starts, goals [n, d]`` through the graph; None where no chain was found.
 
     Each end links to up to ``k`` nodes around it: first only those in sight (straight segments); for the
-    queries that finds no chain, the hidden ones too, by descents of the field.
+    queries that finds no chain, the hidden ones too, by descents of the field. ``is_clear(path [n, d])``
+    is the collision check the chain's links and edges must pass (checked lazily; default
+    :func:`path_clear` on the distance grid).
     """
+    if is_clear is None:
+        def is_clear(p):
+            return path_clear(world, robot_radius, p)
     dec = fast.model.dec
     n = len(starts)
     out: list = [None] * n
@@ -195,7 +251,7 @@ def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: Clearan
                 else:
                     hidden.append((qi, side, int(v)))
     for qi in range(n):
-        out[qi] = _route(graph, *links[qi])
+        out[qi] = _checked_route(graph, *links[qi], is_clear)
     hidden = [h for h in hidden if out[h[0]] is None]
     if not hidden or (should_stop is not None and should_stop()):
         return out
@@ -206,20 +262,21 @@ def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: Clearan
         if res.converged[e] and path_clear(world, robot_radius, res.paths[e]):
             links[qi][side][v] = res.paths[e]
     for qi in set(lk[:, 0].tolist()):
-        out[qi] = _route(graph, *links[qi])
+        out[qi] = _checked_route(graph, *links[qi], is_clear)
     return out
 
 
 def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard,
                      graph: SubgoalGraph | None, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
                      max_steps: int = 1500, tol: float | None = None, should_stop=None, fallback: bool = True,
-                     follow: int = DEFAULT_FOLLOW, keep_traces: bool = False, is_valid=None):
+                     follow: int = DEFAULT_FOLLOW, keep_traces: bool = False, is_valid=None, is_clear=None):
     """The planner's descent. Without ``graph``: :func:`~fbnt_ompl.field.descent.extract_paths` with the guard,
     ``fallback`` and ``follow``. With it: the bidirectional descent alone, then for the queries it did not solve
     a chain through ``graph``, then for those still unsolved the one-sided fallback and boundary following.
 
     ``is_valid(i, path)`` is the caller's collision check of query ``i``'s path (the Validator, OMPL's motion
-    checks); without it :func:`path_clear` on the distance grid decides.
+    checks); without it :func:`path_clear` on the distance grid decides. ``is_clear(path)`` is the same check
+    for a piece of a path (a chain's edges and links, see :func:`chain`); without it :func:`path_clear`.
 
     Returns the :class:`~fbnt_ompl.field.descent.DescentResult`; chained queries count as converged and
     have ``mode`` 4 (their traces stay those of the failed direct descent).
@@ -237,7 +294,7 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
     if not todo or (should_stop is not None and should_stop()):
         return res
     found = chain(fast, world, robot_radius, guard, graph, starts[todo], goals[todo], step=step,
-                  should_stop=should_stop)
+                  should_stop=should_stop, is_clear=is_clear)
     for i, p in zip(todo, found):
         if p is not None and check(i, p):
             res.paths[i], res.converged[i], res.mode[i] = p, True, 4

@@ -126,7 +126,9 @@ class FBNTPlanner(ob.Planner):
         self.subgoals = bool(subgoals) and world is not None
         """Chain descents through the subgoal graph when the direct descent fails (needs ``world``)."""
         self.graph: Optional[SubgoalGraph] = None
-        """The field's :class:`~fbnt_ompl.field.subgoals.SubgoalGraph` (from the checkpoint or built in ``setup``)."""
+        """The field's :class:`~fbnt_ompl.field.subgoals.SubgoalGraph` (from the checkpoint or built in ``setup``);
+        edges that fail this planner's motion checks are dropped from it as queries use them, until ``clear``."""
+        self._graph_built: Optional[SubgoalGraph] = None
         self._checked: Optional[tuple] = None
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
@@ -148,12 +150,16 @@ class FBNTPlanner(ob.Planner):
         self._ensure_graph()
 
     def _ensure_graph(self) -> None:
+        if self.subgoals and self._graph_built is None:
+            self._graph_built = field_graph(self.model, self.world, self.guard, step=self.step) \
+                if self.guard is not None else build_graph(self.fast, self.world, self.model.cfg.robot_radius, None,
+                                                           step=self.step)
         if self.subgoals and self.graph is None:
-            self.graph = field_graph(self.model, self.world, self.guard, step=self.step) if self.guard is not None \
-                else build_graph(self.fast, self.world, self.model.cfg.robot_radius, None, step=self.step)
+            self.graph = self._graph_built.copy()
 
     def clear(self) -> None:  # noqa: D102
         super().clear()
+        self.graph = None  # the next solve starts from the graph as built, with none of its edges dropped
         self.repaired = False
         self.last_stats = {}
 
@@ -211,7 +217,8 @@ class FBNTPlanner(ob.Planner):
                                self.graph if self.subgoals else None, start[None], goal[None], step=self.step,
                                tol=self.tolerance, max_steps=self.max_steps, should_stop=ptc,
                                fallback=self.fallback, follow=self.follow,
-                               is_valid=lambda i, p: not self._stretches(self._simplified(p)))
+                               is_valid=lambda i, p: not self._stretches(self._simplified(p)),
+                               is_clear=lambda p: not invalid_stretches(self._si, p))
         path = self._simplified(res.paths[0])
         converged = bool(res.converged[0])
         self.last_stats = {"descent_steps": int(res.steps[0]), "converged": int(converged),

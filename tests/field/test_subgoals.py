@@ -6,8 +6,8 @@ from fieldtest_helpers import walls_world
 from fbnt_ompl.field.checkpoint import load_field, save_field
 from fbnt_ompl.field.descent import ClearanceGuard
 from fbnt_ompl.field.fast import FastField
-from fbnt_ompl.field.subgoals import (build_graph, descend_or_chain, graph_from_dict, graph_to_dict, path_clear,
-                                      path_length)
+from fbnt_ompl.field.subgoals import (_route, build_graph, chain, descend_or_chain, graph_from_dict, graph_to_dict,
+                                      path_clear, path_length)
 
 
 def _setup(empty_field):
@@ -51,3 +51,29 @@ def test_graph_round_trips_through_a_checkpoint(tmp_path, empty_field):
     assert set(back.edges) == set(g.edges)
     for k in g.edges:
         np.testing.assert_allclose(back.edges[k], g.edges[k], atol=1e-5)
+
+
+def test_chain_drops_edges_that_fail_the_callers_check_and_routes_again(empty_field):
+    """Edges built on the distance grid are checked against the caller's collision check when a chain uses
+    them: one that fails is dropped for good and the chain takes another route (LazyPRM's rule)."""
+    w, guard, fast, g = _setup(empty_field)
+    s, goal = np.array([1.4, 1.2]), np.array([2.6, 1.2])
+    links = [{int(v): np.stack([q, g.nodes[v]]) for v in g.near(q, fast.model.dec, 6)
+              if path_clear(w, 0.1, np.stack([q, g.nodes[v]]))} for q in (s, goal)]
+    seq = _route(g, *links)
+    assert seq is not None and len(seq) >= 2  # the shortest chain uses at least one edge
+    banned = (min(seq[:2]), max(seq[:2]))
+    banned_path = g.edges[banned]
+
+    def is_clear(p):  # a check stricter than the grid's: it rejects the first edge of the shortest chain
+        return path_clear(w, 0.1, p) and not (p.shape == banned_path.shape and np.allclose(p, banned_path))
+
+    n_edges = len(g.edges)
+    found = chain(fast, w, 0.1, guard, g, s[None], goal[None], is_clear=is_clear)[0]
+    assert banned not in g.edges and g.dropped == 1 and len(g.edges) == n_edges - 1
+    assert g.verified and all(e in g.edges and is_clear(g.edges[e]) for e in g.verified)
+    assert found is not None  # another chain round the wall exists
+    mid = banned_path[len(banned_path) // 2]  # a point of the banned edge that no other path shares
+    assert is_clear(found) and np.linalg.norm(found - mid, axis=1).min() > 1e-9
+    np.testing.assert_allclose(found[0], s)
+    np.testing.assert_allclose(found[-1], goal)
