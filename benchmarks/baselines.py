@@ -8,17 +8,12 @@ Success = the validator accepts the path. LazyPRM's roadmap warm-up is timed sep
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from machine import machine_line  # noqa: E402
-
-from fbnt_ompl._ompl import set_log_level  # noqa: E402
-from fbnt_ompl.maps import load_map  # noqa: E402
-from fbnt_ompl.planning import PlanSession, summarise  # noqa: E402
-from fbnt_ompl.queries import sample_queries  # noqa: E402
+from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl._ompl import set_log_level
+from fbnt_ompl.maps import load_map
+from fbnt_ompl.planning import PlanSession, summarise
+from fbnt_ompl.queries import sample_queries
 
 
 def main() -> None:

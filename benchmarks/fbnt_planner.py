@@ -12,21 +12,17 @@ is ready before the first query (OMPL's setup), read from the checkpoint or buil
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from machine import machine_line  # noqa: E402
-
-from fbnt_ompl._ompl import set_log_level  # noqa: E402
-from fbnt_ompl.field.subgoals import descend_or_chain  # noqa: E402
-from fbnt_ompl.maps import load_map  # noqa: E402
-from fbnt_ompl.planning import PlanSession  # noqa: E402
-from fbnt_ompl.queries import sample_queries  # noqa: E402
+from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl._ompl import set_log_level
+from fbnt_ompl.field.subgoals import descend_or_chain
+from fbnt_ompl.maps import load_map
+from fbnt_ompl.planning import PlanSession
+from fbnt_ompl.queries import sample_queries
 
 
 def main() -> None:

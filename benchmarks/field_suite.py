@@ -25,9 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from machine import machine_line  # noqa: E402
+from fbnt_ompl.bench.machine import machine_line
 
 SUITE = ("small_house", "depot", "willow_garage", "building_31", "atkinson_1f", "smoothers_world", "den520d",
          "room-64-64-8", "cabin", "auburn")

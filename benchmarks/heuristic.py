@@ -29,11 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.data import data_dir
 
-from machine import machine_line  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).resolve().parent / "results" / "heuristic"
 MAPS = ("small_house", "depot", "willow_garage")
 PLANNERS = ("bitstar", "aitstar", "eitstar", "lazyprmstar")
@@ -121,7 +119,7 @@ def worker(args) -> int:
     queries, opt = np.array(opt_data["queries"]), np.array(opt_data["optimum"])
     session = PlanSession(world, args.robot_radius, planner, seed=args.seed,
                           heuristic="euclidean" if heuristic == CONTROL else heuristic,
-                          model=str(ROOT / "models" / f"{map_name}.pt"), heuristic_scale=args.scale,
+                          model=str(data_dir("models") / f"{map_name}.pt"), heuristic_scale=args.scale,
                           objective=args.objective)
     if heuristic == CONTROL:
         session.planner.inner.setPruning(False)
@@ -244,7 +242,7 @@ def main() -> int:
             f = out / f"{m}.optimum.json"
             if not f.exists():
                 world = load_map(m)
-                model = load_field(ROOT / "models" / f"{m}.pt", world)
+                model = load_field(data_dir("models") / f"{m}.pt", world)
                 q = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
                 write_json(f, {"queries": q, "optimum": optimum(world, args.robot_radius, q, args.objective, model)})
         todo = [(m, p, h) for m in args.maps for p in args.planners

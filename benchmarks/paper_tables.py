@@ -23,14 +23,12 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
 
-from machine import machine_line  # noqa: E402
-
-from fbnt_ompl._ompl import set_log_level  # noqa: E402
-from fbnt_ompl.maps import load_map  # noqa: E402
-from fbnt_ompl.maps.registry import GIBSON_LIKE  # noqa: E402
-from fbnt_ompl.queries import sample_queries  # noqa: E402
+from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl._ompl import set_log_level
+from fbnt_ompl.maps import load_map
+from fbnt_ompl.maps.registry import GIBSON_LIKE
+from fbnt_ompl.queries import sample_queries
 
 PLANNERS = [("fbnt", "euclidean"), ("rrtconnect", "euclidean"), ("lazyprm", "euclidean"), ("fmm", "euclidean")]
 

@@ -18,12 +18,11 @@ import time
 
 import torch
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from fbnt_ompl.field.config import FieldConfig  # noqa: E402
-from fbnt_ompl.field.data import PairSampler  # noqa: E402
-from fbnt_ompl.field.trainer import build_model, pair_loss  # noqa: E402
-from fbnt_ompl.maps import load_map  # noqa: E402
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.data import PairSampler
+from fbnt_ompl.field.trainer import build_model, pair_loss
+from fbnt_ompl.maps import load_map
 
 
 def step_rate(model, batches, cfg, dense: bool, steps: int) -> float:

@@ -19,17 +19,16 @@ import subprocess
 import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import torch  # noqa: E402
+import torch
 
-from fbnt_ompl.field.checkpoint import save_field  # noqa: E402
-from fbnt_ompl.field.cli import parse_subdomains  # noqa: E402
-from fbnt_ompl.field.config import FieldConfig  # noqa: E402
-from fbnt_ompl.field.report import format_report, full_report  # noqa: E402
-from fbnt_ompl.field.trainer import train  # noqa: E402
-from fbnt_ompl.io import write_json  # noqa: E402
-from fbnt_ompl.maps import load_map  # noqa: E402
+from fbnt_ompl.field.checkpoint import save_field
+from fbnt_ompl.field.cli import parse_subdomains
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.report import format_report, full_report
+from fbnt_ompl.field.trainer import train
+from fbnt_ompl.io import write_json
+from fbnt_ompl.maps import load_map
 
 
 def machine() -> str:

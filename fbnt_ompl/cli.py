@@ -16,6 +16,7 @@ from typing import Optional, Sequence
 
 from fbnt_ompl.cli_args import (DEFAULT_RADIUS, add_map_arguments, count, heuristic_scale, is_count,
                                 load_map_from_args, number, queries_or_count, robot_radius, seed, time_limit)
+from fbnt_ompl.data import data_dir
 from fbnt_ompl.errors import InputError
 
 log = logging.getLogger("fbnt_ompl")
@@ -214,8 +215,8 @@ def cmd_queries(args) -> int:
     return 0
 
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
-"""Shipped checkpoints (``models/<map>.pt``), each made by ``fbnt-ompl train``."""
+MODELS_DIR = data_dir("models")
+"""Shipped checkpoints (``<map>.pt``, each made by ``fbnt-ompl train``; :func:`fbnt_ompl.data.data_dir`)."""
 
 
 def _bench(world, args, specs, queries) -> int:
@@ -384,6 +385,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except KeyboardInterrupt:
         print("fbnt-ompl: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # the reader of stdout went away (``fbnt-ompl maps | head``): nothing more to say
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error when Python flushes
+        return 0
     except MemoryError:
         print("fbnt-ompl: error: out of memory (a count or map too large for this machine?)", file=sys.stderr)
         return EXIT_INPUT

@@ -445,5 +445,7 @@ def write_gibson_like(out_dir: str | Path) -> list[Path]:
 
 if __name__ == "__main__":
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    default = Path(__file__).resolve().parents[2] / "maps" / "generated"
+    from fbnt_ompl.data import data_dir
+
+    default = data_dir("maps") / "generated"
     write_gibson_like(sys.argv[1] if len(sys.argv) > 1 else default)

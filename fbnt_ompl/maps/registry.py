@@ -6,11 +6,13 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from fbnt_ompl.data import data_dir
 from fbnt_ompl.errors import InputError
 from fbnt_ompl.world import GridWorld, check_resolution
 
-MAPS_DIR = Path(os.environ.get("FBNT_MAPS_DIR", Path(__file__).resolve().parents[2] / "maps"))
-"""Folder of the shipped maps (the repository's ``maps/``; override with ``FBNT_MAPS_DIR``)."""
+MAPS_DIR = data_dir("maps")
+"""Folder of the shipped maps (:func:`fbnt_ompl.data.data_dir`: the package data of a wheel, the checkout's
+``maps/``; override with ``FBNT_MAPS_DIR`` or ``FBNT_OMPL_DATA``)."""
 
 
 @dataclass(frozen=True)

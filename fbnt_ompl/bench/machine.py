@@ -18,11 +18,16 @@ def machine_line() -> str:
                     break
     except OSError:
         pass
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=os.path.dirname(__file__)).stdout.strip()
-    except OSError:
-        commit = "?"
+    commit = ""
+    for where in (os.path.dirname(__file__), os.getcwd()):  # the checkout the package runs from, else the caller's
+        try:
+            commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                    cwd=where).stdout.strip()
+        except OSError:
+            pass
+        if commit:
+            break
+    commit = commit or "?"
     try:
         import torch
 

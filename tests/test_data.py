@@ -1,0 +1,49 @@
+"""Where the shipped maps and checkpoints are found: data directory, package data (wheel), checkout."""
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import fbnt_ompl.data as data
+from fbnt_ompl.maps.registry import SHIPPED
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_environment_overrides(monkeypatch, tmp_path):
+    monkeypatch.setenv("FBNT_OMPL_DATA", str(tmp_path))
+    monkeypatch.delenv("FBNT_MAPS_DIR", raising=False)
+    assert data.data_dir("models") == tmp_path / "models"
+    assert data.data_dir("maps") == tmp_path / "maps"
+    monkeypatch.setenv("FBNT_MAPS_DIR", str(tmp_path / "mine"))
+    assert data.data_dir("maps") == tmp_path / "mine"
+    with pytest.raises(ValueError, match="expected one of maps, models"):
+        data.data_dir("weights")
+
+
+def test_package_data_comes_before_the_checkout(monkeypatch, tmp_path):
+    monkeypatch.delenv("FBNT_OMPL_DATA", raising=False)
+    monkeypatch.delenv("FBNT_MAPS_DIR", raising=False)
+    pkg = tmp_path / "fbnt_ompl"
+    (tmp_path / "models").mkdir(parents=True)
+    pkg.mkdir()
+    monkeypatch.setattr(data, "_PACKAGE", pkg)
+    assert data.data_dir("models") == tmp_path / "models"  # a checkout: the folder next to the package
+    (pkg / "_data" / "models").mkdir(parents=True)
+    assert data.data_dir("models") == pkg / "_data" / "models"  # a wheel install: its package data
+
+
+def test_the_wheel_carries_every_shipped_map_and_model(tmp_path):
+    """``pip wheel .`` packs maps/ and models/ as package data, so an installed wheel finds them anywhere."""
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
+                    "-w", str(tmp_path)], check=True, cwd=tmp_path, capture_output=True)
+    wheel = next(tmp_path.glob("fbnt_ompl-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for m in SHIPPED:
+        assert f"fbnt_ompl/_data/maps/{m.path}" in names, m.name
+    models = sorted(p.name for p in (ROOT / "models").glob("*.pt"))
+    assert models and all(f"fbnt_ompl/_data/models/{p}" in names for p in models)
+    assert "fbnt_ompl/data.py" in names
