@@ -21,16 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-
-from fbnt_ompl.bench.machine import machine_line
 from fbnt_ompl._ompl import set_log_level
+from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.suite import parse_specs
 from fbnt_ompl.maps import load_map
 from fbnt_ompl.maps.registry import GIBSON_LIKE
 from fbnt_ompl.queries import sample_queries
 
-PLANNERS = [("fbnt", "euclidean"), ("rrtconnect", "euclidean"), ("lazyprm", "euclidean"), ("fmm", "euclidean")]
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+
+PLANNERS = parse_specs("fbnt,rrtconnect,lazyprm,fmm")
 
 
 def train_cmd(map_spec: str, out: Path, extra: list[str]) -> list[str]:

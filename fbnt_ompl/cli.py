@@ -85,7 +85,6 @@ def _queries_from_args(args, world):
 def cmd_plan(args) -> int:
     from fbnt_ompl.io import check_output_file, write_json
     from fbnt_ompl.planning import PlanSession, summarise
-    from fbnt_ompl.queries import check_queries
 
     for path, what in ((args.json, "--json"), (args.plot, "--plot")):
         if path:
@@ -107,8 +106,7 @@ def cmd_plan(args) -> int:
                           model=args.model, heuristic_scale=args.heuristic_scale, force=args.force,
                           objective=args.objective, **options)
     d = world.dim
-    check_queries(world, session.ss.fbnt_collision, queries,
-                  source=args.queries if args.queries and not is_count(args.queries) else "")
+    session.scene.check_queries(queries, source=args.queries if args.queries and not is_count(args.queries) else "")
     if args.roadmap_warmup > 0:
         t = session.build_roadmap(args.roadmap_warmup, args.time_limit)
         if t > 0:
@@ -226,8 +224,7 @@ def _bench(world, args, specs, queries) -> int:
     check_output_dir(args.out, "--out")
     result = run_suite(world, args.robot_radius, specs, queries, args.time_limit, args.out, seed=args.seed,
                        model_path=args.model, force=getattr(args, "force", False),
-                       progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0),
-                       objective=getattr(args, "objective", "length"))
+                       progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0))
     print(Path(result["files"]["summary_md"]).read_text())
     for what in ("db", "summary_json", "query_plot", "time", "length"):
         if what in result["files"]:
@@ -238,13 +235,14 @@ def _bench(world, args, specs, queries) -> int:
 def cmd_bench(args) -> int:
     from fbnt_ompl.bench.suite import parse_specs
 
-    specs = parse_specs(args.planners)
+    specs = parse_specs(args.planners, args.objective)
     world = load_map_from_args(args)
     queries = _queries_from_args(args, world)
     return _bench(world, args, specs, queries)
 
 
 def cmd_demo(args) -> int:
+    from fbnt_ompl.bench.suite import parse_specs
     from fbnt_ompl.io import check_output_dir
     from fbnt_ompl.maps import load_map
     from fbnt_ompl.queries import sample_queries
@@ -253,8 +251,7 @@ def cmd_demo(args) -> int:
     world = load_map(args.map)
     if args.model is None:
         args.model = str(MODELS_DIR / f"{world.name}.pt")
-    specs = [("fbnt", "euclidean"), ("fbnt", "repair"), ("rrtconnect", "euclidean"), ("lazyprm", "euclidean"),
-             ("fmm", "euclidean")]
+    specs = parse_specs("fbnt,fbnt+repair,rrtconnect,lazyprm,fmm")
     if not Path(args.model).exists():
         raise InputError(f"{args.model}: no trained model; make one with "
                          f"'fbnt-ompl train {world.name} -o {args.model}'")

@@ -182,11 +182,11 @@ def _goal_point(goal, dim: int) -> Optional[np.ndarray]:
 
 
 def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int = 4, n_per_goal: int = 50,
-                    quantile: float = 0.05, seed: int = 0, objective: str = "length") -> float:
+                    quantile: float = 0.05, seed: int = 0, objective: str = "length", collision=None) -> float:
     """A scale so that ``scale * T <= optimal cost`` on all but ``quantile`` of held-out pairs.
 
     Optimal costs come from fast marching on the robot's free cells: at unit speed for the ``length``
-    objective, at the field's TSDF speed for ``time``.
+    objective, at the field's TSDF speed for ``time``. ``collision``: the scene's FCL model (built when None).
     """
     from fbnt_ompl.collision import CollisionModel
     from fbnt_ompl.geodesic import travel_time
@@ -195,7 +195,7 @@ def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int =
     rng = np.random.default_rng(seed)
     grid = world.planning_grid(robot_radius)
     blocked = ~grid.robot_free_mask(robot_radius)
-    collision, labels = CollisionModel(world, robot_radius), grid.components(robot_radius)  # built once
+    collision, labels = collision or CollisionModel(world, robot_radius), grid.components(robot_radius)
     ratios = []
     for _ in range(n_goals):
         (goal,), _ = sample_free_points(world, robot_radius, 1, rng, collision, labels)

@@ -102,26 +102,20 @@ def make_space(world: GridWorld) -> ob.RealVectorStateSpace:
 def make_simple_setup(world: GridWorld, robot_radius: float, collision: CollisionModel | None = None) -> og.SimpleSetup:
     """A ready ``SimpleSetup`` for ``world`` and a robot of ``robot_radius`` metres.
 
-    The validity checker is a :class:`DiscValidityChecker` over the shared FCL model, motions are
-    checked by a :class:`DiscMotionValidator` every :func:`motion_resolution` metres.
-    The returned object keeps Python references alive (``ss.fbnt_collision``, ``ss.fbnt_checker``).
+    The validity checker is a :class:`DiscValidityChecker` over the FCL model ``collision`` (built when
+    None), motions are checked by a :class:`DiscMotionValidator` every :func:`motion_resolution` metres.
+    OMPL holds both Python objects (``si.getStateValidityChecker()`` returns the checker);
+    :class:`fbnt_ompl.scene.Scene` keeps the world, radius and collision model next to the setup.
     """
     collision = collision or CollisionModel(world, robot_radius)
     space = make_space(world)
     ss = og.SimpleSetup(space)
     si = ss.getSpaceInformation()
-    checker = DiscValidityChecker(si, collision)
-    ss.setStateValidityChecker(checker)
+    ss.setStateValidityChecker(DiscValidityChecker(si, collision))
     step = motion_resolution(world, robot_radius)
     si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
-    motion = DiscMotionValidator(si, collision, step)
-    si.setMotionValidator(motion)
+    si.setMotionValidator(DiscMotionValidator(si, collision, step))
     si.setup()
-    ss.fbnt_space = space
-    ss.fbnt_collision = collision
-    ss.fbnt_checker = checker
-    ss.fbnt_motion = motion
-    ss.fbnt_world = world
     return ss
 
 

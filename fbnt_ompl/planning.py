@@ -15,11 +15,10 @@ import numpy as np
 
 from fbnt_ompl._ompl import ou
 from fbnt_ompl.errors import InputError
-from fbnt_ompl.ompl_setup import make_simple_setup
-from fbnt_ompl.planners import make_planner, plan_query
+from fbnt_ompl.planners import plan_query
 from fbnt_ompl.planners.sampling import WrappedPlanner
-from fbnt_ompl.queries import check_query, sample_queries
-from fbnt_ompl.validate import Validator
+from fbnt_ompl.queries import sample_queries
+from fbnt_ompl.scene import PlannerSpec, Scene
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -52,16 +51,17 @@ OBJECTIVES = ("length", "time")
 :class:`fbnt_ompl.objectives.TravelTimeObjective`, the objective the learned T is the cost-to-go of)."""
 
 
-def make_objective(ss, heuristic: str, model=None, scale: float = 1.0, planner: Optional[str] = None,
+def make_objective(scene, heuristic: str, model=None, scale: float = 1.0, planner: Optional[str] = None,
                    objective: str = "length"):
-    """The optimising planners' objective (``length`` or ``time``) with the Euclidean bound or the learned T."""
-    si = ss.getSpaceInformation()
+    """The optimising planners' objective (``length`` or ``time``) for a :class:`~fbnt_ompl.scene.Scene`, with the
+    Euclidean bound or the learned T (``model``, scaled by ``scale``)."""
+    si = scene.si
     if objective not in OBJECTIVES:
         raise InputError(f"objective {objective!r}: expected one of {', '.join(OBJECTIVES)}")
     if objective == "time":
         from fbnt_ompl.objectives import TravelTimeObjective
 
-        return TravelTimeObjective(si, ss.fbnt_world, ss.fbnt_collision.robot_radius,
+        return TravelTimeObjective(si, scene.world, scene.robot_radius,
                                    model=model if heuristic == "fbnt" else None, scale=scale)
     if heuristic == "fbnt" and planner is not None and planner not in LEARNED_HEURISTIC_PLANNERS:
         raise InputError(f"planner {planner} does not take the learned heuristic; use one of "
@@ -91,91 +91,97 @@ def seed_ompl(seed: int) -> None:
         log.warning("OMPL was seeded with %d already in this process; seed %d is ignored", _OMPL_SEED, seed)
 
 
-def warm_up_roadmap(ss, planner, n_queries: int = 5, time_limit: float = 5.0, seed: int = 0) -> float:
+def warm_up_roadmap(scene, planner, n_queries: int = 5, time_limit: float = 5.0, seed: int = 0) -> float:
     """Grow a roadmap planner's graph on ``n_queries`` seeded warm-up queries; returns the seconds spent.
 
     The paper excludes roadmap construction from planning time; this time is reported separately.
-    Planners that keep no roadmap are left alone (0 s). ``planner`` becomes ``ss``'s planner.
+    Planners that keep no roadmap are left alone (0 s). ``planner`` becomes the scene's planner.
     """
     if not (isinstance(planner, WrappedPlanner) and planner.keep_roadmap) or n_queries <= 0:
         return 0.0
-    world, radius = ss.fbnt_world, ss.fbnt_collision.robot_radius
-    warm = sample_queries(world, radius, n_queries, seed=seed + 7919, collision=ss.fbnt_collision)
-    ss.setPlanner(planner)
-    d = world.dim
+    warm = sample_queries(scene.world, scene.robot_radius, n_queries, seed=seed + 7919, collision=scene.collision)
+    scene.ss.setPlanner(planner)
+    d = scene.world.dim
     t0 = time.perf_counter()
     for q in warm:
-        plan_query(ss, q[:d], q[d:], time_limit)
+        plan_query(scene.ss, q[:d], q[d:], time_limit)
     seconds = time.perf_counter() - t0
     log.info("%s roadmap: %s milestones in %.2f s", planner.getName(), planner.milestoneCount(), seconds)
     return seconds
 
 
 class PlanSession:
-    """One map, one robot, one planner: set up once, then queried (OMPL style)."""
+    """One map, one robot, one planner: set up once, then queried (OMPL style).
+
+    The :class:`~fbnt_ompl.scene.Scene` (``self.scene``) holds the map, the collision model, the validator,
+    the OMPL setup and the model; the planner is built from a :class:`~fbnt_ompl.scene.PlannerSpec`.
+    """
 
     def __init__(self, world: GridWorld, robot_radius: float, planner: str, seed: int = 0,
                  heuristic: str = "euclidean", model=None, heuristic_scale: float = 1.0, force: bool = False,
                  objective: str = "length", **planner_options):
-        if not robot_radius > 0:
-            raise InputError(f"robot radius {robot_radius}: expected a positive number of metres")
+        spec = PlannerSpec(planner, heuristic, objective, planner_options)
+        spec.check()
+        if spec.needs_model and model is None:
+            raise InputError(f"planner '{planner}' with heuristic '{heuristic}' needs --model MODEL.pt")
         seed_ompl(seed)
-        self.world = world
-        self.robot_radius = float(robot_radius)
-        self.name = planner
+        self.scene = Scene.build(world, robot_radius, model=model if spec.needs_model else None, force=force)
+        """The map, robot, collision model, validator, OMPL setup and trained field."""
+        self.spec = spec
+        """What the planner is (name, heuristic, objective, options)."""
         self.seed = int(seed)
-        self.ss = make_simple_setup(world, robot_radius)
-        self.validator = Validator(world, robot_radius, collision=self.ss.fbnt_collision)
-        self.model = None
-        """The trained field (for ``fbnt`` or the ``fbnt`` heuristic), or None."""
-        if planner == "fbnt" or heuristic == "fbnt":
-            if model is None:
-                raise InputError(f"planner '{planner}' with heuristic '{heuristic}' needs --model MODEL.pt")
-            from fbnt_ompl.planners.fbnt import load_model
-
-            self.model = load_model(model, world, robot_radius, force=force)
-        if heuristic not in ("euclidean", "fbnt"):
-            raise InputError(f"heuristic {heuristic!r}: expected 'euclidean' or 'fbnt'")
-        self.heuristic = heuristic
-        if heuristic_scale == "auto" and self.model is not None:
-            from fbnt_ompl.objectives import calibrate_scale
-
-            heuristic_scale = calibrate_scale(self.model, world, robot_radius, seed=seed, objective=objective)
-            log.info("learned heuristic scale calibrated to %.3f", heuristic_scale)
-        self.heuristic_scale = float(heuristic_scale) if heuristic_scale != "auto" else 1.0
+        self.heuristic_scale = self.scene.heuristic_scale(heuristic_scale, objective, seed) \
+            if heuristic == "fbnt" else 1.0
         """Factor on the learned heuristic (``"auto"``: calibrated on held-out pairs)."""
-        self.objective_name = objective
-        """``length`` or ``time`` (see :data:`OBJECTIVES`)."""
-        self.objective = (make_objective(self.ss, heuristic, self.model, self.heuristic_scale, planner, objective)
-                          if planner in OPTIMISING else None)
-        """The planner's own objective (asymptotically optimal planners only)."""
-        if self.objective is not None:
-            planner_options["objective"] = self.objective
-        if planner == "fbnt":
-            planner_options["model"] = self.model
-        try:
-            self.planner = make_planner(planner, self.ss, **planner_options)
-        except ValueError as exc:
-            raise InputError(str(exc)) from None
-        apply_heuristic_rules(self.planner, planner, heuristic)
-        self.ss.setPlanner(self.planner)
+        self.planner = spec.build(self.scene, self.heuristic_scale, seed)
+        self.scene.ss.setPlanner(self.planner)
         self.roadmap_time_s = 0.0
         """Seconds spent building a roadmap before the timed queries (LazyPRM, PRM), else 0."""
 
+    @property
+    def name(self) -> str:
+        """The planner's name (``--planner``)."""
+        return self.spec.name
+
+    @property
+    def objective(self):
+        """The optimising planner's own objective, or None (planners that only find a path)."""
+        return getattr(self.planner, "objective", None) if self.spec.name in OPTIMISING else None
+
+    @property
+    def objective_name(self) -> str:
+        """``length`` or ``time`` (see :data:`OBJECTIVES`)."""
+        return self.spec.objective
+
+    @property
+    def validator(self):
+        """The scene's :class:`~fbnt_ompl.validate.Validator`."""
+        return self.scene.validator
+
+    @property
+    def ss(self):
+        """The scene's OMPL ``SimpleSetup``."""
+        return self.scene.ss
+
+    @property
+    def model(self):
+        """The trained field (for ``fbnt`` or the ``fbnt`` heuristic), or None."""
+        return self.scene.model
+
     def check_query(self, start, goal, index: Optional[int] = None) -> None:
         """Raise :class:`InputError` when the start or goal is outside the map or in collision."""
-        check_query(self.world, self.ss.fbnt_collision, start, goal, index)
+        self.scene.check_query(start, goal, index)
 
     def build_roadmap(self, n_queries: int = 5, time_limit: float = 5.0) -> float:
         """Grow a roadmap planner's graph on seeded warm-up queries (see :func:`warm_up_roadmap`)."""
-        self.roadmap_time_s += warm_up_roadmap(self.ss, self.planner, n_queries, time_limit, self.seed)
+        self.roadmap_time_s += warm_up_roadmap(self.scene, self.planner, n_queries, time_limit, self.seed)
         return self.roadmap_time_s
 
     def solve(self, start, goal, time_limit: float) -> dict:
         """Plan one query and return its record, judged by the validator."""
-        rec = plan_query(self.ss, start, goal, time_limit)
+        rec = plan_query(self.scene.ss, start, goal, time_limit)
         path = rec["path"]
-        verdict = self.validator(path, start, goal) if len(path) else None
+        verdict = self.scene.validator(path, start, goal) if len(path) else None
         return {
             "start": rec["start"],
             "goal": rec["goal"],

@@ -7,6 +7,7 @@ import pytest
 
 from fbnt_ompl._ompl import ob, og
 from fbnt_ompl.collision import CollisionModel
+from fbnt_ompl.scene import Scene
 from fbnt_ompl.world import GridWorld
 from fbnt_ompl.ompl_setup import (
     array_to_path,
@@ -20,8 +21,13 @@ from fbnt_ompl.ompl_setup import (
 
 
 @pytest.fixture(scope="module")
-def house_setup(small_house):
-    return make_simple_setup(small_house, 0.2)
+def house_scene(small_house):
+    return Scene.build(small_house, 0.2)
+
+
+@pytest.fixture(scope="module")
+def house_setup(house_scene):
+    return house_scene.ss
 
 
 def test_space_bounds(small_house):
@@ -33,7 +39,7 @@ def test_space_bounds(small_house):
 
 def test_checker_matches_collision_model(small_house, house_setup):
     si = house_setup.getSpaceInformation()
-    checker = house_setup.fbnt_checker
+    checker = house_setup.getSpaceInformation().getStateValidityChecker()
     cm = CollisionModel(small_house, 0.2)  # an independent model of the same world
     rng = np.random.default_rng(7)
     # random points over the map, plus points in the house where validity is mixed
@@ -52,23 +58,23 @@ def test_checker_matches_collision_model(small_house, house_setup):
     assert checker.calls - before == 2 * 3000
 
 
-def test_checker_rejects_out_of_bounds_even_if_fcl_is_free(house_setup):
+def test_checker_rejects_out_of_bounds_even_if_fcl_is_free(house_setup, house_scene):
     si = house_setup.getSpaceInformation()
     s = to_state(si.getStateSpace(), [20.0, 0.0])  # 7.5 m past the border: beyond the 1 m walls
-    assert not house_setup.fbnt_collision.in_collision([20.0, 0.0])
-    assert not house_setup.fbnt_checker.isValid(s())
+    assert not house_scene.collision.in_collision([20.0, 0.0])
+    assert not house_setup.getSpaceInformation().getStateValidityChecker().isValid(s())
 
 
-def test_checker_clearance(small_house, house_setup):
+def test_checker_clearance(small_house, house_setup, house_scene):
     space = house_setup.getStateSpace()
-    cm = house_setup.fbnt_collision
+    cm = house_scene.collision
     idx = np.argwhere(small_house.signed_distance_grid > 0.6)[0]
     q = small_house.origin + (idx + 0.5) * small_house.resolution
     s = to_state(space, q)  # hold the State: its raw pointer dies with it
-    assert house_setup.fbnt_checker.clearance(s()) == pytest.approx(cm.clearance(q))
+    assert house_setup.getSpaceInformation().getStateValidityChecker().clearance(s()) == pytest.approx(cm.clearance(q))
     wall = small_house.origin + (np.argwhere(small_house.signed_distance_grid < -0.2)[0] + 0.5) * small_house.resolution
     sw = to_state(space, wall)
-    assert house_setup.fbnt_checker.clearance(sw()) == 0.0
+    assert house_setup.getSpaceInformation().getStateValidityChecker().clearance(sw()) == 0.0
 
 
 @pytest.mark.parametrize("resolution, radius, step", [(0.05, 0.2, 0.025), (0.05, 0.08, 0.02), (1.0, 0.3, 0.075), (0.1, 1.0, 0.05)])
@@ -121,7 +127,8 @@ def test_path_round_trip(house_setup):
     assert empty.shape == (0, 2)
 
 
-def test_setup_keeps_references(small_house, house_setup):
-    assert house_setup.fbnt_world is small_house
-    assert house_setup.fbnt_collision.robot_radius == 0.2
-    assert house_setup.fbnt_checker.collision is house_setup.fbnt_collision
+def test_scene_shares_one_collision_model(small_house, house_scene):
+    assert house_scene.world is small_house
+    assert house_scene.collision.robot_radius == 0.2 and house_scene.robot_radius == 0.2
+    assert house_scene.si.getStateValidityChecker().collision is house_scene.collision
+    assert house_scene.validator.collision is house_scene.collision

@@ -49,9 +49,9 @@ import numpy as np
 from fbnt_ompl._ompl import ob, og, ot, ou, set_log_level
 from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, parse_log, write_log
 from fbnt_ompl.io import atomic_write, write_json
-from fbnt_ompl.ompl_setup import make_simple_setup, path_to_array, to_state
+from fbnt_ompl.ompl_setup import path_to_array, to_state
 from fbnt_ompl.planning import seed_ompl
-from fbnt_ompl.validate import Validator
+from fbnt_ompl.scene import Scene
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -135,7 +135,7 @@ def _finite(x: Optional[float]) -> Optional[float]:
 class _Session:
     """State shared by the benchmark events of one :func:`run_benchmark` call."""
 
-    def __init__(self, ss: og.SimpleSetup, validator: Validator, instances: dict[str, ob.Planner], bar):
+    def __init__(self, ss: og.SimpleSetup, validator, instances: dict[str, ob.Planner], bar):
         self.ss = ss
         self.validator = validator
         self.instances = instances
@@ -341,6 +341,12 @@ def _write_query_log(parts: list[ExperimentLog], names: list[str], session: _Ses
                 _crash_run(p, crashed[key])
             merged.planners.append(p)
         merged.total_time = sum(p.total_time for p in parts)
+    for p in merged.planners:  # Python planners declare no OMPL parameters: their settings join the block's
+        key = session.by_ompl_name.get(p.name.removeprefix("geometric_").removeprefix("control_"))
+        planner = session.instances.get(key)
+        if hasattr(planner, "settings"):
+            have = {k for k, _ in p.common}
+            p.common = p.common + sorted((k, v) for k, v in planner.settings().items() if k not in have)
     write_log(log_path, merged)
 
 
@@ -562,7 +568,7 @@ def _plot_query(world: GridWorld, records: list[RunRecord], planners: list[str],
 
 
 def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, PlannerFactory], queries: np.ndarray,
-                  time_limit: float, out_dir: str | os.PathLike, seed: int = 0, ss: Optional[og.SimpleSetup] = None,
+                  time_limit: float, out_dir: str | os.PathLike, seed: int = 0, scene: Optional[Scene] = None,
                   progress: bool = True, extra_info: Optional[Mapping[str, Any]] = None, *,
                   memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB, plots: bool = True,
                   ompl_log_level: Optional[str] = "warn") -> dict:
@@ -582,8 +588,8 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
             ``summary.json``, ``summary.md``, ``plots/time.png``, ``plots/length.png``,
             ``plots/query_XXX.png``.
         seed: OMPL RNG seed, set once per process (:func:`fbnt_ompl.planning.seed_ompl`) before planners are built.
-        ss: an existing ``SimpleSetup`` for ``world`` and ``robot_radius`` (from
-            :func:`~fbnt_ompl.ompl_setup.make_simple_setup`); built when None.
+        scene: the :class:`~fbnt_ompl.scene.Scene` of ``world`` and ``robot_radius`` the planners were built
+            for (its OMPL setup runs the benchmark, its validator judges the paths); built when None.
         progress: show a tqdm bar over queries x planners.
         extra_info: extra summary rows, e.g. ``{"LazyPRM roadmap time [s]": 3.2,
             "FBNT training time [s]": 1800}`` (nested dicts are flattened).
@@ -607,10 +613,9 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     if not time_limit > 0:
         raise ValueError(f"time limit {time_limit}: expected a positive number of seconds")
     seed_ompl(seed)
-    ss = ss if ss is not None else make_simple_setup(world, robot_radius)
-    si = ss.getSpaceInformation()
+    scene = scene if scene is not None else Scene.build(world, robot_radius)
+    ss, si, validator = scene.ss, scene.si, scene.validator
     space = ss.getStateSpace()
-    validator = Validator(world, robot_radius, collision=getattr(ss, "fbnt_collision", None))
     names = list(planners)
     instances: dict[str, ob.Planner] = {}
     for key in names:

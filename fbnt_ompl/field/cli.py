@@ -144,8 +144,6 @@ def add_diagnose_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_diagnose(args: argparse.Namespace) -> int:
     """Descend seeded queries as the planner does, classify each failure, draw a figure per failed query."""
-    import numpy as np
-
     from fbnt_ompl.field.checkpoint import load_field
     from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
     from fbnt_ompl.field.diagnose import count_kinds, plot_failure

@@ -86,7 +86,6 @@ def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = Fa
     ``progress`` in [0, 1] is the fraction of training done (for the progressive speed).
     """
     t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True, dense=dense)
-    tc = cfg.train
     a = speed_blend(cfg, progress)
     top = max_speed(cfg.speed)
     rs, rg = ss / (a * b.ss + (1 - a) * top), sg / (a * b.sg + (1 - a) * top)  # S / S*

@@ -23,8 +23,9 @@ from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuar
 from fbnt_ompl.field.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
 from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
-from fbnt_ompl.ompl_setup import array_to_path, path_to_array, state_to_array, to_state
+from fbnt_ompl.ompl_setup import array_to_path, path_to_array, to_state
 from fbnt_ompl.paths import rdp
+from fbnt_ompl.planners.base import PythonPlanner
 
 log = logging.getLogger(__name__)
 
@@ -77,7 +78,7 @@ def invalid_stretches(si: ob.SpaceInformation, points: np.ndarray) -> list[tuple
     return out
 
 
-class FBNTPlanner(ob.Planner):
+class FBNTPlanner(PythonPlanner):
     """Learned FB-NTFields planner for a ``SpaceInformation`` over a real vector space in metres.
 
     Settings (documented attributes): ``step`` (gamma, metres per descent step at unit speed),
@@ -91,18 +92,19 @@ class FBNTPlanner(ob.Planner):
     when the direct descent fails; needs ``world``; the graph comes from the checkpoint or is built in ``setup``).
     """
 
+    SETTINGS = ("step", "tolerance", "max_steps", "repair", "simplify_tolerance", "guard", "fallback", "follow",
+                "subgoals")
+
     def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
                  robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
                  tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
                  simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True,
                  follow: int = DEFAULT_FOLLOW, subgoals: bool = True):
         super().__init__(si, "FBNT")
-        self._si = si
         self.model = load_model(model, world, robot_radius, force)
         """The trained :class:`~fbnt_ompl.field.model.TimeField`."""
         self.fast = FastField(self.model)
         """Its compiled twin, used for every descent step (same values, no framework overhead)."""
-        self.dim = si.getStateDimension()
         if self.model.dim != self.dim:
             raise ValueError(f"model is {self.model.dim}D but the state space is {self.dim}D")
         self.step = float(step)
@@ -138,13 +140,6 @@ class FBNTPlanner(ob.Planner):
         """Facts about the last solve (ints and floats): descent steps, converged, stretches repaired, seconds."""
 
     # --- OMPL API ------------------------------------------------------------------------------------
-    def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102
-        try:
-            return self._solve(ptc)
-        except Exception as exc:  # OMPL convention: log and return a status, never throw
-            log.exception("FBNT planner crashed: %s", exc)
-            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
-
     def setup(self) -> None:  # noqa: D102
         super().setup()
         self._ensure_graph()
@@ -175,20 +170,6 @@ class FBNTPlanner(ob.Planner):
             data.properties[f"{k} {kind}"] = str(v)
 
     # --- work ----------------------------------------------------------------------------------------
-    def _query(self):
-        pdef = self.getProblemDefinition()
-        st = self.getPlannerInputStates().nextStart()
-        goal_obj = pdef.getGoal()
-        if st is None:
-            return None, None
-        start = state_to_array(st, self.dim)
-        if hasattr(goal_obj, "getState"):
-            gstate = goal_obj.getState()
-        else:
-            gstate = self._si.allocState()
-            goal_obj.sampleGoal(gstate)
-        return start, state_to_array(gstate, self.dim)
-
     def _simplified(self, path: np.ndarray) -> np.ndarray:
         return rdp(path, self.simplify_tolerance) if self.simplify_tolerance > 0 else path
 
@@ -203,15 +184,12 @@ class FBNTPlanner(ob.Planner):
         t0 = time.perf_counter()
         self.repaired = False
         pdef = self.getProblemDefinition()
-        start, goal = self._query()
-        space = self._si.getStateSpace()
+        invalid = self.invalid_query()
+        if invalid is not None:
+            return invalid
+        start, goal = self.query()
         if start is None:
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        s_state, g_state = to_state(space, start), to_state(space, goal)  # owners outlive the raw pointers
-        if not self._si.isValid(s_state()):
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        if not self._si.isValid(g_state()):
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         self._ensure_graph()
         res = descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard,
                                self.graph if self.subgoals else None, start[None], goal[None], step=self.step,

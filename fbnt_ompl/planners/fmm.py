@@ -28,8 +28,9 @@ from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.geodesic import travel_time  # noqa: F401 (re-exported: the baseline's solver)
-from fbnt_ompl.ompl_setup import array_to_path, state_to_array, to_state
+from fbnt_ompl.ompl_setup import array_to_path
 from fbnt_ompl.paths import rdp
+from fbnt_ompl.planners.base import PythonPlanner
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -111,7 +112,7 @@ def _interp_vector(field: np.ndarray, x: np.ndarray, shape: np.ndarray) -> np.nd
     return out
 
 
-class FMMPlanner(ob.Planner):
+class FMMPlanner(PythonPlanner):
     """Fast-marching baseline: scikit-fmm travel time from the goal, then gradient descent from the start.
 
     Settings (attributes): ``speed_model`` ("tsdf" = the neural field's target speed, or "unit"),
@@ -120,12 +121,13 @@ class FMMPlanner(ob.Planner):
     ``seconds_per_cell`` (the cost model of :meth:`estimate_seconds`).
     """
 
+    SETTINGS = ("speed_model", "step", "max_steps", "robot_radius")
+
     def __init__(self, si: ob.SpaceInformation, world: GridWorld, robot_radius: float, speed_model: str = "tsdf",
                  speed_cfg: Optional["SpeedConfig"] = None):
         super().__init__(si, "FMM")
         if speed_model not in ("tsdf", "unit"):
             raise ValueError(f"FMM speed model {speed_model!r}: expected 'tsdf' or 'unit'")
-        self._si = si
         self.world = world
         self.robot_radius = float(robot_radius)
         self.speed_model = speed_model
@@ -160,13 +162,6 @@ class FMMPlanner(ob.Planner):
         """Estimated seconds of the uninterruptible part of a solve: ``seconds_per_cell`` times the grid's cells."""
         return self.seconds_per_cell * self.grid.occupied.size
 
-    def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102 (OMPL API)
-        try:
-            return self._solve(ptc)
-        except Exception as exc:  # OMPL convention: log and return a status, never throw
-            log.exception("FMM planner crashed: %s", exc)
-            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
-
     def _solve(self, ptc) -> ob.PlannerStatus:
         t0 = time.perf_counter()
         deadline = t0 + self.time_limit if self.time_limit is not None else math.inf
@@ -175,24 +170,12 @@ class FMMPlanner(ob.Planner):
             return bool(ptc()) or time.perf_counter() >= deadline
 
         pdef = self.getProblemDefinition()
-        d = self.world.dim
-        pis = self.getPlannerInputStates()
-        st = pis.nextStart()
-        if st is None:
+        invalid = self.invalid_query()
+        if invalid is not None:
+            return invalid
+        start, goal = self.query()
+        if start is None:
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        start = state_to_array(st, d)
-        goal_obj = pdef.getGoal()
-        if hasattr(goal_obj, "getState"):
-            goal = state_to_array(goal_obj.getState(), d)
-        else:
-            gs = self._si.allocState()
-            goal_obj.sampleGoal(gs)
-            goal = state_to_array(gs, d)
-        if not self._si.isValid(st):
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        g_state = to_state(self._si.getStateSpace(), goal)  # owner outlives the raw pointer
-        if not self._si.isValid(g_state()):
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         estimate = self.estimate_seconds()
         if estimate > deadline - time.perf_counter() or stop():
             log.debug("FMM: estimated %.4f s, %.4f s left: timeout", estimate, deadline - time.perf_counter())

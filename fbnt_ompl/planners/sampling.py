@@ -14,6 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from fbnt_ompl._ompl import ob, og
+from fbnt_ompl.planners.base import PythonPlanner, ompl_settings
 from fbnt_ompl.ompl_setup import path_to_array, to_state
 
 log = logging.getLogger(__name__)
@@ -62,14 +63,16 @@ def status_name(status) -> str:
     return "unknown"
 
 
-def make_planner(name: str, ss: og.SimpleSetup, **options) -> ob.Planner:
-    """A planner called ``name`` for ``ss``'s space information.
+def make_planner(name: str, scene, **options) -> ob.Planner:
+    """A planner called ``name`` for a :class:`~fbnt_ompl.scene.Scene`.
 
     OMPL's planners come wrapped in a :class:`WrappedPlanner` (smoothing inside ``solve`` for
-    :data:`SMOOTHED`, roadmap kept across queries, their own objective). ``fmm`` takes ``world``, ``robot_radius`` and the :class:`~fbnt_ompl.planners.fmm.FMMPlanner`
-    options; ``fbnt`` takes ``model``. OMPL planners take ``objective`` (their own optimisation objective).
+    :data:`SMOOTHED`, roadmap kept across queries, their own objective). ``fmm`` takes the
+    :class:`~fbnt_ompl.planners.fmm.FMMPlanner` options; ``fbnt`` takes ``model`` and the
+    :class:`~fbnt_ompl.planners.fbnt.FBNTPlanner` options. OMPL planners take ``objective`` (their own
+    optimisation objective). :class:`~fbnt_ompl.scene.PlannerSpec` builds planners with their objective.
     """
-    si = ss.getSpaceInformation()
+    si = scene.si
     if name in SAMPLING:
         objective = options.pop("objective", None)
         if options:
@@ -80,17 +83,17 @@ def make_planner(name: str, ss: og.SimpleSetup, **options) -> ob.Planner:
     if name == "fmm":
         from fbnt_ompl.planners.fmm import FMMPlanner
 
-        return FMMPlanner(si, ss.fbnt_world, ss.fbnt_collision.robot_radius, **options)
+        return FMMPlanner(si, scene.world, scene.robot_radius, **options)
     if name == "fbnt":
         from fbnt_ompl.planners.fbnt import FBNTPlanner
 
-        options.setdefault("world", ss.fbnt_world)
-        options.setdefault("robot_radius", ss.fbnt_collision.robot_radius)
+        options.setdefault("world", scene.world)
+        options.setdefault("robot_radius", scene.robot_radius)
         return FBNTPlanner(si, **options)
     raise ValueError(f"planner {name!r}: expected one of {', '.join(PLANNERS)}")
 
 
-class WrappedPlanner(ob.Planner):
+class WrappedPlanner(PythonPlanner):
     """An OMPL planner with the two behaviours the paper's comparison needs, also inside ``ompl.tools.Benchmark``.
 
     ``keep_roadmap``: ``clear()`` (which Benchmark calls before every run) clears only the inner
@@ -101,12 +104,14 @@ class WrappedPlanner(ob.Planner):
     heuristics share one ``SimpleSetup`` and one Benchmark); its solution is handed back. Before the inner
     planner runs, an invalid start or goal state is reported as ``INVALID_START`` / ``INVALID_GOAL``, and an
     exception raised inside ``solve`` (by a validity checker, say) is logged and reported as ``CRASH``.
+    Its :meth:`settings` are the inner planner's declared parameters and these three.
     """
+
+    SETTINGS = ("keep_roadmap", "smooth")
 
     def __init__(self, si: ob.SpaceInformation, inner: ob.Planner, keep_roadmap: bool = False, smooth: bool = False,
                  objective: Optional[ob.OptimizationObjective] = None):
         super().__init__(si, inner.getName())
-        self._si = si
         self.inner = inner
         """The wrapped OMPL planner."""
         self.keep_roadmap = keep_roadmap
@@ -123,45 +128,29 @@ class WrappedPlanner(ob.Planner):
             if not self.inner.isSetup():
                 self.inner.setup()
 
-    def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102
-        try:
-            pdef = self.getProblemDefinition()
-            invalid = self._invalid_query(pdef)
-            if invalid is not None:
-                return ob.PlannerStatus(invalid)
-            target = pdef if self.objective is None else self._own_query(pdef)
-            self.inner.setProblemDefinition(target)
-            if target is not pdef or not self.inner.isSetup():
-                self.inner.setup()
-            status = self.inner.solve(ptc)
-            code = status.getStatus()
-            if self.smooth and code == ob.PlannerStatus.EXACT_SOLUTION:
-                og.PathSimplifier(self._si).simplify(target.getSolutionPath(), ptc)
-            if target is not pdef and target.hasSolution():
-                pdef.addSolutionPath(target.getSolutionPath(), code == ob.PlannerStatus.APPROXIMATE_SOLUTION,
-                                     target.getSolutionDifference(), self.getName())
-            return status
-        except Exception as exc:  # never throw out of solve
-            log.exception("%s crashed: %s", self.getName(), exc)
-            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+    def settings(self) -> dict[str, str]:
+        """The inner planner's declared parameters, ``keep_roadmap``, ``smooth`` and the objective's class."""
+        out = {**ompl_settings(self.inner), **super().settings()}
+        out["objective"] = type(self.objective).__name__ if self.objective is not None else "problem's"
+        return out
 
-    def _invalid_query(self, pdef: ob.ProblemDefinition):
-        """``INVALID_START`` when no start state is valid, ``INVALID_GOAL`` when a goal state is invalid, else None.
-
-        Checked before the inner planner runs, because OMPL's planners disagree here: BIT* reports TIMEOUT
-        for both, RRT* an approximate solution for an invalid goal, and most wait out the time limit for a
-        valid goal. Goals that are regions (no single state) are left to the inner planner.
-        """
-        si = self._si
-        starts = [pdef.getStartState(i) for i in range(pdef.getStartStateCount())]
-        if not any(si.satisfiesBounds(s) and si.isValid(s) for s in starts):
-            return ob.PlannerStatus.INVALID_START
-        goal = pdef.getGoal()
-        if hasattr(goal, "getState"):
-            state = goal.getState()
-            if not (si.satisfiesBounds(state) and si.isValid(state)):
-                return ob.PlannerStatus.INVALID_GOAL
-        return None
+    def _solve(self, ptc) -> ob.PlannerStatus:
+        pdef = self.getProblemDefinition()
+        invalid = self.invalid_query()
+        if invalid is not None:
+            return invalid
+        target = pdef if self.objective is None else self._own_query(pdef)
+        self.inner.setProblemDefinition(target)
+        if target is not pdef or not self.inner.isSetup():
+            self.inner.setup()
+        status = self.inner.solve(ptc)
+        code = status.getStatus()
+        if self.smooth and code == ob.PlannerStatus.EXACT_SOLUTION:
+            og.PathSimplifier(self._si).simplify(target.getSolutionPath(), ptc)
+        if target is not pdef and target.hasSolution():
+            pdef.addSolutionPath(target.getSolutionPath(), code == ob.PlannerStatus.APPROXIMATE_SOLUTION,
+                                 target.getSolutionDifference(), self.getName())
+        return status
 
     def _own_query(self, pdef: ob.ProblemDefinition) -> ob.ProblemDefinition:
         """A copy of ``pdef``'s starts and goal under :attr:`objective`."""

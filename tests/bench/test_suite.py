@@ -11,12 +11,16 @@ import pytest
 
 from fbnt_ompl.bench.suite import parse_specs
 from fbnt_ompl.errors import InputError
+from fbnt_ompl.scene import PlannerSpec
 
 
 def test_parse_specs():
-    assert parse_specs("fbnt, rrtconnect,aitstar+fbnt") == [("fbnt", "euclidean"), ("rrtconnect", "euclidean"),
-                                                         ("aitstar", "fbnt")]
-    assert parse_specs("bitstar+fbnt") == [("bitstar", "fbnt")]  # runs without pruning (planning.py)
+    assert parse_specs("fbnt, rrtconnect,aitstar+fbnt") == [PlannerSpec("fbnt"), PlannerSpec("rrtconnect"),
+                                                         PlannerSpec("aitstar", "fbnt")]
+    assert parse_specs("bitstar+fbnt") == [PlannerSpec("bitstar", "fbnt")]  # runs without pruning (planning.py)
+    assert parse_specs("fbnt+repair,eitstar", "time") == [PlannerSpec("fbnt", "repair", "time"),
+                                                       PlannerSpec("eitstar", "euclidean", "time")]
+    assert [s.key for s in parse_specs("fbnt+repair,aitstar+fbnt,fmm")] == ["fbnt+repair", "aitstar+fbnt", "fmm"]
     for bad, msg in [("rrt", "expected one of"), ("rrtconnect+fbnt", "learned heuristic"),
                      ("aitstar+magic", "heuristic"), ("fmm,fmm", "twice"), ("", "empty")]:
         with pytest.raises(InputError, match=msg):
@@ -41,6 +45,10 @@ def test_bench_cli_writes_log_db_summary_and_plots(tmp_path):
         assert summary["planners"][key]["n_success"] == sum(x["success"] for x in mine)
     with sqlite3.connect(out / "benchmark.db") as db:
         assert db.execute("select count(*) from runs").fetchone()[0] == 4
+        configs = dict(db.execute("select name, settings from plannerConfigs").fetchall())
+    # Python planners declare no OMPL parameters: the runner logs their settings (and the inner planner's) instead
+    assert "range = " in configs["geometric_rrtconnect"] and "smooth = 1" in configs["geometric_rrtconnect"]
+    assert "speed_model = tsdf" in configs["geometric_fmm"] and "robot_radius = 0.2" in configs["geometric_fmm"]
     assert (out / "plots" / "time.png").exists() and list((out / "logs").glob("query_*.log"))
 
 

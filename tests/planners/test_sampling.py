@@ -123,10 +123,10 @@ def test_session_input_errors(small_house):
 def test_factory_and_status_names(small_house):
     assert {"rrtconnect", "lazyprm", "fmm"} <= set(PLANNERS)
     session = PlanSession(small_house, R, "rrtconnect")
-    lazy = make_planner("lazyprm", session.ss)
+    lazy = make_planner("lazyprm", session.scene)
     assert isinstance(lazy, ob.Planner) and lazy.getName() == "LazyPRM"
     with pytest.raises(ValueError, match="planner 'bogus': expected one of"):
-        make_planner("bogus", session.ss)
+        make_planner("bogus", session.scene)
     assert status_name(ob.PlannerStatus.EXACT_SOLUTION) == "exact"
     assert status_name(ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)) == "timeout"
     assert status_name(ob.PlannerStatus(ob.PlannerStatus.INVALID_START)) == "invalid_start"

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from fbnt_ompl._ompl import ob
-from fbnt_ompl.ompl_setup import DiscMotionValidator, DiscValidityChecker, make_simple_setup, motion_resolution, \
-    to_state
+from fbnt_ompl.ompl_setup import DiscMotionValidator, DiscValidityChecker, motion_resolution, to_state
 from fbnt_ompl.planners import PLANNERS, make_planner, status_name
+from fbnt_ompl.scene import Scene
 
 R = 0.1
 FREE_A = np.array([0.5, 0.5])
@@ -49,21 +49,18 @@ class RaisingMotionValidator(DiscMotionValidator):
 
 
 def _setup(world, start, goal, faulty: bool = False):
-    ss = make_simple_setup(world, R)
-    si = ss.getSpaceInformation()
+    scene = Scene.build(world, R)
+    ss, si = scene.ss, scene.si
     if faulty:
-        checker = RaisingChecker(si, ss.fbnt_collision, [start, goal])
-        motion = RaisingMotionValidator(si, ss.fbnt_collision, motion_resolution(world, R))
-        ss.setStateValidityChecker(checker)
-        si.setMotionValidator(motion)
-        ss.fbnt_checker, ss.fbnt_motion = checker, motion  # keep the Python objects alive
+        ss.setStateValidityChecker(RaisingChecker(si, scene.collision, [start, goal]))
+        si.setMotionValidator(RaisingMotionValidator(si, scene.collision, motion_resolution(world, R)))
     space = ss.getStateSpace()
     ss.setStartAndGoalStates(to_state(space, start), to_state(space, goal))
-    return ss
+    return scene
 
 
-def _planner(name, ss, model):
-    return make_planner(name, ss, model=model) if name == "fbnt" else make_planner(name, ss)
+def _planner(name, scene, model):
+    return make_planner(name, scene, model=model) if name == "fbnt" else make_planner(name, scene)
 
 
 CASES = {
@@ -83,8 +80,9 @@ def test_every_planner_is_covered():
 def test_exact_status(trained_room, name, case):
     world, model = trained_room
     start, goal, faulty, expected = CASES[case]
-    ss = _setup(world, start, goal, faulty)
-    ss.setPlanner(_planner(name, ss, model))
+    scene = _setup(world, start, goal, faulty)
+    ss = scene.ss
+    ss.setPlanner(_planner(name, scene, model))
     status = ss.solve(LIMIT_S)
     assert status.getStatus() == expected, (name, case, status_name(status))
     assert not ss.haveExactSolutionPath()
@@ -95,6 +93,7 @@ def test_exact_status(trained_room, name, case):
 def test_valid_query_after_crash_is_solved(trained_room, name):
     """The crash case is only a crash of faulty checking: the same query with sound checking is solved."""
     world, model = trained_room
-    ss = _setup(world, FREE_A, FREE_B)
-    ss.setPlanner(_planner(name, ss, model))
+    scene = _setup(world, FREE_A, FREE_B)
+    ss = scene.ss
+    ss.setPlanner(_planner(name, scene, model))
     assert ss.solve(0.5).getStatus() == ob.PlannerStatus.EXACT_SOLUTION, name
