@@ -46,7 +46,7 @@ WITHIN = 1.05
 def optimum(world, robot_radius: float, queries: np.ndarray, objective: str, model) -> np.ndarray:
     """The optimal cost of each query under ``objective`` (FMM on the planning grid) -> ``[n]``."""
     from fbnt_ompl.field.speed import target_speed
-    from fbnt_ompl.geodesic import geodesic_lengths
+    from fbnt_ompl.fmm import geodesic_lengths
 
     d = world.dim
     speed = None if objective == "length" else (lambda sd: target_speed(sd, robot_radius, model.cfg.speed))

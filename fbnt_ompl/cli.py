@@ -226,7 +226,7 @@ def _bench(world, args, specs, queries) -> int:
                        model_path=args.model, force=getattr(args, "force", False),
                        progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0))
     print(Path(result["files"]["summary_md"]).read_text())
-    for what in ("db", "summary_json", "query_plot", "time", "length"):
+    for what in ("db", "map_db", "summary_json", "query_plot", "time", "length"):
         if what in result["files"]:
             print(f"wrote {result['files'][what]}")
     return 0
@@ -259,6 +259,31 @@ def cmd_demo(args) -> int:
     return _bench(world, args, specs, queries)
 
 
+def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
+    """The option groups several commands share, as argparse parents: ``map`` (MAP and how it is read),
+    ``robot``, ``seed``, ``time``, ``model`` (checkpoint and --force), ``optimising`` (heuristic scale, objective)."""
+    def parent() -> argparse.ArgumentParser:
+        return argparse.ArgumentParser(add_help=False)
+
+    out = {k: parent() for k in ("map", "robot", "seed", "time", "model", "optimising")}
+    add_map_arguments(out["map"])
+    out["robot"].add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS,
+                              help=f"robot disc/sphere radius in metres (default {DEFAULT_RADIUS})")
+    out["seed"].add_argument("--seed", type=seed, default=0, help="seed of the random queries and of OMPL (default 0)")
+    out["time"].add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per query (default 10)")
+    out["model"].add_argument("--model", help="a checkpoint from 'fbnt-ompl train' (for fbnt and the +fbnt heuristic)")
+    out["model"].add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
+    out["optimising"].add_argument(
+        "--heuristic-scale", type=heuristic_scale, default=1.0,
+        help="factor on the learned heuristic (< 1 is closer to admissible), or 'auto' to calibrate it so it "
+             "under-estimates the optimal cost on 95%% of held-out pairs")
+    out["optimising"].add_argument(
+        "--objective", choices=("length", "time"), default="length",
+        help="what bitstar/aitstar/eitstar/lazyprmstar/rrtstar minimise: path length (default) or travel time "
+             "under the TSDF speed, slow near walls (the learned T is its cost-to-go)")
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     from fbnt_ompl.planners import PLANNERS
 
@@ -269,35 +294,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("maps", help="list the shipped maps").set_defaults(func=cmd_maps)
 
-    p = sub.add_parser("show", help="render a map to an image")
-    add_map_arguments(p)
+    par = _parent_parsers()
+    p = sub.add_parser("show", help="render a map to an image", parents=[par["map"]])
     p.add_argument("-o", "--output", required=True, help="image file to write (PNG)")
     p.set_defaults(func=cmd_show)
 
-    p = sub.add_parser("plan", help="plan queries with one planner and validate every path")
-    add_map_arguments(p)
+    p = sub.add_parser("plan", help="plan queries with one planner and validate every path",
+                       parents=[par["map"], par["robot"], par["seed"], par["time"], par["model"], par["optimising"]])
     p.add_argument("--planner", required=True, choices=PLANNERS)
     p.add_argument("--start", type=float, nargs="+", metavar="X", help="start point in metres")
     p.add_argument("--goal", type=float, nargs="+", metavar="X", help="goal point in metres")
     p.add_argument("--queries", type=queries_or_count, help="a JSON/.scen file of queries, or a number N of seeded random ones")
-    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS, help="metres (default 0.2)")
-    p.add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per query (default 10)")
-    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--json", help="write the records here")
     p.add_argument("--plot", help="draw the paths over the map into this PNG")
     p.add_argument("--roadmap-warmup", type=count("roadmap warm-up", 0, 1000), default=5,
                    help="warm-up queries that grow a LazyPRM/PRM roadmap before timing (default 5)")
     p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf", help="FMM speed model (default tsdf)")
-    p.add_argument("--model", help="a checkpoint from 'fbnt-ompl train' (for --planner fbnt or --heuristic fbnt)")
-    p.add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
     p.add_argument("--heuristic", choices=("euclidean", "fbnt"), default="euclidean",
                    help="cost-to-go heuristic of bitstar/aitstar/eitstar/lazyprmstar (default euclidean)")
-    p.add_argument("--heuristic-scale", type=heuristic_scale, default=1.0,
-                   help="factor on the learned heuristic (< 1 is closer to admissible), or 'auto' to calibrate it "
-                        "so it under-estimates geodesic lengths on 95%% of held-out pairs")
-    p.add_argument("--objective", choices=("length", "time"), default="length",
-                   help="what bitstar/aitstar/eitstar/lazyprmstar/rrtstar minimise: path length (default) or travel "
-                        "time under the TSDF speed, slow near walls (the learned T is its cost-to-go)")
     p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
     p.add_argument("--guard", type=number("guard", allow_zero=True, at_most=10.0), default=None, metavar="M",
                    help="fbnt: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
@@ -309,48 +323,34 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fbnt: do not retry a stalled descent one-sided (start only, then goal only)")
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("validate", help="validate paths (exit 0: all valid, 1: some invalid, 2: bad input)")
-    add_map_arguments(p)
+    p = sub.add_parser("validate", help="validate paths (exit 0: all valid, 1: some invalid, 2: bad input)",
+                       parents=[par["map"], par["robot"]])
     p.add_argument("paths", help="JSON: records of 'fbnt-ompl plan --json' or a list of paths")
-    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("queries", help="sample seeded start/goal queries into a JSON file")
-    add_map_arguments(p)
+    p = sub.add_parser("queries", help="sample seeded start/goal queries into a JSON file",
+                       parents=[par["map"], par["robot"], par["seed"]])
     p.add_argument("-n", type=count("number of queries"), default=50, help="queries (default 50)")
     p.add_argument("-o", "--output", required=True)
-    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
     p.add_argument("--min-separation", type=number("min separation", allow_zero=True), default=None, help="metres (default a tenth of the diagonal)")
-    p.add_argument("--seed", type=seed, default=0)
     p.set_defaults(func=cmd_queries)
 
-    p = sub.add_parser("bench", help="benchmark planners through ompl.tools.Benchmark (logs, database, summary, plots)")
-    add_map_arguments(p)
+    p = sub.add_parser("bench", help="benchmark planners through ompl.tools.Benchmark (logs, database, summary, plots)",
+                       parents=[par["map"], par["robot"], par["seed"], par["time"], par["model"], par["optimising"]])
     p.add_argument("--planners", default="fbnt,rrtconnect,lazyprm,fmm",
                    help="comma-separated planners; aitstar/eitstar/lazyprmstar/rrtstar take +fbnt (learned heuristic); "
                         "fbnt+repair repairs invalid stretches with RRTConnect")
-    p.add_argument("--model", help="checkpoint for fbnt and +fbnt planners")
-    p.add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
     p.add_argument("--queries", type=queries_or_count, default="50", help="a number N of seeded queries, or a JSON/.scen file")
     p.add_argument("--start", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
     p.add_argument("--goal", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
-    p.add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per run (default 10)")
-    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
-    p.add_argument("--heuristic-scale", type=heuristic_scale, default=1.0, help="factor on the learned heuristic, or 'auto'")
-    p.add_argument("--objective", choices=("length", "time"), default="length",
-                   help="what bitstar/aitstar/eitstar/lazyprmstar/rrtstar minimise: path length (default) or travel "
-                        "time under the TSDF speed, slow near walls (the learned T is its cost-to-go)")
-    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("demo", help="the main job: fbnt (also with repair), rrtconnect, lazyprm and fmm on the small house")
+    p = sub.add_parser("demo", help="the main job: fbnt (also with repair), rrtconnect, lazyprm and fmm on the small house",
+                       parents=[par["robot"], par["seed"], par["time"]])
     p.add_argument("--map", default="small_house")
-    p.add_argument("--model", default=None, help="checkpoint (default models/<map>.pt, shipped)")
+    p.add_argument("--model", default=None, help="checkpoint (default: the shipped one of the map)")
     p.add_argument("--queries", type=count("number of queries"), default=50)
-    p.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS)
-    p.add_argument("--time-limit", type=time_limit, default=10.0)
-    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--out", default="demo_out", help="output folder (default ./demo_out)")
     p.set_defaults(func=cmd_demo)
 

@@ -189,21 +189,19 @@ def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int =
     objective, at the field's TSDF speed for ``time``. ``collision``: the scene's FCL model (built when None).
     """
     from fbnt_ompl.collision import CollisionModel
-    from fbnt_ompl.geodesic import travel_time
+    from fbnt_ompl.fmm import arrival_times, read_times
     from fbnt_ompl.queries import sample_free_points
 
     rng = np.random.default_rng(seed)
     grid = world.planning_grid(robot_radius)
-    blocked = ~grid.robot_free_mask(robot_radius)
     collision, labels = collision or CollisionModel(world, robot_radius), grid.components(robot_radius)
+    speed = None if objective == "length" else (lambda sd: target_speed(sd, robot_radius, model.cfg.speed))
     ratios = []
     for _ in range(n_goals):
         (goal,), _ = sample_free_points(world, robot_radius, 1, rng, collision, labels)
-        speed = np.ones(grid.occupied.shape) if objective == "length" else \
-            target_speed(grid.signed_distance_grid, robot_radius, model.cfg.speed)
-        geo = travel_time(grid, goal, speed, blocked)
+        grid, geo = arrival_times(world, robot_radius, goal, speed)
         pts, _ = sample_free_points(world, robot_radius, n_per_goal, rng, collision, labels)
-        d = geo[tuple(grid.to_cell(pts).T)]
+        d = read_times(grid, geo, pts)
         t, _ = model.time_and_grad(pts, np.repeat(goal[None], len(pts), 0))
         ok = np.isfinite(d) & (t > 1e-6) & (d > 4 * grid.resolution)
         ratios.extend(d[ok] / t[ok])

@@ -182,7 +182,11 @@ class GridWorld:
         (or for a point robot, radius 0)."""
         if robot_radius <= 0:
             return self
-        return self.refined(max(1, int(np.ceil(self.resolution / (0.5 * robot_radius) - 1e-9))))
+        factor = max(1, int(np.ceil(self.resolution / (0.5 * robot_radius) - 1e-9)))
+        cache = self.__dict__.setdefault("_refined", {})  # one refined grid (and its distance grid) per factor
+        if factor not in cache:
+            cache[factor] = self.refined(factor)
+        return cache[factor]
 
     def robot_free_mask(self, robot_radius: float) -> np.ndarray:
         """Cells of this grid whose centre keeps the robot clear, with half a cell of margin.

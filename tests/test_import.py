@@ -45,7 +45,7 @@ def test_the_core_does_not_load_ompl():
     itself imports nothing heavy, so Ctrl-C from its first moment is caught)."""
     code = ("import sys; import fbnt_ompl.cli; heavy = [m for m in ('numpy', 'torch', 'ompl') if m in sys.modules]; "
             "assert not heavy, heavy; "
-            "import fbnt_ompl.world, fbnt_ompl.maps, fbnt_ompl.collision, fbnt_ompl.validate, fbnt_ompl.geodesic, "
+            "import fbnt_ompl.world, fbnt_ompl.maps, fbnt_ompl.collision, fbnt_ompl.validate, fbnt_ompl.fmm, "
             "fbnt_ompl.queries, fbnt_ompl.field.trainer, fbnt_ompl.field.report, fbnt_ompl.field.checkpoint; "
             "assert 'ompl' not in sys.modules")
     r = _run(["-c", code])

@@ -313,6 +313,49 @@ def _parse_planner(r: _Lines) -> PlannerLog:
     return p
 
 
+def _union(lists: Iterable[Optional[list[str]]]) -> list[str]:
+    """Names in first-seen order over several property lists."""
+    out: list[str] = []
+    for names in lists:
+        out += [n for n in (names or []) if n not in out]
+    return out
+
+
+def merge_experiments(name: str, experiments: Sequence[ExperimentLog],
+                      properties: Optional[list[tuple[str, str]]] = None) -> ExperimentLog:
+    """One experiment ``name`` whose runs are all runs of ``experiments`` (e.g. one run per query of a map), so
+    Planner Arena shows distributions over them; planners are matched by name, properties missing from a run
+    stay empty. Header fields come from the first experiment; ``properties`` replace its experiment
+    properties (the per-query ones, such as start and goal, do not describe the merged experiment)."""
+    if not experiments:
+        raise ValueError("no experiments to merge")
+    first = experiments[0]
+    out = ExperimentLog(name=name, library=first.library, version=first.version,
+                        properties=list(properties if properties is not None else first.properties),
+                        hostname=first.hostname, date=first.date, setup=first.setup, cpuinfo=first.cpuinfo,
+                        seed=first.seed, time_limit=first.time_limit, memory_limit=first.memory_limit,
+                        total_time=sum(e.total_time for e in experiments), enums=list(first.enums))
+    names = _union([[p.name for p in e.planners] for e in experiments])
+    for pname in names:
+        blocks = [p for e in experiments for p in e.planners if p.name == pname]
+        merged = PlannerLog(name=pname, common=list(blocks[0].common),
+                            properties=_union(b.properties for b in blocks))
+        for b in blocks:
+            for run in b.runs:
+                have = dict(zip(b.properties, run))
+                merged.runs.append([have.get(prop, "") for prop in merged.properties])
+        if all(b.progress_properties for b in blocks):
+            merged.progress_properties = _union(b.progress_properties for b in blocks)
+            merged.progress = []
+            for b in blocks:
+                for run in b.progress or [[] for _ in b.runs]:
+                    merged.progress.append([[dict(zip(b.progress_properties, sample)).get(prop, "")
+                                             for prop in merged.progress_properties] for sample in run])
+        out.planners.append(merged)
+    out.run_count = max((len(p.runs) for p in out.planners), default=0)
+    return out
+
+
 # --- writing ---------------------------------------------------------------------------------------
 
 

@@ -40,96 +40,36 @@ import logging
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
 from fbnt_ompl._ompl import ob, og, ot, ou, set_log_level
-from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, parse_log, write_log
+from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, merge_experiments, parse_log, write_log
+from fbnt_ompl.bench.plots import plot_distributions, plot_query
+from fbnt_ompl.bench.records import (STATUS_CRASH, RunRecord, common_queries, finite_or_none, over_time_threshold,
+                                     summarize, summary_markdown)
 from fbnt_ompl.io import atomic_write, write_json
 from fbnt_ompl.ompl_setup import path_to_array, to_state
+from fbnt_ompl.planners.base import PythonPlanner
 from fbnt_ompl.planning import seed_ompl
 from fbnt_ompl.scene import Scene
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PlannerFactory", "RunRecord", "STATUS_NAMES", "common_queries", "is_over_time", "over_time_threshold",
-           "run_benchmark", "summarize", "summary_markdown"]
+__all__ = ["PlannerFactory", "run_benchmark"]
 
 PlannerFactory = Callable[[ob.SpaceInformation], ob.Planner]
 """Builds one planner for the shared space information; called once per planner per benchmark."""
-
-STATUS_NAMES = ["Unknown status", "Invalid start", "Invalid goal", "Unrecognized goal type", "Timeout",
-                "Approximate solution", "Exact solution", "Crash", "Abort", "Infeasible"]
-"""``ob.PlannerStatus`` values by number (the log's ``status ENUM``)."""
-STATUS_TIMEOUT = 4
-STATUS_CRASH = 7
-
-OVER_TIME_FACTOR = 1.1
-"""A run is over time when it took longer than ``OVER_TIME_FACTOR * limit + OVER_TIME_SLACK_S`` seconds
-(:func:`is_over_time`)."""
-OVER_TIME_SLACK_S = 0.005
-"""Seconds added to ``OVER_TIME_FACTOR * limit`` in the over-time rule: the cost of returning from a solve."""
 
 DEFAULT_MEMORY_LIMIT_MB = 1.0e6
 """Per-run memory limit handed to OMPL, in MB: large enough never to stop a run."""
 
 
-@dataclass
-class RunRecord:
-    """One planner's run on one query, as the runner saw it."""
-
-    query: int
-    """Query index."""
-    planner: str
-    """Planner key (the ``planners`` dict key; OMPL logs it as ``geometric_<key>``)."""
-    status: int
-    """``ob.PlannerStatus`` number (see :data:`STATUS_NAMES`)."""
-    time: float
-    """Planning time in seconds as OMPL measured it (our wall time for a crash outside the planner)."""
-    exact: bool = False
-    """The problem definition holds an exact solution."""
-    approximate: bool = False
-    """The best solution is approximate."""
-    valid: bool = False
-    """The validator accepts the solution path (False when there is none)."""
-    success: bool = False
-    """``exact and valid``: what every success rate counts."""
-    reason: str = ""
-    """Why not valid (validator reason, ``no solution path``, or the crash message)."""
-    path_len: Optional[float] = None
-    """Validator path length in metres (None without a path)."""
-    min_clearance: Optional[float] = None
-    """Validator minimum clearance in metres (None without a path or when colliding)."""
-    turning: Optional[float] = None
-    """Total turning angle in radians (None without a path)."""
-    n_waypoints: int = 0
-    repaired: bool = False
-    """The planner reported that it repaired its path."""
-    crashed: bool = False
-    """Status CRASH, or an exception escaped the planner or the benchmark."""
-    path: Optional[np.ndarray] = field(default=None, repr=False)
-    """The solution path ``[n, d]`` in metres, or None."""
-    properties: dict[str, str] = field(default_factory=dict, repr=False)
-    """Every OMPL run property as logged (``{"name TYPE": value}``), planner data included."""
-
-    def to_dict(self) -> dict:
-        """Plain dict for JSON (path as a nested list)."""
-        d = asdict(self)
-        d["path"] = None if self.path is None else np.asarray(self.path).tolist()
-        d["status_name"] = STATUS_NAMES[self.status] if 0 <= self.status < len(STATUS_NAMES) else str(self.status)
-        return d
-
-
 def _fmt_bool(x: bool) -> str:
     return "1" if x else "0"
-
-
-def _finite(x: Optional[float]) -> Optional[float]:
-    return float(x) if x is not None and math.isfinite(x) else None
 
 
 class _Session:
@@ -180,7 +120,7 @@ class _Session:
             v = self.validator(path, self.start, self.goal)
             rec.path, rec.valid, rec.reason = path, bool(v.valid), v.reason
             rec.path_len, rec.turning = float(v.length), float(v.turning)
-            rec.min_clearance, rec.n_waypoints = _finite(v.min_clearance), int(v.n_waypoints)
+            rec.min_clearance, rec.n_waypoints = finite_or_none(v.min_clearance), int(v.n_waypoints)
         else:
             rec.reason = "crash" if rec.crashed else "no solution path"
         rec.success = rec.exact and rec.valid
@@ -344,224 +284,10 @@ def _write_query_log(parts: list[ExperimentLog], names: list[str], session: _Ses
     for p in merged.planners:  # Python planners declare no OMPL parameters: their settings join the block's
         key = session.by_ompl_name.get(p.name.removeprefix("geometric_").removeprefix("control_"))
         planner = session.instances.get(key)
-        if hasattr(planner, "settings"):
+        if isinstance(planner, PythonPlanner):
             have = {k for k, _ in p.common}
             p.common = p.common + sorted((k, v) for k, v in planner.settings().items() if k not in have)
     write_log(log_path, merged)
-
-
-# --- statistics ---------------------------------------------------------------------------------
-
-
-def _stats(values) -> dict[str, Optional[float]]:
-    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
-    if len(x) == 0:
-        return {"mean": None, "std": None, "median": None, "min": None, "max": None}
-    return {"mean": float(x.mean()), "std": float(x.std()), "median": float(np.median(x)),
-            "min": float(x.min()), "max": float(x.max())}
-
-
-def over_time_threshold(time_limit: float, factor: float = OVER_TIME_FACTOR,
-                        slack: float = OVER_TIME_SLACK_S) -> float:
-    """Seconds above which a run counts as over time: ``factor * time_limit + slack``."""
-    return factor * time_limit + slack
-
-
-def is_over_time(seconds: float, time_limit: float, factor: float = OVER_TIME_FACTOR,
-                 slack: float = OVER_TIME_SLACK_S) -> bool:
-    """Whether a run of ``seconds`` took longer than :func:`over_time_threshold` (False for NaN or inf).
-
-    The rule is relative so that it means the same at every limit: 10 % over, plus 5 ms to return. It counts
-    every such run, whoever is to blame: ``ot.Benchmark`` evaluates its termination condition only every
-    0.1 s, so at limits below about 1 s a planner that runs until that condition turns true can count as over
-    time too. Planners here that know their limit (a ``time_limit`` attribute, set by :func:`run_benchmark`)
-    stop at it.
-    """
-    return math.isfinite(seconds) and seconds > over_time_threshold(time_limit, factor, slack)
-
-
-def common_queries(records: list[RunRecord], planners: list[str], n_queries: int) -> set[int]:
-    """Queries solved by every planner that solved at least one query (all queries if none did)."""
-    solved = {p: {r.query for r in records if r.planner == p and r.success} for p in planners}
-    common = set(range(n_queries))
-    for p in planners:
-        if solved[p]:
-            common &= solved[p]
-    return common
-
-
-def summarize(records: list[RunRecord], planners: list[str], n_queries: int, time_limit: float,
-              over_time_factor: float = OVER_TIME_FACTOR,
-              over_time_slack: float = OVER_TIME_SLACK_S) -> dict[str, dict]:
-    """Per-planner statistics over ``records`` (all queries).
-
-    Keys per planner: ``n_runs``, ``n_success`` and ``success_rate`` (exact AND valid, over all
-    queries), ``n_exact``, ``n_approximate``, ``n_invalid`` (exact but rejected by the validator),
-    ``n_crash``, ``n_timeout`` (status TIMEOUT), ``n_over_time`` (took longer than
-    ``over_time_factor * time_limit + over_time_slack`` seconds, :func:`is_over_time`; success does not depend on it),
-    ``n_repaired``; ``time`` (seconds, over successful runs) and ``time_all`` (over all runs), each
-    ``{mean, std, median, min, max}``; ``length`` and ``clearance`` (metres) and ``turning``
-    (radians) over successful runs; ``length_common`` over :func:`common_queries` (the queries
-    solved by every planner that solved any, so a planner that always fails does not empty it).
-    """
-    by = {p: [r for r in records if r.planner == p] for p in planners}
-    solved_by_all = common_queries(records, planners, n_queries)
-    out = {}
-    for p in planners:
-        rs = by[p]
-        ok = [r for r in rs if r.success]
-        out[p] = {
-            "n_runs": len(rs),
-            "n_success": len(ok),
-            "success_rate": len(ok) / n_queries if n_queries else 0.0,
-            "n_exact": sum(r.exact for r in rs),
-            "n_approximate": sum(r.approximate for r in rs),
-            "n_invalid": sum(r.exact and not r.valid for r in rs),
-            "n_crash": sum(r.crashed for r in rs),
-            "n_timeout": sum(r.status == STATUS_TIMEOUT for r in rs),
-            "n_over_time": sum(is_over_time(r.time, time_limit, over_time_factor, over_time_slack) for r in rs),
-            "n_repaired": sum(r.repaired for r in rs),
-            "time": _stats(r.time for r in ok),
-            "time_all": _stats(r.time for r in rs),
-            "length": _stats(r.path_len for r in ok),
-            "length_common": _stats(r.path_len for r in ok if r.query in solved_by_all),
-            "clearance": _stats(r.min_clearance for r in ok),
-            "turning": _stats(r.turning for r in ok),
-        }
-    return out
-
-
-def _ms(s: dict, key: str, digits: int = 3) -> str:
-    m, sd = s[key]["mean"], s[key]["std"]
-    return "–" if m is None else f"{m:.{digits}f} ± {sd:.{digits}f}"
-
-
-def _flatten(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    rows = []
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            rows += _flatten(v, f"{prefix}{k} / ")
-        else:
-            rows.append((f"{prefix}{k}", v))
-    return rows
-
-
-def summary_markdown(summary: dict) -> str:
-    """The summary as Markdown tables (planners, then the extra rows)."""
-    cfg = summary["config"]
-    lines = [f"# Benchmark: {cfg['map']} ({cfg['n_queries']} queries, robot radius {cfg['robot_radius']} m, "
-             f"time limit {cfg['time_limit']} s, seed {cfg['seed']})", "",
-             "Success = exact solution AND accepted by the validator. Time and length over successful runs; "
-             "'common' length over the queries solved by every planner that solved any "
-             f"({summary['n_queries_solved_by_all']}). Over time: runs longer than "
-             f"{OVER_TIME_FACTOR:g} x the limit + {OVER_TIME_SLACK_S:g} s "
-             f"({over_time_threshold(cfg['time_limit']):.4g} s).", "",
-             "| Planner | Success | Rate | Time mean ± std [s] | Time median [s] | Length mean ± std [m] "
-             "| Length common [m] | Min clearance mean [m] | Invalid | Crashes | Timeouts | Over time | Repaired |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for name, s in summary["planners"].items():
-        med = s["time"]["median"]
-        lc = s["length_common"]["mean"]
-        cl = s["clearance"]["mean"]
-        lines.append(
-            f"| {name} | {s['n_success']}/{cfg['n_queries']} | {100 * s['success_rate']:.1f}% | {_ms(s, 'time', 4)} "
-            f"| {'–' if med is None else f'{med:.4f}'} | {_ms(s, 'length')} | {'–' if lc is None else f'{lc:.3f}'} "
-            f"| {'–' if cl is None else f'{cl:.3f}'} | {s['n_invalid']} | {s['n_crash']} | {s['n_timeout']} "
-            f"| {s['n_over_time']} | {s['n_repaired']} |")
-    extra = _flatten(summary.get("extra") or {})
-    if extra:
-        lines += ["", "| Extra | Value |", "|---|---|"]
-        lines += [f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |" for k, v in extra]
-    if summary.get("errors"):
-        lines += ["", "## Errors", ""] + [f"- {e}" for e in summary["errors"]]
-    return "\n".join(lines) + "\n"
-
-
-# --- plots -----------------------------------------------------------------------------------------
-
-
-def _savefig(fig, path: Path) -> None:
-    with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight")
-
-
-def _plot_distributions(records: list[RunRecord], planners: list[str], plot_dir: Path, time_limit: float) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    written = []
-    for what, unit, getter, only_ok in (("time", "s", lambda r: r.time, False), ("length", "m", lambda r: r.path_len, True)):
-        data = [[getter(r) for r in records if r.planner == p and (r.success or not only_ok)
-                 and getter(r) is not None and math.isfinite(getter(r))] for p in planners]
-        fig, ax = plt.subplots(figsize=(1.6 + 1.2 * len(planners), 4))
-        ax.boxplot([d if d else [np.nan] for d in data], showfliers=True)
-        ax.set_xticks(range(1, len(planners) + 1), planners, rotation=20)
-        if what == "time":
-            ax.set_ylabel("planning time [s] (all runs)")
-            ax.axhline(time_limit, color="r", lw=0.8, ls="--", label="time limit")
-            if any(d for d in data) and min(min(d) for d in data if d) > 0:
-                ax.set_yscale("log")
-            ax.legend(loc="best", fontsize=8)
-        else:
-            ax.set_ylabel("path length [m] (successful runs)")
-        ax.set_title(f"{what} per planner")
-        ax.grid(alpha=0.3)
-        path = plot_dir / f"{what}.png"
-        _savefig(fig, path)
-        plt.close(fig)
-        written.append(path)
-    return written
-
-
-def _plot_query(world: GridWorld, records: list[RunRecord], planners: list[str], queries: np.ndarray,
-                plot_dir: Path) -> Optional[Path]:
-    """One query over the map with every planner's path; the first solved by all (else by most)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if len(queries) == 0:
-        return None
-    d = world.dim
-    counts = np.zeros(len(queries), int)
-    for r in records:
-        counts[r.query] += r.success
-    spread = np.linalg.norm(queries[:, :d] - queries[:, d:], axis=1)
-    qi = int(np.lexsort((-spread, -counts))[0])  # most planners succeeded, then start and goal farthest apart
-    occ = world.occupied if d == 2 else world.occupied.any(axis=2)
-    fig, ax = plt.subplots(figsize=(7, 7 * occ.shape[1] / max(occ.shape[0], 1) + 0.5))
-    ax.imshow(occ.T, origin="lower", cmap="gray_r", interpolation="nearest",
-              extent=(world.lo[0], world.hi[0], world.lo[1], world.hi[1]))
-    colours = plt.get_cmap("tab10")
-    for k, p in enumerate(planners):
-        rec = next((r for r in records if r.planner == p and r.query == qi), None)
-        if rec is None or rec.path is None:
-            continue
-        label = f"{p} ({rec.path_len:.2f} m{'' if rec.success else ', failed'})"
-        lw = 1.2 + 3.0 * (len(planners) - 1 - k) / max(len(planners) - 1, 1)  # earlier ones wider: overlaps stay visible
-        ax.plot(rec.path[:, 0], rec.path[:, 1], "-" if rec.success else ":", color=colours(k % 10), lw=lw,
-                alpha=0.85, label=label, solid_capstyle="round")
-    free = np.argwhere(~occ)
-    if len(free):  # zoom on the free space (maps often have wide unknown margins)
-        lo = world.lo[:2] + free.min(axis=0) * world.resolution
-        hi = world.lo[:2] + (free.max(axis=0) + 1) * world.resolution
-        pad = 0.03 * float(np.max(hi - lo))
-        ax.set_xlim(lo[0] - pad, hi[0] + pad)
-        ax.set_ylim(lo[1] - pad, hi[1] + pad)
-    q = queries[qi]
-    ax.plot(q[0], q[1], "o", color="limegreen", ms=9, mec="k", label="start")
-    ax.plot(q[d], q[d + 1], "*", color="red", ms=13, mec="k", label="goal")
-    ax.set_title(f"{world.name}: query {qi} ({counts[qi]}/{len(planners)} planners succeeded)")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    path = plot_dir / f"query_{qi:03d}.png"
-    _savefig(fig, path)
-    plt.close(fig)
-    return path
 
 
 # --- entry point -----------------------------------------------------------------------------------
@@ -584,7 +310,8 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
             ``time_limit`` attribute (:class:`~fbnt_ompl.planners.fmm.FMMPlanner`) have it set to this, so they
             can stop at the limit although ``ot.Benchmark`` evaluates its ptc only every 0.1 s.
         out_dir: output folder: ``logs/query_XXX.log`` (one OMPL experiment per query),
-            ``benchmark.db`` (Planner Arena schema), ``runs.json`` (every run with its path),
+            ``benchmark.db`` (Planner Arena schema), ``map.log`` and ``benchmark_map.db`` (one experiment named
+            after the map whose runs are the queries: Planner Arena's distributions over them), ``runs.json`` (every run with its path),
             ``summary.json``, ``summary.md``, ``plots/time.png``, ``plots/length.png``,
             ``plots/query_XXX.png``.
         seed: OMPL RNG seed, set once per process (:func:`fbnt_ompl.planning.seed_ompl`) before planners are built.
@@ -661,6 +388,11 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     db = logs_to_db(out / "benchmark.db", log_paths) if log_paths else None
     if db is not None:
         files["db"] = str(db)
+        by_map = merge_experiments(world.name, [parse_log(p) for p in log_paths],
+                                   [("map STRING", world.name), ("robot_radius REAL", repr(float(robot_radius))),
+                                    ("queries INTEGER", str(len(queries)))])
+        write_log(out / "map.log", by_map)
+        files["map_db"] = str(logs_to_db(out / "benchmark_map.db", [by_map]))
     write_json(out / "runs.json", [r.to_dict() for r in records])
     files["runs"] = str(out / "runs.json")
 
@@ -681,8 +413,8 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     if plots:
         try:
             plot_dir = out / "plots"
-            written = _plot_distributions(records, names, plot_dir, time_limit)
-            qp = _plot_query(world, records, names, queries, plot_dir)
+            written = plot_distributions(records, names, plot_dir, time_limit)
+            qp = plot_query(world, records, names, queries, plot_dir)
             files.update({p.stem: str(p) for p in written})
             if qp is not None:
                 files["query_plot"] = str(qp)

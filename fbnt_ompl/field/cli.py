@@ -148,7 +148,7 @@ def run_diagnose(args: argparse.Namespace) -> int:
     from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
     from fbnt_ompl.field.diagnose import count_kinds, plot_failure
     from fbnt_ompl.field.report import by_range, format_ranges, judge_queries
-    from fbnt_ompl.geodesic import geodesic_lengths
+    from fbnt_ompl.fmm import geodesic_lengths
     from fbnt_ompl.io import check_output_dir, write_json
     from fbnt_ompl.queries import sample_queries
     from fbnt_ompl.validate import Validator

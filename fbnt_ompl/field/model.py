@@ -6,7 +6,8 @@ constant ``alpha log k`` so that ``T(q, q) = 0``; the shift changes no gradient)
 ``S(q) = 1 / |grad_q T|`` (Eikonal equation). T is symmetric by construction.
 
 Training uses :meth:`TimeField.time_and_speed` (autograd, differentiable in the weights).
-Planners use :meth:`TimeField.time_and_grad`: no autograd graph, numpy forward-mode derivatives.
+Planners and reports use :meth:`TimeField.time_and_grad` / :meth:`TimeField.both_grads`: no autograd graph,
+forward-mode derivatives in the compiled twin (:class:`~fbnt_ompl.field.fast.FastField`, numba).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from torch import nn
 
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.decomposition import Decomposition
-from fbnt_ompl.field.network import SubdomainEncoders, encode_np_with_tangent
+from fbnt_ompl.field.network import SubdomainEncoders
 
 
 class TimeField(nn.Module):
@@ -29,7 +30,7 @@ class TimeField(nn.Module):
         super().__init__()
         self.dec, self.cfg = decomposition, cfg
         self.encoders = SubdomainEncoders(decomposition.n_sub, decomposition.dim, cfg.model)
-        self._np_cache: tuple | None = None
+        self._fast_cache: tuple | None = None  # (weights key, FastField)
 
     @property
     def dim(self) -> int:
@@ -111,47 +112,29 @@ class TimeField(nn.Module):
         sg = 1.0 / torch.sqrt((gg**2).sum(-1) + eps)
         return t, ss, sg
 
-    # --- fast inference ---------------------------------------------------------------------------------
-    def _np(self) -> dict:
+    # --- inference (compiled) --------------------------------------------------------------------------
+    @property
+    def fast(self):
+        """The compiled twin (:class:`~fbnt_ompl.field.fast.FastField`) of the current weights, rebuilt when they
+        change (during training)."""
+        from fbnt_ompl.field.fast import FastField
+
         if not hasattr(self, "_plist"):
             self._plist = list(self.encoders.weights) + list(self.encoders.biases)
         key = tuple((p.data_ptr(), p._version) for p in self._plist)
-        if self._np_cache is None or self._np_cache[0] != key:
-            self._np_cache = (key, self.encoders.numpy_params())
-        return self._np_cache[1]
+        if self._fast_cache is None or self._fast_cache[0] != key:
+            self._fast_cache = (key, FastField(self))
+        return self._fast_cache[1]
 
     def embed_np(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Embedding ``[N, k]`` and its Jacobian ``[N, d, k]`` (per metre) at points ``x [N, d]``; numpy, no autograd."""
-        x = np.asarray(x, float)
-        params = self._np()
-        idx, w, dw = self.dec.weights_np(x)  # [N, K], [N, K], [N, K, d]
-        wsum = w.sum(1)  # [N]
-        bad = wsum <= 0
-        if bad.any():
-            idx[bad, 0] = self.dec.nearest(x[bad])
-            w[bad] = 0.0
-            w[bad, 0] = 1.0
-            dw[bad] = 0.0
-            wsum = w.sum(1)
-        n, kk = idx.shape
-        sub = idx.reshape(-1)  # [P = N K]
-        xp = np.repeat(x, kk, axis=0)  # [P, d]
-        width = self.dec.box_hi[sub] - self.dec.box_lo[sub]  # [P, d]
-        xhat = (xp - self.dec.box_lo[sub]) / width - 0.5
-        phi, dphi = encode_np_with_tangent(params, xhat, 1.0 / width, sub)  # [P, k], [P, d, k]
-        k = phi.shape[-1]
-        phi = phi.reshape(n, kk, k)
-        dphi = dphi.reshape(n, kk, self.dim, k)
-        wn = w / wsum[:, None]  # [N, K]
-        dwn = (dw - wn[..., None] * dw.sum(1, keepdims=True)) / wsum[:, None, None]  # [N, K, d]
-        emb = (wn[..., None] * phi).sum(1)  # [N, k]
-        demb = (wn[:, :, None, None] * dphi).sum(1) + np.matmul(dwn.transpose(0, 2, 1), phi)  # [N, d, k]
-        return emb, demb
+        """Embedding ``[N, k]`` and its Jacobian ``[N, d, k]`` (per metre) at points ``x [N, d]``; compiled, no
+        autograd."""
+        return self.fast.embed_np(np.asarray(x, float))
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
         """Fast inference: ``T(q, q_other) [N]`` and ``dT/dq [N, d]`` (per metre) for points ``[N, d]`` in metres.
 
-        No autograd graph (numpy, float64, forward-mode derivatives through windows, Fourier features
+        No autograd graph (compiled, float64, forward-mode derivatives through windows, Fourier features
         and sine layers). ``S(q) = 1 / |dT/dq|``. By symmetry ``time_and_grad(q_other, q)`` gives the
         gradient at the other end. Points outside every kept box use the nearest subdomain alone.
         """
@@ -164,17 +147,5 @@ class TimeField(nn.Module):
         return t, grad
 
     def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` from one embedding pass (for path descent)."""
-        qs = np.atleast_2d(np.asarray(qs, float))
-        qg = np.atleast_2d(np.asarray(qg, float))
-        n = len(qs)
-        emb, demb = self.embed_np(np.concatenate([qs, qg], 0))
-        delta = emb[:n] - emb[n:]
-        a, b = self.cfg.model.alpha, self.cfg.model.beta
-        z = b * np.abs(delta)
-        zmax = z.max(1, keepdims=True)
-        e = np.exp(z - zmax)
-        se = e.sum(1, keepdims=True)
-        t = a * (np.log(se[:, 0]) + zmax[:, 0] - math.log(delta.shape[1]))
-        coef = a * b * (e / se) * np.sign(delta)  # [N, k]
-        return t, np.einsum("nk,ndk->nd", coef, demb[:n]), -np.einsum("nk,ndk->nd", coef, demb[n:])
+        """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` from one embedding pass (for path descent; compiled)."""
+        return self.fast.both_grads(qs, qg)

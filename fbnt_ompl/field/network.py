@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 from torch import nn
 
@@ -84,34 +83,3 @@ class SubdomainEncoders(nn.Module):
                 "W": [w.detach().cpu().double().numpy() for w in self.weights],
                 "b": [b.detach().cpu().double().numpy()[:, 0, :] for b in self.biases],
                 "omega": float(self.cfg.omega)}
-
-
-def encode_np_with_tangent(params: dict, xhat: np.ndarray, jac: np.ndarray, sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Forward-mode evaluation without autograd: embeddings and their spatial Jacobians.
-
-    ``xhat [P, d]`` normalised coordinates in subdomain ``sub [P]``, ``jac [P, d]`` the diagonal of
-    d xhat / d q (1 / box width, per metre). Returns ``phi [P, k]`` and ``dphi [P, d, k]`` (per metre),
-    carrying value and the ``d`` tangents through the Fourier features and sine layers together.
-    """
-    c = params["freqs"][sub]  # [P, d, p]
-    p = c.shape[-1]
-    d = xhat.shape[1]
-    z = 2 * np.pi * (xhat[:, :, None] * c).sum(1)  # [P, p]
-    dz = (2 * np.pi) * c * jac[:, :, None]  # [P, d, p]
-    cz, sz = np.cos(z), np.sin(z)
-    h = np.empty((len(sub), 1 + d, 2 * p))  # row 0 = value, rows 1.. = d/dq_j
-    h[:, 0, :p] = cz
-    h[:, 0, p:] = sz
-    h[:, 1:, :p] = -sz[:, None, :] * dz
-    h[:, 1:, p:] = cz[:, None, :] * dz
-    n = len(params["W"])
-    om = params["omega"]
-    for li in range(n):
-        a = np.matmul(h, params["W"][li][sub])  # [P, 1+d, out]: value row and d tangent rows
-        a[:, 0, :] += params["b"][li][sub]
-        if li < n - 1:
-            v = om * a[:, 0, :]
-            a[:, 1:, :] *= (om * np.cos(v))[:, None, :]
-            a[:, 0, :] = np.sin(v)
-        h = a
-    return h[:, 0, :], h[:, 1:, :]

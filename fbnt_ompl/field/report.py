@@ -3,8 +3,10 @@
 * :func:`success_rate` - seeded queries (:func:`fbnt_ompl.queries.sample_queries`), paths by
   :func:`~fbnt_ompl.field.descent.extract_paths`, judged by the project's :class:`~fbnt_ompl.validate.Validator`.
 * :func:`eikonal_residual` - mean ``| |grad T| S* - 1 |`` (Eikonal equation against the TSDF speed) at both ends of held-out pairs.
-* :func:`fmm_relative_error` - ``|T - T_fmm| / T_fmm`` on seeded pairs grouped by goal; ``T_fmm`` from
-  ``skfmm.travel_time`` on the map grid under the same speed model (:func:`~fbnt_ompl.field.speed.target_speed`).
+* :func:`fmm_relative_error` - ``|T - T_fmm| / T_fmm`` on seeded pairs grouped by goal; ``T_fmm`` from the
+  project's one FMM solver (:func:`fbnt_ompl.fmm.arrival_times`: the planning grid, cells where the robot does
+  not fit masked, as the FMM baseline planner solves it) under the same speed model
+  (:func:`~fbnt_ompl.field.speed.target_speed`).
 """
 
 from __future__ import annotations
@@ -14,7 +16,6 @@ import time
 
 import numpy as np
 import torch
-from scipy import ndimage
 
 from fbnt_ompl.field.data import PairSampler
 from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
@@ -23,7 +24,7 @@ from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.subgoals import descend_or_chain, field_graph
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import target_speed
-from fbnt_ompl.geodesic import geodesic_lengths
+from fbnt_ompl.fmm import arrival_times, geodesic_lengths, read_times
 from fbnt_ompl.queries import sample_free_points, sample_queries
 from fbnt_ompl.validate import Validator
 from fbnt_ompl.world import GridWorld
@@ -93,7 +94,7 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
     margin; ``fallback`` the one-sided descents of stalled queries and ``follow`` the rounds of boundary
     following, ``graph`` the subgoal chains of queries whose descent failed (as the planner does). ``queries``
     (``[n, 2d]``) replaces the seeded sample; with ``lengths`` (their geodesic lengths in metres,
-    :func:`~fbnt_ompl.geodesic.geodesic_lengths`) the result also holds success per range bin.
+    :func:`~fbnt_ompl.fmm.geodesic_lengths`) the result also holds success per range bin.
     The per-query verdicts are under ``ok`` (bool list) and ``kinds`` (the failure kind of each query or None).
     """
     r = model.cfg.robot_radius
@@ -132,21 +133,10 @@ def eikonal_residual(model: TimeField, world: GridWorld, n: int = 2000, seed: in
             "mean_where_robot_fits": float(res[fits].mean()) if fits.any() else None}
 
 
-def fmm_travel_time(world: GridWorld, goal: np.ndarray, robot_radius: float, speed_cfg) -> np.ndarray:
-    """FMM travel time grid (same shape as the map) from ``goal`` under the TSDF speed S*."""
-    import skfmm
-
-    speed = target_speed(world.signed_distance_grid, robot_radius, speed_cfg)
-    eps = world.resolution
-    phi = np.linalg.norm(world.cell_centres() - goal, axis=-1) - eps
-    t = np.asarray(skfmm.travel_time(phi, speed, dx=world.resolution))
-    s_goal = float(target_speed(world.distance(goal[None]), robot_radius, speed_cfg)[0])
-    return t + eps / s_goal  # the zero contour sits eps from the goal
-
-
 def fmm_relative_error(model: TimeField, world: GridWorld, n_pairs: int = 200, n_goals: int = 20,
                        seed: int = 0) -> dict:
-    """Relative error of T against FMM on ``n_pairs`` seeded pairs, ``n_pairs / n_goals`` starts per goal."""
+    """Relative error of T against FMM on ``n_pairs`` seeded pairs, ``n_pairs / n_goals`` starts per goal (pairs
+    the robot-sized FMM does not join are left out)."""
     r = model.cfg.robot_radius
     rng = np.random.default_rng(seed)
     labels = world.planning_grid(r).components(r + world.resolution)  # the grid sample_free_points draws on
@@ -159,11 +149,12 @@ def fmm_relative_error(model: TimeField, world: GridWorld, n_pairs: int = 200, n
         cand = pts[(lab == lg) & (np.linalg.norm(pts - g, axis=1) > 0.5)][:per]
         if len(cand) == 0:
             continue
-        tt = fmm_travel_time(world, g, r, model.cfg.speed)
-        coords = ((cand - world.origin) / world.resolution - 0.5).T
-        ref.append(ndimage.map_coordinates(tt, coords, order=1, mode="nearest"))
+        grid, tt = arrival_times(world, r, g, speed=lambda sd: target_speed(sd, r, model.cfg.speed))
+        ref.append(read_times(grid, tt, cand))
         pred.append(model.time_and_grad(cand, np.repeat(g[None], len(cand), 0))[0])
     pred_a, ref_a = np.concatenate(pred)[:n_pairs], np.concatenate(ref)[:n_pairs]
+    keep = np.isfinite(ref_a) & (ref_a > 0)  # pairs the robot-sized FMM joins
+    pred_a, ref_a = pred_a[keep], ref_a[keep]
     rel = np.abs(pred_a - ref_a) / ref_a
     return {"pairs": int(len(rel)), "goals": n_goals, "seed": seed, "mean": float(rel.mean()),
             "median": float(np.median(rel)), "p90": float(np.quantile(rel, 0.9)), "fmm_s": time.perf_counter() - t0}

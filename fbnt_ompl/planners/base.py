@@ -20,6 +20,12 @@ from fbnt_ompl.ompl_setup import state_to_array
 
 log = logging.getLogger(__name__)
 
+STATUSES = (("unknown", "Unknown status"), ("invalid_start", "Invalid start"), ("invalid_goal", "Invalid goal"),
+            ("unrecognized_goal", "Unrecognized goal type"), ("timeout", "Timeout"),
+            ("approximate", "Approximate solution"), ("exact", "Exact solution"), ("crash", "Crash"),
+            ("abort", "Abort"), ("infeasible", "Infeasible"))
+"""``ob.PlannerStatus`` by number: ``(the CLI's name, the benchmark log's description)``."""
+
 
 def ompl_settings(planner: ob.Planner) -> dict[str, str]:
     """The declared parameters of an OMPL (C++) planner, ``{name: value}``."""

@@ -27,7 +27,7 @@ from scipy import ndimage
 from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import target_speed
-from fbnt_ompl.geodesic import travel_time  # noqa: F401 (re-exported: the baseline's solver)
+from fbnt_ompl.fmm import travel_time  # noqa: F401 (re-exported: the baseline's solver)
 from fbnt_ompl.ompl_setup import array_to_path
 from fbnt_ompl.paths import rdp
 from fbnt_ompl.planners.base import PythonPlanner

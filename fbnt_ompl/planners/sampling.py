@@ -14,7 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from fbnt_ompl._ompl import ob, og
-from fbnt_ompl.planners.base import PythonPlanner, ompl_settings
+from fbnt_ompl.planners.base import STATUSES, PythonPlanner, ompl_settings
 from fbnt_ompl.ompl_setup import path_to_array, to_state
 
 log = logging.getLogger(__name__)
@@ -40,27 +40,12 @@ SMOOTHED = ("rrtconnect", "lazyprm", "prm")
 ROADMAP_TYPES = (og.LazyPRM, og.LazyPRMstar, og.PRM)
 """Planners that keep a roadmap across queries: only their query is cleared between queries."""
 
-_STATUS = {
-    ob.PlannerStatus.EXACT_SOLUTION: "exact",
-    ob.PlannerStatus.APPROXIMATE_SOLUTION: "approximate",
-    ob.PlannerStatus.TIMEOUT: "timeout",
-    ob.PlannerStatus.INVALID_START: "invalid_start",
-    ob.PlannerStatus.INVALID_GOAL: "invalid_goal",
-    ob.PlannerStatus.CRASH: "crash",
-    ob.PlannerStatus.ABORT: "abort",
-    ob.PlannerStatus.INFEASIBLE: "infeasible",
-    ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE: "unrecognized_goal",
-}
-
-
 def status_name(status) -> str:
-    """The CLI's lower-case name of an ``ob.PlannerStatus`` (or of the status a solve returned)."""
+    """The CLI's lower-case name of an ``ob.PlannerStatus`` (or of the status a solve returned), from
+    :data:`~fbnt_ompl.planners.base.STATUSES`."""
     code = getattr(status, "getStatus", None)
-    key = code() if callable(code) else status
-    for k, v in _STATUS.items():
-        if k == key:
-            return v
-    return "unknown"
+    number = int(code() if callable(code) else status)
+    return STATUSES[number][0] if 0 <= number < len(STATUSES) else "unknown"
 
 
 def make_planner(name: str, scene, **options) -> ob.Planner:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fbnt_ompl._ompl import og, ot
-from fbnt_ompl.bench.omplog import LogFormatError, format_log, logs_to_db, parse_log, parse_log_text
+from fbnt_ompl.bench.omplog import LogFormatError, format_log, logs_to_db, merge_experiments, parse_log, parse_log_text
 from fbnt_ompl.ompl_setup import make_simple_setup, to_state
 from fbnt_ompl.world import GridWorld
 
@@ -177,3 +177,27 @@ def test_real_benchmark_log(tmp_path):
             "Exact solution"
     finally:
         con.close()
+
+
+def test_merge_experiments_pools_the_runs_of_each_planner(tmp_path):
+    """The per-map experiment: every run of every query experiment under one name, properties matched by name."""
+    a = parse_log_text(HANDWRITTEN)
+    b = parse_log_text(HANDWRITTEN.replace("Experiment handmade", "Experiment other")
+                       .replace("3 properties for each run\nsolution length REAL\nsolved BOOLEAN\ntime REAL\n2 runs\n"
+                                "3.5; 1; 0.01; \n; 0; inf; \n",
+                                "2 properties for each run\ntime REAL\nvalid BOOLEAN\n1 runs\n0.5; 1; \n")
+                       .replace("2 runs\nnan,0.05,;4.0,0.1,;\n3.5,0.05,;\n", "1 runs\n2.0,0.2,;\n"))
+    m = merge_experiments("wall", [a, b], [("map STRING", "wall")])
+    assert m.name == "wall" and m.properties == [("map STRING", "wall")]
+    pa = m.planners[0]
+    assert pa.name == "geometric_A" and pa.properties == ["solution length REAL", "solved BOOLEAN", "time REAL",
+                                                          "valid BOOLEAN"]
+    assert pa.runs == [["3.5", "1", "0.01", ""], ["", "0", "inf", ""], ["", "", "0.5", "1"]]
+    assert len(pa.progress) == 3 and pa.progress[2] == [["2.0", "0.2"]]
+    assert [len(p.runs) for p in m.planners] == [3, 2] and m.run_count == 3
+    again = parse_log_text(format_log(m))  # the merged log is a valid OMPL log, and it goes into a database
+    assert [len(p.runs) for p in again.planners] == [3, 2]
+    db = logs_to_db(tmp_path / "map.db", [m])
+    with sqlite3.connect(db) as con:
+        assert con.execute("SELECT COUNT(*) FROM experiments").fetchone()[0] == 1
+        assert con.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 5

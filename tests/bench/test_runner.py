@@ -10,7 +10,8 @@ import pytest
 
 from fbnt_ompl._ompl import ob, og
 from fbnt_ompl.bench.omplog import parse_log
-from fbnt_ompl.bench.runner import STATUS_CRASH, run_benchmark
+from fbnt_ompl.bench.records import STATUS_CRASH
+from fbnt_ompl.bench.runner import run_benchmark
 from fbnt_ompl.validate import Validator
 from fbnt_ompl.world import GridWorld
 

@@ -49,6 +49,11 @@ def test_bench_cli_writes_log_db_summary_and_plots(tmp_path):
     # Python planners declare no OMPL parameters: the runner logs their settings (and the inner planner's) instead
     assert "range = " in configs["geometric_rrtconnect"] and "smooth = 1" in configs["geometric_rrtconnect"]
     assert "speed_model = tsdf" in configs["geometric_fmm"] and "robot_radius = 0.2" in configs["geometric_fmm"]
+    with sqlite3.connect(out / "benchmark_map.db") as db:  # one experiment for the map, one run per query
+        assert db.execute("select name from experiments").fetchall() == [("small_house",)]
+        per_planner = dict(db.execute("select plannerConfigs.name, count(*) from runs join plannerConfigs "
+                                      "on runs.plannerid = plannerConfigs.id group by plannerid").fetchall())
+        assert per_planner == {"geometric_rrtconnect": 2, "geometric_fmm": 2}
     assert (out / "plots" / "time.png").exists() and list((out / "logs").glob("query_*.log"))
 
 

@@ -8,9 +8,9 @@ import time
 import pytest
 
 from fbnt_ompl._ompl import ob
-from fbnt_ompl.bench.runner import (OVER_TIME_FACTOR, OVER_TIME_SLACK_S, STATUS_CRASH, STATUS_TIMEOUT, RunRecord,
-                                    common_queries, is_over_time, over_time_threshold, run_benchmark, summarize,
-                                    summary_markdown)
+from fbnt_ompl.bench.records import (OVER_TIME_FACTOR, OVER_TIME_SLACK_S, STATUS_CRASH, STATUS_TIMEOUT, RunRecord,
+                                     common_queries, is_over_time, over_time_threshold, summarize, summary_markdown)
+from fbnt_ompl.bench.runner import run_benchmark
 from fbnt_ompl.planners.fmm import SECONDS_PER_CELL, FMMPlanner
 from fbnt_ompl.queries import sample_queries
 

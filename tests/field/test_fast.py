@@ -1,8 +1,9 @@
-"""The compiled inference path gives the same values as the numpy reference of the model."""
+"""The compiled inference path gives the same values as the slow numpy reference (tests/field/numpy_reference.py)."""
 
 from __future__ import annotations
 
 import numpy as np
+import numpy_reference as ref
 from fieldtest_helpers import small_config
 
 from fbnt_ompl.field.fast import FastField
@@ -15,9 +16,9 @@ def test_fast_field_matches_the_model(world):
     rng = np.random.default_rng(0)
     x = rng.uniform(world.lo - 0.5, world.hi + 0.5, size=(300, 2))  # inside, between and outside boxes
     y = rng.uniform(world.lo, world.hi, size=(300, 2))
-    e_ref, de_ref = model.embed_np(x)
+    e_ref, de_ref = ref.embed_np(model, x)
     e, de = fast.embed_np(x)
     np.testing.assert_allclose(e, e_ref, atol=1e-12)
     np.testing.assert_allclose(de, de_ref, atol=1e-10)
-    for got, ref in zip(fast.both_grads(x, y), model.both_grads(x, y)):
-        np.testing.assert_allclose(got, ref, atol=1e-10)
+    for got, want in zip(fast.both_grads(x, y), ref.both_grads(model, x, y)):
+        np.testing.assert_allclose(got, want, atol=1e-10)

@@ -8,7 +8,7 @@ import pytest
 from fieldtest_helpers import walls_world
 from fbnt_ompl.field.diagnose import KINDS, count_kinds, failure_kind
 from fbnt_ompl.field.report import RANGE_BINS, by_range, format_ranges, full_report
-from fbnt_ompl.geodesic import geodesic_lengths
+from fbnt_ompl.fmm import geodesic_lengths
 
 
 def test_by_range_counts_each_bin():

@@ -20,7 +20,7 @@ from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.fast import _time_grads
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import free_speed, max_speed, speed_floor, target_speed, tsdf
-from fbnt_ompl.geodesic import travel_time
+from fbnt_ompl.fmm import travel_time
 from fbnt_ompl.queries import sample_queries
 from fbnt_ompl.world import GridWorld
 

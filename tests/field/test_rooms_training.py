@@ -8,7 +8,7 @@ from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
 from fbnt_ompl.field.report import success_rate
 from fbnt_ompl.field.trainer import train
-from fbnt_ompl.geodesic import geodesic_lengths
+from fbnt_ompl.fmm import geodesic_lengths
 from fbnt_ompl.maps.floorplan import FloorPlanConfig, generate_floorplan
 from fbnt_ompl.queries import sample_queries
 from fbnt_ompl.validate import Validator
