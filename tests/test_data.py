@@ -1,5 +1,6 @@
 """Where the shipped maps and checkpoints are found: data directory, package data (wheel), checkout."""
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -38,7 +39,13 @@ def test_package_data_comes_before_the_checkout(monkeypatch, tmp_path):
 
 def test_the_wheel_carries_every_shipped_map_and_model(tmp_path):
     """``pip wheel .`` packs maps/ and models/ as package data, so an installed wheel finds them anywhere."""
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
+    src = tmp_path / "src"  # a copy, so the build leaves nothing in the checkout and sees no stale build/
+    for name in ("pyproject.toml", "setup.py", "README.md"):
+        src.mkdir(exist_ok=True)
+        shutil.copy2(ROOT / name, src / name)
+    for name in ("fbnt_ompl", "maps", "models"):
+        shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "_data"))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "--no-build-isolation", "-q",
                     "-w", str(tmp_path)], check=True, cwd=tmp_path, capture_output=True)
     wheel = next(tmp_path.glob("fbnt_ompl-*.whl"))
     names = set(zipfile.ZipFile(wheel).namelist())

@@ -212,13 +212,15 @@ class TrainConfig:
     """Points per step at which 1/S is averaged for the step's travel time."""
     td_from: float = 0.1
     """Fraction of the steps after which the TD term is switched on (the field needs a rough shape first)."""
-    pairs_per_m2: float = 180.0
+    pairs_per_m2: float = 125.0
     """Training budget that grows with the map: an epoch has ``max(pairs_per_epoch, pairs_per_m2 x free area)``
     pairs (0 = fixed ``pairs_per_epoch``), at most ``max_pairs_per_epoch``; mining rounds grow in the same
-    proportion."""
+    proportion. 125 is a compute budget: about 30 min for 1,000 m^2 free on one core of the project's machine
+    (Willow Garage 1,677 s, MIT building 31 1,309 s); the planner's success on both was the same as with 180
+    (100 % in every range bin) and the field's own descent within 3 points (``benchmarks/README_field.md``)."""
     max_pairs_per_epoch: int = 400_000
     """Upper bound on an epoch's pairs: a bound on training time (about 60 us per pair and epoch on one CPU core,
-    so 200 epochs of 400k pairs take about 1.4 h); it reaches only maps above 2,222 m^2 of free space at the
+    so 200 epochs of 400k pairs take about 1.4 h); it reaches only maps above 3,200 m^2 of free space at the
     default ``pairs_per_m2``. 0 = no bound."""
     rollback: float = 3.0
     """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
