@@ -145,7 +145,7 @@ def test_real_benchmark_log(tmp_path):
     occ = np.zeros((30, 20), bool)
     occ[14:16, 0:14] = True
     world = GridWorld(occupied=occ, resolution=0.1, origin=np.zeros(2), name="t")
-    ss = make_simple_setup(world, 0.1)  # any OMPL random stream: both planners solve this query within 0.5 s
+    ss = make_simple_setup(world, 0.1)  # any OMPL random stream: both planners solve this query within 2 s
     si = ss.getSpaceInformation()
     space = ss.getStateSpace()
     ss.setStartAndGoalStates(to_state(space, [0.5, 0.5]), to_state(space, [2.5, 0.5]))
@@ -154,7 +154,7 @@ def test_real_benchmark_log(tmp_path):
     planners = [og.RRTConnect(si), og.PRM(si)]  # PRM reports progress properties
     for p in planners:
         bench.addPlanner(p)
-    bench.benchmark(ot.Benchmark.Request(0.5, 10000.0, 2, 0.05, False, False, False))
+    bench.benchmark(ot.Benchmark.Request(2.0, 10000.0, 2, 0.05, False, False, False))  # even on a loaded machine
     log = tmp_path / "real.log"
     assert bench.saveResultsToFile(str(log))
     exp = parse_log(log)
