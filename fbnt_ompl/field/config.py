@@ -216,8 +216,9 @@ class TrainConfig:
     """Training budget that grows with the map: an epoch has ``max(pairs_per_epoch, pairs_per_m2 x free area)``
     pairs (0 = fixed ``pairs_per_epoch``), at most ``max_pairs_per_epoch``; mining rounds grow in the same
     proportion. 125 is a compute budget: about 30 min for 1,000 m^2 free on one core of the project's machine
-    (Willow Garage 1,677 s, MIT building 31 1,309 s); the planner's success on both was the same as with 180
-    (100 % in every range bin) and the field's own descent within 3 points (``benchmarks/README_field.md``)."""
+    (Willow Garage 1,677 s, MIT building 31 1,309 s). Against 180 the planner's success stayed at 100 % in every
+    range bin on the five maps it changes; the field's own descent (without subgoal chains) is lower on some
+    (Atkinson 56 -> 34 %, Auburn 94 -> 80.5 %), the same on others (``benchmarks/README_field.md``)."""
     max_pairs_per_epoch: int = 400_000
     """Upper bound on an epoch's pairs: a bound on training time (about 60 us per pair and epoch on one CPU core,
     so 200 epochs of 400k pairs take about 1.4 h); it reaches only maps above 3,200 m^2 of free space at the
