@@ -131,6 +131,7 @@ class FBNTPlanner(PythonPlanner):
         """The field's :class:`~fbnt_ompl.field.subgoals.SubgoalGraph` (from the checkpoint or built in ``setup``);
         edges that fail this planner's motion checks are dropped from it as queries use them, until ``clear``."""
         self._graph_built: Optional[SubgoalGraph] = None
+        self._warmed = False
         self._checked: Optional[tuple] = None
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
@@ -143,6 +144,21 @@ class FBNTPlanner(PythonPlanner):
     def setup(self) -> None:  # noqa: D102
         super().setup()
         self._ensure_graph()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """A few descent steps between two points of the map, so that the compiled code is loaded (or, on a
+        fresh install, compiled: seconds) in ``setup`` and not inside the first timed solve."""
+        if self._warmed:
+            return
+        self._warmed = True
+        lo, hi = self.model.dec.box_lo.min(0), self.model.dec.box_hi.max(0)
+        a, b = lo + 0.4 * (hi - lo), lo + 0.6 * (hi - lo)
+        try:
+            descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard, None, a[None], b[None],
+                             step=self.step, max_steps=3, fallback=self.fallback, follow=self.follow)
+        except Exception as exc:  # noqa: BLE001 (setup must not throw; a real fault shows again in solve, as CRASH)
+            log.debug("FBNT warm-up failed: %s", exc)
 
     def _ensure_graph(self) -> None:
         if self.subgoals and self._graph_built is None:
