@@ -43,6 +43,8 @@ class DiscValidityChecker(ob.StateValidityChecker):
         self._dim = collision.world.dim
         self.calls = 0
         """Number of ``isValid`` calls so far (for profiling and tests)."""
+        self.motion: "DiscMotionValidator | None" = None
+        """The motion validator :func:`make_simple_setup` paired with this checker (see :func:`own_motion_validator`)."""
 
     def isValid(self, state) -> bool:  # noqa: N802 (OMPL API)
         self.calls += 1
@@ -70,6 +72,18 @@ class DiscMotionValidator(ob.MotionValidator):
         self._dim = collision.world.dim
         self.calls = 0
         """Number of ``checkMotion`` calls so far."""
+
+    def check_polyline(self, points: np.ndarray) -> bool:
+        """Whether every motion of the polyline ``points [n, d]`` passes :meth:`checkMotion`: the same interior and
+        end states of each motion, checked in one vectorised call (``points[0]`` is not checked, as in OMPL)."""
+        points = np.asarray(points, float)
+        seg = np.diff(points, axis=0)  # [n-1, d]
+        if len(seg) == 0:
+            return True
+        counts = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / self.step).astype(int))  # [n-1]
+        which = np.repeat(np.arange(len(seg)), counts)
+        ts = (np.arange(len(which)) - np.repeat(np.cumsum(counts) - counts, counts) + 1) / counts[which]
+        return first_collision(self.collision, points[which] + ts[:, None] * seg[which]) < 0
 
     def checkMotion(self, s1, s2, last_valid=None) -> bool:  # noqa: N802 (OMPL API)
         self.calls += 1
@@ -111,12 +125,34 @@ def make_simple_setup(world: GridWorld, robot_radius: float, collision: Collisio
     space = make_space(world)
     ss = og.SimpleSetup(space)
     si = ss.getSpaceInformation()
-    ss.setStateValidityChecker(DiscValidityChecker(si, collision))
+    checker = DiscValidityChecker(si, collision)
+    ss.setStateValidityChecker(checker)
     step = motion_resolution(world, robot_radius)
     si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
-    si.setMotionValidator(DiscMotionValidator(si, collision, step))
+    checker.motion = DiscMotionValidator(si, collision, step)
+    si.setMotionValidator(checker.motion)
     si.setup()
     return ss
+
+
+def own_motion_validator(si: ob.SpaceInformation) -> "DiscMotionValidator | None":
+    """The :class:`DiscMotionValidator` that checks ``si``'s motions, or None when ``si`` checks them otherwise.
+
+    The 1.7.0 bindings cannot hand a Python motion validator back (``si.getMotionValidator()`` raises), so it is
+    found through the validity checker (:func:`make_simple_setup` pairs them) and confirmed by one
+    ``si.checkMotion`` that must reach it.
+    """
+    try:
+        motion = getattr(si.getStateValidityChecker(), "motion", None)
+        if not isinstance(motion, DiscMotionValidator):
+            return None
+        space = si.getStateSpace()
+        a = to_state(space, motion.collision.world.lo)
+        before = motion.calls
+        si.checkMotion(a(), a())
+        return motion if motion.calls == before + 1 else None
+    except Exception:  # noqa: BLE001 (a C++ checker the bindings cannot convert: not ours)
+        return None
 
 
 def to_state(space, q) -> ob.State:

@@ -12,6 +12,8 @@ from fbnt_ompl.world import GridWorld
 from fbnt_ompl.ompl_setup import (
     array_to_path,
     make_simple_setup,
+    own_motion_validator,
+    DiscMotionValidator,
     make_space,
     motion_resolution,
     path_to_array,
@@ -132,3 +134,28 @@ def test_scene_shares_one_collision_model(small_house, house_scene):
     assert house_scene.collision.robot_radius == 0.2 and house_scene.robot_radius == 0.2
     assert house_scene.si.getStateValidityChecker().collision is house_scene.collision
     assert house_scene.validator.collision is house_scene.collision
+
+
+def test_polyline_check_agrees_with_motion_checks(small_house, house_setup):
+    """``DiscMotionValidator.check_polyline`` is one vectorised call over the same states as ``checkMotion``."""
+    si = house_setup.getSpaceInformation()
+    motion = own_motion_validator(si)
+    assert isinstance(motion, DiscMotionValidator)
+    space = house_setup.getStateSpace()
+    rng = np.random.default_rng(3)
+    agree = {True: 0, False: 0}
+    for _ in range(60):
+        pts = rng.uniform([-4.0, -4.0], [4.0, 4.0], size=(int(rng.integers(2, 6)), 2))
+        pts = np.cumsum(np.vstack([pts[:1], 0.4 * (pts[1:] - pts[:1])]), axis=0)  # short hops from a random start
+        states = [to_state(space, q) for q in pts]
+        each = all(motion.checkMotion(a(), b()) for a, b in zip(states[:-1], states[1:]))
+        assert motion.check_polyline(pts) == each
+        agree[each] += 1
+    assert agree[True] and agree[False]  # both outcomes were exercised
+
+
+def test_motion_validator_replaced_by_the_user_is_not_taken_for_ours(small_house):
+    ss = make_simple_setup(small_house, 0.2)
+    si = ss.getSpaceInformation()
+    si.setMotionValidator(ob.DiscreteMotionValidator(si))  # OMPL's own: the fast path must not be used
+    assert own_motion_validator(si) is None

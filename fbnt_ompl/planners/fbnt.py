@@ -23,7 +23,7 @@ from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuar
 from fbnt_ompl.field.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
 from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
-from fbnt_ompl.ompl_setup import array_to_path, path_to_array, to_state
+from fbnt_ompl.ompl_setup import array_to_path, own_motion_validator, path_to_array, to_state
 from fbnt_ompl.paths import rdp
 from fbnt_ompl.planners.base import PythonPlanner
 
@@ -39,15 +39,18 @@ def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radi
     return load_field(model, world=world, robot_radius=robot_radius, force=force)
 
 
-def invalid_stretches(si: ob.SpaceInformation, points: np.ndarray) -> list[tuple[int, int]]:
+def invalid_stretches(si: ob.SpaceInformation, points: np.ndarray, motion=None) -> list[tuple[int, int]]:
     """Index ranges ``(a, b)`` of waypoints to replace so that every motion passes the checks.
 
-    ``points[0]`` must be a valid state (the query's start). Each motion is checked with
-    ``si.checkMotion``, which also checks its end state, so waypoint states are only queried one by one
+    ``points[0]`` must be a valid state (the query's start). ``motion``: the project's motion validator of
+    ``si`` (:func:`~fbnt_ompl.ompl_setup.own_motion_validator`), which checks the whole polyline in one call
+    first. Each motion is checked with ``si.checkMotion``, which also checks its end state, so waypoint states are only queried one by one
     around a failing motion. Each range covers a run of failing motions, widened until both
     ``points[a]`` and ``points[b]`` are valid states; overlapping ranges are merged. Empty when the path
     is valid; ``[(-1, -1)]`` when a failing run reaches an invalid last waypoint (nothing to repair from).
     """
+    if motion is not None and motion.check_polyline(points):
+        return []  # the common case, in one vectorised call; the motions are checked one by one only on failure
     space = si.getStateSpace()
     states = [to_state(space, q) for q in points]
     ok_motion = [si.checkMotion(states[i](), states[i + 1]()) for i in range(len(points) - 1)]
@@ -132,6 +135,8 @@ class FBNTPlanner(PythonPlanner):
         edges that fail this planner's motion checks are dropped from it as queries use them, until ``clear``."""
         self._graph_built: Optional[SubgoalGraph] = None
         self._warmed = False
+        self._motion = own_motion_validator(si)
+        """``si``'s :class:`~fbnt_ompl.ompl_setup.DiscMotionValidator` when it is the project's (vectorised checks)."""
         self._checked: Optional[tuple] = None
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
@@ -143,6 +148,7 @@ class FBNTPlanner(PythonPlanner):
     # --- OMPL API ------------------------------------------------------------------------------------
     def setup(self) -> None:  # noqa: D102
         super().setup()
+        self._motion = own_motion_validator(self._si)  # again here: the motion validator may have been replaced
         self._ensure_graph()
         self._warm_up()
 
@@ -187,13 +193,18 @@ class FBNTPlanner(PythonPlanner):
 
     # --- work ----------------------------------------------------------------------------------------
     def _simplified(self, path: np.ndarray) -> np.ndarray:
-        return rdp(path, self.simplify_tolerance) if self.simplify_tolerance > 0 else path
+        """The path with waypoints within :attr:`simplify_tolerance` of their neighbours' line dropped, where that
+        keeps it valid (cutting a corner can touch an obstacle); else the path as it is."""
+        if self.simplify_tolerance <= 0:
+            return path
+        short = rdp(path, self.simplify_tolerance)
+        return short if len(short) == len(path) or not self._stretches(short) else path
 
     def _stretches(self, path: np.ndarray) -> list:
         """:func:`invalid_stretches` of ``path``, remembered for the last path checked (checked once per solve)."""
         key = path.tobytes()
         if self._checked is None or self._checked[0] != key:
-            self._checked = (key, invalid_stretches(self._si, path))
+            self._checked = (key, invalid_stretches(self._si, path, self._motion))
         return self._checked[1]
 
     def _solve(self, ptc) -> ob.PlannerStatus:
@@ -212,7 +223,7 @@ class FBNTPlanner(PythonPlanner):
                                tol=self.tolerance, max_steps=self.max_steps, should_stop=ptc,
                                fallback=self.fallback, follow=self.follow,
                                is_valid=lambda i, p: not self._stretches(self._simplified(p)),
-                               is_clear=lambda p: not invalid_stretches(self._si, p))
+                               is_clear=lambda p: not invalid_stretches(self._si, p, self._motion))
         path = self._simplified(res.paths[0])
         converged = bool(res.converged[0])
         self.last_stats = {"descent_steps": int(res.steps[0]), "converged": int(converged),
