@@ -201,3 +201,15 @@ def test_broken_path_is_repaired(trained_room, walled_room_world):
     assert data.properties["repaired BOOLEAN"] == "1"
     verdict = Validator(world, R)(path_to_array(ss.getSolutionPath(), 2), start, goal)
     assert verdict.valid, verdict.reason
+
+
+def test_simplification_never_makes_a_valid_path_invalid(trained_room):
+    """Dropping waypoints (RDP) can cut a corner into an obstacle: the planner then keeps the path as it is."""
+    world, model = trained_room
+    ss = make_simple_setup(world, R)
+    planner = FBNTPlanner(ss.getSpaceInformation(), model, world=world, robot_radius=R, simplify_tolerance=0.6)
+    round_box = np.array([[1.4, 1.5], [1.55, 1.95], [2.0, 2.0], [2.45, 1.95], [2.6, 1.5]])  # over the 0.6 m box
+    assert not planner._stretches(round_box)
+    np.testing.assert_array_equal(planner._simplified(round_box), round_box)  # RDP alone: through the box
+    open_floor = np.array([[0.3, 0.3], [0.8, 0.32], [1.3, 0.3]])  # nothing in the way: simplified
+    np.testing.assert_array_equal(planner._simplified(open_floor), open_floor[[0, 2]])
