@@ -1,6 +1,7 @@
 """Plan many queries on one map with one planner and judge every path with the validator.
 
-This is what ``fbnt-ompl plan`` runs; records follow the CLI contract::
+This is what ``fbnt-ompl plan`` runs. Each query gives one :class:`~fbnt_ompl.bench.records.RunRecord` (the
+benchmark's record); ``plan --json`` writes it in the CLI contract's form (``RunRecord.plan_dict``)::
 
     {"start", "goal", "planner", "status", "time_s", "path", "length", "valid", "min_clearance"}
 """
@@ -14,6 +15,7 @@ from typing import Optional
 import numpy as np
 
 from fbnt_ompl._ompl import ou
+from fbnt_ompl.bench.records import STATUS_NUMBERS, RunRecord
 from fbnt_ompl.errors import InputError
 from fbnt_ompl.planners import plan_query
 from fbnt_ompl.planners.sampling import WrappedPlanner
@@ -178,26 +180,22 @@ class PlanSession:
         return self.roadmap_time_s
 
     def solve(self, start, goal, time_limit: float) -> dict:
-        """Plan one query and return its record, judged by the validator."""
-        rec = plan_query(self.scene.ss, start, goal, time_limit)
-        path = rec["path"]
-        verdict = self.scene.validator(path, start, goal) if len(path) else None
-        return {
-            "start": rec["start"],
-            "goal": rec["goal"],
-            "planner": self.name,
-            "status": rec["status"],
-            "time_s": rec["time_s"],
-            "path": np.round(path, 6).tolist(),
-            "length": verdict.length if verdict else 0.0,
-            "valid": bool(verdict.valid) if verdict else False,
-            "min_clearance": verdict.min_clearance if verdict and np.isfinite(verdict.min_clearance) else None,
-            **({"reason": verdict.reason} if verdict and not verdict.valid else {}),
-        }
+        """Plan one query and return its record (:meth:`~fbnt_ompl.bench.records.RunRecord.plan_dict`), judged by
+        the validator."""
+        return self.solve_record(start, goal, time_limit).plan_dict()
+
+    def solve_record(self, start, goal, time_limit: float) -> RunRecord:
+        """Plan one query; its :class:`~fbnt_ompl.bench.records.RunRecord`, judged by the validator."""
+        got = plan_query(self.scene.ss, start, goal, time_limit)
+        status = STATUS_NUMBERS.get(got["status"], 0)
+        rec = RunRecord(query=-1, planner=self.name, status=status, time=got["time_s"],
+                        exact=got["status"] == "exact", approximate=got["status"] == "approximate",
+                        crashed=got["status"] == "crash", start=got["start"], goal=got["goal"])
+        return rec.judge(got["path"], self.scene.validator, start, goal)
 
 
 def summarise(records: list[dict]) -> dict:
-    """Success rate (validated only), median/mean time and mean length of valid paths."""
+    """Success rate (validated only), median/mean time and mean length of valid paths of ``plan`` records."""
     ok = [r for r in records if r["valid"]]
     times = [r["time_s"] for r in records]
     return {

@@ -16,6 +16,8 @@ from fbnt_ompl.planners.base import STATUSES
 
 STATUS_NAMES = [description for _, description in STATUSES]
 """``ob.PlannerStatus`` values by number, as the log's ``status ENUM`` describes them."""
+STATUS_NUMBERS = {short: number for number, (short, _) in enumerate(STATUSES)}
+"""``ob.PlannerStatus`` numbers by the CLI's name (``"exact"`` -> 6)."""
 STATUS_TIMEOUT = [short for short, _ in STATUSES].index("timeout")
 STATUS_CRASH = [short for short, _ in STATUSES].index("crash")
 
@@ -63,11 +65,43 @@ class RunRecord:
     """The solution path ``[n, d]`` in metres, or None."""
     properties: dict[str, str] = field(default_factory=dict, repr=False)
     """Every OMPL run property as logged (``{"name TYPE": value}``), planner data included."""
+    start: Optional[list] = None
+    """The query's start in metres (``plan`` records; the benchmark keeps its queries apart)."""
+    goal: Optional[list] = None
+    """The query's goal in metres."""
+
+    def judge(self, path: Optional[np.ndarray], validator, start, goal) -> "RunRecord":
+        """Fill the path facts from ``validator``'s verdict on ``path [n, d]`` (or say why there is none); returns
+        itself. ``success`` is ``exact and valid``."""
+        if path is not None and len(path):
+            v = validator(path, start, goal)
+            self.path, self.valid, self.reason = path, bool(v.valid), v.reason
+            self.path_len, self.turning = float(v.length), float(v.turning)
+            self.min_clearance, self.n_waypoints = finite_or_none(v.min_clearance), int(v.n_waypoints)
+        else:
+            self.reason = "crash" if self.crashed else "no solution path"
+        self.success = self.exact and self.valid
+        return self
+
+    def plan_dict(self) -> dict:
+        """The record as ``fbnt-ompl plan --json`` writes it (the CLI contract: ``start, goal, planner, status,
+        time_s, path, length, valid, min_clearance``, and ``reason`` for a path the validator rejects)."""
+        has_path = self.path is not None and len(self.path) > 0
+        out = {"start": self.start, "goal": self.goal, "planner": self.planner, "status": STATUSES[self.status][0]
+               if 0 <= self.status < len(STATUSES) else "unknown", "time_s": self.time,
+               "path": np.round(self.path, 6).tolist() if has_path else [],
+               "length": self.path_len if has_path else 0.0, "valid": self.valid, "min_clearance": self.min_clearance}
+        if has_path and not self.valid:
+            out["reason"] = self.reason
+        return out
 
     def to_dict(self) -> dict:
         """Plain dict for JSON (path as a nested list)."""
         d = asdict(self)
         d["path"] = None if self.path is None else np.asarray(self.path).tolist()
+        for k in ("start", "goal"):
+            if d[k] is None:
+                del d[k]
         d["status_name"] = STATUS_NAMES[self.status] if 0 <= self.status < len(STATUS_NAMES) else str(self.status)
         return d
 

@@ -48,7 +48,7 @@ import numpy as np
 from fbnt_ompl._ompl import ob, og, ot, ou, set_log_level
 from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, merge_experiments, parse_log, write_log
 from fbnt_ompl.bench.plots import plot_distributions, plot_query
-from fbnt_ompl.bench.records import (STATUS_CRASH, RunRecord, common_queries, finite_or_none, over_time_threshold,
+from fbnt_ompl.bench.records import (STATUS_CRASH, RunRecord, common_queries, over_time_threshold,
                                      summarize, summary_markdown)
 from fbnt_ompl.io import atomic_write, write_json
 from fbnt_ompl.ompl_setup import path_to_array, to_state
@@ -113,17 +113,8 @@ class _Session:
         approximate = "approximate solution BOOLEAN" in run and run["approximate solution BOOLEAN"] == "1"
         rec = RunRecord(query=self.query, planner=key, status=status, time=elapsed, exact=exact,
                         approximate=approximate, crashed=status == STATUS_CRASH)
-        path = None
-        if self.ss.haveSolutionPath():
-            path = path_to_array(self.ss.getSolutionPath(), self.dim)
-        if path is not None and len(path):
-            v = self.validator(path, self.start, self.goal)
-            rec.path, rec.valid, rec.reason = path, bool(v.valid), v.reason
-            rec.path_len, rec.turning = float(v.length), float(v.turning)
-            rec.min_clearance, rec.n_waypoints = finite_or_none(v.min_clearance), int(v.n_waypoints)
-        else:
-            rec.reason = "crash" if rec.crashed else "no solution path"
-        rec.success = rec.exact and rec.valid
+        path = path_to_array(self.ss.getSolutionPath(), self.dim) if self.ss.haveSolutionPath() else None
+        rec.judge(path, self.validator, self.start, self.goal)
         reported = next((k for k in ("repaired BOOLEAN", "repaired REAL", "repaired INTEGER", "repaired STRING")
                          if k in run), None)
         if reported is not None:  # the planner put it in its PlannerData properties

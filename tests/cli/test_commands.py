@@ -148,7 +148,7 @@ def _in_main(pid: int) -> bool:
 @pytest.mark.parametrize("delay", [0.0, 0.3, 1.0])
 def test_ctrl_c_at_start_up_is_one_line_and_130(delay):
     p = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "plan", "small_house", "--planner", "rrtconnect",
-                          "--queries", "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                          "--queries", "500"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         t0 = time.monotonic()
         while not (_catches_sigint(p.pid) and _in_main(p.pid)) and time.monotonic() - t0 < 60:

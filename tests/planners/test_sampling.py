@@ -99,7 +99,7 @@ def test_unreachable_goal_is_not_valid():
     # RRTConnect hands over its tree's closest approach when the time is up: never exact, never a bare timeout
     assert rec["status"] == "approximate"
     assert not rec["valid"] and "goal" in rec["reason"]
-    assert 0.3 <= rec["time_s"] < 0.3 + 1.0
+    assert 0.3 - 0.01 <= rec["time_s"] < 0.3 + 1.0  # OMPL's clock and ours may differ by a few ms
 
 
 def test_session_input_errors(small_house):
