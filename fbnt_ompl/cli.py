@@ -62,8 +62,9 @@ def cmd_show(args) -> int:
     return 0
 
 
-def _queries_from_args(args, world):
-    """The queries ``[n, 2d]`` of ``--start/--goal`` or ``--queries N|FILE`` (not yet checked against the map)."""
+def _queries_from_args(args, world, collision=None):
+    """The queries ``[n, 2d]`` of ``--start/--goal`` or ``--queries N|FILE`` (not yet checked against the map);
+    seeded ones are sampled with ``collision`` (built when None)."""
     import numpy as np
 
     from fbnt_ompl.queries import load_queries, sample_queries
@@ -77,7 +78,7 @@ def _queries_from_args(args, world):
         return np.array([list(args.start) + list(args.goal)], float)
     if args.queries is not None:
         if is_count(args.queries):
-            return sample_queries(world, args.robot_radius, int(args.queries), seed=args.seed)
+            return sample_queries(world, args.robot_radius, int(args.queries), seed=args.seed, collision=collision)
         return load_queries(args.queries, world)
     raise InputError("give --start X Y --goal X Y, or --queries FILE|N")
 
@@ -90,7 +91,10 @@ def cmd_plan(args) -> int:
         if path:
             check_output_file(path, what)
     world = load_map_from_args(args)
-    queries = _queries_from_args(args, world)
+    from fbnt_ompl.collision import CollisionModel
+
+    collision = CollisionModel(world, args.robot_radius)  # one FCL model for the queries and the scene
+    queries = _queries_from_args(args, world, collision)
     options = {}
     if args.planner == "fmm":
         options["speed_model"] = args.fmm_speed
@@ -104,7 +108,7 @@ def cmd_plan(args) -> int:
             options["guard"] = args.guard or None  # 0 switches the guard off
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
                           model=args.model, heuristic_scale=args.heuristic_scale, force=args.force,
-                          objective=args.objective, **options)
+                          objective=args.objective, collision=collision, **options)
     d = world.dim
     session.scene.check_queries(queries, source=args.queries if args.queries and not is_count(args.queries) else "")
     if args.roadmap_warmup > 0:
@@ -217,14 +221,15 @@ MODELS_DIR = data_dir("models")
 """Shipped checkpoints (``<map>.pt``, each made by ``fbnt-ompl train``; :func:`fbnt_ompl.data.data_dir`)."""
 
 
-def _bench(world, args, specs, queries) -> int:
+def _bench(world, args, specs, queries, collision=None) -> int:
     from fbnt_ompl.bench.suite import run_suite
     from fbnt_ompl.io import check_output_dir
 
     check_output_dir(args.out, "--out")
     result = run_suite(world, args.robot_radius, specs, queries, args.time_limit, args.out, seed=args.seed,
                        model_path=args.model, force=getattr(args, "force", False),
-                       progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0))
+                       progress=sys.stderr.isatty(), heuristic_scale=getattr(args, "heuristic_scale", 1.0),
+                       collision=collision)
     print(Path(result["files"]["summary_md"]).read_text())
     for what in ("db", "map_db", "summary_json", "query_plot", "time", "length"):
         if what in result["files"]:
@@ -237,8 +242,10 @@ def cmd_bench(args) -> int:
 
     specs = parse_specs(args.planners, args.objective)
     world = load_map_from_args(args)
-    queries = _queries_from_args(args, world)
-    return _bench(world, args, specs, queries)
+    from fbnt_ompl.collision import CollisionModel
+
+    collision = CollisionModel(world, args.robot_radius)  # one FCL model for the queries and the scene
+    return _bench(world, args, specs, _queries_from_args(args, world, collision), collision)
 
 
 def cmd_demo(args) -> int:
@@ -255,8 +262,11 @@ def cmd_demo(args) -> int:
     if not Path(args.model).exists():
         raise InputError(f"{args.model}: no trained model; make one with "
                          f"'fbnt-ompl train {world.name} -o {args.model}'")
-    queries = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
-    return _bench(world, args, specs, queries)
+    from fbnt_ompl.collision import CollisionModel
+
+    collision = CollisionModel(world, args.robot_radius)  # one FCL model for the queries and the scene
+    queries = sample_queries(world, args.robot_radius, args.queries, seed=args.seed, collision=collision)
+    return _bench(world, args, specs, queries, collision)
 
 
 def _parent_parsers() -> dict[str, argparse.ArgumentParser]:

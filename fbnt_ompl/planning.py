@@ -115,19 +115,21 @@ def warm_up_roadmap(scene, planner, n_queries: int = 5, time_limit: float = 5.0,
 class PlanSession:
     """One map, one robot, one planner: set up once, then queried (OMPL style).
 
-    The :class:`~fbnt_ompl.scene.Scene` (``self.scene``) holds the map, the collision model, the validator,
-    the OMPL setup and the model; the planner is built from a :class:`~fbnt_ompl.scene.PlannerSpec`.
+    The :class:`~fbnt_ompl.scene.Scene` (``self.scene``) holds the map, the collision model (``collision``: one
+    already built, else built here), the validator, the OMPL setup and the model; the planner is built from a
+    :class:`~fbnt_ompl.scene.PlannerSpec`.
     """
 
     def __init__(self, world: GridWorld, robot_radius: float, planner: str, seed: int = 0,
                  heuristic: str = "euclidean", model=None, heuristic_scale: float = 1.0, force: bool = False,
-                 objective: str = "length", **planner_options):
+                 objective: str = "length", collision=None, **planner_options):
         spec = PlannerSpec(planner, heuristic, objective, planner_options)
         spec.check()
         if spec.needs_model and model is None:
             raise InputError(f"planner '{planner}' with heuristic '{heuristic}' needs --model MODEL.pt")
         seed_ompl(seed)
-        self.scene = Scene.build(world, robot_radius, model=model if spec.needs_model else None, force=force)
+        self.scene = Scene.build(world, robot_radius, model=model if spec.needs_model else None, force=force,
+                                 collision=collision)
         """The map, robot, collision model, validator, OMPL setup and trained field."""
         self.spec = spec
         """What the planner is (name, heuristic, objective, options)."""

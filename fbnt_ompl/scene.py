@@ -48,14 +48,18 @@ class Scene:
     """Calibrated learned-heuristic scales by objective (see :meth:`heuristic_scale`)."""
 
     @classmethod
-    def build(cls, world: GridWorld, robot_radius: float, model=None, force: bool = False) -> "Scene":
+    def build(cls, world: GridWorld, robot_radius: float, model=None, force: bool = False,
+              collision: Optional[CollisionModel] = None) -> "Scene":
         """The scene of ``world`` and a robot of ``robot_radius`` metres; ``model`` (a TimeField or a
-        checkpoint path) is loaded and checked against the map (``force`` loads one made for another map)."""
+        checkpoint path) is loaded and checked against the map (``force`` loads one made for another map);
+        ``collision``: an FCL model of the same world and radius already built (e.g. to sample the queries)."""
         from fbnt_ompl.ompl_setup import make_simple_setup
 
         if not robot_radius > 0:
             raise InputError(f"robot radius {robot_radius}: expected a positive number of metres")
-        collision = CollisionModel(world, robot_radius)
+        if collision is not None and (collision.world is not world or collision.robot_radius != float(robot_radius)):
+            raise ValueError("the collision model belongs to another world or robot radius")
+        collision = collision or CollisionModel(world, robot_radius)
         ss = make_simple_setup(world, robot_radius, collision)
         if model is not None:
             from fbnt_ompl.planners.fbnt import load_model

@@ -159,3 +159,10 @@ def test_motion_validator_replaced_by_the_user_is_not_taken_for_ours(small_house
     si = ss.getSpaceInformation()
     si.setMotionValidator(ob.DiscreteMotionValidator(si))  # OMPL's own: the fast path must not be used
     assert own_motion_validator(si) is None
+
+
+def test_scene_takes_a_collision_model_of_its_own_world_only(small_house):
+    cm = CollisionModel(small_house, 0.2)
+    assert Scene.build(small_house, 0.2, collision=cm).collision is cm
+    with pytest.raises(ValueError, match="another world or robot radius"):
+        Scene.build(small_house, 0.3, collision=cm)

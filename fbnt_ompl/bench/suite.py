@@ -41,12 +41,12 @@ def parse_specs(text: str, objective: str = "length") -> list[PlannerSpec]:
 
 def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec], queries: np.ndarray,
               time_limit: float, out_dir: str, seed: int = 0, model_path: Optional[str] = None, force: bool = False,
-              progress: bool = True, heuristic_scale=1.0, roadmap_warmup: int = 5) -> dict:
+              progress: bool = True, heuristic_scale=1.0, roadmap_warmup: int = 5, collision=None) -> dict:
     """Benchmark ``specs`` on ``queries`` in one :class:`~fbnt_ompl.scene.Scene` (see
     :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result.
 
     ``heuristic_scale`` is a factor on the learned heuristic or ``"auto"`` (calibrated on held-out pairs, once
-    per objective).
+    per objective); ``collision`` an FCL model of the world already built (the one the queries were sampled with).
     """
     from fbnt_ompl.bench.runner import run_benchmark
 
@@ -54,7 +54,8 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec
     needs_model = any(spec.needs_model for spec in specs)
     if needs_model and model_path is None:
         raise InputError("planner fbnt (or a +fbnt heuristic) needs --model MODEL.pt")
-    scene = Scene.build(world, robot_radius, model=model_path if needs_model else None, force=force)
+    scene = Scene.build(world, robot_radius, model=model_path if needs_model else None, force=force,
+                        collision=collision)
     scene.check_queries(queries)
     extra = {}
     if scene.model is not None:

@@ -64,3 +64,21 @@ def test_bench_cli_bad_input(tmp_path):
     assert r.returncode == 2 and "--model" in r.stderr
     r = _cli("demo", "--model", str(tmp_path / "missing.pt"), cwd=tmp_path)
     assert r.returncode == 2 and "train" in r.stderr
+
+
+def test_one_collision_model_per_command(tmp_path, monkeypatch):
+    """The queries, the OMPL checker, the validator and the roadmap warm-up share one FCL model."""
+    import fbnt_ompl.collision as collision
+    from fbnt_ompl.cli import main
+
+    built = []
+    original = collision.CollisionModel.__init__
+
+    def counting(self, *args, **kwargs):
+        built.append(1)
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(collision.CollisionModel, "__init__", counting)
+    assert main(["bench", "small_house", "--planners", "rrtconnect,lazyprm,fmm", "--queries", "2", "--time-limit", "2",
+                 "--out", str(tmp_path / "b")]) == 0
+    assert len(built) == 1
