@@ -183,7 +183,9 @@ def _goal_point(goal, dim: int) -> Optional[np.ndarray]:
 
 def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int = 4, n_per_goal: int = 50,
                     quantile: float = 0.05, seed: int = 0, objective: str = "length", collision=None) -> float:
-    """A scale so that ``scale * T <= optimal cost`` on all but ``quantile`` of held-out pairs.
+    """A scale so that ``scale * h <= optimal cost`` on all but ``quantile`` of held-out pairs, where ``h`` is the
+    learned heuristic of the objective: T for ``time`` (:class:`TravelTimeObjective`), the metric form
+    ``alpha beta max_i |Phi_i(a) - Phi_i(b)|`` of :class:`FBNTCostToGo` for ``length`` (it is at least T).
 
     Optimal costs come from fast marching on the robot's free cells: at unit speed for the ``length``
     objective, at the field's TSDF speed for ``time``. ``collision``: the scene's FCL model (built when None).
@@ -202,7 +204,11 @@ def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int =
         grid, geo = arrival_times(world, robot_radius, goal, speed)
         pts, _ = sample_free_points(world, robot_radius, n_per_goal, rng, collision, labels)
         d = read_times(grid, geo, pts)
-        t, _ = model.time_and_grad(pts, np.repeat(goal[None], len(pts), 0))
+        if objective == "length":  # the metric form FBNTCostToGo uses
+            e, eg = model.embed_np(pts)[0], model.embed_np(goal[None])[0]  # [n, k], [1, k]
+            t = model.cfg.model.alpha * model.cfg.model.beta * np.abs(e - eg).max(1)
+        else:
+            t, _ = model.time_and_grad(pts, np.repeat(goal[None], len(pts), 0))
         ok = np.isfinite(d) & (t > 1e-6) & (d > 4 * grid.resolution)
         ratios.extend(d[ok] / t[ok])
     if not ratios:
