@@ -146,10 +146,8 @@ def _plot_records(world, records, out, model=None) -> None:
     goals = np.array([r["goal"] for r in records])
     title = f"{records[0]['planner']} on {world.name}"
     if model is not None and world.dim == 2:
-        from fbnt_ompl.field.fast import FastField
-
         same_goal = [k for k, r in enumerate(records) if np.allclose(r["goal"], records[0]["goal"])]
-        plot_field(world, FastField(model), goals[0], out, paths=[paths[k] for k in same_goal],
+        plot_field(world, model.fast, goals[0], out, paths=[paths[k] for k in same_goal],
                    starts=starts[same_goal], title=title + " (T from the goal, predicted speed)")
     elif world.dim == 2:
         plot_world(world, out, paths=paths, starts=starts, goals=goals, title=title)

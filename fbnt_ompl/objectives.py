@@ -31,7 +31,7 @@ import numpy as np
 
 from fbnt_ompl._ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.field.fast import FastField, flat_grid, motion_time_batch, time_pair
+from fbnt_ompl.field.fast import flat_grid, motion_time_batch, time_pair
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import max_speed, target_speed
 from fbnt_ompl.ompl_setup import motion_resolution, state_to_array
@@ -44,7 +44,7 @@ class EmbeddingCache:
     emptied when it holds ``size`` of them."""
 
     def __init__(self, model: TimeField, size: int = 200_000):
-        self.fast = FastField(model)
+        self.fast = model.fast
         """Compiled evaluation of the field."""
         self.size = size
         self._cache: dict[bytes, np.ndarray] = {}
@@ -57,6 +57,13 @@ class EmbeddingCache:
                 self._cache.clear()
             e = self._cache[key] = self.fast.embed_np(q[None])[0][0]
         return e
+
+
+def metric_form(model: TimeField, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
+    """``alpha beta max_i |Phi_i(a) - Phi_i(b)|`` for embeddings ``[..., k]`` -> ``[...]``: the hard maximum that
+    eq. 6's logsumexp smooths (at least T, at most ``alpha log k`` above it; a true metric)."""
+    m = model.cfg.model
+    return m.alpha * m.beta * np.abs(np.asarray(ea) - np.asarray(eb)).max(-1)
 
 
 class FBNTCostToGo(ob.PathLengthOptimizationObjective):
@@ -88,8 +95,7 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
         ea, eb = self._embed(a), self._embed(b)
         if self.form == "time":
             return self.scale * float(self.model.time_from_embeddings_np(ea, eb))
-        m = self.model.cfg.model
-        return self.scale * m.alpha * m.beta * float(np.abs(ea - eb).max())
+        return self.scale * float(metric_form(self.model, ea, eb))
 
     def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
         self.calls["motion"] += 1
@@ -205,8 +211,7 @@ def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int =
         pts, _ = sample_free_points(world, robot_radius, n_per_goal, rng, collision, labels)
         d = read_times(grid, geo, pts)
         if objective == "length":  # the metric form FBNTCostToGo uses
-            e, eg = model.embed_np(pts)[0], model.embed_np(goal[None])[0]  # [n, k], [1, k]
-            t = model.cfg.model.alpha * model.cfg.model.beta * np.abs(e - eg).max(1)
+            t = metric_form(model, model.embed_np(pts)[0], model.embed_np(goal[None])[0])  # [n, k] vs [1, k]
         else:
             t, _ = model.time_and_grad(pts, np.repeat(goal[None], len(pts), 0))
         ok = np.isfinite(d) & (t > 1e-6) & (d > 4 * grid.resolution)

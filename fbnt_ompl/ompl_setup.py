@@ -10,6 +10,7 @@ import numpy as np
 
 from fbnt_ompl._ompl import ob, og
 from fbnt_ompl.collision import CollisionModel, motion_resolution  # noqa: F401 (part of this layer's API)
+from fbnt_ompl.paths import densify
 from fbnt_ompl.world import GridWorld
 
 
@@ -76,14 +77,7 @@ class DiscMotionValidator(ob.MotionValidator):
     def check_polyline(self, points: np.ndarray) -> bool:
         """Whether every motion of the polyline ``points [n, d]`` passes :meth:`checkMotion`: the same interior and
         end states of each motion, checked in one vectorised call (``points[0]`` is not checked, as in OMPL)."""
-        points = np.asarray(points, float)
-        seg = np.diff(points, axis=0)  # [n-1, d]
-        if len(seg) == 0:
-            return True
-        counts = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / self.step).astype(int))  # [n-1]
-        which = np.repeat(np.arange(len(seg)), counts)
-        ts = (np.arange(len(which)) - np.repeat(np.cumsum(counts) - counts, counts) + 1) / counts[which]
-        return first_collision(self.collision, points[which] + ts[:, None] * seg[which]) < 0
+        return first_collision(self.collision, densify(points, self.step)[1:]) < 0
 
     def checkMotion(self, s1, s2, last_valid=None) -> bool:  # noqa: N802 (OMPL API)
         self.calls += 1

@@ -13,8 +13,8 @@ def densify(path: np.ndarray, step: float) -> np.ndarray:
         return path
     seg = np.diff(path, axis=0)
     n = np.maximum(np.ceil(np.linalg.norm(seg, axis=1) / step).astype(int), 1)  # [n_seg]
-    t = np.concatenate([np.arange(k) / k for k in n])  # [sum n]
-    i = np.repeat(np.arange(len(seg)), n)
+    i = np.repeat(np.arange(len(seg)), n)  # [sum n] segment of each point
+    t = (np.arange(len(i)) - np.repeat(np.cumsum(n) - n, n)) / n[i]  # [sum n]: 0, 1/k, ..., (k-1)/k per segment
     return np.vstack([path[i] + t[:, None] * seg[i], path[-1:]])
 
 

@@ -376,10 +376,11 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
 
     records = [session.records[(qi, k)] for qi in range(len(queries)) for k in names if (qi, k) in session.records]
     files: dict[str, str] = {"logs": str(out / "logs")}
-    db = logs_to_db(out / "benchmark.db", log_paths) if log_paths else None
+    experiments = [parse_log(p) for p in log_paths]  # read once: the per-query database and the per-map one
+    db = logs_to_db(out / "benchmark.db", experiments) if experiments else None
     if db is not None:
         files["db"] = str(db)
-        by_map = merge_experiments(world.name, [parse_log(p) for p in log_paths],
+        by_map = merge_experiments(world.name, experiments,
                                    [("map STRING", world.name), ("robot_radius REAL", repr(float(robot_radius))),
                                     ("queries INTEGER", str(len(queries)))])
         write_log(out / "map.log", by_map)

@@ -17,7 +17,6 @@ import logging
 import numpy as np
 
 from fbnt_ompl.field.descent import ClearanceGuard, extract_paths
-from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.world import GridWorld
 
@@ -68,7 +67,7 @@ class DescentMiner:
         qs, qg = self._queries()
         if len(qs) == 0:
             return 0
-        res = extract_paths(FastField(model), qs, qg, max_steps=self.max_steps, patience=self.max_steps // 3,
+        res = extract_paths(model.fast, qs, qg, max_steps=self.max_steps, patience=self.max_steps // 3,
                             guard=self.guard, keep_traces=True)
         self.pool_s = np.concatenate([t[0] for t in res.traces])
         self.pool_g = np.concatenate([t[1] for t in res.traces])

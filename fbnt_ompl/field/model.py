@@ -112,6 +112,13 @@ class TimeField(nn.Module):
         sg = 1.0 / torch.sqrt((gg**2).sum(-1) + eps)
         return t, ss, sg
 
+    def __getstate__(self) -> dict:
+        """Copies and pickles leave the compiled twin behind (numba objects do not pickle); it is rebuilt on use."""
+        state = dict(super().__getstate__())
+        state["_fast_cache"] = None
+        state.pop("_plist", None)
+        return state
+
     # --- inference (compiled) --------------------------------------------------------------------------
     @property
     def fast(self):

@@ -20,7 +20,6 @@ import torch
 from fbnt_ompl.field.data import PairSampler
 from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
 from fbnt_ompl.field.diagnose import count_kinds, failure_kinds
-from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.subgoals import descend_or_chain, field_graph
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.field.speed import target_speed
@@ -64,7 +63,7 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
     d = world.dim
     r = model.cfg.robot_radius
     cg = ClearanceGuard.from_world(world, r, guard) if guard is not None else None
-    fast = FastField(model)
+    fast = model.fast
     judged: dict = {}  # (query, path bytes) -> Verdict: each path is validated once
 
     def verdict(i: int, p: np.ndarray):

@@ -29,6 +29,7 @@ from scipy import ndimage
 
 from fbnt_ompl.field.descent import DEFAULT_FOLLOW, ClearanceGuard, extract_paths
 from fbnt_ompl.field.fast import FastField
+from fbnt_ompl.paths import densify, path_length
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -36,17 +37,7 @@ log = logging.getLogger(__name__)
 
 def path_clear(world: GridWorld, robot_radius: float, path: np.ndarray, step: float | None = None) -> bool:
     """True when the robot keeps clear of obstacles along the polyline ``path [n, d]`` (distance grid)."""
-    step = step or 0.5 * world.resolution
-    seg = np.diff(path, axis=0)
-    lens = np.linalg.norm(seg, axis=1)
-    k = np.maximum(1, np.ceil(lens / step).astype(int))
-    pts = [path[:1]] + [path[i] + np.linspace(0, 1, k[i] + 1)[1:, None] * seg[i] for i in range(len(seg))]
-    return bool((world.distance(np.concatenate(pts)) >= robot_radius).all())
-
-
-def path_length(path: np.ndarray) -> float:
-    """Length of a polyline in metres."""
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return bool((world.distance(densify(path, step or 0.5 * world.resolution)) >= robot_radius).all())
 
 
 @dataclass
@@ -345,4 +336,4 @@ def field_graph(model, world: GridWorld, guard: ClearanceGuard | None = None, st
     cached = ((getattr(model, "meta", None) or {}).get("extra") or {}).get("subgoals")
     if cached is not None and abs(float(cached.get("guard_margin", -1)) - guard.margin) < 1e-12:
         return graph_from_dict(cached)
-    return build_graph(FastField(model), world, r, guard, step=step)
+    return build_graph(model.fast, world, r, guard, step=step)
