@@ -45,7 +45,7 @@ def worker(args: argparse.Namespace) -> int:
     from fbnt_ompl.field.descent import DEFAULT_GUARD
     from fbnt_ompl.field.subgoals import field_graph, graph_to_dict
     from fbnt_ompl.field.cli import _config_file
-    from fbnt_ompl.field.config import FieldConfig
+    from fbnt_ompl.field.config import method_config
     from fbnt_ompl.field.report import full_report
     from fbnt_ompl.field.trainer import epoch_pairs, train
     from fbnt_ompl.io import write_json
@@ -60,17 +60,23 @@ def worker(args: argparse.Namespace) -> int:
         meta = getattr(model, "meta", {}) or {}
         train_s = (meta.get("extra") or {}).get("train_s")
     else:
-        cfg = _config_file(args.config) if args.config else FieldConfig()
+        cfg = _config_file(args.config) if args.config else \
+            method_config(args.method, args.parameters if args.method != "fbnt" else None)
+        if args.method == "fbnt" and args.parameters:
+            cfg.model.hidden = fbnt_hidden(world, cfg, args.parameters)
+        if args.time_budget:
+            cfg.train.time_budget_s = float(args.time_budget)
         cfg.robot_radius = args.robot_radius
         cfg.validate(world.dim)
         model, result = train(world, cfg, progress=False)
-        save_field(out / f"{args.worker}.pt", model, world, extra={"train_s": result.seconds})
+        save_field(out / f"{args.worker}.pt", model, world, extra={"train_s": result.seconds, "epochs": result.epochs})
         train_s = result.seconds
     t0 = time.perf_counter()
     graph = field_graph(model, world)
     if not args.evaluate:
         save_field(out / f"{args.worker}.pt", model, world,
-                   extra={"train_s": result.seconds, "subgoals": graph_to_dict(graph, DEFAULT_GUARD)})
+                   extra={"train_s": result.seconds, "epochs": result.epochs,
+                          "subgoals": graph_to_dict(graph, DEFAULT_GUARD)})
     rep = full_report(model, world, result, n_queries=args.queries, graph=graph)
     earlier = out / f"{args.worker}.json"
     if args.evaluate and earlier.exists():  # keep the figures of the training run that made the checkpoint
@@ -79,10 +85,23 @@ def worker(args: argparse.Namespace) -> int:
             if k in trained:
                 rep.setdefault(k, trained[k])
     rep.update({"free_area_m2": round(world.free_area, 1), "variant": args.name, "train_s": train_s,
+                "method": model.cfg.method,
                 "pairs_per_epoch": epoch_pairs(world, model.cfg), "report_s": round(time.perf_counter() - t0, 1),
                 "config": model.cfg.to_dict()})
     write_json(out / f"{args.worker}.json", rep)
     return 0
+
+
+def fbnt_hidden(world, cfg, target: int) -> tuple[int, int]:
+    """Two sine layers of the width whose FB-NTFields parameter count on ``world`` comes closest to ``target``
+    (the subdomains kept on this map times the per-subdomain count)."""
+    from fbnt_ompl.field.decomposition import Decomposition
+
+    n_sub = Decomposition.build(world, cfg.decomposition).n_sub
+    m = cfg.model
+    per = lambda h: n_sub * (h * h + (2 * m.fourier_features + 2 + m.embedding) * h + m.embedding)  # noqa: E731
+    h = min(range(2, 512), key=lambda w: abs(per(w) - target))
+    return (h, h)
 
 
 def _cell(rows: list, i: int) -> str:
@@ -178,6 +197,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--name", default="default", help="variant name (results go to results/field_suite/NAME)")
     ap.add_argument("--config", default=None, help="FieldConfig YAML of the variant (default: the defaults)")
+    ap.add_argument("--method", default="fbnt", choices=("fbnt", "ntfields", "pntfields"),
+                    help="representation to train (its default config; ignored with --config)")
+    ap.add_argument("--parameters", type=int, default=None, help="ntfields/pntfields: target parameter count")
+    ap.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
+                    help="train each map for this many seconds (TrainConfig.time_budget_s) instead of the epochs")
     ap.add_argument("--maps", nargs="+", default=list(SUITE))
     ap.add_argument("--jobs", type=int, default=2, help="maps at a time (one process and torch thread each)")
     ap.add_argument("--queries", type=int, default=200)
@@ -207,6 +231,8 @@ def main(argv=None) -> int:
             cmd = [sys.executable, __file__, "--worker", m, "--name", args.name, "--out", str(out),
                    "--queries", str(args.queries), "--robot-radius", str(args.robot_radius)]
             cmd += ["--config", args.config] if args.config else []
+            cmd += ["--method", args.method] + (["--parameters", str(args.parameters)] if args.parameters else [])
+            cmd += ["--time-budget", str(args.time_budget)] if args.time_budget else []
             cmd += ["--evaluate", args.evaluate] if args.evaluate else []
             log = open(out / (f"{m}.evaluate.log" if args.evaluate else f"{m}.log"), "w")  # keeps the training log
             running.append((m, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), time.time(), log))

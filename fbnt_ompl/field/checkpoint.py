@@ -37,6 +37,7 @@ def save_field(path: str | os.PathLike, model: TimeField, world: GridWorld, extr
     data = {
         "format": FORMAT,
         "version": VERSION,
+        "method": model.cfg.method,
         "config": model.cfg.to_dict(),
         "decomposition": model.dec.to_dict(),
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
@@ -81,13 +82,20 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
 
 
 def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_radius: float | None = None,
-               force: bool = False, device: str = "cpu") -> TimeField:
+               force: bool = False, device: str = "cpu", method: str | None = None) -> TimeField:
     """Load a field; with ``world`` (and ``robot_radius``) check it was trained for them unless ``force``.
+
+    With ``method`` (``fbnt``, ``ntfields``, ``pntfields``) a field of another representation is an
+    :class:`InputError` (``force`` does not change that: the planners differ).
 
     The returned model has ``.meta`` (the stored map facts and extras) and is in eval mode.
     """
     data = read_checkpoint(path)
     m = data["map"]
+    stored = (data["config"].get("method") or "fbnt") if isinstance(data["config"], dict) else "fbnt"
+    if method is not None and stored != method:
+        raise InputError(f"{path}: a {stored} field; the {method} planner needs one trained with "
+                         f"'fbnt-ompl train --method {method}'")
     if world is not None:
         if world.fingerprint() != m.get("fingerprint"):
             msg = (f"{path}: trained on map '{m.get('name')}' (fingerprint {str(m.get('fingerprint'))[:12]}), "
@@ -107,7 +115,9 @@ def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_ra
     try:
         cfg = FieldConfig.from_dict(data["config"])
         dec = Decomposition.from_dict(data["decomposition"])
-        model = TimeField(dec, cfg)
+        from fbnt_ompl.field.trainer import field_class
+
+        model = field_class(cfg.method)(dec, cfg)
         model.load_state_dict(data["state_dict"])
     except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as exc:
         raise InputError(f"{path}: inconsistent checkpoint ({str(exc).splitlines()[0][:160]})") from None

@@ -13,7 +13,7 @@ import re
 
 from fbnt_ompl.cli_args import DEFAULT_RADIUS, add_map_arguments, count, load_map_from_args, robot_radius, seed
 from fbnt_ompl.errors import InputError
-from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.config import METHODS, FieldConfig, method_config
 
 log = logging.getLogger(__name__)
 
@@ -36,10 +36,17 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
                         help="robot radius in metres (default 0.2)")
     parser.add_argument("--subdomains", default=None, metavar="NxM",
                         help="subdomains per axis, e.g. 8x5 (default: from a 3 m target width)")
+    parser.add_argument("--method", choices=METHODS, default=None,
+                        help="representation: fbnt (FB-NTFields, the default), ntfields or pntfields (one network over "
+                             "the map; same speed model, sampler, training loop, descent and validator)")
+    parser.add_argument("--parameters", type=count("parameters", 100, 10**9), default=None,
+                        help="ntfields/pntfields: target parameter count (default 69000 / 74000)")
     parser.add_argument("--epochs", type=count("epochs", 0, 10**6), default=None,
                         help="training epochs (default from the config)")
+    parser.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
+                        help="train for this many seconds instead of a number of epochs (schedules follow the time)")
     parser.add_argument("--hidden", default=None, metavar="W,W",
-                        help="hidden sine-layer widths of each subdomain's SIREN, e.g. 32,32 (default 24,24)")
+                        help="hidden sine-layer widths of each subdomain's SIREN, e.g. 32,32 (default 20,20; fbnt only)")
     parser.add_argument("--config", default=None, metavar="FIELD.yaml",
                         help="a FieldConfig in YAML (the checkpoint's 'config' form); flags above override it")
     parser.add_argument("--seed", type=seed, default=0, help="seed of weights and training pairs (default 0)")
@@ -52,9 +59,24 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
 
 def config_from_args(args: argparse.Namespace, dim: int) -> FieldConfig:
     """FieldConfig from parsed ``train`` arguments (validated)."""
-    cfg = _config_file(args.config) if getattr(args, "config", None) else FieldConfig()
+    method = getattr(args, "method", None)
+    if getattr(args, "config", None):
+        cfg = _config_file(args.config)
+        if method is not None and method != cfg.method:
+            raise InputError(f"--method {method}: the config file {args.config} is for method '{cfg.method}'")
+        if getattr(args, "parameters", None) is not None:
+            cfg.single.parameters, cfg.single.width = int(args.parameters), 0
+    else:
+        cfg = method_config(method or "fbnt", getattr(args, "parameters", None))
     cfg.robot_radius = float(args.robot_radius)
+    budget = getattr(args, "time_budget", None)
+    if budget is not None:
+        if not (budget > 0 and budget < 1e7):
+            raise InputError(f"--time-budget {budget}: expected a positive number of seconds")
+        cfg.train.time_budget_s = float(budget)
     if getattr(args, "hidden", None):
+        if cfg.method != "fbnt":
+            raise InputError(f"--hidden sizes the subdomain networks of fbnt; size {cfg.method} with --parameters")
         try:
             cfg.model.hidden = tuple(int(v) for v in args.hidden.split(","))
             if any(not 1 <= w <= 4096 for w in cfg.model.hidden):

@@ -100,6 +100,59 @@ class ModelConfig:
 
 
 @dataclass
+class SingleNetConfig:
+    """The single network over the whole map of NTFields and P-NTFields (used when ``FieldConfig.method`` is
+    ``ntfields`` or ``pntfields``; :mod:`fbnt_ompl.field.single`).
+
+    An encoder f (optional Fourier features, a linear layer, residual blocks, a linear layer) maps each end,
+    in map-normalised coordinates, to features; a symmetric operator joins f(qs) and f(qg) (their elementwise
+    max and min); a generator (residual blocks, two linear layers) gives ``tau = sigmoid(0.1 y)`` in (0, 1);
+    ``T = |qs - qg| / tau`` (NTFields, Ni and Qureshi 2023; P-NTFields, Ni and Qureshi 2023). The defaults are
+    those of :func:`method_config` for ``ntfields``; ``width`` 0 takes the width that gives ``parameters``.
+    """
+
+    parameters: int = 69_000
+    """Target trainable parameter count (the paper's ablation: NTFields 69k-441k, P-NTFields 74k-453k); the
+    width is the one whose count comes closest. Ignored when ``width`` is set."""
+    width: int = 0
+    """Encoder width h (the generator is 2h wide); 0 = from ``parameters``."""
+    encoder_blocks: int = 4
+    """Residual blocks of the encoder (NTFields 4, P-NTFields 2)."""
+    generator_blocks: int = 6
+    """Residual blocks of the generator (NTFields 6, P-NTFields 3)."""
+    generator_input_layer: bool = True
+    """A linear layer with activation before the generator's blocks (NTFields yes, P-NTFields no)."""
+    activation: str = "elu"
+    """'elu' (NTFields) or 'softplus' (P-NTFields, sharpness 10)."""
+    symmetric: str = "max"
+    """Symmetric operator: 'max' (elementwise max and min, NTFields) or 'smooth' (log-sum-exp max and min with
+    sharpness 10, P-NTFields)."""
+    fourier_features: int = 0
+    """Random Fourier features of the normalised input (0 = the raw coordinates, NTFields; 128 in P-NTFields)."""
+    fourier_scale: float = 0.5
+    """Standard deviation of their frequencies (cycles per map width; P-NTFields 0.5)."""
+    viscosity: float = 0.0
+    """Viscosity gamma of P-NTFields: the loss matches ``1 / (1/S + gamma Laplacian(tau))`` (Laplacian in
+    map-normalised coordinates) to the target speed (0 = off, NTFields; 0.001 in P-NTFields)."""
+
+    def validate(self) -> "SingleNetConfig":
+        _check(self.parameters >= 100, f"parameters {self.parameters}: expected at least 100")
+        _check(self.width >= 0, f"width {self.width}: expected >= 0 (0 = from parameters)")
+        _check(self.encoder_blocks >= 0, f"encoder_blocks {self.encoder_blocks}: expected >= 0")
+        _check(self.generator_blocks >= 0, f"generator_blocks {self.generator_blocks}: expected >= 0")
+        _check(self.activation in ("elu", "softplus"), f"activation '{self.activation}': expected 'elu' or 'softplus'")
+        _check(self.symmetric in ("max", "smooth"), f"symmetric '{self.symmetric}': expected 'max' or 'smooth'")
+        _check(self.fourier_features >= 0, f"fourier_features {self.fourier_features}: expected >= 0")
+        _check(self.fourier_scale > 0, f"fourier_scale {self.fourier_scale}: expected > 0")
+        _check(self.viscosity >= 0, f"viscosity {self.viscosity}: expected >= 0")
+        return self
+
+
+METHODS = ("fbnt", "ntfields", "pntfields")
+"""Field representations: FB-NTFields (subdomain encoders, the default) and the single-network baselines."""
+
+
+@dataclass
 class SpeedConfig:
     """Target speed S* = TSDF^2 (2 - TSDF)^2 with TSDF = s_const/d_max * clip(d_obs - r, d_min, d_max) (paper Sec. III-E, TSDF equation).
 
@@ -223,6 +276,11 @@ class TrainConfig:
     """Upper bound on an epoch's pairs: a bound on training time (about 60 us per pair and epoch on one CPU core,
     so 200 epochs of 400k pairs take about 1.4 h); it reaches only maps above 3,200 m^2 of free space at the
     default ``pairs_per_m2``. 0 = no bound."""
+    time_budget_s: float = 0.0
+    """Wall-clock training budget in seconds (0 = off: ``epochs`` decide). When set, training runs epochs until
+    the budget is spent (``epochs`` is ignored) and every schedule (learning rate, progressive speed, when TD and
+    mining start) follows the fraction of the budget spent instead of the fraction of the steps: the same
+    compute for every representation (``benchmarks/paper_tables.py``)."""
     rollback: float = 3.0
     """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
     seed: int = 0
@@ -270,6 +328,8 @@ class TrainConfig:
         _check(self.pairs_per_m2 >= 0 and math.isfinite(self.pairs_per_m2),
                f"pairs_per_m2 {self.pairs_per_m2}: expected a number >= 0")
         _check(self.max_pairs_per_epoch >= 0, f"max_pairs_per_epoch {self.max_pairs_per_epoch}: expected >= 0")
+        _check(self.time_budget_s >= 0 and math.isfinite(self.time_budget_s),
+               f"time_budget_s {self.time_budget_s}: expected seconds >= 0 (0 = off)")
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
         _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")
         return self
@@ -318,6 +378,9 @@ def _typed(section: str, name: str, value, default):
 class FieldConfig:
     """Everything that defines a trained field, stored in its checkpoint."""
 
+    method: str = "fbnt"
+    """Representation: 'fbnt' (FB-NTFields), 'ntfields' or 'pntfields' (one network over the map, configured by
+    ``single``; build their configs with :func:`method_config`). Speed model, sampler and training loop are shared."""
     robot_radius: float = 0.2
     """Robot disc/sphere radius in metres; the speed model uses the clearance d_obs - robot_radius."""
     decomposition: DecompositionConfig = field(default_factory=DecompositionConfig)
@@ -328,14 +391,18 @@ class FieldConfig:
     """Target speed model."""
     train: TrainConfig = field(default_factory=TrainConfig)
     """Training loop."""
+    single: SingleNetConfig = field(default_factory=SingleNetConfig)
+    """The single network of ``ntfields`` / ``pntfields`` (unused by ``fbnt``)."""
 
     def validate(self, dim: Optional[int] = None) -> "FieldConfig":
+        _check(self.method in METHODS, f"method '{self.method}': expected one of {', '.join(METHODS)}")
         _check(self.robot_radius >= 0 and math.isfinite(self.robot_radius),
                f"robot radius {self.robot_radius}: expected a distance >= 0 in metres")
         self.decomposition.validate(dim)
         self.model.validate()
         self.speed.validate()
         self.train.validate()
+        self.single.validate()
         return self
 
     def to_dict(self) -> dict:
@@ -362,9 +429,38 @@ class FieldConfig:
             return kls(**{k: _typed(kls.__name__, k, v, defaults[k]) for k, v in d.items()})
 
         data = dict(data)
-        sub = {"decomposition": DecompositionConfig, "model": ModelConfig, "speed": SpeedConfig, "train": TrainConfig}
+        sub = {"decomposition": DecompositionConfig, "model": ModelConfig, "speed": SpeedConfig, "train": TrainConfig,
+               "single": SingleNetConfig}
         kw = {k: build(kls, data.pop(k, {})) for k, kls in sub.items()}
-        extra = set(data) - {"robot_radius"}
+        extra = set(data) - {"robot_radius", "method"}
         if extra:
             raise InputError(f"FieldConfig: unknown settings {sorted(extra)}")
-        return cls(robot_radius=_typed("FieldConfig", "robot_radius", data.get("robot_radius", 0.2), 0.2), **kw)
+        return cls(robot_radius=_typed("FieldConfig", "robot_radius", data.get("robot_radius", 0.2), 0.2),
+                   method=_typed("FieldConfig", "method", data.get("method", "fbnt"), "fbnt"), **kw)
+
+
+def method_config(method: str, parameters: Optional[int] = None) -> FieldConfig:
+    """The default FieldConfig of ``method``, with ``parameters`` (target count) for the single-network ones.
+
+    ``fbnt``: the defaults. ``ntfields``: raw coordinates, ELU, 4 encoder and 6 generator blocks, max/min
+    operator, no progressive speed (NTFields trains against S* from the start), 69k parameters.
+    ``pntfields``: 128 Fourier features (scale 0.5), Softplus, 2 and 3 blocks, smooth max/min, viscosity
+    0.001 and the progressive speed, 74k parameters. Sampler, speed model, loss and the training aids are the
+    defaults for every method, so a comparison isolates the representation.
+    """
+    cfg = FieldConfig(method=method)
+    if method == "ntfields":
+        cfg.single = SingleNetConfig(parameters=69_000)
+        cfg.train.progressive_start = 1.0
+    elif method == "pntfields":
+        cfg.single = SingleNetConfig(parameters=74_000, encoder_blocks=2, generator_blocks=3,
+                                     generator_input_layer=False, activation="softplus", symmetric="smooth",
+                                     fourier_features=128, fourier_scale=0.5, viscosity=0.001)
+    elif method != "fbnt":
+        raise InputError(f"method '{method}': expected one of {', '.join(METHODS)}")
+    if parameters is not None:
+        if method == "fbnt":
+            raise InputError("--parameters sets the size of ntfields/pntfields; size fbnt with --hidden")
+        cfg.single.parameters = int(parameters)
+        cfg.single.width = 0
+    return cfg

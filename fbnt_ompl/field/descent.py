@@ -204,7 +204,7 @@ def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step:
     until the field descends again, and the bidirectional descent resumes from there.
     The steps run compiled (:class:`~fbnt_ompl.field.fast.FastField`); ``model`` may be either.
     """
-    fast = model if isinstance(model, FastField) else model.fast  # compiled steps, same values
+    fast = model if hasattr(model, "descend") else model.fast  # the inference twin, same values
     qs = np.array(starts, float, ndmin=2)
     qg = np.array(goals, float, ndmin=2)
     n = len(qs)

@@ -324,66 +324,76 @@ def _guard(x, guard, grid, shape, gstrides, origin, res, grad):
 
 
 @njit(cache=True)
-def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
-             guard, cgrid, cshape, cstrides, corigin, cres, lo, cell,
-             counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k,
-             alpha, beta):
-    """Up to ``n_steps`` of eq. 9 for the ``active`` queries, in place; traces into ``trace_* [n, n_steps, d]``.
+def step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
+                trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres):
+    """One step of eq. 9 for the queries ``idx`` whose gradients are ``gs, gg [len(idx), d]``, in place.
 
     ``moves [n]``: 0 moves both ends (bidirectional), 1 only the start, 2 only the goal.
     Each end moves ``step * grad T / |grad T|^2`` (``gamma S^2 grad T``, i.e. ``step * S`` metres),
     capped at ``max_move``, then (when ``guard`` is finite) pushed up the clearance grid ``cgrid`` until its
     clearance is at least ``guard`` metres; a query stops when its ends are closer than ``tol``, or (stalled) when
     their distance has not dropped below ``best`` by ``step`` for ``patience`` steps (``since`` counts
-    them; both carry over between calls). Returns how many points each query recorded.
+    them; both carry over between calls). The new points go to ``trace_* [n, m, d]`` at ``rec [n]`` (advanced).
     """
-    n, d = qs.shape
-    rec = np.zeros(n, np.int64)
+    d = qs.shape[1]
     cg = np.empty(d)
     use_guard = guard > -math.inf
+    for j in range(len(idx)):
+        i = idx[j]
+        for end in range(2):
+            if moves[i] == 2 - end:  # 1: only the start moves, 2: only the goal
+                continue
+            g = gs[j] if end == 0 else gg[j]
+            g2 = 1e-12
+            for a in range(d):
+                g2 += g[a] * g[a]
+            ln = step * math.sqrt(g2 - 1e-12) / g2  # |move| = step |g| / |g|^2
+            cap = min(1.0, max_move / max(ln, 1e-12))
+            for a in range(d):
+                mv = step * g[a] / g2 * cap
+                if end == 0:
+                    qs[i, a] -= mv
+                else:
+                    qg[i, a] -= mv
+            if use_guard:
+                _guard(qs[i] if end == 0 else qg[i], guard, cgrid, cshape, cstrides, corigin, cres, cg)
+        for a in range(d):
+            trace_s[i, rec[i], a] = qs[i, a]
+            trace_g[i, rec[i], a] = qg[i, a]
+        rec[i] += 1
+        steps[i] += 1
+        dist2 = 0.0
+        for a in range(d):
+            dist2 += (qs[i, a] - qg[i, a]) ** 2
+        dist = math.sqrt(dist2)
+        if dist < tol:
+            active[i] = False
+        elif dist < best[i] - step:
+            best[i] = dist
+            since[i] = 0
+        else:
+            since[i] += 1
+            if since[i] > patience:
+                active[i] = False
+
+
+@njit(cache=True)
+def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
+             guard, cgrid, cshape, cstrides, corigin, cres, lo, cell,
+             counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k,
+             alpha, beta):
+    """Up to ``n_steps`` of :func:`step_update` for the ``active`` queries, gradients from this field, in place;
+    returns how many points each query recorded in ``trace_* [n, n_steps, d]``."""
+    n, d = qs.shape
+    rec = np.zeros(n, np.int64)
     for _ in range(n_steps):
         idx = np.nonzero(active)[0]
         if len(idx) == 0:
             break
         _, gs, gg = _both(qs[idx], qg[idx], lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
                           centres, box_lo, box_hi, freqs, Ws, bs, omega, k, alpha, beta)
-        for j in range(len(idx)):
-            i = idx[j]
-            for end in range(2):
-                if moves[i] == 2 - end:  # 1: only the start moves, 2: only the goal
-                    continue
-                g = gs[j] if end == 0 else gg[j]
-                g2 = 1e-12
-                for a in range(d):
-                    g2 += g[a] * g[a]
-                ln = step * math.sqrt(g2 - 1e-12) / g2  # |move| = step |g| / |g|^2
-                cap = min(1.0, max_move / max(ln, 1e-12))
-                for a in range(d):
-                    mv = step * g[a] / g2 * cap
-                    if end == 0:
-                        qs[i, a] -= mv
-                    else:
-                        qg[i, a] -= mv
-                if use_guard:
-                    _guard(qs[i] if end == 0 else qg[i], guard, cgrid, cshape, cstrides, corigin, cres, cg)
-            for a in range(d):
-                trace_s[i, rec[i], a] = qs[i, a]
-                trace_g[i, rec[i], a] = qg[i, a]
-            rec[i] += 1
-            steps[i] += 1
-            dist2 = 0.0
-            for a in range(d):
-                dist2 += (qs[i, a] - qg[i, a]) ** 2
-            dist = math.sqrt(dist2)
-            if dist < tol:
-                active[i] = False
-            elif dist < best[i] - step:
-                best[i] = dist
-                since[i] = 0
-            else:
-                since[i] += 1
-                if since[i] > patience:
-                    active[i] = False
+        step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
+                    trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres)
     return rec
 
 

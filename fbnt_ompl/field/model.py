@@ -33,6 +33,11 @@ class TimeField(nn.Module):
         self._fast_cache: tuple | None = None  # (weights key, FastField)
 
     @property
+    def method(self) -> str:
+        """The representation (``FieldConfig.method``): ``fbnt``."""
+        return self.cfg.method
+
+    @property
     def dim(self) -> int:
         return self.dec.dim
 

@@ -105,13 +105,16 @@ def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = Fa
     return loss.mean()
 
 
-def _lr_factor(step: int, total: int, cfg: FieldConfig) -> float:
+def _lr_factor(step: int, total: int, cfg: FieldConfig, frac: float | None = None) -> float:
+    """Learning-rate factor at ``step`` of ``total``; ``frac`` (time budget) replaces the fraction of the
+    cosine schedule done."""
     tc = cfg.train
     if tc.schedule == "constant":
         return 1.0
     if step < tc.warmup_steps:
         return (step + 1) / tc.warmup_steps
-    frac = min(1.0, (step - tc.warmup_steps) / max(1, total - tc.warmup_steps))
+    if frac is None:
+        frac = min(1.0, (step - tc.warmup_steps) / max(1, total - tc.warmup_steps))
     lo = tc.lr_final / tc.lr
     return lo + (1 - lo) * 0.5 * (1 + math.cos(math.pi * frac))
 
@@ -126,16 +129,30 @@ def resolve_device(device: str) -> torch.device:
 
 
 def build_model(world: GridWorld, cfg: FieldConfig) -> TimeField:
-    """Validated config -> decomposition -> untrained field."""
+    """Validated config -> decomposition -> untrained field of ``cfg.method`` (:func:`field_class`)."""
     cfg.validate(world.dim)
     torch.manual_seed(cfg.model.seed)
     dec = Decomposition.build(world, cfg.decomposition)
-    return TimeField(dec, cfg)
+    return field_class(cfg.method)(dec, cfg)
+
+
+def field_class(method: str):
+    """The field class of a representation: :class:`TimeField` for ``fbnt``, else
+    :class:`~fbnt_ompl.field.single.SingleNetField` (NTFields, P-NTFields)."""
+    if method == "fbnt":
+        return TimeField
+    from fbnt_ompl.field.single import SingleNetField
+
+    return SingleNetField
 
 
 def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: bool = True,
           model: TimeField | None = None) -> tuple[TimeField, TrainResult]:
-    """Train a field for ``world`` per ``cfg``; returns the best state (also after Ctrl-C) and a summary."""
+    """Train a field for ``world`` per ``cfg``; returns the best state (also after Ctrl-C) and a summary.
+
+    ``progress`` shows a progress bar. With ``cfg.train.time_budget_s`` the run lasts that long (see there).
+    """
+    show = progress
     dev = resolve_device(device)
     tc = cfg.train
     if tc.threads:
@@ -146,9 +163,21 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     n_pairs = epoch_pairs(world, cfg)
     scale = n_pairs / tc.pairs_per_epoch  # the budget's growth with the map, also applied to mining
     steps_per_epoch = math.ceil(n_pairs / tc.batch_size)
-    total = tc.epochs * steps_per_epoch
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: _lr_factor(s, total, cfg))
+    budget = float(tc.time_budget_s)
+    total = tc.epochs * steps_per_epoch if not budget else 0
     res = TrainResult()
+
+    def progress() -> float:
+        """Fraction of training done: of the steps, or of the time budget."""
+        if budget:
+            return min(1.0, (time.perf_counter() - t0) / budget)
+        return res.steps / max(total, 1)
+
+    def set_lr() -> None:
+        f = _lr_factor(res.steps, total, cfg, frac=progress() if budget else None)
+        for group in opt.param_groups:
+            group["lr"] = tc.lr * f
+
     best_state = copy.deepcopy(model.state_dict())
     gen = torch.Generator(device="cpu").manual_seed(tc.seed)
     t0 = time.perf_counter()
@@ -156,13 +185,20 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1) \
         if tc.mine_fraction > 0 else None
     rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
-    bar = tqdm(total=total, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
+    bar = tqdm(total=total or None, disable=not show, unit="step", dynamic_ncols=True, desc="train")
     try:
-        log.info("training: %d epochs of %d pairs (%d steps)", tc.epochs, n_pairs, total)
-        for epoch in range(tc.epochs):
+        if budget:
+            log.info("training: epochs of %d pairs for %.0f s", n_pairs, budget)
+        else:
+            log.info("training: %d epochs of %d pairs (%d steps)", tc.epochs, n_pairs, total)
+        epoch = -1
+        mine_epoch = None
+        while (epoch + 1 < tc.epochs) if not budget else (epoch < 0 or progress() < 1.0):
+            epoch += 1
             extra = None
-            if miner is not None and res.steps >= tc.mine_from * total:
-                if (epoch - math.ceil(tc.mine_from * tc.epochs)) % tc.mine_every == 0 or len(miner.pool_s) == 0:
+            if miner is not None and progress() >= tc.mine_from:
+                mine_epoch = epoch if mine_epoch is None else mine_epoch
+                if (epoch - mine_epoch) % tc.mine_every == 0 or len(miner.pool_s) == 0:
                     tm = time.perf_counter()
                     miner.mine(model)
                     res.mined_s += time.perf_counter() - tm
@@ -173,8 +209,11 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             perm = torch.randperm(len(data), generator=gen).to(dev)
             tot, cnt = 0.0, 0
             for s in range(steps_per_epoch):
+                if budget and s > 0 and progress() >= 1.0:  # the budget ends inside this epoch
+                    break
                 b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
-                prog = res.steps / max(total, 1)
+                prog = progress()
+                set_lr()
                 loss = pair_loss(model, b, cfg, progress=prog)
                 if rollout is not None and prog >= tc.td_from:
                     m = min(tc.td_pairs, len(b))
@@ -184,7 +223,6 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                 if tc.grad_clip > 0:
                     torch.nn.utils.clip_grad_norm_(model.parameters(), tc.grad_clip)
                 opt.step()
-                sched.step()
                 res.steps += 1
                 lv = float(loss.detach())
                 tot += lv * len(b)
@@ -194,7 +232,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                 bar.set_postfix(loss=f"{lv:.4f}", pairs_s=f"{res.steps * tc.batch_size / max(el, 1e-9):.0f}",
                                 epoch=epoch)
             ep_loss = tot / max(cnt, 1)
-            ramping = tc.progressive_start < 1 and res.steps / max(total, 1) < tc.progressive_fraction
+            ramping = tc.progressive_start < 1 and progress() < tc.progressive_fraction
             if ramping and math.isfinite(ep_loss):  # targets still changing: losses are not comparable
                 res.best_loss, res.best_epoch = math.inf, epoch
                 best_state = copy.deepcopy(model.state_dict())
