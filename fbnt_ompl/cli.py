@@ -85,6 +85,7 @@ def _queries_from_args(args, world, collision=None):
 
 def cmd_plan(args) -> int:
     from fbnt_ompl.io import check_output_file, write_json
+    from fbnt_ompl.planners.sampling import FIELD_PLANNERS
     from fbnt_ompl.planning import PlanSession, summarise
 
     for path, what in ((args.json, "--json"), (args.plot, "--plot")):
@@ -98,7 +99,7 @@ def cmd_plan(args) -> int:
     options = {}
     if args.planner == "fmm":
         options["speed_model"] = args.fmm_speed
-    if args.planner == "fbnt":
+    if args.planner in FIELD_PLANNERS:
         options.update(repair=args.repair, fallback=not args.no_fallback)
         if args.no_follow:
             options["follow"] = 0
@@ -279,7 +280,9 @@ def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
                               help=f"robot disc/sphere radius in metres (default {DEFAULT_RADIUS})")
     out["seed"].add_argument("--seed", type=seed, default=0, help="seed of the random queries and of OMPL (default 0)")
     out["time"].add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per query (default 10)")
-    out["model"].add_argument("--model", help="a checkpoint from 'fbnt-ompl train' (for fbnt and the +fbnt heuristic)")
+    out["model"].add_argument("--model", nargs="+", default=None, metavar="MODEL.pt",
+                              help="checkpoints from 'fbnt-ompl train' for fbnt, ntfields, pntfields and the +fbnt "
+                                   "heuristic (one per method; each planner takes the one trained with its method)")
     out["model"].add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
     out["optimising"].add_argument(
         "--heuristic-scale", type=heuristic_scale, default=1.0,
@@ -320,15 +323,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf", help="FMM speed model (default tsdf)")
     p.add_argument("--heuristic", choices=("euclidean", "fbnt"), default="euclidean",
                    help="cost-to-go heuristic of bitstar/aitstar/eitstar/lazyprmstar (default euclidean)")
-    p.add_argument("--repair", action="store_true", help="fbnt: replan invalid stretches with RRTConnect")
+    p.add_argument("--repair", action="store_true", help="fbnt, ntfields, pntfields: replan invalid stretches with RRTConnect")
     p.add_argument("--guard", type=number("guard", allow_zero=True, at_most=10.0), default=None, metavar="M",
-                   help="fbnt: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
+                   help="fbnt, ntfields, pntfields: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
     p.add_argument("--no-subgoals", action="store_true",
-                   help="fbnt: do not chain descents through the field's subgoal graph when the direct descent fails")
+                   help="fbnt, ntfields, pntfields: do not chain descents through the field's subgoal graph when the direct descent fails")
     p.add_argument("--no-follow", action="store_true",
-                   help="fbnt: do not follow an obstacle's boundary from a stalled descent (2D)")
+                   help="fbnt, ntfields, pntfields: do not follow an obstacle's boundary from a stalled descent (2D)")
     p.add_argument("--no-fallback", action="store_true",
-                   help="fbnt: do not retry a stalled descent one-sided (start only, then goal only)")
+                   help="fbnt, ntfields, pntfields: do not retry a stalled descent one-sided (start only, then goal only)")
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("validate", help="validate paths (exit 0: all valid, 1: some invalid, 2: bad input)",
@@ -364,7 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from fbnt_ompl.field.cli import add_diagnose_arguments, add_train_arguments, run_diagnose, run_train
 
-    p = sub.add_parser("train", help="train an FB-NTFields model for a map")
+    p = sub.add_parser("train", help="train a field for a map (FB-NTFields; --method ntfields|pntfields for the baselines)")
     add_train_arguments(p)
     p.set_defaults(func=run_train)
     p = sub.add_parser("diagnose", help="why the field's descents fail: failure kinds and a figure per failed query")

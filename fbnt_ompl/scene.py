@@ -42,17 +42,18 @@ class Scene:
     """Judges every path (over :attr:`collision`)."""
     ss: og.SimpleSetup
     """The OMPL setup: state space, :class:`~fbnt_ompl.ompl_setup.DiscValidityChecker`, motion validator."""
-    model: object = None
-    """The trained :class:`~fbnt_ompl.field.model.TimeField`, or None."""
+    models: dict = field(default_factory=dict)
+    """The trained fields by representation (``fbnt``, ``ntfields``, ``pntfields``; see :meth:`field`)."""
     scales: dict = field(default_factory=dict)
     """Calibrated learned-heuristic scales by objective (see :meth:`heuristic_scale`)."""
 
     @classmethod
     def build(cls, world: GridWorld, robot_radius: float, model=None, force: bool = False,
               collision: Optional[CollisionModel] = None) -> "Scene":
-        """The scene of ``world`` and a robot of ``robot_radius`` metres; ``model`` (a TimeField or a
-        checkpoint path) is loaded and checked against the map (``force`` loads one made for another map);
-        ``collision``: an FCL model of the same world and radius already built (e.g. to sample the queries)."""
+        """The scene of ``world`` and a robot of ``robot_radius`` metres; ``model`` (a trained field or a
+        checkpoint path, or a list of them, at most one per representation) is loaded and checked against the map
+        (``force`` loads one made for another map); ``collision``: an FCL model of the same world and radius
+        already built (e.g. to sample the queries)."""
         from fbnt_ompl.ompl_setup import make_simple_setup
 
         if not robot_radius > 0:
@@ -61,12 +62,32 @@ class Scene:
             raise ValueError("the collision model belongs to another world or robot radius")
         collision = collision or CollisionModel(world, robot_radius)
         ss = make_simple_setup(world, robot_radius, collision)
+        models = {}
         if model is not None:
             from fbnt_ompl.planners.fbnt import load_model
 
-            model = load_model(model, world, robot_radius, force=force)
+            for item in (model if isinstance(model, (list, tuple)) else [model]):
+                m = load_model(item, world, robot_radius, force=force)
+                if m.method in models:
+                    raise InputError(f"{item}: a second {m.method} field; give at most one model per method")
+                models[m.method] = m
         return cls(world, float(robot_radius), collision, Validator(world, robot_radius, collision=collision), ss,
-                   model)
+                   models)
+
+    @property
+    def model(self):
+        """The FB-NTFields field (the learned heuristic's), else the only field given, else None."""
+        if "fbnt" in self.models:
+            return self.models["fbnt"]
+        return next(iter(self.models.values())) if len(self.models) == 1 else None
+
+    def field(self, method: str):
+        """The trained field of representation ``method``; InputError naming what to give when there is none."""
+        if method not in self.models:
+            given = ", ".join(sorted(self.models)) or "none"
+            raise InputError(f"the {method} planner needs a field trained with 'fbnt-ompl train --method {method}' "
+                             f"(--model MODEL.pt; fields given: {given})")
+        return self.models[method]
 
     @property
     def si(self) -> ob.SpaceInformation:
@@ -86,12 +107,12 @@ class Scene:
         objective, :func:`~fbnt_ompl.objectives.calibrate_scale`); without a model it is 1."""
         if scale != "auto":
             return float(scale)
-        if self.model is None:
+        if "fbnt" not in self.models:
             return 1.0
         if objective not in self.scales:
             from fbnt_ompl.objectives import calibrate_scale
 
-            self.scales[objective] = calibrate_scale(self.model, self.world, self.robot_radius, seed=seed,
+            self.scales[objective] = calibrate_scale(self.models["fbnt"], self.world, self.robot_radius, seed=seed,
                                                      objective=objective, collision=self.collision)
             log.info("learned heuristic scale calibrated to %.3f (%s)", self.scales[objective], objective)
         return self.scales[objective]
@@ -118,8 +139,10 @@ class PlannerSpec:
 
     @property
     def needs_model(self) -> bool:
-        """Whether the planner needs a trained field (``fbnt``, or a learned heuristic)."""
-        return self.name == "fbnt" or self.heuristic == "fbnt"
+        """Whether the planner needs a trained field (``fbnt``, ``ntfields``, ``pntfields``, or a learned heuristic)."""
+        from fbnt_ompl.planners.sampling import FIELD_PLANNERS
+
+        return self.name in FIELD_PLANNERS or self.heuristic == "fbnt"
 
     def check(self) -> None:
         """Raise :class:`InputError` for a name, heuristic or objective this package does not have."""
@@ -130,7 +153,9 @@ class PlannerSpec:
             raise InputError(f"planner {self.name!r}: expected one of {', '.join(PLANNERS)}")
         if self.objective not in OBJECTIVES:
             raise InputError(f"objective {self.objective!r}: expected one of {', '.join(OBJECTIVES)}")
-        if self.name == "fbnt" and self.heuristic == "repair":
+        from fbnt_ompl.planners.sampling import FIELD_PLANNERS
+
+        if self.name in FIELD_PLANNERS and self.heuristic == "repair":
             return
         if self.heuristic not in HEURISTICS:
             raise InputError(f"heuristic {self.heuristic!r}: expected 'euclidean' or 'fbnt'")
@@ -145,15 +170,16 @@ class PlannerSpec:
         from fbnt_ompl.planners import make_planner
         from fbnt_ompl.planning import OPTIMISING, apply_heuristic_rules, make_objective
 
+        from fbnt_ompl.planners.sampling import FIELD_PLANNERS
+
         self.check()
-        if self.needs_model and scene.model is None:
-            raise InputError(f"planner '{self.key}' needs a trained field (--model MODEL.pt)")
         options = dict(self.options)
         if self.name in OPTIMISING:
-            scale = scene.heuristic_scale(heuristic_scale, self.objective, seed) if self.heuristic == "fbnt" else 1.0
-            options["objective"] = make_objective(scene, self.heuristic, scene.model, scale, self.name, self.objective)
-        if self.name == "fbnt":
-            options["model"] = scene.model
+            learned = scene.field("fbnt") if self.heuristic == "fbnt" else None
+            scale = scene.heuristic_scale(heuristic_scale, self.objective, seed) if learned is not None else 1.0
+            options["objective"] = make_objective(scene, self.heuristic, learned, scale, self.name, self.objective)
+        if self.name in FIELD_PLANNERS:
+            options["model"] = scene.field(self.name)
             options.setdefault("repair", self.heuristic == "repair")
         try:
             planner = make_planner(self.name, scene, **options)

@@ -160,6 +160,31 @@ def trained_room():
     return world, model
 
 
+def small_baseline_config(method: str) -> FieldConfig:
+    """A tiny ``ntfields`` / ``pntfields`` field (about 3k parameters, 16 Fourier features for P-NTFields) with
+    the sampler and budget of :func:`_small_field_config`."""
+    from fbnt_ompl.field.config import method_config
+
+    cfg = method_config(method, parameters=3000)
+    small = _small_field_config()
+    cfg.robot_radius, cfg.decomposition, cfg.train = small.robot_radius, small.decomposition, small.train
+    cfg.train.epochs = 8
+    if method == "pntfields":
+        cfg.single.fourier_features = 16
+    else:
+        cfg.train.progressive_start = 1.0
+    return cfg
+
+
+@pytest.fixture(scope="session")
+def trained_baselines():
+    """``{method: model}`` of tiny NTFields and P-NTFields fields trained on :func:`_open_room`."""
+    from fbnt_ompl.field.trainer import train
+
+    world = _open_room()
+    return {m: train(world, small_baseline_config(m), progress=False)[0] for m in ("ntfields", "pntfields")}
+
+
 class CountingCondition:
     """An OMPL termination condition from a Python function: False for the first ``fire_at - 1`` calls."""
 

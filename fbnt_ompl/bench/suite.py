@@ -45,25 +45,28 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec
     """Benchmark ``specs`` on ``queries`` in one :class:`~fbnt_ompl.scene.Scene` (see
     :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result.
 
+    ``model_path``: a checkpoint, or a list of them (one per representation the field planners need).
     ``heuristic_scale`` is a factor on the learned heuristic or ``"auto"`` (calibrated on held-out pairs, once
     per objective); ``collision`` an FCL model of the world already built (the one the queries were sampled with).
     """
     from fbnt_ompl.bench.runner import run_benchmark
+    from fbnt_ompl.planners.fbnt import PLANNER_NAMES
 
     seed_ompl(seed)
     needs_model = any(spec.needs_model for spec in specs)
-    if needs_model and model_path is None:
-        raise InputError("planner fbnt (or a +fbnt heuristic) needs --model MODEL.pt")
+    if needs_model and not model_path:
+        raise InputError("the field planners (fbnt, ntfields, pntfields) and the +fbnt heuristic need --model MODEL.pt")
     scene = Scene.build(world, robot_radius, model=model_path if needs_model else None, force=force,
                         collision=collision)
     scene.check_queries(queries)
     extra = {}
-    if scene.model is not None:
-        info = scene.model.meta.get("extra", {})
+    for method, model in scene.models.items():
+        name = PLANNER_NAMES[method]
+        info = (getattr(model, "meta", None) or {}).get("extra", {})
         train_s = info.get("train_s", info.get("report", {}).get("train_s"))
         if train_s is not None:
-            extra["FBNT training time [s]"] = round(float(train_s), 1)
-        extra["FBNT parameters"] = scene.model.n_params()
+            extra[f"{name} training time [s]"] = round(float(train_s), 1)
+        extra[f"{name} parameters"] = model.n_params()
     instances = {}
     for spec in specs:
         planner = spec.build(scene, heuristic_scale, seed)

@@ -138,6 +138,12 @@ class TimeField(nn.Module):
             self._fast_cache = (key, FastField(self))
         return self._fast_cache[1]
 
+    def twin(self):
+        """A new compiled twin of the current weights (:class:`~fbnt_ompl.field.fast.FastField`), not cached."""
+        from fbnt_ompl.field.fast import FastField
+
+        return FastField(self)
+
     def embed_np(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Embedding ``[N, k]`` and its Jacobian ``[N, d, k]`` (per metre) at points ``x [N, d]``; compiled, no
         autograd."""

@@ -13,14 +13,13 @@ symmetric operator follow their public code (ruiqini/NTFields, ruiqini/P-NTField
 :class:`SingleNetField` has the interface the trainer, the descent, the subgoal graph and the planner use
 (:class:`~fbnt_ompl.field.model.TimeField`'s): ``dec`` (the same decomposition, used by the pair sampler
 and the subgoal graph, not by the network), ``time``, ``time_and_speed``, ``embed`` /
-``time_from_embeddings`` (the "embedding" of a point is the point and its features) and ``fast``, a
-float64 twin (:class:`SingleNetTwin`) whose descent takes the same compiled steps
-(:func:`~fbnt_ompl.field.fast.step_update`) with gradients from autograd.
+``time_from_embeddings`` (the "embedding" of a point is the point and its features) and ``fast``, the
+compiled twin (:class:`~fbnt_ompl.field.single_fast.SingleFastField`) whose descent takes the same
+compiled steps as FB-NTFields' (:func:`~fbnt_ompl.field.fast.step_update`).
 """
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
@@ -29,7 +28,6 @@ from torch import nn
 
 from fbnt_ompl.field.config import FieldConfig, SingleNetConfig
 from fbnt_ompl.field.decomposition import Decomposition
-from fbnt_ompl.field.fast import _NO_GUARD, step_update
 
 SHARPNESS = 10.0
 """Sharpness of P-NTFields' Softplus activation and of its smooth max/min."""
@@ -201,12 +199,19 @@ class SingleNetField(nn.Module):
 
     # --- inference ----------------------------------------------------------------------------------
     @property
-    def fast(self) -> "SingleNetTwin":
-        """The float64 inference twin of the current weights, rebuilt when they change (during training)."""
+    def fast(self):
+        """The compiled twin (:class:`~fbnt_ompl.field.single_fast.SingleFastField`) of the current weights,
+        rebuilt when they change (during training)."""
         key = tuple((p.data_ptr(), p._version) for p in self.net.parameters())
         if self._fast_cache is None or self._fast_cache[0] != key:
-            self._fast_cache = (key, SingleNetTwin(self))
+            self._fast_cache = (key, self.twin())
         return self._fast_cache[1]
+
+    def twin(self):
+        """A new compiled twin of the current weights, not cached."""
+        from fbnt_ompl.field.single_fast import SingleFastField
+
+        return SingleFastField(self)
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
         """``T(q, q_other) [N]`` and ``dT/dq [N, d]`` (per metre) for points ``[N, d]`` in metres."""
@@ -215,57 +220,3 @@ class SingleNetField(nn.Module):
     def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]``."""
         return self.fast.both_grads(qs, qg)
-
-
-class SingleNetTwin:
-    """Inference twin of a :class:`SingleNetField`: a float64 copy evaluated with autograd (no graph kept),
-    with the descent interface of :class:`~fbnt_ompl.field.fast.FastField`."""
-
-    def __init__(self, model: SingleNetField, chunk: int = 4096):
-        self.model = model
-        self.dim = model.dim
-        self.chunk = chunk
-        twin = copy.deepcopy(model)
-        twin._fast_cache = None
-        self._net = twin.double().eval()
-        for p in self._net.parameters():
-            p.requires_grad_(False)
-
-    def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` at points in metres."""
-        qs = np.atleast_2d(np.asarray(qs, float))
-        qg = np.atleast_2d(np.asarray(qg, float))
-        if len(qs) > self.chunk:
-            parts = [self.both_grads(qs[i:i + self.chunk], qg[i:i + self.chunk]) for i in range(0, len(qs), self.chunk)]
-            return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))
-        with torch.enable_grad():
-            a = torch.from_numpy(np.ascontiguousarray(qs)).requires_grad_(True)
-            b = torch.from_numpy(np.ascontiguousarray(qg)).requires_grad_(True)
-            t = self._net.time(a, b)
-            gs, gg = torch.autograd.grad(t.sum(), [a, b])
-        return t.detach().numpy(), gs.numpy(), gg.numpy()
-
-    def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``T(q, q_other) [N]`` and ``dT/dq [N, d]``."""
-        t, g, _ = self.both_grads(q, q_other)
-        return t, g
-
-    def descend(self, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray, best: np.ndarray,
-                since: np.ndarray, patience: int, n_steps: int, step: float, tol: float,
-                max_move: float, guard=None, moves: np.ndarray | None = None) -> tuple[list, list]:
-        """Up to ``n_steps`` descent steps in place (as :meth:`FastField.descend <fbnt_ompl.field.fast.FastField.descend>`):
-        the compiled :func:`~fbnt_ompl.field.fast.step_update` with this field's gradients."""
-        n, d = qs.shape
-        ts = np.empty((n, n_steps, d))
-        tg = np.empty((n, n_steps, d))
-        rec = np.zeros(n, np.int64)
-        g = guard.compiled_args(d) if guard is not None else _NO_GUARD(d)
-        moves = np.zeros(n, np.int64) if moves is None else np.asarray(moves, np.int64)
-        for _ in range(int(n_steps)):
-            idx = np.nonzero(active)[0]
-            if len(idx) == 0:
-                break
-            _, gs, gg = self.both_grads(qs[idx], qg[idx])
-            step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, int(patience), float(step),
-                        float(tol), float(max_move), ts, tg, rec, *g)
-        return [ts[i, : rec[i]] for i in range(n)], [tg[i, : rec[i]] for i in range(n)]

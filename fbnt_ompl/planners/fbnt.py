@@ -21,7 +21,6 @@ import numpy as np
 from fbnt_ompl._ompl import ob, og
 from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
 from fbnt_ompl.field.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
-from fbnt_ompl.field.fast import FastField
 from fbnt_ompl.field.model import TimeField
 from fbnt_ompl.ompl_setup import array_to_path, own_motion_validator, path_to_array, to_state
 from fbnt_ompl.paths import rdp
@@ -30,13 +29,21 @@ from fbnt_ompl.planners.base import PythonPlanner
 log = logging.getLogger(__name__)
 
 
-def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radius=None, force: bool = False) -> TimeField:
-    """A trained field from an object or a checkpoint path (checked against ``world`` and ``robot_radius``)."""
-    if isinstance(model, TimeField):
-        return model
-    from fbnt_ompl.field.checkpoint import load_field
+PLANNER_NAMES = {"fbnt": "FBNT", "ntfields": "NTFields", "pntfields": "PNTFields"}
+"""OMPL planner name of the descent planner of each field representation (``FieldConfig.method``)."""
 
-    return load_field(model, world=world, robot_radius=robot_radius, force=force)
+
+def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radius=None, force: bool = False,
+               method: Optional[str] = None) -> TimeField:
+    """A trained field from an object or a checkpoint path (checked against ``world`` and ``robot_radius``, and
+    with ``method`` against its representation: ValueError for an object, InputError for a checkpoint)."""
+    if isinstance(model, (str, os.PathLike)):
+        from fbnt_ompl.field.checkpoint import load_field
+
+        return load_field(model, world=world, robot_radius=robot_radius, force=force, method=method)
+    if method is not None and getattr(model, "method", None) != method:
+        raise ValueError(f"the {method} planner needs a {method} field, not a {getattr(model, 'method', '?')} one")
+    return model
 
 
 def invalid_stretches(si: ob.SpaceInformation, points: np.ndarray, motion=None) -> list[tuple[int, int]]:
@@ -95,19 +102,24 @@ class FBNTPlanner(PythonPlanner):
     when the direct descent fails; needs ``world``; the graph comes from the checkpoint or is built in ``setup``).
     """
 
-    SETTINGS = ("step", "tolerance", "max_steps", "repair", "simplify_tolerance", "guard", "fallback", "follow",
-                "subgoals")
+    SETTINGS = ("method", "step", "tolerance", "max_steps", "repair", "simplify_tolerance", "guard", "fallback",
+                "follow", "subgoals")
 
     def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
                  robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
                  tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
                  simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True,
-                 follow: int = DEFAULT_FOLLOW, subgoals: bool = True):
-        super().__init__(si, "FBNT")
-        self.model = load_model(model, world, robot_radius, force)
-        """The trained :class:`~fbnt_ompl.field.model.TimeField`."""
-        self.fast = FastField(self.model)
-        """Its compiled twin, used for every descent step (same values, no framework overhead)."""
+                 follow: int = DEFAULT_FOLLOW, subgoals: bool = True, method: str = "fbnt"):
+        if method not in PLANNER_NAMES:
+            raise ValueError(f"method {method!r}: expected one of {', '.join(PLANNER_NAMES)}")
+        super().__init__(si, PLANNER_NAMES[method])
+        self.method = method
+        """The field representation this planner descends (``fbnt``, ``ntfields``, ``pntfields``; the model's)."""
+        self.model = load_model(model, world, robot_radius, force, method=method)
+        """The trained field: a :class:`~fbnt_ompl.field.model.TimeField` (fbnt) or a
+        :class:`~fbnt_ompl.field.single.SingleNetField` (ntfields, pntfields)."""
+        self.fast = self.model.twin()
+        """Its inference twin, used for every descent step (same values; compiled for fbnt)."""
         if self.model.dim != self.dim:
             raise ValueError(f"model is {self.model.dim}D but the state space is {self.dim}D")
         self.step = float(step)

@@ -31,7 +31,10 @@ SAMPLING: dict[str, Callable] = {
 }
 """OMPL planners by CLI name."""
 
-PLANNERS = tuple(SAMPLING) + ("fmm", "fbnt")
+FIELD_PLANNERS = ("fbnt", "ntfields", "pntfields")
+"""Descent planners of a trained field, one per representation (``fbnt-ompl train --method``)."""
+
+PLANNERS = tuple(SAMPLING) + ("fmm",) + FIELD_PLANNERS
 """Every planner name the CLI accepts."""
 
 SMOOTHED = ("rrtconnect", "lazyprm", "prm")
@@ -69,12 +72,12 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
         from fbnt_ompl.planners.fmm import FMMPlanner
 
         return FMMPlanner(si, scene.world, scene.robot_radius, **options)
-    if name == "fbnt":
+    if name in FIELD_PLANNERS:
         from fbnt_ompl.planners.fbnt import FBNTPlanner
 
         options.setdefault("world", scene.world)
         options.setdefault("robot_radius", scene.robot_radius)
-        return FBNTPlanner(si, **options)
+        return FBNTPlanner(si, method=name, **options)
     raise ValueError(f"planner {name!r}: expected one of {', '.join(PLANNERS)}")
 
 

@@ -59,8 +59,12 @@ def _setup(world, start, goal, faulty: bool = False):
     return scene
 
 
-def _planner(name, scene, model):
-    return make_planner(name, scene, model=model) if name == "fbnt" else make_planner(name, scene)
+def _planner(name, scene, model, baselines=None):
+    if name == "fbnt":
+        return make_planner(name, scene, model=model)
+    if name in ("ntfields", "pntfields"):
+        return make_planner(name, scene, model=baselines[name])
+    return make_planner(name, scene)
 
 
 CASES = {
@@ -72,17 +76,17 @@ CASES = {
 
 def test_every_planner_is_covered():
     assert set(PLANNERS) == {"rrtconnect", "lazyprm", "lazyprmstar", "bitstar", "aitstar", "eitstar", "prm",
-                             "rrtstar", "fmm", "fbnt"}
+                             "rrtstar", "fmm", "fbnt", "ntfields", "pntfields"}
 
 
 @pytest.mark.parametrize("case", list(CASES))
 @pytest.mark.parametrize("name", PLANNERS)
-def test_exact_status(trained_room, name, case):
+def test_exact_status(trained_room, trained_baselines, name, case):
     world, model = trained_room
     start, goal, faulty, expected = CASES[case]
     scene = _setup(world, start, goal, faulty)
     ss = scene.ss
-    ss.setPlanner(_planner(name, scene, model))
+    ss.setPlanner(_planner(name, scene, model, trained_baselines))
     status = ss.solve(LIMIT_S)
     assert status.getStatus() == expected, (name, case, status_name(status))
     assert not ss.haveExactSolutionPath()
@@ -90,10 +94,10 @@ def test_exact_status(trained_room, name, case):
 
 
 @pytest.mark.parametrize("name", PLANNERS)
-def test_valid_query_after_crash_is_solved(trained_room, name):
+def test_valid_query_after_crash_is_solved(trained_room, trained_baselines, name):
     """The crash case is only a crash of faulty checking: the same query with sound checking is solved."""
     world, model = trained_room
     scene = _setup(world, FREE_A, FREE_B)
     ss = scene.ss
-    ss.setPlanner(_planner(name, scene, model))
+    ss.setPlanner(_planner(name, scene, model, trained_baselines))
     assert ss.solve(0.5).getStatus() == ob.PlannerStatus.EXACT_SOLUTION, name
