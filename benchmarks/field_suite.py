@@ -69,13 +69,14 @@ def worker(args: argparse.Namespace) -> int:
         cfg.robot_radius = args.robot_radius
         cfg.validate(world.dim)
         model, result = train(world, cfg, progress=False)
-        save_field(out / f"{args.worker}.pt", model, world, extra={"train_s": result.seconds, "epochs": result.epochs})
+        save_field(out / f"{args.worker}.pt", model, world, extra={"train_s": result.seconds, "epochs": result.epochs,
+                                                                   "cpu_s": result.cpu_s})
         train_s = result.seconds
     t0 = time.perf_counter()
     graph = field_graph(model, world)
     if not args.evaluate:
         save_field(out / f"{args.worker}.pt", model, world,
-                   extra={"train_s": result.seconds, "epochs": result.epochs,
+                   extra={"train_s": result.seconds, "epochs": result.epochs, "cpu_s": result.cpu_s,
                           "subgoals": graph_to_dict(graph, DEFAULT_GUARD)})
     rep = full_report(model, world, result, n_queries=args.queries, graph=graph)
     earlier = out / f"{args.worker}.json"

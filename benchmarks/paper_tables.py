@@ -1,20 +1,30 @@
-"""The paper's comparisons, reproduced through ``fbnt-ompl bench`` (ompl.tools.Benchmark).
+"""The paper's comparisons, reproduced through ``fbnt-ompl bench`` (ompl.tools.Benchmark) and the field reports.
 
-    python benchmarks/paper_tables.py gibson   [--quick]   # ten Gibson-like maps, 200 queries each
-    python benchmarks/paper_tables.py realworld [--quick]  # Willow Garage and the depot
-    python benchmarks/paper_tables.py ablation [--quick]   # success and epoch time vs model size
+    python benchmarks/paper_tables.py gibson   [--quick]   # ten Gibson-like maps, 200 queries, six planners
+    python benchmarks/paper_tables.py realworld [--quick]  # Willow Garage and the depot, six planners
+    python benchmarks/paper_tables.py ranges               # success by query range of the three fields
+    python benchmarks/paper_tables.py ablation             # success and epoch time vs model size, three methods
     python benchmarks/paper_tables.py scaling  [--quick]   # training/planning time and memory vs map size
 
 ``--maps A B`` runs a table on some of its maps only (e.g. two processes, one per core).
 
-Models come from the project's own ``fbnt-ompl train`` (run here when ``models/<map>.pt`` is missing,
-with the command printed). ``--quick`` uses fewer queries, maps and epochs so each table finishes in
-minutes; results go to ``benchmarks/results/<table>/`` and the table is printed as markdown.
+The six planners: the descent planner over three fields - FB-NTFields (``fbnt``: the shipped
+``models/<map>.pt``, default training), NTFields and P-NTFields (``ntfields``, ``pntfields``: one network
+over the map, ``fbnt-ompl train --method``) - and RRTConnect, LazyPRM, FMM. The single-network fields and a
+FB-NTFields field with the same budget (``fbnt`` at ``--budget`` seconds) are trained for a fixed wall-clock
+budget per map on one core (``TrainConfig.time_budget_s``: the same compute for every representation) by
+``benchmarks/field_suite.py``, which also writes each field's report (T against FMM, and validator-judged
+success per query range of the raw eq. 9 descent, of the planner's descent without subgoal chains and of the
+full planner) to ``results/methods/VARIANT/MAP.json``; missing ones are trained here, with the command
+printed. ``ranges`` and ``ablation`` only read those reports. ``--quick`` uses fewer queries, maps and epochs
+so each table finishes in minutes; results go to ``benchmarks/results/<table>/`` and tables are printed as
+markdown.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -30,8 +40,20 @@ from fbnt_ompl.queries import sample_queries
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+METHODS_DIR = HERE / "results" / "methods"
+SUITE_SCRIPT = "benchmarks/field_suite.py"
+"""Run from the repository root (the commands below run there)."""
 
-PLANNERS = parse_specs("fbnt,rrtconnect,lazyprm,fmm")
+PLANNERS = parse_specs("fbnt,ntfields,pntfields,rrtconnect,lazyprm,fmm")
+FIELD_METHODS = ("fbnt", "ntfields", "pntfields")
+SHORT = {"fbnt": "fbnt", "ntfields": "ntf", "pntfields": "pntf"}
+ABLATION_SIZES = {"fbnt": (18_000, 41_000, 68_000), "ntfields": (69_000, 270_000, 441_000),
+                  "pntfields": (74_000, 282_000, 453_000)}
+"""The paper's ablation sizes (parameters); the smallest NTFields and P-NTFields sizes are their defaults."""
+DEFAULT_SIZE = {"ntfields": 69_000, "pntfields": 74_000}
+LEVELS = (("success", "eq. 9 descent"), ("success_field", "+ guard, fallback, boundary following"),
+          ("success_guarded", "+ subgoal chains (the planner)"))
+"""The report's three success figures: the paper's descent, the planner's descent without chains, the planner."""
 
 
 def train_cmd(map_spec: str, out: Path, extra: list[str]) -> list[str]:
@@ -52,72 +74,187 @@ def ensure_model(map_spec: str, out: Path, extra: list[str] = ()) -> tuple[Path,
     return out, float(info.get("train_s", info.get("report", {}).get("train_s", float("nan"))))
 
 
-def bench_map(world, model: Path, n_queries: int, time_limit: float, out: Path, seed: int) -> dict:
-    """Run the four planners on seeded queries; returns the summary."""
+def variant(method: str, budget: float, parameters: int | None = None) -> str:
+    """Folder name of a budget-trained field: ``ntf_b120``, ``pntf_b120_282000``, ``fbnt_b120_18000``."""
+    name = f"{SHORT[method]}_b{budget:g}"
+    return name if parameters is None or parameters == DEFAULT_SIZE.get(method) else f"{name}_{parameters}"
+
+
+MISSING: list[str] = []
+"""Commands that would make the reports a read-only table (``ranges``, ``ablation``) found missing."""
+
+
+def ensure_report(map_name: str, method: str, budget: float, queries: int, parameters: int | None = None,
+                  train: bool = True) -> dict | None:
+    """The report of ``map_name``'s field of ``method`` trained for ``budget`` seconds (trained with
+    ``benchmarks/field_suite.py`` when missing, the command printed; with ``train=False`` None, the command
+    kept in :data:`MISSING`)."""
+    name = variant(method, budget, parameters)
+    out = METHODS_DIR / name
+    if not (out / f"{map_name}.json").exists():
+        cmd = [sys.executable, SUITE_SCRIPT, "--name", name, "--out", str(out.relative_to(ROOT)), "--method", method,
+               "--time-budget", f"{budget:g}", "--queries", str(queries), "--maps", map_name, "--jobs", "1"]
+        cmd += ["--parameters", str(parameters)] if parameters is not None else []
+        if not train:
+            MISSING.append(" ".join(["python", *cmd[1:]]))
+            return None
+        print("  $ " + " ".join(cmd[1:]), flush=True)
+        subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    return json.loads((out / f"{map_name}.json").read_text())
+
+
+def default_report(map_name: str, queries: int, train: bool = True) -> dict | None:
+    """The report of the shipped FB-NTFields field of ``map_name`` (``field_suite.py --evaluate models``; made
+    when missing unless ``train`` is False, see :func:`ensure_report`)."""
+    out = METHODS_DIR / "fbnt_default"
+    if not (out / f"{map_name}.json").exists():
+        cmd = [sys.executable, SUITE_SCRIPT, "--name", "fbnt_default", "--out", str(out.relative_to(ROOT)),
+               "--evaluate", "models", "--queries", str(queries), "--maps", map_name, "--jobs", "1"]
+        if not train:
+            MISSING.append(" ".join(["python", *cmd[1:]]))
+            return None
+        print("  $ " + " ".join(cmd[1:]), flush=True)
+        subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    return json.loads((out / f"{map_name}.json").read_text())
+
+
+def field_models(name: str, args) -> dict[str, tuple[Path, float]]:
+    """Checkpoint and training seconds of the three fields of map ``name``: the shipped FB-NTFields one and the
+    budget-trained NTFields / P-NTFields ones."""
+    out = {"fbnt": ensure_model(name, ROOT / "models" / f"{name}.pt", args.train_args)}
+    for method in ("ntfields", "pntfields"):
+        rep = ensure_report(name, method, args.budget, args.queries)
+        out[method] = (METHODS_DIR / variant(method, args.budget) / f"{name}.pt", float(rep["train_s"]))
+    return out
+
+
+def bench_map(world, models: dict, n_queries: int, time_limit: float, out: Path, seed: int, specs=PLANNERS) -> dict:
+    """Run ``specs`` (default the six planners) on seeded queries; returns the summary."""
     from fbnt_ompl.bench.suite import run_suite
 
     queries = sample_queries(world, 0.2, n_queries, seed=seed)
-    return run_suite(world, 0.2, PLANNERS, queries, time_limit, str(out), seed=seed, model_path=str(model),
-                     progress=False)["summary"]
+    return run_suite(world, 0.2, specs, queries, time_limit, str(out), seed=seed,
+                     model_path=[str(p) for p, _ in models.values()], progress=False)["summary"]
 
 
 def row(name: str, summary: dict) -> str:
     """One markdown row: success, time mean/std, length mean/std per planner."""
     cells = []
-    for key, _ in PLANNERS:
-        s = summary["planners"][key]
+    for spec in PLANNERS:
+        s = summary["planners"][spec.key]
         t, ln = s["time"], s["length"]
         tm = "-" if t["mean"] is None else f"{t['mean']:.3f}±{t['std']:.3f}"
         lm = "-" if ln["mean"] is None else f"{ln['mean']:.2f}±{ln['std']:.2f}"
-        cells.append(f"{100 * s['success_rate']:.0f}% / {tm} / {lm}")
+        cells.append(f"{100 * s['success_rate']:.1f}% / {tm} / {lm}")
     return f"| {name} | " + " | ".join(cells) + " |"
 
 
 def header() -> str:
-    names = " | ".join(k for k, _ in PLANNERS)
+    names = " | ".join(spec.key for spec in PLANNERS)
     return f"| map | {names} |\n|---|" + "---|" * len(PLANNERS) + \
         "\n(each cell: success / planning time mean±std [s] / path length mean±std [m])"
 
 
 def table(maps: list[str], args, label: str) -> None:
     out = HERE / "results" / label
+    print(f"fields: fbnt = models/MAP.pt (default training); ntfields, pntfields = {args.budget:g} s of training "
+          f"(results/methods/{variant('ntfields', args.budget)}, {variant('pntfields', args.budget)})")
     print(header())
     for name in maps:
         world = load_map(name)
-        model, train_s = ensure_model(name, ROOT / "models" / f"{name}.pt", args.train_args)
-        summary = bench_map(world, model, args.queries, args.time_limit, out / name, args.seed)
-        print(row(f"{name} ({world.free_area:.0f} m^2, train {train_s:.0f} s)", summary), flush=True)
+        models = field_models(name, args)
+        summary = bench_map(world, models, args.queries, args.time_limit, out / name, args.seed)
+        train = ", ".join(f"{SHORT[m]} {t:.0f} s" for m, (_, t) in models.items())
+        print(row(f"{name} ({world.free_area:.0f} m^2; train {train})", summary), flush=True)
+
+
+def _pooled(reports: list[dict], key: str) -> tuple[list[tuple[int, int]], tuple[int, int]]:
+    """(solved, queries) per range bin and overall, summed over ``reports``' success figure ``key``."""
+    bins = None
+    total = [0, 0]
+    for rep in reports:
+        s = rep[key]
+        rows = [(round((r["success"] or 0.0) * r["queries"]), r["queries"]) for r in s["by_range"]]
+        bins = rows if bins is None else [(a + c, b + d) for (a, b), (c, d) in zip(bins, rows)]
+        total[0] += s["solved"]
+        total[1] += s["queries"]
+    return bins or [], tuple(total)
+
+
+def _pct(solved: int, n: int) -> str:
+    return f"{100 * solved / n:.1f} % ({n})" if n else "-"
+
+
+def _print_missing() -> None:
+    if MISSING:
+        print(f"\n{len(MISSING)} reports missing (their cells are '-' and they are left out of pooled figures); "
+              "make them with:\n" + "\n".join(f"    {c}" for c in dict.fromkeys(MISSING)))
+
+
+def ranges(args) -> None:
+    """Success per query range (FMM geodesic from the start) of each field, pooled over the table's maps, at the
+    three levels of the report; then per map. FB-NTFields twice: default training and the same budget. Reads the
+    reports only (missing ones are listed with the command that makes them)."""
+    from fbnt_ompl.field.report import RANGE_BINS, bin_label
+
+    groups = {"Gibson-like": list(GIBSON_LIKE), "real-world": ["depot", "willow_garage"]}
+    if args.maps:
+        groups = {"selected": args.maps}
+    bins = [bin_label(lo, hi) for lo, hi in zip(RANGE_BINS[:-1], RANGE_BINS[1:])]
+    for group, maps in groups.items():
+        budget = args.budget if group != "real-world" else args.realworld_budget
+        fields = [("fbnt (default training)", lambda m: default_report(m, args.queries, train=False))]
+        fields += [(f"{meth} ({budget:g} s)", lambda m, meth=meth: ensure_report(m, meth, budget, args.queries,
+                                                                                 train=False))
+                   for meth in FIELD_METHODS]
+        reports = {label: [get(m) for m in maps] for label, get in fields}
+        print(f"\n{group} maps ({', '.join(maps)}), {args.queries} queries each, pooled over the maps:\n")
+        print("| field | level | " + " | ".join(f"{b} m" for b in bins) + " | overall | maps | T vs FMM median | "
+              "training [s] |\n|---|---|" + "---|" * (len(bins) + 4))
+        for label, reps in reports.items():
+            have = [r for r in reps if r is not None]
+            if not have:
+                print(f"| {label} | not run |" + " |" * (len(bins) + 4))
+                continue
+            fmm = np.median([r["fmm_relative_error"]["median"] for r in have])
+            train = np.mean([r["train_s"] for r in have])
+            for key, level in LEVELS:
+                per_bin, total = _pooled(have, key)
+                print(f"| {label} | {level} | " + " | ".join(_pct(*b) for b in per_bin) + f" | **{_pct(*total)}** | "
+                      f"{len(have)} | {fmm:.3f} | {train:.0f} |")
+        print("\nper map, overall success [%]: eq. 9 descent / + guard, fallback, boundary following / + subgoal "
+              "chains (the planner):\n\n| map | " + " | ".join(label for label, _ in fields) + " |\n|---|" +
+              "---|" * len(fields))
+        for i, m in enumerate(maps):
+            cells = ["-" if reports[label][i] is None else
+                     "/".join(f"{100 * reports[label][i][key]['success']:.0f}" for key, _ in LEVELS)
+                     for label, _ in fields]
+            print(f"| {m} | " + " | ".join(cells) + " |")
+    _print_missing()
 
 
 def ablation(args) -> None:
-    """Success rate and epoch time against model size (about 18k, 41k, 68k parameters)."""
-    from fbnt_ompl.field.checkpoint import load_field
-    from fbnt_ompl.field.config import FieldConfig
-    from fbnt_ompl.field.decomposition import Decomposition
-    from fbnt_ompl.field.descent import DEFAULT_GUARD
-    from fbnt_ompl.field.report import success_rate
-
+    """Success rate (three levels) and epoch time against model size for the three methods, at the paper's sizes,
+    every field trained for the same budget. Reads the reports only (see :func:`ranges`)."""
     maps = args.maps or (["aloha"] if args.quick else ["aloha", "hercules", "calavo"])
-    out = HERE / "results" / "ablation"
-    print("| map | size | parameters | epoch time [s] | success (validated; guarded descent with fallback) |\n"
-          "|---|---|---|---|---|")
-    for name in maps:
-        world = load_map(name)
-        cfg = FieldConfig()
-        n_sub = Decomposition.build(world, cfg.decomposition).n_sub
-        per_width = lambda h: n_sub * (h * h + (2 * cfg.model.fourier_features + 2 + cfg.model.embedding) * h  # noqa: E731
-                                       + cfg.model.embedding)
-        sizes = {}
-        for label, target in (("18k", 18_000), ("41k", 41_000), ("68k", 68_000)):
-            h = min(range(2, 200), key=lambda w: abs(per_width(w) - target))  # two hidden layers of width h
-            sizes[label] = ["--hidden", f"{h},{h}"]
-        for label, extra in sizes.items():
-            path, train_s = ensure_model(name, out / f"{name}_{label}.pt", extra + args.train_args)
-            model = load_field(path, world, 0.2)
-            epochs = max(1, int(model.meta["extra"].get("epochs", 1)))
-            sr = success_rate(model, world, n=args.queries, seed=args.seed, guard=DEFAULT_GUARD, fallback=True)
-            print(f"| {name} | {label} | {model.n_params()} | {train_s / epochs:.2f} | {100 * sr['success']:.0f}% |",
-                  flush=True)
+    print(f"every field trained for {args.budget:g} CPU s on one core; ET = seconds per epoch (the map's pairs per "
+          f"epoch / training throughput); SR on {args.queries} seeded queries, validator-judged, [%]: eq. 9 descent "
+          "/ + guard, fallback, boundary following / + subgoal chains (the planner)\n")
+    print("| model | parameters | " + " | ".join(f"{m} SR [%] | {m} ET [s]" for m in maps) + " |\n|---|---|" +
+          "---|---|" * len(maps))
+    for method in FIELD_METHODS:
+        for size in ABLATION_SIZES[method]:
+            reps = [ensure_report(m, method, args.budget, args.queries, size, train=False) for m in maps]
+            params = "/".join(f"{r['parameters'] / 1000:.0f}k" for r in reps if r is not None) or "-"
+            cells = []
+            for r in reps:
+                if r is None:
+                    cells.append("- | -")
+                    continue
+                sr = "/".join(f"{100 * r[key]['success']:.1f}" for key, _ in LEVELS)
+                cells.append(f"{sr} | {r['pairs_per_epoch'] / r['pairs_per_s']:.2f}")
+            print(f"| {SHORT[method]}_{size // 1000}k | {params} | " + " | ".join(cells) + " |", flush=True)
+    _print_missing()
 
 
 def scaling(args) -> None:
@@ -137,7 +274,8 @@ def scaling(args) -> None:
         save_ros_map(world, yaml_path)
         world = load_map(str(yaml_path))
         model, train_s = ensure_model(str(yaml_path), out / f"plan{area}.pt", args.train_args)
-        s = bench_map(world, model, args.queries, args.time_limit, out / f"plan{area}", args.seed)
+        s = bench_map(world, {"fbnt": (model, train_s)}, args.queries, args.time_limit, out / f"plan{area}", args.seed,
+                      specs=parse_specs("fbnt,rrtconnect,lazyprm,fmm"))
         from fbnt_ompl.field.checkpoint import load_field
 
         n_params = load_field(model, world, 0.2).n_params()
@@ -171,16 +309,21 @@ def _scaling_plot(rows, path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("table", choices=["gibson", "realworld", "ablation", "scaling"])
+    ap.add_argument("table", choices=["gibson", "realworld", "ranges", "ablation", "scaling"])
     ap.add_argument("--quick", action="store_true", help="fewer queries and maps: minutes, not hours")
     ap.add_argument("--queries", type=int, default=None)
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--train-args", default="", help="extra arguments for 'fbnt-ompl train', e.g. '--epochs 20'")
-    ap.add_argument("--maps", nargs="+", default=None, help="only these maps (gibson, realworld, ablation)")
+    ap.add_argument("--maps", nargs="+", default=None, help="only these maps (gibson, realworld, ranges, ablation)")
+    ap.add_argument("--budget", type=float, default=None,
+                    help="training seconds of the budget-trained fields (default 120; realworld 300)")
+    ap.add_argument("--realworld-budget", type=float, default=300.0, help="ranges: the real-world maps' budget")
     ap.add_argument("--areas", nargs="+", type=int, default=None, help="scaling: only these free areas [m^2]")
     args = ap.parse_args()
     args.train_args = args.train_args.split()
+    if args.budget is None:
+        args.budget = 300.0 if args.table == "realworld" else 120.0
     if args.queries is None:
         args.queries = 20 if args.quick else 200
     set_log_level("error")
@@ -191,6 +334,8 @@ def main() -> None:
         table(args.maps or list(GIBSON_LIKE[:2] if args.quick else GIBSON_LIKE), args, "gibson")
     elif args.table == "realworld":
         table(args.maps or (["depot"] if args.quick else ["willow_garage", "depot"]), args, "realworld")
+    elif args.table == "ranges":
+        ranges(args)
     elif args.table == "ablation":
         ablation(args)
     else:

@@ -44,7 +44,7 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--epochs", type=count("epochs", 0, 10**6), default=None,
                         help="training epochs (default from the config)")
     parser.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
-                        help="train for this many seconds instead of a number of epochs (schedules follow the time)")
+                        help="train for this many CPU seconds instead of a number of epochs (schedules follow the time)")
     parser.add_argument("--hidden", default=None, metavar="W,W",
                         help="hidden sine-layer widths of each subdomain's SIREN, e.g. 32,32 (default 20,20; fbnt only)")
     parser.add_argument("--config", default=None, metavar="FIELD.yaml",

@@ -277,10 +277,11 @@ class TrainConfig:
     so 200 epochs of 400k pairs take about 1.4 h); it reaches only maps above 3,200 m^2 of free space at the
     default ``pairs_per_m2``. 0 = no bound."""
     time_budget_s: float = 0.0
-    """Wall-clock training budget in seconds (0 = off: ``epochs`` decide). When set, training runs epochs until
-    the budget is spent (``epochs`` is ignored) and every schedule (learning rate, progressive speed, when TD and
-    mining start) follows the fraction of the budget spent instead of the fraction of the steps: the same
-    compute for every representation (``benchmarks/paper_tables.py``)."""
+    """Training budget in CPU seconds of the training process (0 = off: ``epochs`` decide; CPU time, so that
+    other jobs sharing the cores do not shrink it; with one torch thread it is the wall time of a quiet machine).
+    When set, training runs epochs until the budget is spent (``epochs`` is ignored) and every schedule (learning
+    rate, progressive speed, when TD and mining start) follows the fraction of the budget spent instead of the
+    fraction of the steps: the same compute for every representation (``benchmarks/paper_tables.py``)."""
     rollback: float = 3.0
     """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
     seed: int = 0

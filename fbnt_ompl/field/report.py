@@ -168,7 +168,8 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
     rep = {"map": world.name, "robot_radius": model.cfg.robot_radius, "parameters": model.n_params(),
            "subdomains_kept": model.dec.n_sub, "subdomain_grid": model.dec.counts.tolist()}
     if train_result is not None:
-        rep.update({"train_s": round(train_result.seconds, 2), "epochs": train_result.epochs,
+        rep.update({"train_s": round(train_result.seconds, 2), "cpu_s": round(train_result.cpu_s, 2),
+                    "epochs": train_result.epochs,
                     "steps": train_result.steps, "best_loss": train_result.best_loss,
                     "pairs_per_s": round(train_result.pairs_per_s, 1), "interrupted": train_result.interrupted,
                     "rollbacks": train_result.rollbacks, "mined_s": round(train_result.mined_s, 2)})

@@ -59,6 +59,8 @@ class TrainResult:
     """Epoch losses."""
     mined_s: float = 0.0
     """Seconds spent mining pairs from descents (part of ``seconds``)."""
+    cpu_s: float = 0.0
+    """CPU seconds of the training process (what ``TrainConfig.time_budget_s`` counts)."""
 
 
 def speed_blend(cfg: FieldConfig, progress: float) -> float:
@@ -168,9 +170,9 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     res = TrainResult()
 
     def progress() -> float:
-        """Fraction of training done: of the steps, or of the time budget."""
+        """Fraction of training done: of the steps, or of the time budget (CPU seconds of this process)."""
         if budget:
-            return min(1.0, (time.perf_counter() - t0) / budget)
+            return min(1.0, (time.process_time() - c0) / budget)
         return res.steps / max(total, 1)
 
     def set_lr() -> None:
@@ -180,7 +182,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
 
     best_state = copy.deepcopy(model.state_dict())
     gen = torch.Generator(device="cpu").manual_seed(tc.seed)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     data = None
     miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1) \
         if tc.mine_fraction > 0 else None
@@ -256,6 +258,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
         bar.close()
     model.load_state_dict(best_state)
     res.seconds = time.perf_counter() - t0
+    res.cpu_s = time.process_time() - c0
     res.pairs_per_s = res.steps * tc.batch_size / max(res.seconds, 1e-9)
     model.eval()
     return model, res

@@ -97,6 +97,36 @@ def test_plan_with_the_trained_field(trained, tiny, capsys):
     assert all(r["valid"] == (r["status"] == "exact") for r in recs)
 
 
+@pytest.fixture(scope="module")
+def trained_ntfields(tiny):
+    """``fbnt-ompl train --method ntfields`` for a three-second budget (a subprocess)."""
+    model = tiny["dir"] / "tiny_ntf.pt"
+    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", "train", tiny["map"], "-o", model, "--method", "ntfields",
+                        "--parameters", "3000", "--time-budget", "3", "--robot-radius", "0.1", "--report-queries", "4",
+                        "--json", "--no-progress"], capture_output=True, text=True, timeout=600)
+    return r, model
+
+
+def test_train_a_baseline_and_plan_with_it(trained_ntfields, trained, tiny, capsys):
+    from fbnt_ompl.field.checkpoint import read_checkpoint
+
+    r, model = trained_ntfields
+    assert r.returncode == 0, r.stderr[-2000:]
+    report = json.loads(r.stdout)
+    assert abs(report["parameters"] - 3000) < 600 and report["success"]["queries"] == 4
+    assert read_checkpoint(model)["method"] == "ntfields"
+    code, stdout, _ = run(["plan", tiny["map"], "--planner", "ntfields", "--model", model, "--robot-radius", 0.1,
+                           "--queries", 3], capsys)
+    assert code == 0 and "ntfields: " in stdout and "/3 valid" in stdout
+    code, _, err = run(["plan", tiny["map"], "--planner", "fbnt", "--model", model, "--robot-radius", 0.1,
+                        "--queries", 1], capsys)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2 and len(lines) == 1 and "the fbnt planner needs a field trained with" in lines[0], err
+    code, stdout, _ = run(["bench", tiny["map"], "--planners", "fbnt,ntfields", "--model", trained[1], model,
+                           "--robot-radius", 0.1, "--queries", 2, "--out", tiny["dir"] / "bench2"], capsys)
+    assert code == 0 and "| ntfields |" in stdout and "| fbnt |" in stdout
+
+
 def _catches_sigint(pid: int) -> bool:
     """True once the command's Python has installed its SIGINT handler (bit 2 of SigCgt in /proc/PID/status),
     after the exec (before it, the forked child still has the test runner's handlers)."""

@@ -136,7 +136,7 @@ def test_time_budget_ends_training_after_the_budget():
     cfg.train.epochs = 10_000  # ignored: the budget decides
     cfg.train.time_budget_s = 2.0
     _, res = train(world, cfg, progress=False)
-    assert res.epochs >= 1 and 2.0 <= res.seconds < 12.0, res.seconds
+    assert res.epochs >= 1 and 2.0 <= res.cpu_s < 12.0, res.cpu_s
 
 
 def test_the_decomposition_is_the_same_as_fbnt_uses():
