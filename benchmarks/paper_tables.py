@@ -160,12 +160,31 @@ def table(maps: list[str], args, label: str) -> None:
     print(f"fields: fbnt = models/MAP.pt (default training); ntfields, pntfields = {args.budget:g} s of training "
           f"(results/methods/{variant('ntfields', args.budget)}, {variant('pntfields', args.budget)})")
     print(header())
+    summaries = []
     for name in maps:
         world = load_map(name)
         models = field_models(name, args)
         summary = bench_map(world, models, args.queries, args.time_limit, out / name, args.seed)
+        summaries.append(summary)
         train = ", ".join(f"{SHORT[m]} {t:.0f} s" for m, (_, t) in models.items())
         print(row(f"{name} ({world.free_area:.0f} m^2; train {train})", summary), flush=True)
+    pooled_ranges(summaries)
+
+
+def pooled_ranges(summaries: list[dict]) -> None:
+    """Success per geodesic-length bin of every planner, summed over the benchmarks' ``by_range``."""
+    keys = [spec.key for spec in PLANNERS]
+    first = summaries[0]["by_range"][keys[0]]
+    print(f"\nsuccess by geodesic length (FMM from the start), pooled over {len(summaries)} maps:\n")
+    print("| planner | " + " | ".join(f"{r['bin']} m" for r in first) + " | overall |\n|---|" + "---|" * (len(first) + 1))
+    for k in keys:
+        solved = np.zeros(len(first), int)
+        n = np.zeros(len(first), int)
+        for s in summaries:
+            for i, r in enumerate(s["by_range"][k]):
+                solved[i] += r["solved"]
+                n[i] += r["queries"]
+        print(f"| {k} | " + " | ".join(_pct(a, b) for a, b in zip(solved, n)) + f" | **{_pct(solved.sum(), n.sum())}** |")
 
 
 def _pooled(reports: list[dict], key: str) -> tuple[list[tuple[int, int]], tuple[int, int]]:

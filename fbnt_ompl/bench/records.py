@@ -226,6 +226,16 @@ def summary_markdown(summary: dict) -> str:
             f"| {'–' if med is None else f'{med:.4f}'} | {_ms(s, 'length')} | {'–' if lc is None else f'{lc:.3f}'} "
             f"| {'–' if cl is None else f'{cl:.3f}'} | {s['n_invalid']} | {s['n_crash']} | {s['n_timeout']} "
             f"| {s['n_over_time']} | {s['n_repaired']} |")
+    ranges = summary.get("by_range")
+    if ranges:
+        rows = [ranges[name] for name in summary["planners"] if name in ranges]
+        bins = [r["bin"] for r in rows[0]] if rows else []
+        lines += ["", "Success by geodesic length of the query (FMM from the start; queries per bin in brackets):", "",
+                  "| Planner | " + " | ".join(f"{b} m" for b in bins) + " |", "|---|" + "---|" * len(bins)]
+        for name in summary["planners"]:
+            if name in ranges:
+                lines.append(f"| {name} | " + " | ".join(
+                    f"{100 * r['success']:.1f}% ({r['queries']})" if r["queries"] else "–" for r in ranges[name]) + " |")
     extra = _flatten(summary.get("extra") or {})
     if extra:
         lines += ["", "| Extra | Value |", "|---|---|"]

@@ -284,6 +284,26 @@ def _write_query_log(parts: list[ExperimentLog], names: list[str], session: _Ses
 # --- entry point -----------------------------------------------------------------------------------
 
 
+def success_by_range(world: GridWorld, robot_radius: float, queries: np.ndarray, records: list, names: list[str]
+                     ) -> dict:
+    """Validated success of each planner per geodesic length of the query (unit-speed FMM from the start, bins
+    of :data:`~fbnt_ompl.field.report.RANGE_BINS`): ``{"geodesic_m": [n], planner: by_range rows}``."""
+    from fbnt_ompl.field.report import by_range
+    from fbnt_ompl.fmm import geodesic_lengths
+
+    d = world.dim
+    q = np.asarray(queries, float)
+    lengths = geodesic_lengths(world, robot_radius, q[:, :d], q[:, d:])  # [n] metres
+    out: dict = {"geodesic_m": [round(float(x), 3) for x in lengths]}
+    for name in names:
+        ok = np.zeros(len(q), bool)
+        for r in records:
+            if r.planner == name and r.success:
+                ok[r.query] = True
+        out[name] = by_range(ok, lengths)
+    return out
+
+
 def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, PlannerFactory], queries: np.ndarray,
                   time_limit: float, out_dir: str | os.PathLike, seed: int = 0, scene: Optional[Scene] = None,
                   progress: bool = True, extra_info: Optional[Mapping[str, Any]] = None, *,
@@ -390,6 +410,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
 
     stats = summarize(records, names, len(queries), time_limit)
     solved_by_all = common_queries(records, names, len(queries))
+    ranges = success_by_range(world, robot_radius, queries, records, names)
     summary = {
         "config": {"map": world.name, "map_source": world.source, "n_queries": int(len(queries)),
                    "robot_radius": float(robot_radius), "time_limit": float(time_limit),
@@ -397,6 +418,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
                    "over_time_s": over_time_threshold(time_limit),
                    "ompl_planner_names": {k: f"geometric_{p.getName()}" for k, p in instances.items()}},
         "planners": stats,
+        "by_range": ranges,
         "n_queries_solved_by_all": len(solved_by_all),
         "wall_time_s": wall,
         "extra": dict(extra_info or {}),

@@ -17,11 +17,9 @@ R = 0.1
 
 
 @pytest.mark.parametrize("method", ["ntfields", "pntfields"])
-def test_planner_solves_seeded_queries_judged_by_the_validator(trained_baselines, method):
+def test_planner_solves_seeded_queries_judged_by_the_validator(trained_room, trained_baselines, method):
     model = trained_baselines[method]
-    from conftest import _open_room
-
-    world = _open_room()
+    world = trained_room[0]  # the open room the baselines were trained on too
     scene = Scene.build(world, R, model=model)
     planner = PlannerSpec(method).build(scene)
     assert planner.getName() == {"ntfields": "NTFields", "pntfields": "PNTFields"}[method]
@@ -57,10 +55,8 @@ def test_a_field_of_another_method_is_refused(trained_room, trained_baselines, t
         Scene.build(world, R, model=[path, trained_baselines["ntfields"]])
 
 
-def test_the_learned_heuristic_needs_the_fbnt_field(trained_baselines):
-    from conftest import _open_room
-
-    scene = Scene.build(_open_room(), R, model=trained_baselines["pntfields"])
+def test_the_learned_heuristic_needs_the_fbnt_field(trained_room, trained_baselines):
+    scene = Scene.build(trained_room[0], R, model=trained_baselines["pntfields"])
     with pytest.raises(InputError, match="the fbnt planner needs a field trained with"):
         PlannerSpec("aitstar", "fbnt").build(scene)
 
