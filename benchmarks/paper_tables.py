@@ -84,38 +84,32 @@ MISSING: list[str] = []
 """Commands that would make the reports a read-only table (``ranges``, ``ablation``) found missing."""
 
 
-def ensure_report(map_name: str, method: str, budget: float, queries: int, parameters: int | None = None,
-                  train: bool = True) -> dict | None:
-    """The report of ``map_name``'s field of ``method`` trained for ``budget`` seconds (trained with
-    ``benchmarks/field_suite.py`` when missing, the command printed; with ``train=False`` None, the command
-    kept in :data:`MISSING`)."""
-    name = variant(method, budget, parameters)
+def _report(map_name: str, name: str, options: list[str], queries: int, train: bool) -> dict | None:
+    """``results/methods/NAME/MAP.json``, made by ``field_suite.py --name NAME OPTIONS`` when missing (the command
+    printed), or None with the command kept in :data:`MISSING` when ``train`` is False."""
     out = METHODS_DIR / name
     if not (out / f"{map_name}.json").exists():
-        cmd = [sys.executable, SUITE_SCRIPT, "--name", name, "--out", str(out.relative_to(ROOT)), "--method", method,
-               "--time-budget", f"{budget:g}", "--queries", str(queries), "--maps", map_name, "--jobs", "1"]
-        cmd += ["--parameters", str(parameters)] if parameters is not None else []
+        cmd = [sys.executable, SUITE_SCRIPT, "--name", name, "--out", str(out.relative_to(ROOT)), *options,
+               "--queries", str(queries), "--maps", map_name, "--jobs", "1"]
         if not train:
             MISSING.append(" ".join(["python", *cmd[1:]]))
             return None
         print("  $ " + " ".join(cmd[1:]), flush=True)
         subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
     return json.loads((out / f"{map_name}.json").read_text())
+
+
+def ensure_report(map_name: str, method: str, budget: float, queries: int, parameters: int | None = None,
+                  train: bool = True) -> dict | None:
+    """The report of ``map_name``'s field of ``method`` trained for ``budget`` CPU seconds (see :func:`_report`)."""
+    options = ["--method", method, "--time-budget", f"{budget:g}"]
+    options += ["--parameters", str(parameters)] if parameters is not None else []
+    return _report(map_name, variant(method, budget, parameters), options, queries, train)
 
 
 def default_report(map_name: str, queries: int, train: bool = True) -> dict | None:
-    """The report of the shipped FB-NTFields field of ``map_name`` (``field_suite.py --evaluate models``; made
-    when missing unless ``train`` is False, see :func:`ensure_report`)."""
-    out = METHODS_DIR / "fbnt_default"
-    if not (out / f"{map_name}.json").exists():
-        cmd = [sys.executable, SUITE_SCRIPT, "--name", "fbnt_default", "--out", str(out.relative_to(ROOT)),
-               "--evaluate", "models", "--queries", str(queries), "--maps", map_name, "--jobs", "1"]
-        if not train:
-            MISSING.append(" ".join(["python", *cmd[1:]]))
-            return None
-        print("  $ " + " ".join(cmd[1:]), flush=True)
-        subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-    return json.loads((out / f"{map_name}.json").read_text())
+    """The report of the shipped FB-NTFields field of ``map_name`` (``field_suite.py --evaluate models``)."""
+    return _report(map_name, "fbnt_default", ["--evaluate", "models"], queries, train)
 
 
 def field_models(name: str, args) -> dict[str, tuple[Path, float]]:
@@ -200,6 +194,21 @@ def _pooled(reports: list[dict], key: str) -> tuple[list[tuple[int, int]], tuple
     return bins or [], tuple(total)
 
 
+def epoch_seconds(rep: dict) -> float:
+    """Seconds per training epoch of a report's field: CPU seconds of the training process per epoch of the map's
+    pairs where the report has them (other jobs on the cores do not inflate it), else wall seconds: the pairs per
+    epoch over the training throughput (for a shipped checkpoint, the throughput its training report recorded)."""
+    if rep.get("cpu_s") and rep.get("steps"):
+        pairs = rep["steps"] * rep["config"]["train"]["batch_size"]
+        return rep["cpu_s"] * rep["pairs_per_epoch"] / pairs
+    pps = rep.get("pairs_per_s")
+    if pps is None:
+        from fbnt_ompl.field.checkpoint import read_checkpoint
+
+        pps = read_checkpoint(ROOT / "models" / f"{rep['map']}.pt")["extra"].get("report", {}).get("pairs_per_s")
+    return rep["pairs_per_epoch"] / pps if pps else float("nan")
+
+
 def _pct(solved: int, n: int) -> str:
     return f"{100 * solved / n:.1f} % ({n})" if n else "-"
 
@@ -227,9 +236,10 @@ def ranges(args) -> None:
                                                                                  train=False))
                    for meth in FIELD_METHODS]
         reports = {label: [get(m) for m in maps] for label, get in fields}
-        print(f"\n{group} maps ({', '.join(maps)}), {args.queries} queries each, pooled over the maps:\n")
+        print(f"\n{group} maps ({', '.join(maps)}), {args.queries} queries each, pooled over the maps "
+              "(training [s]: mean wall seconds per map):\n")
         print("| field | level | " + " | ".join(f"{b} m" for b in bins) + " | overall | maps | T vs FMM median | "
-              "training [s] |\n|---|---|" + "---|" * (len(bins) + 4))
+              "training [s] | s per epoch |\n|---|---|" + "---|" * (len(bins) + 5))
         for label, reps in reports.items():
             have = [r for r in reps if r is not None]
             if not have:
@@ -237,10 +247,11 @@ def ranges(args) -> None:
                 continue
             fmm = np.median([r["fmm_relative_error"]["median"] for r in have])
             train = np.mean([r["train_s"] for r in have])
+            epoch = np.mean([epoch_seconds(r) for r in have])
             for key, level in LEVELS:
                 per_bin, total = _pooled(have, key)
                 print(f"| {label} | {level} | " + " | ".join(_pct(*b) for b in per_bin) + f" | **{_pct(*total)}** | "
-                      f"{len(have)} | {fmm:.3f} | {train:.0f} |")
+                      f"{len(have)} | {fmm:.3f} | {train:.0f} | {epoch:.2f} |")
         print("\nper map, overall success [%]: eq. 9 descent / + guard, fallback, boundary following / + subgoal "
               "chains (the planner):\n\n| map | " + " | ".join(label for label, _ in fields) + " |\n|---|" +
               "---|" * len(fields))
@@ -256,8 +267,8 @@ def ablation(args) -> None:
     """Success rate (three levels) and epoch time against model size for the three methods, at the paper's sizes,
     every field trained for the same budget. Reads the reports only (see :func:`ranges`)."""
     maps = args.maps or (["aloha"] if args.quick else ["aloha", "hercules", "calavo"])
-    print(f"every field trained for {args.budget:g} CPU s on one core; ET = seconds per epoch (the map's pairs per "
-          f"epoch / training throughput); SR on {args.queries} seeded queries, validator-judged, [%]: eq. 9 descent "
+    print(f"every field trained for {args.budget:g} CPU s on one core; ET = CPU seconds per epoch of the map's "
+          f"pairs; SR on {args.queries} seeded queries, validator-judged, [%]: eq. 9 descent "
           "/ + guard, fallback, boundary following / + subgoal chains (the planner)\n")
     print("| model | parameters | " + " | ".join(f"{m} SR [%] | {m} ET [s]" for m in maps) + " |\n|---|---|" +
           "---|---|" * len(maps))
@@ -271,7 +282,7 @@ def ablation(args) -> None:
                     cells.append("- | -")
                     continue
                 sr = "/".join(f"{100 * r[key]['success']:.1f}" for key, _ in LEVELS)
-                cells.append(f"{sr} | {r['pairs_per_epoch'] / r['pairs_per_s']:.2f}")
+                cells.append(f"{sr} | {epoch_seconds(r):.2f}")
             print(f"| {SHORT[method]}_{size // 1000}k | {params} | " + " | ".join(cells) + " |", flush=True)
     _print_missing()
 

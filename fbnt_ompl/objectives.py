@@ -44,6 +44,8 @@ class EmbeddingCache:
     emptied when it holds ``size`` of them."""
 
     def __init__(self, model: TimeField, size: int = 200_000):
+        if getattr(model, "method", "fbnt") != "fbnt":
+            raise ValueError(f"the learned heuristic uses FB-NTFields' embedding; a {model.method} field has none")
         self.fast = model.fast
         """Compiled evaluation of the field."""
         self.size = size

@@ -401,6 +401,21 @@ def _NO_GUARD(d: int) -> tuple:  # noqa: N802 - arguments of _descend that switc
     return (-math.inf, np.zeros(1), np.ones(d, np.int64), np.ones(d, np.int64), np.zeros(d), 1.0)
 
 
+def run_descent(kernel, field_args: tuple, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray,
+                best: np.ndarray, since: np.ndarray, patience: int, n_steps: int, step: float, tol: float,
+                max_move: float, guard=None, moves: np.ndarray | None = None) -> tuple[list, list]:
+    """Call a compiled descent ``kernel`` (a field's ``_descend``, whose last arguments are ``field_args``) and
+    split its traces per query: the body of every twin's ``descend`` (see :meth:`FastField.descend`)."""
+    n, d = qs.shape
+    ts = np.empty((n, n_steps, d))
+    tg = np.empty((n, n_steps, d))
+    g = guard.compiled_args(d) if guard is not None else _NO_GUARD(d)
+    moves = np.zeros(n, np.int64) if moves is None else np.asarray(moves, np.int64)
+    rec = kernel(qs, qg, active, moves, steps, best, since, int(patience), int(n_steps), float(step), float(tol),
+                 float(max_move), ts, tg, *g, *field_args)
+    return [ts[i, : rec[i]] for i in range(n)], [tg[i, : rec[i]] for i in range(n)]
+
+
 class FastField:
     """Compiled twin of a :class:`TimeField` for inference: same values as ``embed_np``/``both_grads``.
 
@@ -445,14 +460,8 @@ class FastField:
         optional :class:`~fbnt_ompl.field.descent.ClearanceGuard`; ``moves [n]`` which ends move (0 both,
         1 the start, 2 the goal; default both).
         """
-        n, d = qs.shape
-        ts = np.empty((n, n_steps, d))
-        tg = np.empty((n, n_steps, d))
-        g = guard.compiled_args(d) if guard is not None else _NO_GUARD(d)
-        moves = np.zeros(n, np.int64) if moves is None else np.asarray(moves, np.int64)
-        rec = _descend(qs, qg, active, moves, steps, best, since, int(patience), int(n_steps), float(step), float(tol),
-                       float(max_move), ts, tg, *g, *self._args, self.alpha, self.beta)
-        return [ts[i, : rec[i]] for i in range(n)], [tg[i, : rec[i]] for i in range(n)]
+        return run_descent(_descend, (*self._args, self.alpha, self.beta), qs, qg, active, steps, best, since,
+                           patience, n_steps, step, tol, max_move, guard, moves)
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``T(q, q_other) [N]`` and ``dT/dq [N, d]``."""

@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 from numba.typed import List
 
-from fbnt_ompl.field.fast import _NO_GUARD, step_update
+from fbnt_ompl.field.fast import run_descent, step_update
 
 _ACTS = {"elu": 0, "softplus": 1}
 _SYMS = {"max": 0, "smooth": 1}
@@ -214,11 +214,5 @@ class SingleFastField:
                 since: np.ndarray, patience: int, n_steps: int, step: float, tol: float,
                 max_move: float, guard=None, moves: np.ndarray | None = None) -> tuple[list, list]:
         """Up to ``n_steps`` descent steps in place (as :meth:`FastField.descend <fbnt_ompl.field.fast.FastField.descend>`)."""
-        n, d = qs.shape
-        ts = np.empty((n, n_steps, d))
-        tg = np.empty((n, n_steps, d))
-        g = guard.compiled_args(d) if guard is not None else _NO_GUARD(d)
-        moves = np.zeros(n, np.int64) if moves is None else np.asarray(moves, np.int64)
-        rec = _descend(qs, qg, active, moves, steps, best, since, int(patience), int(n_steps), float(step), float(tol),
-                       float(max_move), ts, tg, *g, *self._args)
-        return [ts[i, : rec[i]] for i in range(n)], [tg[i, : rec[i]] for i in range(n)]
+        return run_descent(_descend, self._args, qs, qg, active, steps, best, since, patience, n_steps, step, tol,
+                           max_move, guard, moves)
