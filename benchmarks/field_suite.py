@@ -2,6 +2,11 @@
 
     python benchmarks/field_suite.py [--name default] [--config FIELD.yaml] [--maps MAP ...] [--jobs 2]
                                      [--queries 200] [--evaluate MODELS_DIR] [--out DIR]
+                                     [--method fbnt|ntfields|pntfields] [--parameters N] [--time-budget S]
+
+``--method`` trains that representation with its default config (``method_config``), ``--parameters`` sets its
+size (for fbnt: two sine layers of the width that gives N parameters on the map), ``--time-budget`` trains each
+map for S CPU seconds instead of the epochs (``benchmarks/paper_tables.py`` compares the methods that way).
 
 Each map runs in its own process (``--jobs`` at a time, one torch thread each) and writes
 ``OUT/MAP.json`` (and ``OUT/MAP.pt`` when it trains) atomically, so an interrupted suite resumes where it
@@ -73,12 +78,12 @@ def worker(args: argparse.Namespace) -> int:
                                                                    "cpu_s": result.cpu_s})
         train_s = result.seconds
     t0 = time.perf_counter()
-    graph = field_graph(model, world)
-    if not args.evaluate:
+    graph = None if args.no_chains else field_graph(model, world)
+    if not args.evaluate and graph is not None:
         save_field(out / f"{args.worker}.pt", model, world,
                    extra={"train_s": result.seconds, "epochs": result.epochs, "cpu_s": result.cpu_s,
                           "subgoals": graph_to_dict(graph, DEFAULT_GUARD)})
-    rep = full_report(model, world, result, n_queries=args.queries, graph=graph)
+    rep = full_report(model, world, result, n_queries=args.queries, graph=graph, chains=not args.no_chains)
     earlier = out / f"{args.worker}.json"
     if args.evaluate and earlier.exists():  # keep the figures of the training run that made the checkpoint
         trained = json.loads(earlier.read_text())
@@ -130,7 +135,8 @@ def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
         counted = [r for r in rows if r["queries"] >= 10]
         met = sum(r["success"] >= 0.97 for r in counted)
         ts = rep.get("train_s")
-        cells = [m, f"{rep['free_area_m2']:.0f}", f"{rep['parameters']:,} ({rep['subdomains_kept']})",
+        shape = f"{rep['subdomains_kept']}" if rep.get("method", "fbnt") == "fbnt" else "one network"
+        cells = [m, f"{rep['free_area_m2']:.0f}", f"{rep['parameters']:,} ({shape})",
                  f"{ts:.0f}" if ts is not None else "-", f"{rep['fmm_relative_error']['median']:.3f}",
                  f"{rep['eikonal_residual']['mean']:.3f}"]
         cells += [_cell(rows, i) for i in range(len(rows))]
@@ -153,7 +159,7 @@ def kinds_table(out: Path, maps: list[str]) -> str:
         k = rep["success_field"]["failure_kinds"]
         g = rep.get("subgoal_graph", {})
         lines.append(f"| {m} | " + " | ".join(str(k.get(x, 0)) for x in KINDS)
-                     + f" | {rep['success_guarded'].get('chained', 0)} | {g.get('nodes')}, {g.get('edges')}, "
+                     + f" | {rep.get('success_guarded', {}).get('chained', '-')} | {g.get('nodes')}, {g.get('edges')}, "
                        f"{g.get('build_s')} |")
     return "\n".join(lines)
 
@@ -179,7 +185,8 @@ def plot(out: Path, maps: list[str], path: Path) -> bool:
             rows = [(i, r) for i, r in enumerate(rep[key]["by_range"]) if r["queries"] >= 10]
             if rows:
                 ax.plot([i for i, _ in rows], [100 * r["success"] for _, r in rows], style,
-                        color=colours[k % len(colours)], label=m if key == "success_guarded" else None)
+                        color=colours[k % len(colours)], label=m if key == "success_guarded" or
+                        "success_guarded" not in rep else None)
                 drawn = True
     if not drawn:
         plt.close(fig)
@@ -203,6 +210,8 @@ def main(argv=None) -> int:
     ap.add_argument("--parameters", type=int, default=None, help="ntfields/pntfields: target parameter count")
     ap.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
                     help="train each map for this many seconds (TrainConfig.time_budget_s) instead of the epochs")
+    ap.add_argument("--no-chains", action="store_true",
+                    help="leave out the planner's figure with subgoal chains (and the graph): a cheaper report")
     ap.add_argument("--maps", nargs="+", default=list(SUITE))
     ap.add_argument("--jobs", type=int, default=2, help="maps at a time (one process and torch thread each)")
     ap.add_argument("--queries", type=int, default=200)
@@ -234,6 +243,7 @@ def main(argv=None) -> int:
             cmd += ["--config", args.config] if args.config else []
             cmd += ["--method", args.method] + (["--parameters", str(args.parameters)] if args.parameters else [])
             cmd += ["--time-budget", str(args.time_budget)] if args.time_budget else []
+            cmd += ["--no-chains"] if args.no_chains else []
             cmd += ["--evaluate", args.evaluate] if args.evaluate else []
             log = open(out / (f"{m}.evaluate.log" if args.evaluate else f"{m}.log"), "w")  # keeps the training log
             running.append((m, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), time.time(), log))

@@ -100,10 +100,12 @@ def _report(map_name: str, name: str, options: list[str], queries: int, train: b
 
 
 def ensure_report(map_name: str, method: str, budget: float, queries: int, parameters: int | None = None,
-                  train: bool = True) -> dict | None:
-    """The report of ``map_name``'s field of ``method`` trained for ``budget`` CPU seconds (see :func:`_report`)."""
+                  train: bool = True, chains: bool = True) -> dict | None:
+    """The report of ``map_name``'s field of ``method`` trained for ``budget`` CPU seconds (see :func:`_report`);
+    ``chains`` False makes one without the planner's figure (``field_suite.py --no-chains``)."""
     options = ["--method", method, "--time-budget", f"{budget:g}"]
     options += ["--parameters", str(parameters)] if parameters is not None else []
+    options += [] if chains else ["--no-chains"]
     return _report(map_name, variant(method, budget, parameters), options, queries, train)
 
 
@@ -264,24 +266,26 @@ def ranges(args) -> None:
 
 
 def ablation(args) -> None:
-    """Success rate (three levels) and epoch time against model size for the three methods, at the paper's sizes,
-    every field trained for the same budget. Reads the reports only (see :func:`ranges`)."""
+    """Success rate (the eq. 9 descent and the planner's descent without chains) and epoch time against model size
+    for the three methods, at the paper's sizes, every field trained for the same budget. Reads the reports only
+    (see :func:`ranges`; those made for this table leave the chains out: ``field_suite.py --no-chains``)."""
     maps = args.maps or (["aloha"] if args.quick else ["aloha", "hercules", "calavo"])
     print(f"every field trained for {args.budget:g} CPU s on one core; ET = CPU seconds per epoch of the map's "
           f"pairs; SR on {args.queries} seeded queries, validator-judged, [%]: eq. 9 descent "
-          "/ + guard, fallback, boundary following / + subgoal chains (the planner)\n")
+          "/ + guard, fallback, boundary following (the planner's descent without subgoal chains)\n")
     print("| model | parameters | " + " | ".join(f"{m} SR [%] | {m} ET [s]" for m in maps) + " |\n|---|---|" +
           "---|---|" * len(maps))
     for method in FIELD_METHODS:
         for size in ABLATION_SIZES[method]:
-            reps = [ensure_report(m, method, args.budget, args.queries, size, train=False) for m in maps]
+            reps = [ensure_report(m, method, args.budget, args.queries, size, train=False,
+                                  chains=size == DEFAULT_SIZE.get(method)) for m in maps]
             params = "/".join(f"{r['parameters'] / 1000:.0f}k" for r in reps if r is not None) or "-"
             cells = []
             for r in reps:
                 if r is None:
                     cells.append("- | -")
                     continue
-                sr = "/".join(f"{100 * r[key]['success']:.1f}" for key, _ in LEVELS)
+                sr = "/".join(f"{100 * r[key]['success']:.1f}" for key, _ in LEVELS[:2])
                 cells.append(f"{sr} | {epoch_seconds(r):.2f}")
             print(f"| {SHORT[method]}_{size // 1000}k | {params} | " + " | ".join(cells) + " |", flush=True)
     _print_missing()

@@ -160,10 +160,11 @@ def fmm_relative_error(model: TimeField, world: GridWorld, n_pairs: int = 200, n
 
 
 def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries: int = 100, query_seed: int = 0,
-                fmm_pairs: int = 200, graph=None) -> dict:
+                fmm_pairs: int = 200, graph=None, chains: bool = True) -> dict:
     """Parameter count, subdomains kept, training time and all quality figures as one dict.
 
-    ``graph``: the field's :class:`~fbnt_ompl.field.subgoals.SubgoalGraph` (built here when None).
+    ``graph``: the field's :class:`~fbnt_ompl.field.subgoals.SubgoalGraph` (built here when None); ``chains``
+    False leaves out the planner's figure with subgoal chains (``success_guarded``) and the graph.
     """
     rep = {"map": world.name, "robot_radius": model.cfg.robot_radius, "parameters": model.n_params(),
            "subdomains_kept": model.dec.n_sub, "subdomain_grid": model.dec.counts.tolist()}
@@ -185,12 +186,14 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         rep["success"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths)
         rep["success_field"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
                                             guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
+        rep["geodesic_m"] = [round(float(x), 3) for x in lengths]
+        if not chains:
+            return rep
         if graph is None:
             graph = field_graph(model, world)
         rep["subgoal_graph"] = {"nodes": len(graph.nodes), "edges": len(graph.edges), "build_s": round(graph.build_s, 2)}
         rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
                                               guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW, graph=graph)
-        rep["geodesic_m"] = [round(float(x), 3) for x in lengths]
     return rep
 
 

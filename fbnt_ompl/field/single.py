@@ -161,7 +161,8 @@ class SingleNetField(nn.Module):
 
         ``S = 1 / |grad T|``; with ``single.viscosity`` gamma > 0 and ``create_graph`` (training) the viscous
         speed of P-NTFields ``1 / (1/S + gamma L^2 Laplacian_q tau)`` (the Laplacian in map-normalised
-        coordinates, so gamma means what it means in P-NTFields), floored at 1e-3 times the free speed.
+        coordinates, so gamma means what it means in P-NTFields); its inverse is floored at 1e-3 where the Laplacian
+        term would make it negative (the viscous speed is then 1000, far from any target: a large loss).
         """
         qs = qs.detach().requires_grad_(True)
         qg = qg.detach().requires_grad_(True)
