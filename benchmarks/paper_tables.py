@@ -221,6 +221,21 @@ def _print_missing() -> None:
               "make them with:\n" + "\n".join(f"    {c}" for c in dict.fromkeys(MISSING)))
 
 
+def line_of_sight(map_name: str, n_queries: int, seed: int, lengths: list[float]) -> dict:
+    """The reference level: the straight segment of each seeded query judged by the validator, as a report's
+    success figure (``by_range`` over the report's geodesic ``lengths``)."""
+    from fbnt_ompl.field.report import by_range
+    from fbnt_ompl.validate import Validator
+
+    world = load_map(map_name)
+    v = Validator(world, 0.2)
+    q = sample_queries(world, 0.2, n_queries, seed=seed, collision=v.collision)
+    d = world.dim
+    ok = np.array([v(np.stack([a[:d], a[d:]]), a[:d], a[d:]).valid for a in q])
+    return {"success": float(ok.mean()), "solved": int(ok.sum()), "queries": len(ok),
+            "by_range": by_range(ok, np.asarray(lengths, float))}
+
+
 def ranges(args) -> None:
     """Success per query range (FMM geodesic from the start) of each field, pooled over the table's maps, at the
     three levels of the report; then per map. FB-NTFields twice: default training and the same budget. Reads the
@@ -238,10 +253,18 @@ def ranges(args) -> None:
                                                                                  train=False))
                    for meth in FIELD_METHODS]
         reports = {label: [get(m) for m in maps] for label, get in fields}
+        some = [next((reports[label][i] for label, _ in fields if reports[label][i] is not None), None)
+                for i in range(len(maps))]
+        sight_of = {m: line_of_sight(m, args.queries, args.seed, r["geodesic_m"]) for m, r in zip(maps, some) if r}
+        sight = list(sight_of.values())
         print(f"\n{group} maps ({', '.join(maps)}), {args.queries} queries each, pooled over the maps "
               "(training [s]: mean wall seconds per map):\n")
         print("| field | level | " + " | ".join(f"{b} m" for b in bins) + " | overall | maps | T vs FMM median | "
               "training [s] | s per epoch |\n|---|---|" + "---|" * (len(bins) + 5))
+        if sight:
+            per_bin, total = _pooled([{"s": s} for s in sight], "s")
+            print("| straight segment (reference) | line of sight | " + " | ".join(_pct(*b) for b in per_bin) +
+                  f" | **{_pct(*total)}** | {len(sight)} | - | - | - |")
         for label, reps in reports.items():
             have = [r for r in reps if r is not None]
             if not have:
@@ -255,13 +278,14 @@ def ranges(args) -> None:
                 print(f"| {label} | {level} | " + " | ".join(_pct(*b) for b in per_bin) + f" | **{_pct(*total)}** | "
                       f"{len(have)} | {fmm:.3f} | {train:.0f} | {epoch:.2f} |")
         print("\nper map, overall success [%]: eq. 9 descent / + guard, fallback, boundary following / + subgoal "
-              "chains (the planner):\n\n| map | " + " | ".join(label for label, _ in fields) + " |\n|---|" +
-              "---|" * len(fields))
+              "chains (the planner):\n\n| map | line of sight | " + " | ".join(label for label, _ in fields) +
+              " |\n|---|---|" + "---|" * len(fields))
         for i, m in enumerate(maps):
             cells = ["-" if reports[label][i] is None else
                      "/".join(f"{100 * reports[label][i][key]['success']:.0f}" for key, _ in LEVELS)
                      for label, _ in fields]
-            print(f"| {m} | " + " | ".join(cells) + " |")
+            los = f"{100 * sight_of[m]['success']:.0f}" if m in sight_of else "-"
+            print(f"| {m} | {los} | " + " | ".join(cells) + " |")
     _print_missing()
 
 
