@@ -127,6 +127,12 @@ def test_train_a_baseline_and_plan_with_it(trained_ntfields, trained, tiny, caps
     assert code == 0 and "| ntfields |" in stdout and "| fbnt |" in stdout
 
 
+def _default_sigint() -> None:
+    """In the child before the exec: SIGINT back to its default, so Python installs its handler. A test runner
+    started in the background of a non-interactive shell ignores SIGINT (POSIX), and children inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _catches_sigint(pid: int) -> bool:
     """True once the command's Python has installed its SIGINT handler (bit 2 of SigCgt in /proc/PID/status),
     after the exec (before it, the forked child still has the test runner's handlers)."""
@@ -149,7 +155,7 @@ def test_ctrl_c_in_the_first_epoch_keeps_an_existing_model(tiny, tmp_path):
     slow = tiny_field_config(tmp_path / "slow.yaml", pairs=3_000_000, epochs=50)  # the first epoch takes long
     p = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "-v", "train", tiny["map"], "-o", model,
                           "--config", slow, "--robot-radius", "0.1", "--no-progress"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     try:
         for line in p.stderr:  # the trainer logs this line as its first epoch starts
             if "training:" in line and "epochs of" in line:
@@ -178,7 +184,8 @@ def _in_main(pid: int) -> bool:
 @pytest.mark.parametrize("delay", [0.0, 0.3, 1.0])
 def test_ctrl_c_at_start_up_is_one_line_and_130(delay):
     p = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "plan", "small_house", "--planner", "rrtconnect",
-                          "--queries", "500"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                          "--queries", "500"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_default_sigint)
     try:
         t0 = time.monotonic()
         while not (_catches_sigint(p.pid) and _in_main(p.pid)) and time.monotonic() - t0 < 60:
