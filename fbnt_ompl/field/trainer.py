@@ -154,7 +154,6 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
 
     ``progress`` shows a progress bar. With ``cfg.train.time_budget_s`` the run lasts that long (see there).
     """
-    show = progress
     dev = resolve_device(device)
     tc = cfg.train
     if tc.threads:
@@ -169,14 +168,14 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     total = tc.epochs * steps_per_epoch if not budget else 0
     res = TrainResult()
 
-    def progress() -> float:
+    def done() -> float:
         """Fraction of training done: of the steps, or of the time budget (CPU seconds of this process)."""
         if budget:
             return min(1.0, (time.process_time() - c0) / budget)
         return res.steps / max(total, 1)
 
     def set_lr() -> None:
-        f = _lr_factor(res.steps, total, cfg, frac=progress() if budget else None)
+        f = _lr_factor(res.steps, total, cfg, frac=done() if budget else None)
         for group in opt.param_groups:
             group["lr"] = tc.lr * f
 
@@ -187,7 +186,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1) \
         if tc.mine_fraction > 0 else None
     rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
-    bar = tqdm(total=total or None, disable=not show, unit="step", dynamic_ncols=True, desc="train")
+    bar = tqdm(total=total or None, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
     try:
         if budget:
             log.info("training: epochs of %d pairs for %.0f s", n_pairs, budget)
@@ -195,10 +194,10 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             log.info("training: %d epochs of %d pairs (%d steps)", tc.epochs, n_pairs, total)
         epoch = -1
         mine_epoch = None
-        while (epoch + 1 < tc.epochs) if not budget else (epoch < 0 or progress() < 1.0):
+        while (epoch + 1 < tc.epochs) if not budget else (epoch < 0 or done() < 1.0):
             epoch += 1
             extra = None
-            if miner is not None and progress() >= tc.mine_from:
+            if miner is not None and done() >= tc.mine_from:
                 mine_epoch = epoch if mine_epoch is None else mine_epoch
                 if (epoch - mine_epoch) % tc.mine_every == 0 or len(miner.pool_s) == 0:
                     tm = time.perf_counter()
@@ -211,10 +210,10 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             perm = torch.randperm(len(data), generator=gen).to(dev)
             tot, cnt = 0.0, 0
             for s in range(steps_per_epoch):
-                if budget and s > 0 and progress() >= 1.0:  # the budget ends inside this epoch
+                if budget and s > 0 and done() >= 1.0:  # the budget ends inside this epoch
                     break
                 b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
-                prog = progress()
+                prog = done()
                 set_lr()
                 loss = pair_loss(model, b, cfg, progress=prog)
                 if rollout is not None and prog >= tc.td_from:
@@ -234,7 +233,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                 bar.set_postfix(loss=f"{lv:.4f}", pairs_s=f"{res.steps * tc.batch_size / max(el, 1e-9):.0f}",
                                 epoch=epoch)
             ep_loss = tot / max(cnt, 1)
-            ramping = tc.progressive_start < 1 and progress() < tc.progressive_fraction
+            ramping = tc.progressive_start < 1 and done() < tc.progressive_fraction
             if ramping and math.isfinite(ep_loss):  # targets still changing: losses are not comparable
                 res.best_loss, res.best_epoch = math.inf, epoch
                 best_state = copy.deepcopy(model.state_dict())

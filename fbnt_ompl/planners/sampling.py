@@ -14,6 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from fbnt_ompl._ompl import ob, og
+from fbnt_ompl.field.config import METHODS
 from fbnt_ompl.planners.base import STATUSES, PythonPlanner, ompl_settings
 from fbnt_ompl.ompl_setup import path_to_array, to_state
 
@@ -31,7 +32,7 @@ SAMPLING: dict[str, Callable] = {
 }
 """OMPL planners by CLI name."""
 
-FIELD_PLANNERS = ("fbnt", "ntfields", "pntfields")
+FIELD_PLANNERS = METHODS
 """Descent planners of a trained field, one per representation (``fbnt-ompl train --method``)."""
 
 PLANNERS = tuple(SAMPLING) + ("fmm",) + FIELD_PLANNERS
