@@ -1,6 +1,6 @@
 """The ``fbnt-ompl`` command line. Bad input: one line on stderr and exit code 2, never a traceback.
 
-Exit codes: 0 done; 1 ``validate`` found invalid paths; 2 bad input (a file, value or option);
+Exit codes: 0 done; 1 ``validate`` found invalid paths or ``sweep`` tasks failed; 2 bad input (a file, value or option);
 3 an internal error (a bug: rerun with ``--debug`` for the traceback); 130 interrupted (Ctrl-C).
 Output paths are checked before any long work, and every file is written atomically.
 """
@@ -268,6 +268,26 @@ def cmd_demo(args) -> int:
     return _bench(world, args, specs, queries, collision)
 
 
+EXIT_TASKS_FAILED = 1
+"""``sweep``: some tasks failed (they run again on the next run of the spec)."""
+
+
+def cmd_sweep(args) -> int:
+    from fbnt_ompl.sweep.run import print_plan, run_sweep
+    from fbnt_ompl.sweep.spec import load_spec
+
+    spec = load_spec(args.spec, out=args.out)
+    only = {m.strip() for m in args.maps.split(",") if m.strip()} if args.maps else None
+    if args.dry_run:
+        print_plan(spec, only=only)
+        return 0
+    tty = sys.stderr.isatty()
+    report = run_sweep(spec, address=args.address, jobs=args.jobs, retries=args.retries, progress=tty,
+                       echo=None if tty else (lambda line: print(line, file=sys.stderr, flush=True)), only=only)
+    print("\n".join(report.lines()))
+    return EXIT_TASKS_FAILED if report.failed else 0
+
+
 def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
     """The option groups several commands share, as argparse parents: ``map`` (MAP and how it is read),
     ``robot``, ``seed``, ``time``, ``model`` (checkpoint and --force), ``optimising`` (heuristic scale, objective)."""
@@ -364,6 +384,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--queries", type=count("number of queries"), default=50)
     p.add_argument("--out", default="demo_out", help="output folder (default ./demo_out)")
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("sweep", help="run a sweep spec (trainings and sharded benchmarks) as Ray tasks, resumable")
+    p.add_argument("spec", metavar="SPEC.yaml", help="the sweep: a 'train' and/or a 'bench' stage (see sweeps/)")
+    p.add_argument("--address", default=None,
+                   help="a Ray cluster to run on (default $RAY_ADDRESS, else a local Ray on this machine)")
+    p.add_argument("--jobs", type=count("jobs", 1, 4096), default=None,
+                   help="tasks at a time on local Ray (default: one per core)")
+    p.add_argument("--out", default=None, help="the sweep's folder (default: the spec's 'out')")
+    p.add_argument("--retries", type=count("retries", 0, 100), default=2,
+                   help="resubmissions of a task whose worker died (default 2)")
+    p.add_argument("--maps", default=None, metavar="A,B", help="run the tasks of these maps of the spec only")
+    p.add_argument("--dry-run", action="store_true", help="list the tasks and which are finished; run nothing")
+    p.set_defaults(func=cmd_sweep)
 
     from fbnt_ompl.field.cli import add_diagnose_arguments, add_train_arguments, run_diagnose, run_train
 

@@ -93,6 +93,25 @@ def seed_ompl(seed: int) -> None:
         log.warning("OMPL was seeded with %d already in this process; seed %d is ignored", _OMPL_SEED, seed)
 
 
+def reseed_ompl(seed: int, *keys) -> None:
+    """Reseed OMPL's seed generator from ``seed`` and ``keys`` (e.g. a query index and a planner name).
+
+    Every OMPL RNG made afterwards (a planner's sampler allocated in ``solve``) draws its seed from this
+    generator, so a run seeded by (seed, query, planner) samples the same whatever ran before it in the
+    process: a benchmark split into shards gives the runs a serial one gives. OMPL reports reseeding after
+    sampling started as an error that does not apply here; it is silenced for the call.
+    """
+    import zlib
+
+    value = zlib.crc32(repr((int(seed), *keys)).encode()) % 2_147_483_646 + 1  # OMPL's seed must be non-zero
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    try:
+        ou.RNG.setSeed(value)
+    finally:
+        ou.setLogLevel(level)
+
+
 def warm_up_roadmap(scene, planner, n_queries: int = 5, time_limit: float = 5.0, seed: int = 0) -> float:
     """Grow a roadmap planner's graph on ``n_queries`` seeded warm-up queries; returns the seconds spent.
 

@@ -144,6 +144,16 @@ class PlannerSpec:
 
         return self.name in FIELD_PLANNERS or self.heuristic == "fbnt"
 
+    @property
+    def keeps_roadmap(self) -> bool:
+        """Whether the planner keeps a roadmap across queries (LazyPRM, PRM): its runs depend on the queries
+        before them, so a benchmark cannot split its queries across processes."""
+        from fbnt_ompl.planners.sampling import ROADMAP_TYPES, SAMPLING
+        from fbnt_ompl.planning import OPTIMISING
+
+        cls = SAMPLING.get(self.name)
+        return cls is not None and issubclass(cls, ROADMAP_TYPES) and self.name not in OPTIMISING
+
     def check(self) -> None:
         """Raise :class:`InputError` for a name, heuristic or objective this package does not have."""
         from fbnt_ompl.planners import PLANNERS

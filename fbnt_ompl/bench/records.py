@@ -7,7 +7,7 @@ The status numbers are OMPL's (:data:`fbnt_ompl.planners.base.STATUSES`).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Mapping, Optional
 
 import numpy as np
@@ -104,6 +104,15 @@ class RunRecord:
                 del d[k]
         d["status_name"] = STATUS_NAMES[self.status] if 0 <= self.status < len(STATUS_NAMES) else str(self.status)
         return d
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "RunRecord":
+        """The record :meth:`to_dict` wrote (``runs.json``)."""
+        names = {f.name for f in fields(cls)}
+        kwargs = {k: v for k, v in data.items() if k in names}
+        if kwargs.get("path") is not None:
+            kwargs["path"] = np.asarray(kwargs["path"], float)
+        return cls(**kwargs)
 
 
 def finite_or_none(x: Optional[float]) -> Optional[float]:

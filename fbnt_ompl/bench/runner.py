@@ -41,7 +41,7 @@ import math
 import os
 import time
 from pathlib import Path
-from typing import Any, Callable, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -53,13 +53,13 @@ from fbnt_ompl.bench.records import (STATUS_CRASH, RunRecord, common_queries, ov
 from fbnt_ompl.io import atomic_write, write_json
 from fbnt_ompl.ompl_setup import path_to_array, to_state
 from fbnt_ompl.planners.base import PythonPlanner
-from fbnt_ompl.planning import seed_ompl
+from fbnt_ompl.planning import reseed_ompl, seed_ompl
 from fbnt_ompl.scene import Scene
 from fbnt_ompl.world import GridWorld
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PlannerFactory", "run_benchmark"]
+__all__ = ["PlannerFactory", "run_benchmark", "run_queries", "write_results"]
 
 PlannerFactory = Callable[[ob.SpaceInformation], ob.Planner]
 """Builds one planner for the shared space information; called once per planner per benchmark."""
@@ -75,8 +75,9 @@ def _fmt_bool(x: bool) -> str:
 class _Session:
     """State shared by the benchmark events of one :func:`run_benchmark` call."""
 
-    def __init__(self, ss: og.SimpleSetup, validator, instances: dict[str, ob.Planner], bar):
+    def __init__(self, ss: og.SimpleSetup, validator, instances: dict[str, ob.Planner], bar, seed: int = 0):
         self.ss = ss
+        self.seed = int(seed)
         self.validator = validator
         self.instances = instances
         self.by_ompl_name = {p.getName(): key for key, p in instances.items()}
@@ -94,7 +95,9 @@ class _Session:
     # events (called by OMPL; they must never raise, an exception would abort benchmark())
     def pre_run(self, planner) -> None:
         try:
-            self.run_started[self.key_of(planner)] = time.perf_counter()
+            key = self.key_of(planner)
+            reseed_ompl(self.seed, self.query, key)  # the run samples the same in a shard as in a serial run
+            self.run_started[key] = time.perf_counter()
         except Exception:  # noqa: BLE001
             log.exception("pre-run event failed")
 
@@ -325,7 +328,8 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
             after the map whose runs are the queries: Planner Arena's distributions over them), ``runs.json`` (every run with its path),
             ``summary.json``, ``summary.md``, ``plots/time.png``, ``plots/length.png``,
             ``plots/query_XXX.png``.
-        seed: OMPL RNG seed, set once per process (:func:`fbnt_ompl.planning.seed_ompl`) before planners are built.
+        seed: OMPL RNG seed, set once per process (:func:`fbnt_ompl.planning.seed_ompl`) before planners are built;
+            each run reseeds OMPL from (seed, query, planner) (:func:`fbnt_ompl.planning.reseed_ompl`).
         scene: the :class:`~fbnt_ompl.scene.Scene` of ``world`` and ``robot_radius`` the planners were built
             for (its OMPL setup runs the benchmark, its validator judges the paths); built when None.
         progress: show a tqdm bar over queries x planners.
@@ -341,11 +345,34 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
         ``{"summary": <summary.json content>, "runs": [RunRecord], "files": {what: path},
         "instances": {key: the ob.Planner used}}`` (instances: e.g. to read a roadmap's size).
     """
+    ran = run_queries(world, robot_radius, planners, queries, time_limit, out_dir, seed=seed, scene=scene,
+                      progress=progress, memory_limit_mb=memory_limit_mb, ompl_log_level=ompl_log_level)
+    experiments = [parse_log(p) for p in ran["logs"]]  # read once: the per-query database and the per-map one
+    result = write_results(world, robot_radius, list(planners), queries, ran["runs"], experiments, time_limit,
+                           out_dir, seed=seed, wall_time_s=ran["wall_time_s"], extra_info=extra_info,
+                           errors=ran["errors"], memory_limit_mb=memory_limit_mb, plots=plots)
+    result["instances"] = ran["instances"]
+    return result
+
+
+def run_queries(world: GridWorld, robot_radius: float, planners: Mapping[str, PlannerFactory], queries: np.ndarray,
+                time_limit: float, out_dir: str | os.PathLike, seed: int = 0, scene: Optional[Scene] = None,
+                progress: bool = True, *, query_ids: Optional[Sequence[int]] = None,
+                memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB, ompl_log_level: Optional[str] = "warn") -> dict:
+    """The runs of :func:`run_benchmark` without its results: one OMPL log per query in ``out_dir/logs``.
+
+    ``query_ids`` numbers the queries (default ``0..n-1``): a shard of a larger benchmark passes the indices its
+    queries have there, so its experiments, logs and records are named as in the whole run. Returns
+    ``{"runs": [RunRecord], "logs": [log paths], "errors": [str], "wall_time_s", "instances"}``.
+    """
     from tqdm import tqdm
 
     out = Path(out_dir)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     queries = np.asarray(queries, float).reshape(-1, 2 * world.dim)
+    ids = list(range(len(queries))) if query_ids is None else [int(i) for i in query_ids]
+    if len(ids) != len(queries):
+        raise ValueError(f"{len(ids)} query ids for {len(queries)} queries")
     if not planners:
         raise ValueError("no planners to benchmark")
     if not time_limit > 0:
@@ -370,13 +397,13 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     if ompl_log_level is not None:
         set_log_level(ompl_log_level)
     bar = tqdm(total=len(queries) * len(names), desc="benchmark", unit="run", disable=not progress, dynamic_ncols=True)
-    session = _Session(ss, validator, instances, bar)
+    session = _Session(ss, validator, instances, bar, seed)
     request = _default_request(time_limit, memory_limit_mb)
     errors: list[str] = []
     log_paths = []
     t_start = time.perf_counter()
     try:
-        for qi, q in enumerate(queries):
+        for qi, q in zip(ids, queries):
             d = world.dim
             session.query, session.start, session.goal = qi, q[:d].copy(), q[d:].copy()
             s, g = to_state(space, q[:d]), to_state(space, q[d:])
@@ -392,11 +419,25 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     finally:
         bar.close()
         ou.setLogLevel(old_level)
-    wall = time.perf_counter() - t_start
+    records = [session.records[(qi, k)] for qi in ids for k in names if (qi, k) in session.records]
+    return {"runs": records, "logs": log_paths, "errors": errors, "wall_time_s": time.perf_counter() - t_start,
+            "instances": instances}
 
-    records = [session.records[(qi, k)] for qi in range(len(queries)) for k in names if (qi, k) in session.records]
+
+def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], queries: np.ndarray,
+                  records: Sequence[RunRecord], experiments: Sequence[ExperimentLog], time_limit: float,
+                  out_dir: str | os.PathLike, seed: int = 0, wall_time_s: float = math.nan,
+                  extra_info: Optional[Mapping[str, Any]] = None, errors: Sequence[str] = (),
+                  memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB, plots: bool = True) -> dict:
+    """The results of a benchmark of ``names`` on all ``queries`` (records numbered ``0..n-1``) from its runs and
+    its per-query experiments: the databases, ``map.log``, ``runs.json``, ``summary.json``/``.md`` and the plots
+    (see :func:`run_benchmark` for the files). Returns ``{"summary", "runs", "files"}``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(names)
+    records = list(records)
+    errors = list(errors)
     files: dict[str, str] = {"logs": str(out / "logs")}
-    experiments = [parse_log(p) for p in log_paths]  # read once: the per-query database and the per-map one
     db = logs_to_db(out / "benchmark.db", experiments) if experiments else None
     if db is not None:
         files["db"] = str(db)
@@ -416,11 +457,11 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
                    "robot_radius": float(robot_radius), "time_limit": float(time_limit),
                    "memory_limit_mb": float(memory_limit_mb), "seed": int(seed), "planners": names,
                    "over_time_s": over_time_threshold(time_limit),
-                   "ompl_planner_names": {k: f"geometric_{p.getName()}" for k, p in instances.items()}},
+                   "ompl_planner_names": {k: f"geometric_{k}" for k in names}},
         "planners": stats,
         "by_range": ranges,
         "n_queries_solved_by_all": len(solved_by_all),
-        "wall_time_s": wall,
+        "wall_time_s": wall_time_s,
         "extra": dict(extra_info or {}),
         "errors": errors,
     }
@@ -428,7 +469,7 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
         try:
             plot_dir = out / "plots"
             written = plot_distributions(records, names, plot_dir, time_limit)
-            qp = plot_query(world, records, names, queries, plot_dir)
+            qp = plot_query(world, records, names, np.asarray(queries, float).reshape(-1, 2 * world.dim), plot_dir)
             files.update({p.stem: str(p) for p in written})
             if qp is not None:
                 files["query_plot"] = str(qp)
@@ -445,4 +486,4 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
         med = s["time"]["median"]
         log.info("%s: success %d/%d, median time %s", k, s["n_success"], len(queries),
                  "-" if med is None else f"{med:.4g} s")
-    return {"summary": summary, "runs": records, "files": files, "instances": instances}
+    return {"summary": summary, "runs": records, "files": files}

@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from fbnt_ompl.errors import InputError
-from fbnt_ompl.planning import seed_ompl, warm_up_roadmap
+from fbnt_ompl.planning import reseed_ompl, seed_ompl, warm_up_roadmap
 from fbnt_ompl.scene import PlannerSpec, Scene
 from fbnt_ompl.world import GridWorld
 
@@ -50,6 +50,35 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec
     per objective); ``collision`` an FCL model of the world already built (the one the queries were sampled with).
     """
     from fbnt_ompl.bench.runner import run_benchmark
+
+    scene, instances, extra = prepare_suite(world, robot_radius, specs, queries, time_limit, seed, model_path, force,
+                                            heuristic_scale, roadmap_warmup, collision)
+    return run_benchmark(world, robot_radius, {k: (lambda si, p=p: p) for k, p in instances.items()}, queries,
+                         time_limit, out_dir, seed=seed, scene=scene, progress=progress, extra_info=extra)
+
+
+def run_suite_shard(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec], queries: np.ndarray,
+                    query_ids: Sequence[int], time_limit: float, out_dir: str, seed: int = 0,
+                    model_path: Optional[str] = None, heuristic_scale=1.0, roadmap_warmup: int = 5) -> dict:
+    """The runs of :func:`run_suite` on some of its queries (``queries [k, 2d]``, numbered ``query_ids`` in the whole
+    benchmark): the same runs the whole benchmark makes of them (see :func:`fbnt_ompl.planning.reseed_ompl`).
+    Planners that keep a roadmap across queries give those runs only when the shard holds every query, in order.
+    Returns :func:`fbnt_ompl.bench.runner.run_queries`' result with ``extra`` (training times, roadmap builds)."""
+    from fbnt_ompl.bench.runner import run_queries
+
+    scene, instances, extra = prepare_suite(world, robot_radius, specs, queries, time_limit, seed, model_path, False,
+                                            heuristic_scale, roadmap_warmup, None)
+    ran = run_queries(world, robot_radius, {k: (lambda si, p=p: p) for k, p in instances.items()}, queries,
+                      time_limit, out_dir, seed=seed, scene=scene, progress=False, query_ids=query_ids)
+    ran["extra"] = extra
+    return ran
+
+
+def prepare_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec], queries: np.ndarray,
+                  time_limit: float, seed: int, model_path, force: bool, heuristic_scale, roadmap_warmup: int,
+                  collision) -> tuple[Scene, dict, dict]:
+    """The scene, the planners (built and warmed up; OMPL reseeded per planner, so each is built the same
+    whichever others are built with it) and the summary's extra rows of :func:`run_suite`."""
     from fbnt_ompl.planners.fbnt import PLANNER_NAMES
 
     seed_ompl(seed)
@@ -69,6 +98,7 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec
         extra[f"{name} parameters"] = model.n_params()
     instances = {}
     for spec in specs:
+        reseed_ompl(seed, "build", spec.key)
         planner = spec.build(scene, heuristic_scale, seed)
         t = warm_up_roadmap(scene, planner, roadmap_warmup, time_limit, seed)
         if t > 0:
@@ -78,5 +108,4 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec
     for objective, scale in scene.scales.items():
         extra[f"learned heuristic scale (calibrated, {objective})"] = round(scale, 3)
     extra["objective of the optimising planners"] = ", ".join(sorted({s.objective for s in specs}))
-    return run_benchmark(world, robot_radius, {k: (lambda si, p=p: p) for k, p in instances.items()}, queries,
-                         time_limit, out_dir, seed=seed, scene=scene, progress=progress, extra_info=extra)
+    return scene, instances, extra

@@ -117,19 +117,37 @@ def _config_file(path: str) -> FieldConfig:
 
 def run_train(args: argparse.Namespace) -> int:
     """Train, save and report; returns the exit code (0). Bad input raises InputError."""
+    from fbnt_ompl.field.trainer import resolve_device
+    from fbnt_ompl.io import check_output_file
+
+    check_output_file(args.output, "-o")
+    resolve_device(args.device)
+    world = load_map_from_args(args)
+    cfg = config_from_args(args, world.dim)
+    text = train_and_save(world, cfg, args.output, args.report_queries, device=args.device,
+                          progress=not args.no_progress, as_json=args.json)
+    if text:
+        print(text)
+    return 0
+
+
+def train_and_save(world, cfg: FieldConfig, output, report_queries: int = 100, device: str = "cpu",
+                   progress: bool = True, as_json: bool = False) -> str:
+    """What ``fbnt-ompl train`` does once its arguments are read: train ``cfg`` on ``world``, save the field with
+    its subgoal graph and (``report_queries`` > 0) its report to ``output``; returns the report's text (JSON
+    with ``as_json``; "" without a report). Ctrl-C saves the best state so far (never over a finished field) and
+    raises KeyboardInterrupt."""
+    from pathlib import Path
+
     from fbnt_ompl.field.checkpoint import save_field
     from fbnt_ompl.field.descent import DEFAULT_GUARD
     from fbnt_ompl.field.report import format_report, full_report
     from fbnt_ompl.field.subgoals import field_graph, graph_to_dict
-    from fbnt_ompl.field.trainer import resolve_device, train
-    from fbnt_ompl.io import check_output_file
+    from fbnt_ompl.field.trainer import train
 
-    out = check_output_file(args.output, "-o")
-    resolve_device(args.device)
-    world = load_map_from_args(args)
-    cfg = config_from_args(args, world.dim)
-    log.info("training a field for '%s' (robot radius %.3f m) on %s", world.name, cfg.robot_radius, args.device)
-    model, result = train(world, cfg, device=args.device, progress=not args.no_progress)
+    out = Path(output)
+    log.info("training a field for '%s' (robot radius %.3f m) on %s", world.name, cfg.robot_radius, device)
+    model, result = train(world, cfg, device=device, progress=progress)
     model = model.cpu()
     extra = {"train_s": result.seconds, "epochs": result.epochs, "best_loss": result.best_loss}
     if result.interrupted:
@@ -142,16 +160,16 @@ def run_train(args: argparse.Namespace) -> int:
             save_field(target, model, world, extra={**extra, "interrupted": True})
             log.warning("interrupted after %d epochs: saved the best state to %s", result.epochs, target)
         raise KeyboardInterrupt
-    save_field(args.output, model, world, extra=extra)  # saved before the report: no training is lost
-    log.info("saved %s", args.output)
+    save_field(out, model, world, extra=extra)  # saved before the report: no training is lost
+    log.info("saved %s", out)
     graph = field_graph(model, world)  # stored with the field: the planner reads it instead of building it
     extra["subgoals"] = graph_to_dict(graph, DEFAULT_GUARD)
-    save_field(args.output, model, world, extra=extra)
-    if args.report_queries:
-        rep = full_report(model, world, result, n_queries=args.report_queries, graph=graph)
-        save_field(args.output, model, world, extra={**extra, "report": rep})
-        print(json.dumps(rep, indent=1, default=float) if args.json else format_report(rep))
-    return 0
+    save_field(out, model, world, extra=extra)
+    if not report_queries:
+        return ""
+    rep = full_report(model, world, result, n_queries=report_queries, graph=graph)
+    save_field(out, model, world, extra={**extra, "report": rep})
+    return json.dumps(rep, indent=1, default=float) if as_json else format_report(rep)
 
 
 def add_diagnose_arguments(parser: argparse.ArgumentParser) -> None:
