@@ -151,12 +151,17 @@ class WrappedPlanner(PythonPlanner):
         self.inner.clear()
         return own
 
-    def clear(self) -> None:  # noqa: D102
+    def clear(self) -> None:
+        """Forget the last run: the query of a kept roadmap, else the whole inner planner, which is made anew
+        with the same parameter values. OMPL's ``clear()`` keeps a planner's nearest-neighbour structure, whose
+        pivots are drawn from an RNG made at ``setup()``, so a cleared planner's next run still depends on its
+        earlier runs; a new one runs each query the same whatever came before (a benchmark split into shards
+        gives the runs of a serial one)."""
         super().clear()
         if self.keep_roadmap:
             self.inner.clearQuery()
         else:
-            self.inner.clear()
+            self.inner = renewed(self.inner, self._si)
 
     def clearQuery(self) -> None:  # noqa: N802, D102
         super().clearQuery()
@@ -173,6 +178,18 @@ class WrappedPlanner(PythonPlanner):
     def milestoneCount(self) -> int:  # noqa: N802 (OMPL name)
         """Roadmap size of the inner planner (roadmap planners only)."""
         return self.inner.milestoneCount()
+
+
+def renewed(planner: ob.Planner, si: ob.SpaceInformation) -> ob.Planner:
+    """A new planner of ``planner``'s class and name with its declared parameter values (those that differ from a
+    new one's: setting an unchanged deprecated one warns)."""
+    fresh = type(planner)(si)
+    fresh.setName(planner.getName())
+    defaults = ompl_settings(fresh)
+    for key, value in ompl_settings(planner).items():
+        if defaults.get(key) != value:
+            fresh.params().setParam(key, value)
+    return fresh
 
 
 def reset_query(planner: ob.Planner) -> None:

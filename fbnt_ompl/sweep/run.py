@@ -318,8 +318,9 @@ def _fix_paths(tmp: Path, final: Path) -> None:
     write_json(p, data)
 
 
-def print_plan(spec: SweepSpec, out=sys.stdout, only: Optional[set[str]] = None) -> int:
-    """``--dry-run``: every task with its state; returns how many would run."""
+def print_plan(spec: SweepSpec, out=None, only: Optional[set[str]] = None) -> int:
+    """``--dry-run``: every task with its state (to ``out``, default stdout); returns how many would run."""
+    out = out or sys.stdout
     train, bench, maps = plan(spec, only)
     store = Store(spec.out)
     n = 0

@@ -121,6 +121,7 @@ def plan(spec: SweepSpec, only: Optional[set[str]] = None) -> tuple[list[Task], 
     worlds: dict = {}
     train_tasks: list[Task] = []
     trained: dict[tuple[str, str, int], Task] = {}
+    by_key: dict[str, Task] = {}
     if spec.train is not None:
         t = spec.train
         for entry in _selected(t.maps, only):
@@ -138,7 +139,7 @@ def plan(spec: SweepSpec, only: Optional[set[str]] = None) -> tuple[list[Task], 
                                 payload={"world": world, "config": cfg.to_dict(), "report_queries": t.report_queries},
                                 outputs=[out, out.with_name(out.stem + ".train.txt")])
                     train_tasks.append(task)
-                    trained[(map_name, config_name, seed)] = task
+                    trained[(map_name, config_name, seed)] = by_key[key] = task
     bench_tasks: list[Task] = []
     maps: list[MapBench] = []
     if spec.bench is not None:
@@ -160,6 +161,7 @@ def plan(spec: SweepSpec, only: Optional[set[str]] = None) -> tuple[list[Task], 
                         raise InputError(f"{spec.path}: bench.models: {p}: checkpoint not found")
                     models.append(("file", str(p)))
             model_keys = [k if kind == "task" else file_digest(Path(k)) for kind, k in models]
+            model_names = [k if kind == "file" else str(by_key[k].outputs[0]) for kind, k in models]
             queries = sample_queries(world, b.robot_radius, b.queries, seed=b.seed)
             groups = [[s for s in specs if not s.keeps_roadmap]] + [[s] for s in specs if s.keeps_roadmap]
             shard_keys = []
@@ -174,8 +176,9 @@ def plan(spec: SweepSpec, only: Optional[set[str]] = None) -> tuple[list[Task], 
                                "objective": b.objective, "queries": queries[ids], "query_ids": ids, "seed": b.seed,
                                "time_limit": b.time_limit, "heuristic_scale": b.heuristic_scale,
                                "roadmap_warmup": b.roadmap_warmup}
-                    key = digest({"kind": "bench", "map": world.fingerprint(), "models": model_keys,
-                                  **{k: v for k, v in payload.items() if k != "world"}})
+                    key = digest({"kind": "bench", "map": world.fingerprint(), "models": model_keys, **payload,
+                                  "world": None})
+                    payload["model_names"] = model_names  # for messages only: not part of the key
                     bench_tasks.append(Task(key=key, kind="bench", group=map_name, payload=payload, models=models,
                                             label=f"bench {map_name} q{ids[0]:03d}-{ids[-1]:03d} {names}"))
                     shard_keys.append(key)
@@ -230,10 +233,16 @@ def bench_work(payload: dict, models: list[bytes]) -> dict:
             p.write_bytes(data)
             paths.append(str(p))
         specs = parse_specs(payload["planners"], payload["objective"])
-        ran = run_suite_shard(payload["world"], payload["robot_radius"], specs, payload["queries"],
-                              payload["query_ids"], payload["time_limit"], str(Path(tmp) / "out"), seed=payload["seed"],
-                              model_path=paths or None, heuristic_scale=payload["heuristic_scale"],
-                              roadmap_warmup=payload["roadmap_warmup"])
+        try:
+            ran = run_suite_shard(payload["world"], payload["robot_radius"], specs, payload["queries"],
+                                  payload["query_ids"], payload["time_limit"], str(Path(tmp) / "out"),
+                                  seed=payload["seed"], model_path=paths or None,
+                                  heuristic_scale=payload["heuristic_scale"], roadmap_warmup=payload["roadmap_warmup"])
+        except InputError as exc:  # name the checkpoints as the spec does, not by their copies here
+            text = str(exc)
+            for p, name in zip(paths, payload.get("model_names", [])):
+                text = text.replace(p, name)
+            raise InputError(text) from None
         logs = {p.name: p.read_text() for p in ran["logs"]}
     return {"logs": logs, "runs": [r.to_dict() for r in ran["runs"]], "errors": ran["errors"],
             "extra": ran["extra"], "wall_time_s": ran["wall_time_s"]}
