@@ -1,24 +1,22 @@
-"""The paper's comparisons, reproduced through ``fbnt-ompl bench`` (ompl.tools.Benchmark) and the field reports.
+"""The paper's comparisons: tables from the benchmark results the sweep specs make and from the field reports.
 
-    python benchmarks/paper_tables.py gibson   [--quick]   # ten Gibson-like maps, 200 queries, six planners
-    python benchmarks/paper_tables.py realworld [--quick]  # Willow Garage and the depot, six planners
+    fbnt-ompl sweep sweeps/paper_gibson.yaml && python benchmarks/paper_tables.py gibson
+    fbnt-ompl sweep sweeps/paper_realworld.yaml && python benchmarks/paper_tables.py realworld
     python benchmarks/paper_tables.py ranges               # success by query range of the three fields
     python benchmarks/paper_tables.py ablation             # success and epoch time vs model size, three methods
     python benchmarks/paper_tables.py scaling  [--quick]   # training/planning time and memory vs map size
 
-``--maps A B`` runs a table on some of its maps only (e.g. two processes, one per core).
+``--maps A B`` prints a table for some of its maps only.
 
-The six planners: the descent planner over three fields - FB-NTFields (``fbnt``: the shipped
-``models/<map>.pt``, default training), NTFields and P-NTFields (``ntfields``, ``pntfields``: one network
-over the map, ``fbnt-ompl train --method``) - and RRTConnect, LazyPRM, FMM. The single-network fields and a
-FB-NTFields field with the same budget (``fbnt`` at ``--budget`` seconds) are trained for a fixed wall-clock
-budget per map on one core (``TrainConfig.time_budget_s``: the same compute for every representation) by
-``benchmarks/field_suite.py``, which also writes each field's report (T against FMM, and validator-judged
-success per query range of the raw eq. 9 descent, of the planner's descent without subgoal chains and of the
-full planner) to ``results/methods/VARIANT/MAP.json``; missing ones are trained here, with the command
-printed. ``ranges`` and ``ablation`` only read those reports. ``--quick`` uses fewer queries, maps and epochs
-so each table finishes in minutes; results go to ``benchmarks/results/<table>/`` and tables are printed as
-markdown.
+The six planners of ``gibson`` and ``realworld``: the descent planner over three fields - FB-NTFields (``fbnt``:
+the shipped ``models/<map>.pt``, default training), NTFields and P-NTFields (``ntfields``, ``pntfields``: one
+network over the map, trained by the sweep for a CPU-time budget per map, ``TrainConfig.time_budget_s``: the same
+compute for every map) - and RRTConnect, LazyPRM, FMM, 200 seeded queries per map through ``ompl.tools.Benchmark``
+(the sweep writes ``benchmarks/results/<table>/<map>/``; these two tables only read it and name the sweep command
+of any map that is missing). ``ranges`` and ``ablation`` read the field reports of ``benchmarks/field_suite.py``
+(``results/methods/VARIANT/MAP.json``: T against FMM, and validator-judged success per query range of the raw
+eq. 9 descent, of the planner's descent without subgoal chains and of the full planner), listing the command of
+any that is missing. ``scaling`` trains and benchmarks generated plans itself (``--quick``: two small ones).
 """
 
 from __future__ import annotations
@@ -114,18 +112,8 @@ def default_report(map_name: str, queries: int, train: bool = True) -> dict | No
     return _report(map_name, "fbnt_default", ["--evaluate", "models"], queries, train)
 
 
-def field_models(name: str, args) -> dict[str, tuple[Path, float]]:
-    """Checkpoint and training seconds of the three fields of map ``name``: the shipped FB-NTFields one and the
-    budget-trained NTFields / P-NTFields ones."""
-    out = {"fbnt": ensure_model(name, ROOT / "models" / f"{name}.pt", args.train_args)}
-    for method in ("ntfields", "pntfields"):
-        rep = ensure_report(name, method, args.budget, args.queries)
-        out[method] = (METHODS_DIR / variant(method, args.budget) / f"{name}.pt", float(rep["train_s"]))
-    return out
-
-
 def bench_map(world, models: dict, n_queries: int, time_limit: float, out: Path, seed: int, specs=PLANNERS) -> dict:
-    """Run ``specs`` (default the six planners) on seeded queries; returns the summary."""
+    """Run ``specs`` on seeded queries; returns the summary (the scaling table)."""
     from fbnt_ompl.bench.suite import run_suite
 
     queries = sample_queries(world, 0.2, n_queries, seed=seed)
@@ -151,20 +139,35 @@ def header() -> str:
         "\n(each cell: success / planning time mean±std [s] / path length mean±std [m])"
 
 
+SWEEPS = {"gibson": "sweeps/paper_gibson.yaml", "realworld": "sweeps/paper_realworld.yaml"}
+"""The sweep spec that makes each benchmark table's results (``fbnt-ompl sweep SPEC``)."""
+TRAINED = {"fbnt": "FBNT", "ntfields": "NTFields", "pntfields": "PNTFields"}
+"""How a benchmark summary names each field's training time (``<NAME> training time [s]``)."""
+
+
 def table(maps: list[str], args, label: str) -> None:
+    """The six-planner table of ``results/LABEL/MAP/summary.json``, which the sweep ``SWEEPS[label]`` writes
+    (maps whose results are missing are listed with the command that makes them)."""
     out = HERE / "results" / label
-    print(f"fields: fbnt = models/MAP.pt (default training); ntfields, pntfields = {args.budget:g} s of training "
-          f"(results/methods/{variant('ntfields', args.budget)}, {variant('pntfields', args.budget)})")
+    print(f"results of 'fbnt-ompl sweep {SWEEPS[label]}' (fbnt = models/MAP.pt, default training; ntfields, "
+          "pntfields trained by the sweep for a CPU-time budget)")
     print(header())
     summaries = []
     for name in maps:
-        world = load_map(name)
-        models = field_models(name, args)
-        summary = bench_map(world, models, args.queries, args.time_limit, out / name, args.seed)
+        path = out / name / "summary.json"
+        if not path.exists():
+            MISSING.append(f"fbnt-ompl sweep {SWEEPS[label]} --maps {name}")
+            continue
+        summary = json.loads(path.read_text())
         summaries.append(summary)
-        train = ", ".join(f"{SHORT[m]} {t:.0f} s" for m, (_, t) in models.items())
+        extra = summary.get("extra", {})
+        train = ", ".join(f"{SHORT[m]} {extra[f'{n} training time [s]']:.0f} s" for m, n in TRAINED.items()
+                          if f"{n} training time [s]" in extra)
+        world = load_map(name)
         print(row(f"{name} ({world.free_area:.0f} m^2; train {train})", summary), flush=True)
-    pooled_ranges(summaries)
+    if summaries:
+        pooled_ranges(summaries)
+    _print_missing()
 
 
 def pooled_ranges(summaries: list[dict]) -> None:
@@ -389,9 +392,9 @@ def main() -> None:
     print(f"table {args.table}, {args.queries} queries per map, time limit {args.time_limit} s, seed {args.seed}"
           + (" (quick)" if args.quick else ""))
     if args.table == "gibson":
-        table(args.maps or list(GIBSON_LIKE[:2] if args.quick else GIBSON_LIKE), args, "gibson")
+        table(args.maps or list(GIBSON_LIKE), args, "gibson")
     elif args.table == "realworld":
-        table(args.maps or (["depot"] if args.quick else ["willow_garage", "depot"]), args, "realworld")
+        table(args.maps or ["willow_garage", "depot"], args, "realworld")
     elif args.table == "ranges":
         ranges(args)
     elif args.table == "ablation":

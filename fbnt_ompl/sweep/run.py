@@ -121,6 +121,7 @@ def _start_ray(address: Optional[str], jobs: Optional[int]):
     address = address or os.environ.get("RAY_ADDRESS") or None
     os.environ.setdefault("OMP_NUM_THREADS", "1")  # local workers inherit it: one thread per task
     if address:
+        _check_reachable(address)
         try:
             ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
         except (ConnectionError, ValueError, RuntimeError) as exc:
@@ -129,6 +130,21 @@ def _start_ray(address: Optional[str], jobs: Optional[int]):
         ray.init(num_cpus=jobs or os.cpu_count() or 1, include_dashboard=False, logging_level=logging.WARNING,
                  log_to_driver=False)
     return ray
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """A ``HOST:PORT`` address that takes no connection is an error now (Ray itself retries for minutes)."""
+    import socket
+
+    if "://" in address or address == "auto" or ":" not in address:
+        return
+    host, _, port = address.rpartition(":")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout_s):
+            pass
+    except (OSError, ValueError) as exc:
+        raise InputError(f"--address {address}: no Ray cluster answers there ({exc}); start one with "
+                         "'ray start --head' or leave --address out for a local Ray") from None
 
 
 def run_sweep(spec: SweepSpec, address: Optional[str] = None, jobs: Optional[int] = None,

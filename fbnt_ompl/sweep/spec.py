@@ -114,7 +114,7 @@ class SweepSpec:
             raise InputError(f"{self.path}: output template {template!r}: {exc!s} (use {{out}}, {{map}}, "
                              "{config}, {seed})") from None
         p = Path(text)
-        return p if p.is_absolute() else self.path.parent / p
+        return Path(os.path.normpath(p if p.is_absolute() else self.path.parent / p))
 
     def source(self, name: str) -> str:
         """A map of the spec: a shipped name as it is, a file resolved against the spec's folder."""
@@ -123,7 +123,7 @@ class SweepSpec:
         if name in {m["name"] for m in list_maps()}:
             return name
         p = Path(name)
-        return str(p if p.is_absolute() else self.path.parent / p)
+        return os.path.normpath(p if p.is_absolute() else self.path.parent / p)
 
 
 def _fail(path, where: str, what: str) -> InputError:

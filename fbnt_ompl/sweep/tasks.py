@@ -170,16 +170,18 @@ def plan(spec: SweepSpec, only: Optional[set[str]] = None) -> tuple[list[Task], 
                     continue
                 size = len(queries) if group[0].keeps_roadmap else b.shard_size
                 names = ",".join(s.key for s in group)
+                needs = any(s.needs_model for s in group)  # a shard without field planners waits for no training
                 for lo in range(0, len(queries), size):
                     ids = list(range(lo, min(lo + size, len(queries))))
                     payload = {"world": world, "robot_radius": b.robot_radius, "planners": names,
                                "objective": b.objective, "queries": queries[ids], "query_ids": ids, "seed": b.seed,
                                "time_limit": b.time_limit, "heuristic_scale": b.heuristic_scale,
                                "roadmap_warmup": b.roadmap_warmup}
-                    key = digest({"kind": "bench", "map": world.fingerprint(), "models": model_keys, **payload,
-                                  "world": None})
-                    payload["model_names"] = model_names  # for messages only: not part of the key
-                    bench_tasks.append(Task(key=key, kind="bench", group=map_name, payload=payload, models=models,
+                    key = digest({"kind": "bench", "map": world.fingerprint(), "models": model_keys if needs else [],
+                                  **payload, "world": None})
+                    payload["model_names"] = model_names if needs else []  # for messages only: not in the key
+                    bench_tasks.append(Task(key=key, kind="bench", group=map_name, payload=payload,
+                                            models=models if needs else [],
                                             label=f"bench {map_name} q{ids[0]:03d}-{ids[-1]:03d} {names}"))
                     shard_keys.append(key)
             maps.append(MapBench(name=map_name, world=world, queries=queries, planners=[s.key for s in specs],

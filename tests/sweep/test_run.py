@@ -194,3 +194,15 @@ def test_ctrl_c_keeps_finished_tasks(sweep_dir, tiny_spec):
     r = cli("sweep", spec, "--jobs", "2")
     assert r.returncode == 0, r.stderr[-2000:]
     assert f"6 tasks: {6 - len(finished)} run now, {len(finished)} finished before, 0 failed" in r.stdout
+
+
+def test_an_address_without_a_cluster_is_a_one_line_error(sweep_dir, tiny_spec, capsys):
+    import socket
+
+    with socket.socket() as sock:  # a port nothing listens on
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    spec = tiny_spec(sweep_dir, seeds=(0,), bench=False)
+    assert main(["sweep", str(spec), "--address", f"127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "no Ray cluster answers there" in err

@@ -22,7 +22,7 @@ def test_a_spec_becomes_keyed_train_tasks_and_shards(sweep_dir, tiny_spec):
     assert [t.label.split(" ", 2)[2] for t in bench if t.group == "tinya"] == [
         "q000-001 fbnt,rrtconnect,fmm", "q002-003 fbnt,rrtconnect,fmm", "q004-005 fbnt,rrtconnect,fmm",
         "q000-005 lazyprm"]
-    assert all(t.models == [("task", train[0].key)] for t in bench if t.group == "tinya")
+    assert [t.models for t in bench if t.group == "tinya"] == [[("task", train[0].key)]] * 3 + [[]]  # LazyPRM: no field
     assert [m.name for m in maps] == ["tinya", "tinyb"] and maps[0].planners == ["fbnt", "rrtconnect", "lazyprm", "fmm"]
     assert maps[0].output == sweep_dir / "out" / "bench" / "tinya"
 
@@ -33,7 +33,9 @@ def test_keys_follow_what_determines_the_result(sweep_dir, tiny_spec):
     assert [t.key for t in train + bench] == [t.key for t in again + bench_again]
     longer, bench_longer, _ = plan(load_spec(tiny_spec(sweep_dir, epochs=4)))
     assert not {t.key for t in train} & {t.key for t in longer}
-    assert not {t.key for t in bench} & {t.key for t in bench_longer}  # a new field: new benchmark work
+    field_shards = {t.key for t in bench if t.models}
+    assert not field_shards & {t.key for t in bench_longer}  # a new field: new work for the shards that use it
+    assert {t.key for t in bench if not t.models} <= {t.key for t in bench_longer}  # LazyPRM's does not change
     other_limit = plan(load_spec(tiny_spec(sweep_dir, time_limit=3.0)))[1]
     assert not {t.key for t in bench} & {t.key for t in other_limit}
 
