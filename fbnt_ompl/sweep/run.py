@@ -227,14 +227,12 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
         report.failed.append((task.label, cause))
         say(f"FAILED {task.label}: {cause}")
 
-    cpus = int(ray.cluster_resources().get("CPU", 1))
+    cpus = max(int(ray.cluster_resources().get("CPU", 1)), 1)
     bar = tqdm(total=len(todo), desc=f"sweep {spec.name}", unit="task", disable=not progress, dynamic_ncols=True)
-    for t in todo:
-        if t.kind == "train":
-            submit(t)
+    queue = [t for t in todo if t.kind == "train"]  # submitted in the spec's order, one per CPU at a time
     try:
-        while pending or waiting:
-            for t in list(waiting):  # a shard goes when the trainings it needs are finished
+        while pending or waiting or queue:
+            for t in list(waiting):  # a shard is ready when the trainings it needs are finished
                 deps = [key for kind, key in t.models if kind == "task"]
                 if any(k in failed_keys for k in deps):
                     waiting.remove(t)
@@ -242,9 +240,11 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
                     bar.update(1)
                 elif all(store.done(by_key[k]) for k in deps):
                     waiting.remove(t)
-                    submit(t)
-            bar.set_postfix_str(f"done {len(report.done)}, running {min(len(pending), cpus)}, "
-                                f"queued {max(len(pending) - cpus, 0) + len(waiting)}, failed {len(report.failed)}")
+                    queue.append(t)
+            while queue and len(pending) < cpus:
+                submit(queue.pop(0))
+            bar.set_postfix_str(f"done {len(report.done)}, running {len(pending)}, "
+                                f"queued {len(queue) + len(waiting)}, failed {len(report.failed)}")
             if not pending:
                 continue
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
@@ -256,7 +256,7 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
                     if attempts[task.key] <= retries:
                         log.warning("%s: worker died (%s), resubmitting", task.label, type(exc).__name__)
                         say(f"retrying {task.label}: its worker died ({type(exc).__name__})")
-                        submit(task)
+                        queue.insert(0, task)
                         continue
                     fail(task, f"its worker died {attempts[task.key]} times ({type(exc).__name__})")
                 except rex.RayTaskError as exc:
@@ -272,7 +272,8 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
     except KeyboardInterrupt:
         for ref in pending:
             ray.cancel(ref, force=True)
-        say(f"interrupted: {len(report.done)} finished tasks kept, {len(pending) + len(waiting)} not finished")
+        say(f"interrupted: {len(report.done)} finished tasks kept, {len(pending) + len(queue) + len(waiting)} "
+            "not finished")
         raise
     finally:
         bar.close()
