@@ -96,3 +96,21 @@ def write_json(path: str | os.PathLike, data: Any) -> None:
     with atomic_write(path, "w") as fh:
         json.dump(data, fh, indent=1, default=_default)
         fh.write("\n")
+
+
+def read_yaml(path: str | os.PathLike, what: str, expected: str) -> Any:
+    """The content of a YAML file (``yaml.safe_load``); :class:`InputError` naming the file for one that is missing,
+    a folder, binary or malformed (``what``: ``config file``; ``expected``: ``a FieldConfig YAML file``)."""
+    import yaml
+
+    try:
+        with open(path) as fh:
+            return yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise InputError(f"{path}: {what} not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, expected {expected}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file, expected {expected}") from None
+    except yaml.YAMLError as exc:
+        raise InputError(f"{path}: malformed YAML ({str(exc).splitlines()[0]})") from None

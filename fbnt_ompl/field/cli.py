@@ -94,19 +94,9 @@ def config_from_args(args: argparse.Namespace, dim: int) -> FieldConfig:
 
 def _config_file(path: str) -> FieldConfig:
     """A FieldConfig from a YAML file (``yaml.safe_load``), with a clear error naming the file."""
-    import yaml
+    from fbnt_ompl.io import read_yaml
 
-    try:
-        with open(path) as fh:
-            data = yaml.safe_load(fh)
-    except FileNotFoundError:
-        raise InputError(f"{path}: config file not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a folder, expected a FieldConfig YAML file") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file, expected a FieldConfig YAML file") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: malformed YAML ({str(exc).splitlines()[0]})") from None
+    data = read_yaml(path, "config file", "a FieldConfig YAML file")
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a mapping of FieldConfig sections (decomposition, model, speed, train)")
     try:

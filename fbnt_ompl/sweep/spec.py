@@ -177,20 +177,10 @@ def _check(value: Any, typ: str, path, where: str) -> Any:
 
 def load_spec(path: str | os.PathLike, out: Optional[str | os.PathLike] = None) -> SweepSpec:
     """Read and check a sweep spec; ``out`` overrides its ``out`` (default ``<spec folder>/<name>_out``)."""
-    import yaml
+    from fbnt_ompl.io import read_yaml
 
     path = Path(path)
-    try:
-        with open(path) as fh:
-            data = yaml.safe_load(fh)
-    except FileNotFoundError:
-        raise InputError(f"{path}: sweep spec not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a folder, expected a sweep spec (YAML)") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file, expected a sweep spec (YAML)") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: malformed YAML ({str(exc).splitlines()[0]})") from None
+    data = read_yaml(path, "sweep spec", "a sweep spec (YAML)")
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a mapping with 'train' and/or 'bench' (and optionally 'name', 'out')")
     unknown = sorted(set(data) - {"name", "out", "train", "bench"})
