@@ -1,15 +1,17 @@
 """Run a sweep's tasks as Ray tasks: local Ray by default (one task per core), a cluster with an address.
 
 The driver (this process) keeps the sweep's records in ``<out>/.sweep/`` and writes every output atomically as
-results arrive, so a rerun skips finished tasks (by key, :mod:`fbnt_ompl.sweep.tasks`), a failed task is run
-again on the next run, and Ctrl-C keeps everything finished. Workers write nothing of their own: checkpoints and
-benchmark shards come back as data, so a cluster needs no shared file system. A task whose worker dies (killed,
-out of memory, node lost) is resubmitted up to ``retries`` times; an exception in a task fails it (reported with
-its one-line cause; the traceback is in its record).
+results arrive. Tasks go to Ray in the spec's order, one per CPU at a time (list the longest first). A rerun
+skips finished tasks (by key, :mod:`fbnt_ompl.sweep.tasks`), a failed task is run again on the next run, and
+Ctrl-C keeps everything finished. Workers write nothing of their own: checkpoints and benchmark shards come back
+as data, so a cluster needs no shared file system. A task whose worker dies (killed, out of memory, node lost) is
+resubmitted up to ``retries`` times; an exception in a task fails it (reported with its one-line cause; the
+traceback is in its record).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -309,12 +311,8 @@ def _merge(store: Store, m: MapBench, plots: bool) -> Optional[Path]:
     if tmp.exists():
         shutil.rmtree(tmp)
     final = m.output
-    m.output = tmp
-    try:
-        merge_map(m, [store.shard(k) for k in m.shards], plots=plots)
-        _fix_paths(tmp, final)
-    finally:
-        m.output = final
+    merge_map(dataclasses.replace(m, output=tmp), [store.shard(k) for k in m.shards], plots=plots)
+    _fix_paths(tmp, final)
     old = final.with_name(f".{final.name}.old")
     if final.exists():
         if old.exists():
