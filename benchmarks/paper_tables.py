@@ -149,16 +149,21 @@ def table(maps: list[str], args, label: str) -> None:
     """The six-planner table of ``results/LABEL/MAP/summary.json``, which the sweep ``SWEEPS[label]`` writes
     (maps whose results are missing are listed with the command that makes them)."""
     out = HERE / "results" / label
-    print(f"results of 'fbnt-ompl sweep {SWEEPS[label]}' (fbnt = models/MAP.pt, default training; ntfields, "
-          "pntfields trained by the sweep for a CPU-time budget)")
-    print(header())
-    summaries = []
+    found = []
     for name in maps:
         path = out / name / "summary.json"
-        if not path.exists():
+        if path.exists():
+            found.append((name, json.loads(path.read_text())))
+        else:
             MISSING.append(f"fbnt-ompl sweep {SWEEPS[label]} --maps {name}")
-            continue
-        summary = json.loads(path.read_text())
+    print(f"results of 'fbnt-ompl sweep {SWEEPS[label]}' (fbnt = models/MAP.pt, default training; ntfields, "
+          "pntfields trained by the sweep for a CPU-time budget)")
+    if found:
+        c = found[0][1]["config"]
+        print(f"table {label}: {c['n_queries']} queries per map, time limit {c['time_limit']:g} s, seed {c['seed']}")
+    print(header())
+    summaries = []
+    for name, summary in found:
         summaries.append(summary)
         extra = summary.get("extra", {})
         train = ", ".join(f"{SHORT[m]} {extra[f'{n} training time [s]']:.0f} s" for m, n in TRAINED.items()
@@ -220,7 +225,7 @@ def _pct(solved: int, n: int) -> str:
 
 def _print_missing() -> None:
     if MISSING:
-        print(f"\n{len(MISSING)} reports missing (their cells are '-' and they are left out of pooled figures); "
+        print(f"\n{len(MISSING)} results missing (their cells are '-' or their rows absent, and they are left out of pooled figures); "
               "make them with:\n" + "\n".join(f"    {c}" for c in dict.fromkeys(MISSING)))
 
 
@@ -389,8 +394,9 @@ def main() -> None:
         args.queries = 20 if args.quick else 200
     set_log_level("error")
     print(machine_line())
-    print(f"table {args.table}, {args.queries} queries per map, time limit {args.time_limit} s, seed {args.seed}"
-          + (" (quick)" if args.quick else ""))
+    if args.table not in SWEEPS:  # the sweep's tables say what their results were made with
+        print(f"table {args.table}, {args.queries} queries per map, time limit {args.time_limit} s, seed {args.seed}"
+              + (" (quick)" if args.quick else ""))
     if args.table == "gibson":
         table(args.maps or list(GIBSON_LIKE), args, "gibson")
     elif args.table == "realworld":
