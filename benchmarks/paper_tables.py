@@ -225,8 +225,8 @@ def _pct(solved: int, n: int) -> str:
 
 def _print_missing() -> None:
     if MISSING:
-        print(f"\n{len(MISSING)} results missing (their cells are '-' or their rows absent, and they are left out of pooled figures); "
-              "make them with:\n" + "\n".join(f"    {c}" for c in dict.fromkeys(MISSING)))
+        print(f"\n{len(MISSING)} results missing (their cells are '-' or their rows absent; they are left out of "
+              "pooled figures); make them with:\n" + "\n".join(f"    {c}" for c in dict.fromkeys(MISSING)))
 
 
 def line_of_sight(map_name: str, n_queries: int, seed: int, lengths: list[float]) -> dict:
