@@ -434,6 +434,7 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
     (see :func:`run_benchmark` for the files). Returns ``{"summary", "runs", "files"}``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    queries = np.asarray(queries, float).reshape(-1, 2 * world.dim)
     names = list(names)
     records = list(records)
     errors = list(errors)
@@ -469,7 +470,7 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
         try:
             plot_dir = out / "plots"
             written = plot_distributions(records, names, plot_dir, time_limit)
-            qp = plot_query(world, records, names, np.asarray(queries, float).reshape(-1, 2 * world.dim), plot_dir)
+            qp = plot_query(world, records, names, queries, plot_dir)
             files.update({p.stem: str(p) for p in written})
             if qp is not None:
                 files["query_plot"] = str(qp)

@@ -55,15 +55,19 @@ class Store:
 
     def done(self, task: Task) -> bool:
         """Finished before, and its outputs are still what it wrote."""
+        if task.kind == "bench":
+            return self.shard_done(task.key)
         rec = self.record(task.key)
         if not rec or rec.get("state") != "done":
             return False
-        if task.kind == "bench":
-            return (self.root / "shards" / f"{task.key}.json").exists()
         try:
             return file_digest(task.outputs[0]) == rec.get("model_sha256")
         except FileNotFoundError:
             return False
+
+    def shard_done(self, key: str) -> bool:
+        """A benchmark shard finished before and its result is here."""
+        return (self.record(key) or {}).get("state") == "done" and (self.root / "shards" / f"{key}.json").exists()
 
     def write_record(self, task: Task, state: str, **facts) -> None:
         write_json(self.root / "tasks" / f"{task.key}.json",
@@ -206,6 +210,8 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
     waiting = [t for t in todo if t.kind == "bench"]
     attempts: Counter = Counter()
     failed_keys: set[str] = set()
+    todo_keys = {t.key for t in todo}
+    finished_keys = {t.key for t in train if t.key not in todo_keys}  # trainings done before this run
     started: dict[str, float] = {}
 
     def model_ref(kind: str, key: str):
@@ -240,7 +246,7 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
                     waiting.remove(t)
                     fail(t, "a training it needs failed: " + ", ".join(by_key[k].label for k in deps if k in failed_keys))
                     bar.update(1)
-                elif all(store.done(by_key[k]) for k in deps):
+                elif all(k in finished_keys for k in deps):
                     waiting.remove(t)
                     queue.append(t)
             while queue and len(pending) < cpus:
@@ -266,6 +272,7 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
                 else:
                     seconds = time.perf_counter() - started[task.key]
                     _store_result(store, task, result, seconds, attempts[task.key])
+                    finished_keys.add(task.key)
                     report.done.append(task.label)
                     if attempts[task.key] > 1:
                         report.retried.append((task.label, attempts[task.key]))
@@ -300,8 +307,7 @@ def _store_result(store: Store, task: Task, result: dict, seconds: float, attemp
 def _merge(store: Store, m: MapBench, plots: bool) -> Optional[Path]:
     """Merge a map's shards into its result folder when all are finished and the folder is not already their
     merge; the folder is written beside and swapped in, so an interrupted merge leaves the old one."""
-    if not all((store.record(k) or {}).get("state") == "done" and (store.root / "shards" / f"{k}.json").exists()
-               for k in m.shards):
+    if not all(store.shard_done(k) for k in m.shards):
         return None
     rec = store.merged(m.name)
     if rec and rec.get("shards") == m.shards and rec.get("output") == str(m.output) \
