@@ -3,7 +3,7 @@
 # models/MAP.pt` makes them. Longest trainings first, so two workers finish together.
 #
 #   fbnt-ompl sweep sweeps/models.yaml                          # local Ray, one task per core
-#   fbnt-ompl sweep sweeps/models.yaml --address ray://HEAD:10001   # a Ray cluster
+#   fbnt-ompl sweep sweeps/models.yaml --address HEAD:6379   # on a node of a Ray cluster
 #   fbnt-ompl sweep sweeps/models.yaml --maps small_house,depot     # some maps only
 name: models
 out: ../sweep_out/models

@@ -4,7 +4,7 @@
 # (the same compute on every map). Results: benchmarks/results/realworld/MAP/ (Planner Arena databases, summary).
 #
 #   fbnt-ompl sweep sweeps/paper_realworld.yaml                      # local Ray, one task per core
-#   fbnt-ompl sweep sweeps/paper_realworld.yaml --address ray://HEAD:10001
+#   fbnt-ompl sweep sweeps/paper_realworld.yaml --address HEAD:6379   # on a node of a Ray cluster
 name: paper_realworld
 out: ../sweep_out/paper_realworld
 train:
