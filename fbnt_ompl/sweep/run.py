@@ -11,7 +11,9 @@ traceback is in its record).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
 import json
 import logging
 import os
@@ -45,6 +47,30 @@ class Store:
 
     def __init__(self, out: Path):
         self.root = Path(out) / ".sweep"
+
+    @contextlib.contextmanager
+    def locked(self):
+        """Hold ``.sweep/lock`` while a driver runs: a second driver on the same records is refused (one-line
+        error naming the holder's pid) instead of running the same tasks and racing on the merges."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        path = self.root / "lock"
+        with open(path, "a+") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                fh.seek(0)
+                holder = fh.read().strip() or "?"
+                raise InputError(f"{self.root.parent}: another sweep is running on these records (pid {holder}); "
+                                 "wait for it to end or give this one another 'out'") from None
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"{os.getpid()}\n")
+            fh.flush()
+            try:
+                yield
+            finally:
+                fh.truncate(0)
+                fcntl.flock(fh, fcntl.LOCK_UN)
 
     def record(self, key: str) -> Optional[dict]:
         p = self.root / "tasks" / f"{key}.json"
@@ -181,16 +207,17 @@ def run_sweep(spec: SweepSpec, address: Optional[str] = None, jobs: Optional[int
     check_output_dir(spec.out, "out")
     store = Store(spec.out)
     report = SweepReport(tasks=len(train) + len(bench))
-    todo = [t for t in train + bench if not store.done(t)]
-    report.skipped = report.tasks - len(todo)
     say = echo or (lambda line: None)
-    if todo:
-        _execute(spec, store, todo, train, address, jobs, retries, progress, say, report, tqdm)
-    for m in maps:
-        path = _merge(store, m, plots)
-        if path is not None:
-            report.merged.append(str(path))
-            say(f"merged {len(m.shards)} shards of {m.name} into {path}")
+    with store.locked():
+        todo = [t for t in train + bench if not store.done(t)]
+        report.skipped = report.tasks - len(todo)
+        if todo:
+            _execute(spec, store, todo, train, address, jobs, retries, progress, say, report, tqdm)
+        for m in maps:
+            path = _merge(store, m, plots)
+            if path is not None:
+                report.merged.append(str(path))
+                say(f"merged {len(m.shards)} shards of {m.name} into {path}")
     report.wall_s = time.perf_counter() - t0
     return report
 

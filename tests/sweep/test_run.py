@@ -206,3 +206,14 @@ def test_an_address_without_a_cluster_is_a_one_line_error(sweep_dir, tiny_spec, 
     assert main(["sweep", str(spec), "--address", f"127.0.0.1:{port}"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "no Ray cluster answers there" in err
+
+
+def test_a_second_driver_on_the_same_records_is_refused(sweep_dir, tiny_spec, capsys):
+    from fbnt_ompl.sweep.run import Store
+
+    spec = tiny_spec(sweep_dir, seeds=(0,), bench=False)
+    with Store(sweep_dir / "out").locked():
+        assert main(["sweep", str(spec), "--jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and f"another sweep is running on these records (pid {os.getpid()})" in err
+    assert not (sweep_dir / "out" / ".sweep" / "tasks").exists()  # nothing ran
