@@ -159,8 +159,9 @@ def _start_ray(address: Optional[str], jobs: Optional[int]):
         except (ConnectionError, ValueError, RuntimeError) as exc:
             raise InputError(f"--address {address}: cannot connect to a Ray cluster ({str(exc).splitlines()[0]})") from None
     else:
-        ray.init(num_cpus=jobs or os.cpu_count() or 1, include_dashboard=False, logging_level=logging.WARNING,
-                 log_to_driver=False)
+        # "local": a Ray of its own even where `ray start` left a cluster running (plain ray.init() would join it)
+        ray.init(address="local", num_cpus=jobs or os.cpu_count() or 1, include_dashboard=False,
+                 logging_level=logging.WARNING, log_to_driver=False)
     return ray
 
 

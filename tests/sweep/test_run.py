@@ -217,3 +217,15 @@ def test_a_second_driver_on_the_same_records_is_refused(sweep_dir, tiny_spec, ca
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and f"another sweep is running on these records (pid {os.getpid()})" in err
     assert not (sweep_dir / "out" / ".sweep" / "tasks").exists()  # nothing ran
+
+
+def test_a_local_sweep_starts_its_own_ray_beside_a_started_cluster(sweep_dir, tiny_spec, monkeypatch):
+    import ray._private.services as services
+
+    # as if `ray start` had left a cluster's address in /tmp/ray/ray_current_cluster: a plain ray.init() would
+    # join that cluster (and refuse num_cpus there)
+    monkeypatch.setattr(services, "find_bootstrap_address", lambda temp_dir=None: "127.0.0.1:1")
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    spec = load_spec(tiny_spec(sweep_dir, seeds=(0,), bench=False))
+    report = run_sweep(spec, jobs=1, progress=False)
+    assert len(report.done) == report.tasks and not report.failed
