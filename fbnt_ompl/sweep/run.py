@@ -191,7 +191,7 @@ def run_sweep(spec: SweepSpec, address: Optional[str] = None, jobs: Optional[int
         jobs: tasks at a time on local Ray (default: the machine's cores).
         retries: resubmissions of a task whose worker died.
         progress: a progress bar over the tasks (done, running, failed, ETA).
-        echo: called with a line per finished or failed task (e.g. for a log when there is no terminal).
+        echo: called with a line per task started, finished or failed (e.g. for a log when there is no terminal).
         plots: write the benchmark plots.
         only: run the tasks of these maps only (spec entries or map names).
     """
@@ -256,6 +256,7 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
         else:
             ref = bench_remote.remote(task.payload, *[model_ref(kind, key) for kind, key in task.models])
         pending[ref] = task
+        say(f"started {task.label}" + (f" (attempt {attempts[task.key]})" if attempts[task.key] > 1 else ""))
 
     def fail(task: Task, cause: str, detail: str = "") -> None:
         failed_keys.add(task.key)

@@ -227,5 +227,9 @@ def test_a_local_sweep_starts_its_own_ray_beside_a_started_cluster(sweep_dir, ti
     monkeypatch.setattr(services, "find_bootstrap_address", lambda temp_dir=None: "127.0.0.1:1")
     monkeypatch.delenv("RAY_ADDRESS", raising=False)
     spec = load_spec(tiny_spec(sweep_dir, seeds=(0,), bench=False))
-    report = run_sweep(spec, jobs=1, progress=False)
+    lines: list[str] = []
+    report = run_sweep(spec, jobs=1, progress=False, echo=lines.append)
     assert len(report.done) == report.tasks and not report.failed
+    # the log without a terminal: each task's start, then its end
+    label = report.done[0]
+    assert lines.index(f"started {label}") < next(i for i, x in enumerate(lines) if f"{label}: done in " in x)
