@@ -215,7 +215,8 @@ def test_a_second_driver_on_the_same_records_is_refused(sweep_dir, tiny_spec, ca
     with Store(sweep_dir / "out").locked():
         assert main(["sweep", str(spec), "--jobs", "1"]) == 2
     err = capsys.readouterr().err
-    assert len(err.strip().splitlines()) == 1 and f"another sweep is running on these records (pid {os.getpid()})" in err
+    assert len(err.strip().splitlines()) == 1
+    assert f"another sweep is running on these records (pid {os.getpid()})" in err
     assert not (sweep_dir / "out" / ".sweep" / "tasks").exists()  # nothing ran
 
 
