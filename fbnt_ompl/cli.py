@@ -8,6 +8,7 @@ Output paths are checked before any long work, and every file is written atomica
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import sys
@@ -409,11 +410,34 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@contextlib.contextmanager
+def _ctrl_c_deferred():
+    """Hold Ctrl-C back until the block ends, then raise it: ``import torch`` runs C++ that calls into Python, and
+    a KeyboardInterrupt raised there ends the process with std::terminate (SIGABRT) instead of unwinding."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield  # not ours to change (a thread, an ignored SIGINT, a caller's own handler)
+        return
+    caught: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if caught:
+        raise KeyboardInterrupt
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run one sub-command; returns the exit code (see the module docstring)."""
     args = None
     try:
-        args = build_parser().parse_args(argv)
+        with _ctrl_c_deferred():  # the parser imports the planners, and with them torch and OMPL
+            parser = build_parser()
+        args = parser.parse_args(argv)
         logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
                             format="%(levelname)s %(name)s: %(message)s")
         from fbnt_ompl._ompl import set_log_level
