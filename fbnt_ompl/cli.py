@@ -52,11 +52,9 @@ def cmd_maps(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from fbnt_ompl.plot import plot_world
+    from fbnt_ompl.plot import check_figure_path, plot_world
 
-    from fbnt_ompl.io import check_output_file
-
-    check_output_file(args.output, "-o")
+    check_figure_path(args.output, "-o")
     world = load_map_from_args(args)
     plot_world(world, args.output, title=f"{world.name}: {world.free_area:.1f} m^2 free")
     print(f"wrote {args.output}")
@@ -89,10 +87,15 @@ def cmd_plan(args) -> int:
     from fbnt_ompl.planners.sampling import FIELD_PLANNERS
     from fbnt_ompl.planning import PlanSession, summarise
 
-    for path, what in ((args.json, "--json"), (args.plot, "--plot")):
-        if path:
-            check_output_file(path, what)
+    if args.json:
+        check_output_file(args.json, "--json")
+    if args.plot:
+        from fbnt_ompl.plot import check_figure_path
+
+        check_figure_path(args.plot, "--plot")
     world = load_map_from_args(args)
+    if args.plot and world.dim != 2:
+        raise InputError(f"--plot {args.plot}: figures draw 2D maps only, and {world.name} is {world.dim}D")
     from fbnt_ompl.collision import CollisionModel
 
     collision = CollisionModel(world, args.robot_radius)  # one FCL model for the queries and the scene
@@ -328,7 +331,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     par = _parent_parsers()
     p = sub.add_parser("show", help="render a map to an image", parents=[par["map"]])
-    p.add_argument("-o", "--output", required=True, help="image file to write (PNG)")
+    p.add_argument("-o", "--output", required=True,
+                   help="figure file to write (format from the suffix: .png, .pdf, .svg, ...; PNG without one)")
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("plan", help="plan queries with one planner and validate every path",
@@ -338,7 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=float, nargs="+", metavar="X", help="goal point in metres")
     p.add_argument("--queries", type=queries_or_count, help="a JSON/.scen file of queries, or a number N of seeded random ones")
     p.add_argument("--json", help="write the records here")
-    p.add_argument("--plot", help="draw the paths over the map into this PNG")
+    p.add_argument("--plot", help="draw the paths over the map into this figure (.png, .pdf, .svg, ...)")
     p.add_argument("--roadmap-warmup", type=count("roadmap warm-up", 0, 1000), default=5,
                    help="warm-up queries that grow a LazyPRM/PRM roadmap before timing (default 5)")
     p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf", help="FMM speed model (default tsdf)")

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import functools
+import io
 import os
+from pathlib import Path
 from typing import Optional, Sequence
 
 import matplotlib
@@ -11,7 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fbnt_ompl.io import atomic_write  # noqa: E402
+from fbnt_ompl.errors import InputError  # noqa: E402
+from fbnt_ompl.io import atomic_write, check_output_file  # noqa: E402
 from fbnt_ompl.world import GridWorld  # noqa: E402
 
 COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:cyan")
@@ -62,9 +66,60 @@ def crop_to_free(ax, world: GridWorld, margin: float = 0.5) -> None:
     ax.set_ylim(max(lo[1], world.lo[1]), min(hi[1], world.hi[1]))
 
 
+def _figure_format(path: str | os.PathLike) -> str:
+    """The matplotlib format of a figure file: its suffix, lower case; PNG for a name without one."""
+    return Path(path).suffix.lstrip(".").lower() or "png"
+
+
+@functools.lru_cache(maxsize=None)
+def _format_problem(fmt: str) -> Optional[str]:
+    """Why the backend cannot write ``fmt`` here (None if it can): unknown to it, or its writer fails on a tiny
+    figure (a format that needs a program or library this machine lacks, such as LaTeX for PGF)."""
+    supported = plt.figure().canvas.get_supported_filetypes()
+    plt.close("all")
+    if fmt not in supported:
+        return "is not a format matplotlib writes"
+    fig, ax = plt.subplots(figsize=(0.5, 0.5))
+    ax.plot([0, 1], [0, 1])
+    ax.set_title("T")
+    try:
+        fig.savefig(io.BytesIO(), format=fmt, dpi=20)
+    except Exception as exc:  # noqa: BLE001 - any failure of the writer means the format cannot be used here
+        return f"cannot be written on this machine ({str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__})"
+    finally:
+        plt.close(fig)
+    return None
+
+
+def figure_formats() -> list[str]:
+    """File suffixes (without the dot) that :func:`save_figure` can write on this machine."""
+    supported = plt.figure().canvas.get_supported_filetypes()
+    plt.close("all")
+    return sorted(fmt for fmt in supported if _format_problem(fmt) is None)
+
+
+def check_figure_path(path: str | os.PathLike, what: str = "figure") -> Path:
+    """Raise :class:`InputError` unless a figure can be written at ``path``: a writable place (as
+    :func:`fbnt_ompl.io.check_output_file`) and a suffix the backend writes here. Call it before any long work."""
+    path = check_output_file(path, what)
+    fmt = _figure_format(path)
+    problem = _format_problem(fmt)
+    if problem is not None:
+        raise InputError(f"{what} {path}: figure format '.{fmt}' {problem}; expected one of "
+                         f"{', '.join('.' + f for f in figure_formats())}")
+    return path
+
+
 def save_figure(fig, path: str | os.PathLike, dpi: int = 120) -> None:
-    """Save ``fig`` atomically as PNG (format from the suffix) and close it."""
-    fmt = os.path.splitext(str(path))[1].lstrip(".") or "png"
+    """Save ``fig`` atomically in the format of the suffix of ``path`` (PNG without one) and close it.
+
+    A format the backend cannot write is an :class:`InputError` before anything is written."""
+    fmt = _figure_format(path)
+    problem = _format_problem(fmt)
+    if problem is not None:
+        plt.close(fig)
+        raise InputError(f"{path}: figure format '.{fmt}' {problem}; expected one of "
+                         f"{', '.join('.' + f for f in figure_formats())}")
     with atomic_write(path, "wb") as fh:
         fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight")
     plt.close(fig)

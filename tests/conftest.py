@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
 from fbnt_ompl._ompl import ob, set_log_level
 from fbnt_ompl.maps.registry import MAPS_DIR, load_map
-from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.world import GridWorld
+from fixture_fields import load_fixture, walled_room
 
 set_log_level("error")  # keep OMPL's per-solve Info lines out of the test output
 
@@ -110,79 +109,26 @@ def segment_through_wall():
     return _segment_through_wall
 
 
-# --- a small trained field (FBNT planner and objective tests) ------------------------------------
-
-def _open_room() -> GridWorld:
-    """4 x 3 m at 0.05 m with one 0.6 x 0.6 m box in the middle (walls only at the border)."""
-    occ = np.zeros((80, 60), bool)
-    occ[34:46, 24:36] = True
-    return GridWorld(occupied=occ, resolution=0.05, origin=np.zeros(2), name="open_room")
-
-
-def _walled_room() -> GridWorld:
-    """The open room with a wall across x = 2 m (gap above y = 2.4 m): the field above does not know it."""
-    w = _open_room()
-    occ = w.occupied.copy()
-    occ[38:42, :48] = True
-    return GridWorld(occupied=occ, resolution=0.05, origin=np.zeros(2), name="walled_room")
-
-
-def _small_field_config() -> FieldConfig:
-    """2x2 subdomains, tiny SIRENs, a few seconds of training on two cores."""
-    cfg = FieldConfig(robot_radius=0.1)
-    cfg.decomposition.subdomains = (2, 2)
-    cfg.decomposition.bounds = "map"
-    cfg.model.fourier_features = 8
-    cfg.model.hidden = (24, 24)
-    cfg.model.embedding = 12
-    cfg.train.epochs = 25
-    cfg.train.pairs_per_epoch = 4000
-    cfg.train.batch_size = 1000
-    cfg.train.local_extent = 2.0
-    cfg.train.seed = 0
-    return cfg
-
+# --- small trained fields (FBNT planner, baseline and objective tests) ----------------------------
+# Loaded from checkpoints committed under tests/fixtures/ (recipes and the command that makes them:
+# tests/fixture_fields.py), so that the counts the tests assert do not depend on this machine's training.
 
 @pytest.fixture(scope="session")
 def walled_room_world() -> GridWorld:
-    """:func:`_walled_room` as a fixture."""
-    return _walled_room()
+    """:func:`fixture_fields.walled_room`: the open room with a wall the open room's field does not know."""
+    return walled_room()
 
 
 @pytest.fixture(scope="session")
 def trained_room():
-    """(world, model) of a field trained on :func:`_open_room`."""
-    from fbnt_ompl.field.trainer import train
-
-    torch.manual_seed(0)
-    world = _open_room()
-    model, _ = train(world, _small_field_config(), progress=False)
-    return world, model
-
-
-def small_baseline_config(method: str) -> FieldConfig:
-    """A tiny ``ntfields`` / ``pntfields`` field (about 3k parameters, 16 Fourier features for P-NTFields) with
-    the sampler and budget of :func:`_small_field_config`."""
-    from fbnt_ompl.field.config import method_config
-
-    cfg = method_config(method, parameters=3000)
-    small = _small_field_config()
-    cfg.robot_radius, cfg.decomposition, cfg.train = small.robot_radius, small.decomposition, small.train
-    cfg.train.epochs = 8
-    if method == "pntfields":
-        cfg.single.fourier_features = 16
-    else:
-        cfg.train.progressive_start = 1.0
-    return cfg
+    """(world, model): the open room (4 x 3 m, one box) and its tiny FB-NTFields field (fixture ``open_room_fbnt``)."""
+    return load_fixture("open_room_fbnt")
 
 
 @pytest.fixture(scope="session")
 def trained_baselines():
-    """``{method: model}`` of tiny NTFields and P-NTFields fields trained on :func:`_open_room`."""
-    from fbnt_ompl.field.trainer import train
-
-    world = _open_room()
-    return {m: train(world, small_baseline_config(m), progress=False)[0] for m in ("ntfields", "pntfields")}
+    """``{method: model}`` of tiny NTFields and P-NTFields fields of the open room (about 3k parameters each)."""
+    return {m: load_fixture(f"open_room_{m}")[1] for m in ("ntfields", "pntfields")}
 
 
 class CountingCondition:

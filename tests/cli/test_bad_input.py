@@ -49,6 +49,10 @@ def files(tmp_path_factory):
         return str(d / f"{name}.yaml")
 
     f = {"dir": d, "map": str(d / "tiny.yaml")}
+    import trimesh
+
+    trimesh.creation.box(extents=(1.0, 1.0, 1.0)).export(d / "cube.obj")  # a 3D map: a closed box
+    f["cube_obj"] = str(d / "cube.obj")
     res_line = next(line for line in base.splitlines() if line.startswith("resolution"))
     origin_line = next(line for line in base.splitlines() if line.startswith("origin"))
     f["res_inf"] = ros_variant("res_inf", res_line, "resolution: .inf")
@@ -211,6 +215,11 @@ CASES = {
     "plan --json is a folder": (PLAN + ["--queries", 1, "--json", "{dir}"], ["folder"]),
     "plan --plot under a file": (PLAN + ["--queries", 1, "--plot", "{a_file}/x.png"], ["a_file/x.png"]),
     "show -o under /proc": (["show", M, "-o", "/proc/x.png"], ["/proc/x.png"]),
+    "show -o of an unknown figure format": (["show", M, "-o", "{dir}/map.xyz"], ["-o", "map.xyz", "'.xyz'", ".png, "]),
+    "plan --plot of a 3D map": (["plan", "{cube_obj}", "--planner", "rrtconnect", "--queries", 1, "--plot",
+                                "{dir}/p.png"], ["--plot", "2D maps only", "3D"]),
+    "plan --plot of an unknown figure format": (PLAN + ["--queries", 1, "--plot", "{dir}/paths.xyz"],
+                                                ["--plot", "paths.xyz", "'.xyz'", ".svg"]),
     "queries -o under a file": (["queries", M, "-o", "{a_file}/q.json"], ["q.json"]),
     "bench --out is a file": (["bench", M, "--planners", "rrtconnect", "--out", "{a_file}"], ["not a folder"]),
     "bench --out under /proc": (["bench", M, "--planners", "rrtconnect", "--out", "/proc/b"], ["/proc/b"]),
@@ -262,6 +271,19 @@ def test_bad_input_is_one_line_and_exit_2(case, files, capsys):
         assert w in lines[0], (w, lines[0])
     assert sorted(p.name for p in files["dir"].iterdir()) == before  # nothing written, nothing removed
     assert not (files["dir"] / "pwned").exists()  # the hostile pickle never ran
+
+
+@pytest.mark.parametrize("argv", [["show", M, "-o", "{dir}/map.xyz"],
+                                  ["plan", M, "--planner", "rrtconnect", "--queries", "500", "--plot", "{dir}/p.xyz"]])
+def test_a_figure_format_is_refused_before_the_map_is_read(argv, files, capsys, monkeypatch):
+    import fbnt_ompl.cli as cli
+
+    def no_work(args):
+        raise AssertionError("the map was read before the figure path was checked")
+
+    monkeypatch.setattr(cli, "load_map_from_args", no_work)
+    code, lines = run([a.format(**files) for a in argv], capsys)
+    assert code == 2 and len(lines) == 1 and "'.xyz' is not a format matplotlib writes" in lines[0], lines
 
 
 def test_the_catalogue_is_large():

@@ -3,7 +3,8 @@
 import pytest
 import torch
 
-from fieldtest_helpers import empty_world, small_config, walls_world
+from fieldtest_helpers import walls_world
+from fixture_fields import load_fixture
 from fbnt_ompl.world import GridWorld
 
 
@@ -21,13 +22,5 @@ def world() -> GridWorld:
 
 @pytest.fixture(scope="session")
 def empty_field():
-    """A field trained for constant speed on a 4 x 4 m map without obstacles (about 10 s)."""
-    from fbnt_ompl.field.trainer import train
-
-    torch.set_num_threads(1)
-    cfg = small_config(epochs=40, pairs_per_epoch=8000, batch_size=1000, lr=5e-3, lr_final=5e-4,
-                       near_fraction=0.0, inside_fraction=0.0, local_fraction=0.5, local_extent=2.0)
-    cfg.robot_radius = 0.0
-    cfg.speed.d_min, cfg.speed.d_max = 0.005, 0.02  # constant speed except a 2 cm band at the map border
-    model, _ = train(empty_world(40), cfg, progress=False)
-    return model
+    """A constant-speed field of a 4 x 4 m map without obstacles (fixture ``empty_field``, tests/fixture_fields.py)."""
+    return load_fixture("empty_field")[1]

@@ -6,6 +6,7 @@ import numpy as np
 
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.world import GridWorld
+from fixture_fields import empty_world  # noqa: F401  (one definition of the empty map, shared with the fixtures)
 
 
 def walls_world(name: str = "walls") -> GridWorld:
@@ -14,11 +15,6 @@ def walls_world(name: str = "walls") -> GridWorld:
     occ[19:21, :28] = True  # wall with a gap at y > 2.8 m
     occ[:12, :12] = True  # solid block in the lower-left corner (3 x 3 subdomains: one box inside it)
     return GridWorld(occupied=occ, resolution=0.1, origin=np.zeros(2), name=name)
-
-
-def empty_world(n: int = 40) -> GridWorld:
-    """n x n cells at 0.1 m, no obstacles (the map border still counts as a wall)."""
-    return GridWorld(occupied=np.zeros((n, n), bool), resolution=0.1, origin=np.zeros(2), name="empty")
 
 
 def small_config(**train) -> FieldConfig:

@@ -131,8 +131,9 @@ def test_constant_speed_field_against_fmm(empty_field):
 def test_room_field_against_fmm(trained_room):
     """The planner tests' tiny room field (a box in the middle, TSDF speed) against FMM on its planning grid.
 
-    This field (5k parameters, 25 short epochs) is coarse: measured median relative error 32 % (it
-    over-estimates T, median ratio 1.27) and correlation 0.83 with FMM over 40 seeded queries.
+    This field (5k parameters, 25 short epochs; the committed fixture) is coarse: median relative error 31 % (it
+    over-estimates T) and correlation 0.82 with FMM over 40 seeded queries; fields of the same recipe trained with
+    seeds 1-4: 23-33 % and 0.83-0.86.
     """
     world, model = trained_room
     grid = world.planning_grid(R)

@@ -1,34 +1,25 @@
-"""A seeded training on a small generated plan with a few rooms: success in every range bin clears a floor."""
+"""A field of the default configuration on a small generated plan with a few rooms: success in every range bin
+clears a floor."""
 
 import numpy as np
 import pytest
-import torch
 
-from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
 from fbnt_ompl.field.report import success_rate
-from fbnt_ompl.field.trainer import train
 from fbnt_ompl.fmm import geodesic_lengths
-from fbnt_ompl.maps.floorplan import FloorPlanConfig, generate_floorplan
 from fbnt_ompl.queries import sample_queries
 from fbnt_ompl.validate import Validator
+
+from fixture_fields import load_fixture
 
 
 @pytest.fixture(scope="module")
 def rooms_and_field():
-    torch.manual_seed(0)
-    torch.set_num_threads(1)
-    world = generate_floorplan(FloorPlanConfig(target_area=40.0, rooms=4, resolution=0.1, clutter=0.03, seed=3),
-                               name="rooms")
-    cfg = FieldConfig(robot_radius=0.2)  # the defaults, with a budget for a test
-    cfg.train.epochs = 60
-    cfg.train.pairs_per_epoch = 8000
-    cfg.train.batch_size = 2000
-    cfg.train.td_pairs = 750
-    cfg.train.mine_queries = 64
-    cfg.train.mine_every = 5
-    model, _ = train(world, cfg, progress=False)
-    return world, model
+    """(world, model): a generated 40 m^2 four-room plan and its field of the default configuration with a test's
+    budget (fixture ``rooms_default``, tests/fixture_fields.py). The committed field solves 60/60 of the seed-0
+    queries (every bin) and 60/60 against 54/60 without boundary following; fields of training seeds 1-4 the same
+    60/60 and 60 against 50-55."""
+    return load_fixture("rooms_default")
 
 
 def test_success_clears_a_floor_in_every_range_bin(rooms_and_field):

@@ -1,10 +1,23 @@
+"""What training must do on any machine: lower the held-out loss, learn the Euclidean time at constant speed,
+give the same weights for the same seed. No test here depends on one machine's floating-point results."""
+
 import numpy as np
 import pytest
+import torch
 
 from fbnt_ompl.field.data import PairSampler
 from fbnt_ompl.field.trainer import build_model, pair_loss, train
 
 from fieldtest_helpers import small_config
+from fixture_fields import RECIPES
+
+
+@pytest.fixture(scope="module")
+def trained_empty_field():
+    """The constant-speed field trained now by the recipe of the ``empty_field`` fixture (about 10 s)."""
+    make_world, make_config = RECIPES["empty_field"]
+    torch.manual_seed(0)
+    return train(make_world(), make_config(), progress=False)[0]
 
 
 @pytest.mark.parametrize("loss", ["inverse", "log"])
@@ -16,7 +29,7 @@ def test_a_few_dozen_steps_lower_the_loss(world, loss):
     model, res = train(world, cfg, progress=False, model=model)
     after = float(pair_loss(model, held, cfg).detach())
     assert res.steps == 40
-    assert after < 0.7 * before
+    assert after < 0.7 * before  # seeds 0-3, 1 or 2 threads: 0.51-0.55 (inverse), 0.39-0.45 (log)
 
 
 def test_sampler_mixes_near_obstacle_and_local_pairs(world):
@@ -36,11 +49,22 @@ def test_sampler_mixes_near_obstacle_and_local_pairs(world):
     np.testing.assert_array_equal(qs, qs2)
 
 
-def test_constant_speed_gives_euclidean_time(empty_field):
+def test_the_same_seed_gives_the_same_weights(world):
+    cfg = small_config(epochs=2, pairs_per_epoch=1000, batch_size=500)
+    a = [train(world, cfg, progress=False)[0] for _ in range(2)]
+    sa, sb = a[0].state_dict(), a[1].state_dict()
+    assert sa.keys() == sb.keys() and all(torch.equal(sa[k], sb[k]) for k in sa)
+    cfg.train.seed = 1
+    other = train(world, cfg, progress=False)[0].state_dict()
+    assert not all(torch.equal(sa[k], other[k]) for k in sa)
+
+
+def test_constant_speed_gives_euclidean_time(trained_empty_field):
+    empty_field = trained_empty_field
     rng = np.random.default_rng(3)
     a, b = rng.uniform(0.3, 3.7, size=(300, 2)), rng.uniform(0.3, 3.7, size=(300, 2))
     t, g = empty_field.time_and_grad(a, b)
     euclid = np.linalg.norm(a - b, axis=1)
     rel = np.abs(t - euclid) / euclid
-    assert np.median(rel) < 0.12, np.median(rel)
+    assert np.median(rel) < 0.12, np.median(rel)  # seeds 0-3: 0.014-0.017
     assert np.median(np.abs(np.linalg.norm(g, axis=1) - 1)) < 0.1

@@ -1,8 +1,10 @@
 """FBNTPlanner inside SimpleSetup: solves, what its switches add, honours time limits, reports statuses, repairs.
 
-The field is the session's tiny trained room (``trained_room``, seeded, about 9 s of training). The descent
-is deterministic; only the repair (RRTConnect) draws from OMPL's random stream, and its assertion holds for
-any stream.
+The field is the tiny open-room field committed under tests/fixtures/ (``trained_room``; recipe in
+tests/fixture_fields.py). The descent on it is deterministic; only the repair (RRTConnect) draws from OMPL's
+random stream, and its assertion holds for any stream. The thresholds below hold with a margin for the committed
+field under other kernels and thread counts and for fields of the same recipe trained with seeds 0-4
+(``tests/measure_fixture_margins.py`` prints the counts).
 """
 
 from __future__ import annotations
@@ -59,7 +61,7 @@ def test_default_planner_with_world_solves_seeded_queries(trained_room, room_que
     planner = FBNTPlanner(ss.getSpaceInformation(), model, world=world, robot_radius=R)
     assert planner.guard is not None and planner.fallback and planner.follow > 0 and planner.subgoals
     exact = _count_exact(ss, planner, world, room_queries)
-    # measured 60/60 with the fixture's field (training seeds 1-3 also gave 60/60)
+    # 60/60 with the committed field and with fields of training seeds 1-4
     assert exact >= 58, f"only {exact}/60 queries solved"
 
 
@@ -73,8 +75,8 @@ def test_clearance_guard_adds_successes(trained_room, room_queries):
         planner = FBNTPlanner(si, model, world=world, robot_radius=R, guard=guard, subgoals=False, follow=0)
         assert (planner.guard is not None) == (guard is not None)
         counts[guard] = _count_exact(ss, planner, world, room_queries)
-    # measured 58/60 with the guard and 45/60 without (training seeds 1-3: 58-60 against 37-39)
-    assert counts[DEFAULT_GUARD] > counts[None], counts
+    # committed field: 59/60 with the guard, 41/60 without; training seeds 1-4: 57-60 against 37-49 (differences 11-22)
+    assert counts[DEFAULT_GUARD] >= counts[None] + 10, counts
     assert counts[DEFAULT_GUARD] >= 55, counts
 
 
@@ -92,9 +94,9 @@ def test_fallback_adds_successes(trained_room, room_queries):
         planner = FBNTPlanner(si, model, fallback=fallback)
         assert planner.guard is None and not planner.subgoals
         counts[fallback] = _count_exact(ss, planner, world, room_queries)
-    # measured 45/60 with the fallback and 39/60 without (training seeds 1-3: 37-39 against 33-35)
+    # committed field: 41/60 with the fallback, 36/60 without; training seeds 1-4: 37-49 against 32-42 (differences 1-7)
     assert counts[True] > counts[False], counts
-    assert counts[True] >= 42, counts
+    assert counts[True] >= 34, counts
 
 
 TINY_LIMIT_S = 1e-6

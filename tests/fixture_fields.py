@@ -1,0 +1,166 @@
+"""Recipes of the trained fields that tests load from ``tests/fixtures/`` instead of training them.
+
+A training's floating-point results differ between CPUs (vector units, BLAS kernels, thread counts), so a
+test that counts solved queries on a field it trains itself holds only on the machine its threshold was
+measured on. The tests that need a trained field load one of these checkpoints, trained once by this file;
+training itself is tested by what training must do (``tests/field/test_training.py``).
+
+Regenerate all of them (about a minute on two cores), then re-measure the thresholds of the tests that use them::
+
+    .venv/bin/python tests/fixture_fields.py
+
+``tests/test_fixture_fields.py`` checks that each committed checkpoint was made by its recipe here (same
+config, same map).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from fbnt_ompl.field.config import FieldConfig, method_config
+from fbnt_ompl.maps.floorplan import FloorPlanConfig, generate_floorplan
+from fbnt_ompl.world import GridWorld
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+"""Folder of the committed checkpoints (``NAME.pt``)."""
+
+
+def open_room() -> GridWorld:
+    """4 x 3 m at 0.05 m with one 0.6 x 0.6 m box in the middle (walls only at the border)."""
+    occ = np.zeros((80, 60), bool)
+    occ[34:46, 24:36] = True
+    return GridWorld(occupied=occ, resolution=0.05, origin=np.zeros(2), name="open_room")
+
+
+def walled_room() -> GridWorld:
+    """The open room with a wall across x = 2 m (gap above y = 2.4 m): a field of the open room does not know it."""
+    w = open_room()
+    occ = w.occupied.copy()
+    occ[38:42, :48] = True
+    return GridWorld(occupied=occ, resolution=0.05, origin=np.zeros(2), name="walled_room")
+
+
+def empty_world(n: int = 40) -> GridWorld:
+    """n x n cells at 0.1 m, no obstacles (the map border still counts as a wall)."""
+    return GridWorld(occupied=np.zeros((n, n), bool), resolution=0.1, origin=np.zeros(2), name="empty")
+
+
+def rooms_world() -> GridWorld:
+    """A generated 40 m^2 plan with four rooms and a little clutter at 0.1 m."""
+    return generate_floorplan(FloorPlanConfig(target_area=40.0, rooms=4, resolution=0.1, clutter=0.03, seed=3),
+                              name="rooms")
+
+
+def small_field_config() -> FieldConfig:
+    """2x2 subdomains, tiny SIRENs, a few seconds of training on two cores."""
+    cfg = FieldConfig(robot_radius=0.1)
+    cfg.decomposition.subdomains = (2, 2)
+    cfg.decomposition.bounds = "map"
+    cfg.model.fourier_features = 8
+    cfg.model.hidden = (24, 24)
+    cfg.model.embedding = 12
+    cfg.train.epochs = 25
+    cfg.train.pairs_per_epoch = 4000
+    cfg.train.batch_size = 1000
+    cfg.train.local_extent = 2.0
+    cfg.train.seed = 0
+    return cfg
+
+
+def small_baseline_config(method: str) -> FieldConfig:
+    """A tiny ``ntfields`` / ``pntfields`` field (about 3k parameters, 16 Fourier features for P-NTFields) with
+    the sampler and budget of :func:`small_field_config`."""
+    cfg = method_config(method, parameters=3000)
+    small = small_field_config()
+    cfg.robot_radius, cfg.decomposition, cfg.train = small.robot_radius, small.decomposition, small.train
+    cfg.train.epochs = 8
+    if method == "pntfields":
+        cfg.single.fourier_features = 16
+    else:
+        cfg.train.progressive_start = 1.0
+    return cfg
+
+
+def empty_field_config() -> FieldConfig:
+    """Constant speed on :func:`empty_world` (except a 2 cm band at the map border), no robot radius."""
+    cfg = FieldConfig(robot_radius=0.0)
+    cfg.decomposition.subdomains = (2, 2)
+    cfg.decomposition.bounds = "map"
+    cfg.model.fourier_features = 8
+    cfg.model.hidden = (16, 16)
+    cfg.model.embedding = 8
+    tc = cfg.train
+    tc.epochs, tc.pairs_per_epoch, tc.batch_size, tc.lr, tc.lr_final = 40, 8000, 1000, 5e-3, 5e-4
+    tc.near_fraction, tc.inside_fraction, tc.local_fraction, tc.local_extent = 0.0, 0.0, 0.5, 2.0
+    cfg.speed.d_min, cfg.speed.d_max = 0.005, 0.02
+    return cfg
+
+
+def rooms_config() -> FieldConfig:
+    """The default configuration with a budget for a test (60 short epochs, TD and mining on)."""
+    cfg = FieldConfig(robot_radius=0.2)
+    cfg.train.epochs = 60
+    cfg.train.pairs_per_epoch = 8000
+    cfg.train.batch_size = 2000
+    cfg.train.td_pairs = 750
+    cfg.train.mine_queries = 64
+    cfg.train.mine_every = 5
+    return cfg
+
+
+RECIPES: dict[str, tuple[Callable[[], GridWorld], Callable[[], FieldConfig]]] = {
+    "open_room_fbnt": (open_room, small_field_config),
+    "open_room_ntfields": (open_room, lambda: small_baseline_config("ntfields")),
+    "open_room_pntfields": (open_room, lambda: small_baseline_config("pntfields")),
+    "empty_field": (empty_world, empty_field_config),
+    "rooms_default": (rooms_world, rooms_config),
+}
+"""Fixture name -> (world, config) it was trained with (``torch.manual_seed(0)``, one torch thread)."""
+
+
+def fixture_path(name: str) -> Path:
+    """Where the checkpoint of fixture ``name`` lies."""
+    return FIXTURES / f"{name}.pt"
+
+
+def load_fixture(name: str):
+    """(world, model) of fixture ``name``; the checkpoint is checked against its recipe's world."""
+    from fbnt_ompl.field.checkpoint import load_field
+
+    make_world, make_config = RECIPES[name]
+    world = make_world()
+    return world, load_field(fixture_path(name), world, robot_radius=make_config().robot_radius)
+
+
+def make(name: str) -> Path:
+    """Train fixture ``name`` by its recipe and save it (weights and config only)."""
+    from fbnt_ompl.field.checkpoint import save_field
+    from fbnt_ompl.field.trainer import train
+
+    make_world, make_config = RECIPES[name]
+    torch.manual_seed(0)
+    torch.set_num_threads(1)
+    world = make_world()
+    model, res = train(world, make_config(), progress=False)
+    path = fixture_path(name)
+    save_field(path, model, world, extra={"fixture": name, "epochs": res.epochs, "best_loss": res.best_loss})
+    return path
+
+
+def main(argv: list[str]) -> int:
+    """Make the fixtures named in ``argv`` (all without names)."""
+    for name in argv or list(RECIPES):
+        if name not in RECIPES:
+            print(f"unknown fixture {name!r}; known: {', '.join(RECIPES)}", file=sys.stderr)
+            return 2
+        print(f"wrote {make(name)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,17 @@
+"""The committed field checkpoints of tests/fixtures/ are what their recipes in tests/fixture_fields.py make."""
+
+import pytest
+
+from fbnt_ompl.field.checkpoint import read_checkpoint
+from fixture_fields import RECIPES, fixture_path
+
+
+@pytest.mark.parametrize("name", sorted(RECIPES))
+def test_fixture_checkpoint_matches_its_recipe(name):
+    make_world, make_config = RECIPES[name]
+    data = read_checkpoint(fixture_path(name))
+    assert data["config"] == make_config().to_dict(), (
+        f"{fixture_path(name)} was trained with another config than its recipe: run "
+        f"'.venv/bin/python tests/fixture_fields.py {name}' and re-measure the thresholds of the tests that use it")
+    assert data["map"]["fingerprint"] == make_world().fingerprint()
+    assert data["method"] == make_config().method
