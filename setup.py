@@ -1,7 +1,7 @@
 """Build hook: a wheel carries the shipped maps and checkpoints as package data (``fbnt_ompl/_data``).
 
 Everything else is in ``pyproject.toml``. Editable installs skip the copy: they read the checkout's
-``maps/`` and ``models/`` directly (``fbnt_ompl/data.py``).
+``maps/`` and ``models/`` directly (``fbnt_ompl/core/shipped.py``).
 """
 
 import shutil

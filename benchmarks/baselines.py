@@ -10,10 +10,10 @@ from __future__ import annotations
 import argparse
 
 from fbnt_ompl.bench.machine import machine_line
-from fbnt_ompl._ompl import set_log_level
-from fbnt_ompl.maps import load_map
-from fbnt_ompl.planning import PlanSession, summarise
-from fbnt_ompl.queries import sample_queries
+from fbnt_ompl.ompl import set_log_level
+from fbnt_ompl.core.maps import load_map
+from fbnt_ompl.ompl.session import PlanSession, summarise
+from fbnt_ompl.core.queries import sample_queries
 
 
 def main() -> None:

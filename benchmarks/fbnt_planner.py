@@ -18,11 +18,11 @@ import numpy as np
 
 
 from fbnt_ompl.bench.machine import machine_line
-from fbnt_ompl._ompl import set_log_level
-from fbnt_ompl.field.subgoals import descend_or_chain
-from fbnt_ompl.maps import load_map
-from fbnt_ompl.planning import PlanSession
-from fbnt_ompl.queries import sample_queries
+from fbnt_ompl.ompl import set_log_level
+from fbnt_ompl.descent.subgoals import descend_or_chain
+from fbnt_ompl.core.maps import load_map
+from fbnt_ompl.ompl.session import PlanSession
+from fbnt_ompl.core.queries import sample_queries
 
 
 def main() -> None:

@@ -47,14 +47,14 @@ def worker(args: argparse.Namespace) -> int:
     import torch
 
     from fbnt_ompl.field.checkpoint import load_field, save_field
-    from fbnt_ompl.field.descent import DEFAULT_GUARD
-    from fbnt_ompl.field.subgoals import field_graph, graph_to_dict
-    from fbnt_ompl.field.cli import _config_file
+    from fbnt_ompl.descent.descent import DEFAULT_GUARD
+    from fbnt_ompl.descent.subgoals import field_graph, graph_to_dict
+    from fbnt_ompl.train.options import read_field_config
     from fbnt_ompl.field.config import method_config
-    from fbnt_ompl.field.report import full_report
-    from fbnt_ompl.field.trainer import epoch_pairs, train
-    from fbnt_ompl.io import write_json
-    from fbnt_ompl.maps import load_map
+    from fbnt_ompl.evaluate.report import full_report
+    from fbnt_ompl.train.trainer import epoch_pairs, train
+    from fbnt_ompl.core.io import write_json
+    from fbnt_ompl.core.maps import load_map
 
     torch.set_num_threads(1)
     out = Path(args.out)
@@ -65,7 +65,7 @@ def worker(args: argparse.Namespace) -> int:
         meta = getattr(model, "meta", {}) or {}
         train_s = (meta.get("extra") or {}).get("train_s")
     else:
-        cfg = _config_file(args.config) if args.config else \
+        cfg = read_field_config(args.config) if args.config else \
             method_config(args.method, args.parameters if args.method != "fbnt" else None)
         if args.method == "fbnt" and args.parameters:
             cfg.model.hidden = fbnt_hidden(world, cfg, args.parameters)
@@ -118,7 +118,7 @@ def _cell(rows: list, i: int) -> str:
 def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
     """Markdown table of the reports in ``out`` for ``maps`` (missing maps say so); ``key`` picks the descent:
     ``success_guarded`` the planner's (with subgoal chains), ``success_field`` the field's own (no chains)."""
-    from fbnt_ompl.field.report import RANGE_BINS, bin_label
+    from fbnt_ompl.evaluate.report import RANGE_BINS, bin_label
 
     bins = [bin_label(lo, hi) for lo, hi in zip(RANGE_BINS[:-1], RANGE_BINS[1:])]
     head = ["map", "free m^2", "parameters (subdomains)", "training [s]", "T vs FMM median", "Eikonal mean"]
@@ -147,7 +147,7 @@ def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
 
 def kinds_table(out: Path, maps: list[str]) -> str:
     """Failure kinds of the field's own descent per map, and how many queries the subgoal chains added."""
-    from fbnt_ompl.field.diagnose import KINDS
+    from fbnt_ompl.evaluate.diagnose import KINDS
 
     lines = ["| map | " + " | ".join(KINDS) + " | chained by subgoals | subgoal graph (nodes, edges, build s) |",
              "|" + "---|" * (len(KINDS) + 3)]
@@ -171,7 +171,7 @@ def plot(out: Path, maps: list[str], path: Path) -> bool:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from fbnt_ompl.plot import save_figure
+    from fbnt_ompl.core.plot import save_figure
 
     fig, ax = plt.subplots(figsize=(8, 5))
     drawn = False

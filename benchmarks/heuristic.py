@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from fbnt_ompl.bench.machine import machine_line
-from fbnt_ompl.data import data_dir
+from fbnt_ompl.core.shipped import data_dir
 
 RESULTS = Path(__file__).resolve().parent / "results" / "heuristic"
 MAPS = ("small_house", "depot", "willow_garage")
@@ -46,7 +46,7 @@ WITHIN = 1.05
 def optimum(world, robot_radius: float, queries: np.ndarray, objective: str, model) -> np.ndarray:
     """The optimal cost of each query under ``objective`` (FMM on the planning grid) -> ``[n]``."""
     from fbnt_ompl.field.speed import target_speed
-    from fbnt_ompl.fmm import geodesic_lengths
+    from fbnt_ompl.core.geodesic import geodesic_lengths
 
     d = world.dim
     speed = None if objective == "length" else (lambda sd: target_speed(sd, robot_radius, model.cfg.speed))
@@ -56,7 +56,7 @@ def optimum(world, robot_radius: float, queries: np.ndarray, objective: str, mod
 def path_cost(session, path: np.ndarray) -> float:
     """The objective's cost of a path: metres for length, seconds (``TravelTimeObjective.motion_cost``) for time."""
     if session.objective_name == "length":
-        from fbnt_ompl.paths import path_length
+        from fbnt_ompl.core.paths import path_length
 
         return float(path_length(path))
     return float(sum(session.objective.motion_cost(a, b) for a, b in zip(path[:-1], path[1:])))
@@ -64,8 +64,8 @@ def path_cost(session, path: np.ndarray) -> float:
 
 def run_one(session, start, goal, horizon: float, opt: float) -> dict:
     """Solve one query for ``horizon`` seconds; the best cost over time from the planner's progress property."""
-    from fbnt_ompl._ompl import ob
-    from fbnt_ompl.ompl_setup import path_to_array, to_state
+    from fbnt_ompl.ompl import ob
+    from fbnt_ompl.ompl.setup import path_to_array, to_state
 
     ss, planner = session.ss, session.planner
     ss.clear()
@@ -105,10 +105,10 @@ def worker(args) -> int:
     """One (map, planner, heuristic): every query, written to one JSON."""
     import torch
 
-    from fbnt_ompl._ompl import set_log_level
-    from fbnt_ompl.io import write_json
-    from fbnt_ompl.maps import load_map
-    from fbnt_ompl.planning import PlanSession
+    from fbnt_ompl.ompl import set_log_level
+    from fbnt_ompl.core.io import write_json
+    from fbnt_ompl.core.maps import load_map
+    from fbnt_ompl.ompl.session import PlanSession
 
     torch.set_num_threads(1)
     set_log_level("error")
@@ -234,9 +234,9 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     if not args.table_only:
         from fbnt_ompl.field.checkpoint import load_field
-        from fbnt_ompl.io import write_json
-        from fbnt_ompl.maps import load_map
-        from fbnt_ompl.queries import sample_queries
+        from fbnt_ompl.core.io import write_json
+        from fbnt_ompl.core.maps import load_map
+        from fbnt_ompl.core.queries import sample_queries
 
         for m in args.maps:
             f = out / f"{m}.optimum.json"
@@ -270,7 +270,7 @@ def main() -> int:
             f"{max(args.budgets):g} s; cost / optimum is the mean over queries solved by then (count in brackets); "
             "the optimum is the smaller of FMM's on the grid and the best cost any run reached.\n\n"
             + table(out, args.maps, args.planners, args.budgets) + f"\n\n{machine_line()}\n")
-    from fbnt_ompl.io import atomic_write
+    from fbnt_ompl.core.io import atomic_write
 
     with atomic_write(out / "summary.md") as fh:
         fh.write(text)

@@ -29,12 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from fbnt_ompl._ompl import set_log_level
+from fbnt_ompl.ompl import set_log_level
 from fbnt_ompl.bench.machine import machine_line
 from fbnt_ompl.bench.suite import parse_specs
-from fbnt_ompl.maps import load_map
-from fbnt_ompl.maps.registry import GIBSON_LIKE
-from fbnt_ompl.queries import sample_queries
+from fbnt_ompl.core.maps import load_map
+from fbnt_ompl.core.maps.registry import GIBSON_LIKE
+from fbnt_ompl.core.queries import sample_queries
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -56,7 +56,7 @@ LEVELS = (("success", "eq. 9 descent"), ("success_field", "+ guard, fallback, bo
 
 def train_cmd(map_spec: str, out: Path, extra: list[str]) -> list[str]:
     """The ``fbnt-ompl train`` command line that makes ``out``."""
-    return [sys.executable, "-m", "fbnt_ompl.cli", "train", map_spec, "-o", str(out), "--no-progress", *extra]
+    return [sys.executable, "-m", "fbnt_ompl.cli.main", "train", map_spec, "-o", str(out), "--no-progress", *extra]
 
 
 def ensure_model(map_spec: str, out: Path, extra: list[str] = ()) -> tuple[Path, float]:
@@ -232,8 +232,8 @@ def _print_missing() -> None:
 def line_of_sight(map_name: str, n_queries: int, seed: int, lengths: list[float]) -> dict:
     """The reference level: the straight segment of each seeded query judged by the validator, as a report's
     success figure (``by_range`` over the report's geodesic ``lengths``)."""
-    from fbnt_ompl.field.report import by_range
-    from fbnt_ompl.validate import Validator
+    from fbnt_ompl.evaluate.report import by_range
+    from fbnt_ompl.core.validate import Validator
 
     world = load_map(map_name)
     v = Validator(world, 0.2)
@@ -248,7 +248,7 @@ def ranges(args) -> None:
     """Success per query range (FMM geodesic from the start) of each field, pooled over the table's maps, at the
     three levels of the report; then per map. FB-NTFields twice: default training and the same budget. Reads the
     reports only (missing ones are listed with the command that makes them)."""
-    from fbnt_ompl.field.report import RANGE_BINS, bin_label
+    from fbnt_ompl.evaluate.report import RANGE_BINS, bin_label
 
     groups = {"Gibson-like": list(GIBSON_LIKE), "real-world": ["depot", "willow_garage"]}
     if args.maps:
@@ -325,8 +325,8 @@ def ablation(args) -> None:
 
 def scaling(args) -> None:
     """Training time, planning time and memory of fbnt, FMM and RRTConnect as the map grows."""
-    from fbnt_ompl.maps.floorplan import FloorPlanConfig, generate_floorplan
-    from fbnt_ompl.maps.ros import save_ros_map
+    from fbnt_ompl.core.maps.floorplan import FloorPlanConfig, generate_floorplan
+    from fbnt_ompl.core.maps.ros import save_ros_map
 
     areas = args.areas or ([100, 300] if args.quick else [100, 250, 500, 1000, 2000])
     out = HERE / "results" / "scaling"
@@ -357,7 +357,7 @@ def scaling(args) -> None:
 
 
 def _scaling_plot(rows, path: Path) -> None:
-    from fbnt_ompl.plot import plt, save_figure
+    from fbnt_ompl.core.plot import plt, save_figure
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     area = [r[0] for r in rows]

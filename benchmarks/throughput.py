@@ -20,9 +20,9 @@ import torch
 
 
 from fbnt_ompl.field.config import FieldConfig
-from fbnt_ompl.field.data import PairSampler
-from fbnt_ompl.field.trainer import build_model, pair_loss
-from fbnt_ompl.maps import load_map
+from fbnt_ompl.train.sampler import PairSampler
+from fbnt_ompl.train.trainer import build_model, pair_loss
+from fbnt_ompl.core.maps import load_map
 
 
 def step_rate(model, batches, cfg, dense: bool, steps: int) -> float:

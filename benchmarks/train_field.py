@@ -23,12 +23,12 @@ import time
 import torch
 
 from fbnt_ompl.field.checkpoint import save_field
-from fbnt_ompl.field.cli import parse_subdomains
+from fbnt_ompl.train.options import parse_subdomains
 from fbnt_ompl.field.config import FieldConfig
-from fbnt_ompl.field.report import format_report, full_report
-from fbnt_ompl.field.trainer import train
-from fbnt_ompl.io import write_json
-from fbnt_ompl.maps import load_map
+from fbnt_ompl.evaluate.report import format_report, full_report
+from fbnt_ompl.train.trainer import train
+from fbnt_ompl.core.io import write_json
+from fbnt_ompl.core.maps import load_map
 
 
 def machine() -> str:

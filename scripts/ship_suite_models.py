@@ -15,10 +15,10 @@ import sys
 from pathlib import Path
 
 from fbnt_ompl.field.checkpoint import load_field, save_field
-from fbnt_ompl.field.descent import DEFAULT_GUARD
-from fbnt_ompl.field.report import format_report
-from fbnt_ompl.field.subgoals import field_graph, graph_to_dict
-from fbnt_ompl.maps import load_map
+from fbnt_ompl.descent.descent import DEFAULT_GUARD
+from fbnt_ompl.evaluate.report import format_report
+from fbnt_ompl.descent.subgoals import field_graph, graph_to_dict
+from fbnt_ompl.core.maps import load_map
 
 ROOT = Path(__file__).resolve().parents[1]
 

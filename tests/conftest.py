@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import ob, set_log_level
-from fbnt_ompl.maps.registry import MAPS_DIR, load_map
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.ompl import ob, set_log_level
+from fbnt_ompl.core.maps.registry import MAPS_DIR, load_map
+from fbnt_ompl.core.world import GridWorld
 from fixture_fields import load_fixture, walled_room
 
 set_log_level("error")  # keep OMPL's per-solve Info lines out of the test output

@@ -23,8 +23,8 @@ import numpy as np
 import torch
 
 from fbnt_ompl.field.config import FieldConfig, method_config
-from fbnt_ompl.maps.floorplan import FloorPlanConfig, generate_floorplan
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.maps.floorplan import FloorPlanConfig, generate_floorplan
+from fbnt_ompl.core.world import GridWorld
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 """Folder of the committed checkpoints (``NAME.pt``)."""
@@ -140,7 +140,7 @@ def load_fixture(name: str):
 def make(name: str) -> Path:
     """Train fixture ``name`` by its recipe and save it (weights and config only)."""
     from fbnt_ompl.field.checkpoint import save_field
-    from fbnt_ompl.field.trainer import train
+    from fbnt_ompl.train.trainer import train
 
     make_world, make_config = RECIPES[name]
     torch.manual_seed(0)

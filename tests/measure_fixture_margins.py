@@ -29,7 +29,7 @@ def field(name: str, seed: int | None):
     """(world, model) of fixture ``name``: the committed one (``seed`` None) or trained now with ``seed``."""
     if seed is None:
         return load_fixture(name)
-    from fbnt_ompl.field.trainer import train
+    from fbnt_ompl.train.trainer import train
 
     make_world, make_config = RECIPES[name]
     cfg = make_config()
@@ -43,10 +43,10 @@ def planner_counts(seed: int | None) -> dict:
     """tests/planners/test_fbnt.py and test_baselines.py: exact solves of the open room's seeded queries."""
     from test_fbnt import R, _count_exact
 
-    from fbnt_ompl.field.descent import DEFAULT_GUARD
-    from fbnt_ompl.ompl_setup import make_simple_setup
-    from fbnt_ompl.planners.fbnt import FBNTPlanner
-    from fbnt_ompl.queries import sample_queries
+    from fbnt_ompl.descent.descent import DEFAULT_GUARD
+    from fbnt_ompl.ompl.setup import make_simple_setup
+    from fbnt_ompl.ompl.planners.fbnt import FBNTPlanner
+    from fbnt_ompl.core.queries import sample_queries
 
     world, model = field("open_room_fbnt", seed)
     q = sample_queries(world, R, 60, seed=5)
@@ -63,10 +63,10 @@ def planner_counts(seed: int | None) -> dict:
 
 def baseline_counts(seed: int | None) -> dict:
     """tests/planners/test_baselines.py: valid solves of 12 seeded queries by the NTFields and P-NTFields planners."""
-    from fbnt_ompl._ompl import ob
-    from fbnt_ompl.ompl_setup import path_to_array, to_state
-    from fbnt_ompl.queries import sample_queries
-    from fbnt_ompl.scene import PlannerSpec, Scene
+    from fbnt_ompl.ompl import ob
+    from fbnt_ompl.ompl.setup import path_to_array, to_state
+    from fbnt_ompl.core.queries import sample_queries
+    from fbnt_ompl.ompl.scene import PlannerSpec, Scene
 
     out = {}
     for method in ("ntfields", "pntfields"):
@@ -85,11 +85,11 @@ def baseline_counts(seed: int | None) -> dict:
 
 def rooms_figures(seed: int | None) -> dict:
     """tests/field/test_rooms_training.py: success by range bin and with boundary following."""
-    from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
-    from fbnt_ompl.field.report import success_rate
-    from fbnt_ompl.fmm import geodesic_lengths
-    from fbnt_ompl.queries import sample_queries
-    from fbnt_ompl.validate import Validator
+    from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
+    from fbnt_ompl.evaluate.report import success_rate
+    from fbnt_ompl.core.geodesic import geodesic_lengths
+    from fbnt_ompl.core.queries import sample_queries
+    from fbnt_ompl.core.validate import Validator
 
     world, model = field("rooms_default", seed)
     r = model.cfg.robot_radius
@@ -112,7 +112,7 @@ def room_against_fmm(seed: int | None) -> dict:
     from test_reference import _fmm_times
 
     from fbnt_ompl.field.speed import target_speed
-    from fbnt_ompl.queries import sample_queries
+    from fbnt_ompl.core.queries import sample_queries
 
     world, model = field("open_room_fbnt", seed)
     grid = world.planning_grid(0.1)
@@ -130,7 +130,7 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, nargs="*", default=None, help="train fresh fields with these seeds")
     ap.add_argument("--threads", type=int, default=1, help="torch threads while planning")
     args = ap.parse_args()
-    from fbnt_ompl._ompl import set_log_level
+    from fbnt_ompl.ompl import set_log_level
 
     set_log_level("error")
     for seed in args.seeds if args.seeds else [None]:

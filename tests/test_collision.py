@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl.collision import CollisionModel, merge_rectangles
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.collision import CollisionModel, merge_rectangles
+from fbnt_ompl.core.world import GridWorld
 
 
 def paint(rects: np.ndarray, shape) -> np.ndarray:

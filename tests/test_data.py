@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-import fbnt_ompl.data as data
-from fbnt_ompl.maps.registry import SHIPPED
+import fbnt_ompl.core.shipped as data
+from fbnt_ompl.core.maps.registry import SHIPPED
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,4 +53,4 @@ def test_the_wheel_carries_every_shipped_map_and_model(tmp_path):
         assert f"fbnt_ompl/_data/maps/{m.path}" in names, m.name
     models = sorted(p.name for p in (ROOT / "models").glob("*.pt"))
     assert models and all(f"fbnt_ompl/_data/models/{p}" in names for p in models)
-    assert "fbnt_ompl/data.py" in names
+    assert "fbnt_ompl/core/shipped.py" in names

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from fbnt_ompl.objectives import FBNTCostToGo
-from fbnt_ompl.ompl_setup import to_state
-from fbnt_ompl.planning import PlanSession
+from fbnt_ompl.ompl.objectives import FBNTCostToGo
+from fbnt_ompl.ompl.setup import to_state
+from fbnt_ompl.ompl.session import PlanSession
 
 
 def _value(obj, space, a, b) -> float:
@@ -45,7 +45,7 @@ def test_metric_form_obeys_the_triangle_inequality(trained_room):
 def _first_solution(session):
     """Let the optimising planner stop at its first solution (any finite cost satisfies the objective), so
     the tests ask whether it solves, not how far it gets in a time that depends on the machine's load."""
-    from fbnt_ompl._ompl import ob
+    from fbnt_ompl.ompl import ob
 
     session.objective.setCostThreshold(ob.Cost(math.inf))
     return session
@@ -81,7 +81,7 @@ def test_time_objective_motion_cost_is_the_integral_of_inverse_speed(trained_roo
 
 
 def test_compiled_eq6_matches_the_model(trained_room):
-    from fbnt_ompl.field.fast import time_pair
+    from fbnt_ompl.field.kernels.fbnt import time_pair
 
     world, model = trained_room
     rng = np.random.default_rng(5)
@@ -118,4 +118,4 @@ def test_planners_call_the_learned_time_heuristic_and_solve(trained_room, planne
     assert session.objective.calls["motion"] + session.objective.calls["cost_to_go"] > 0
     assert rec["valid"], rec.get("reason")
     if planner == "bitstar":
-        assert not session.planner.inner.getPruning()  # see planning.LEARNED_BITSTAR_PRUNING
+        assert not session.planner.inner.getPruning()  # see fbnt_ompl.ompl.objectives.LEARNED_BITSTAR_PRUNING

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import ob, og
-from fbnt_ompl.collision import CollisionModel
-from fbnt_ompl.scene import Scene
-from fbnt_ompl.world import GridWorld
-from fbnt_ompl.ompl_setup import (
+from fbnt_ompl.ompl import ob, og
+from fbnt_ompl.core.collision import CollisionModel
+from fbnt_ompl.ompl.scene import Scene
+from fbnt_ompl.core.world import GridWorld
+from fbnt_ompl.ompl.setup import (
     array_to_path,
     make_simple_setup,
     own_motion_validator,

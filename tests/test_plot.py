@@ -4,8 +4,8 @@ import shutil
 
 import pytest
 
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.plot import check_figure_path, figure_formats, plot_world, plt, save_figure
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.plot import check_figure_path, figure_formats, plot_world, plt, save_figure
 
 
 def test_the_formats_include_what_the_commands_write():

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from fbnt_ompl.collision import CollisionModel
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.maps.movingai import load_scenarios
-from fbnt_ompl.queries import load_queries, sample_free_points, sample_queries, save_queries
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.collision import CollisionModel
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.maps.movingai import load_scenarios
+from fbnt_ompl.core.queries import load_queries, sample_free_points, sample_queries, save_queries
+from fbnt_ompl.core.world import GridWorld
 
 R = 0.2
 

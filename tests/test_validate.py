@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl.planning import PlanSession
-from fbnt_ompl.queries import sample_queries
-from fbnt_ompl.paths import densify, path_length, turning_angle
-from fbnt_ompl.validate import Validator
+from fbnt_ompl.ompl.session import PlanSession
+from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.core.paths import densify, path_length, turning_angle
+from fbnt_ompl.core.validate import Validator
 
 
 @pytest.fixture(scope="module")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl.collision import CollisionModel
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.collision import CollisionModel
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.world import GridWorld
 
 
 def test_bounds_extent_free_area(box_world):

@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Optional, Sequence
 
-from fbnt_ompl.io import atomic_write, default_file_mode
+from fbnt_ompl.core.io import atomic_write, default_file_mode
 
 log = logging.getLogger(__name__)
 

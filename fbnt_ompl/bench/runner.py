@@ -2,7 +2,7 @@
 
 One shared ``SimpleSetup`` (one FCL model, one validity checker) serves all planners; each query
 is one OMPL experiment (``runCount`` 1) named ``query_XXX``. After each run a post-run event
-judges the problem definition's solution path with the project's :class:`~fbnt_ompl.validate.Validator`
+judges the problem definition's solution path with the project's :class:`~fbnt_ompl.core.validate.Validator`
 and adds run properties ``valid``, ``success`` (exact and valid), ``min_clearance``, ``path_len``,
 ``turning`` and ``repaired`` to the log, so they become columns of the database's ``runs`` table.
 
@@ -45,17 +45,17 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from fbnt_ompl._ompl import ob, og, ot, ou, set_log_level
+from fbnt_ompl.ompl import ob, og, ot, ou, set_log_level
 from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, merge_experiments, parse_log, write_log
-from fbnt_ompl.bench.plots import plot_distributions, plot_query
-from fbnt_ompl.bench.records import (STATUS_CRASH, RunRecord, common_queries, over_time_threshold,
+from fbnt_ompl.bench.figures import plot_distributions, plot_query
+from fbnt_ompl.ompl.records import (STATUS_CRASH, RunRecord, common_queries, over_time_threshold,
                                      summarize, summary_markdown)
-from fbnt_ompl.io import atomic_write, write_json
-from fbnt_ompl.ompl_setup import path_to_array, to_state
-from fbnt_ompl.planners.base import PythonPlanner
-from fbnt_ompl.planning import reseed_ompl, seed_ompl
-from fbnt_ompl.scene import Scene
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.io import atomic_write, write_json
+from fbnt_ompl.ompl.setup import path_to_array, to_state
+from fbnt_ompl.ompl.planners.base import PythonPlanner
+from fbnt_ompl.ompl.session import reseed_ompl, seed_ompl
+from fbnt_ompl.ompl.scene import Scene
+from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
 
@@ -290,9 +290,9 @@ def _write_query_log(parts: list[ExperimentLog], names: list[str], session: _Ses
 def success_by_range(world: GridWorld, robot_radius: float, queries: np.ndarray, records: list, names: list[str]
                      ) -> dict:
     """Validated success of each planner per geodesic length of the query (unit-speed FMM from the start, bins
-    of :data:`~fbnt_ompl.field.report.RANGE_BINS`): ``{"geodesic_m": [n], planner: by_range rows}``."""
-    from fbnt_ompl.field.report import by_range
-    from fbnt_ompl.fmm import geodesic_lengths
+    of :data:`~fbnt_ompl.evaluate.report.RANGE_BINS`): ``{"geodesic_m": [n], planner: by_range rows}``."""
+    from fbnt_ompl.evaluate.report import by_range
+    from fbnt_ompl.core.geodesic import geodesic_lengths
 
     d = world.dim
     q = np.asarray(queries, float)
@@ -321,16 +321,16 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
             reused for all queries (renamed to ``key``; OMPL logs it as ``geometric_<key>``).
         queries: ``[n, 2d]`` start/goal pairs in metres.
         time_limit: seconds per run (OMPL's ptc; Python planners must poll it themselves). Planners with a
-            ``time_limit`` attribute (:class:`~fbnt_ompl.planners.fmm.FMMPlanner`) have it set to this, so they
+            ``time_limit`` attribute (:class:`~fbnt_ompl.ompl.planners.fmm.FMMPlanner`) have it set to this, so they
             can stop at the limit although ``ot.Benchmark`` evaluates its ptc only every 0.1 s.
         out_dir: output folder: ``logs/query_XXX.log`` (one OMPL experiment per query),
             ``benchmark.db`` (Planner Arena schema), ``map.log`` and ``benchmark_map.db`` (one experiment named
             after the map whose runs are the queries: Planner Arena's distributions over them), ``runs.json`` (every run with its path),
             ``summary.json``, ``summary.md``, ``plots/time.png``, ``plots/length.png``,
             ``plots/query_XXX.png``.
-        seed: OMPL RNG seed, set once per process (:func:`fbnt_ompl.planning.seed_ompl`) before planners are built;
-            each run reseeds OMPL from (seed, query, planner) (:func:`fbnt_ompl.planning.reseed_ompl`).
-        scene: the :class:`~fbnt_ompl.scene.Scene` of ``world`` and ``robot_radius`` the planners were built
+        seed: OMPL RNG seed, set once per process (:func:`fbnt_ompl.ompl.session.seed_ompl`) before planners are built;
+            each run reseeds OMPL from (seed, query, planner) (:func:`fbnt_ompl.ompl.session.reseed_ompl`).
+        scene: the :class:`~fbnt_ompl.ompl.scene.Scene` of ``world`` and ``robot_radius`` the planners were built
             for (its OMPL setup runs the benchmark, its validator judges the paths); built when None.
         progress: show a tqdm bar over queries x planners.
         extra_info: extra summary rows, e.g. ``{"LazyPRM roadmap time [s]": 3.2,

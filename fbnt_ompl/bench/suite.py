@@ -1,6 +1,6 @@
 """``fbnt-ompl bench`` and ``fbnt-ompl demo``: build the named planners on one SimpleSetup and benchmark them.
 
-A planner spec is a name from :data:`fbnt_ompl.planners.PLANNERS`, optionally with a heuristic for
+A planner spec is a name from :data:`fbnt_ompl.ompl.planners.PLANNERS`, optionally with a heuristic for
 the asymptotically optimal ones: ``aitstar+fbnt``, ``bitstar+euclidean``, ``lazyprmstar+fbnt``;
 ``fbnt+repair`` is the learned planner with RRTConnect repair of invalid stretches.
 """
@@ -12,10 +12,10 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.planning import reseed_ompl, seed_ompl, warm_up_roadmap
-from fbnt_ompl.scene import PlannerSpec, Scene
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.ompl.session import reseed_ompl, seed_ompl, warm_up_roadmap
+from fbnt_ompl.ompl.scene import PlannerSpec, Scene
+from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +42,7 @@ def parse_specs(text: str, objective: str = "length") -> list[PlannerSpec]:
 def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec], queries: np.ndarray,
               time_limit: float, out_dir: str, seed: int = 0, model_path: Optional[str] = None, force: bool = False,
               progress: bool = True, heuristic_scale=1.0, roadmap_warmup: int = 5, collision=None) -> dict:
-    """Benchmark ``specs`` on ``queries`` in one :class:`~fbnt_ompl.scene.Scene` (see
+    """Benchmark ``specs`` on ``queries`` in one :class:`~fbnt_ompl.ompl.scene.Scene` (see
     :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result.
 
     ``model_path``: a checkpoint, or a list of them (one per representation the field planners need).
@@ -61,7 +61,7 @@ def run_suite_shard(world: GridWorld, robot_radius: float, specs: Sequence[Plann
                     query_ids: Sequence[int], time_limit: float, out_dir: str, seed: int = 0,
                     model_path: Optional[str] = None, heuristic_scale=1.0, roadmap_warmup: int = 5) -> dict:
     """The runs of :func:`run_suite` on some of its queries (``queries [k, 2d]``, numbered ``query_ids`` in the whole
-    benchmark): the same runs the whole benchmark makes of them (see :func:`fbnt_ompl.planning.reseed_ompl`).
+    benchmark): the same runs the whole benchmark makes of them (see :func:`fbnt_ompl.ompl.session.reseed_ompl`).
     Planners that keep a roadmap across queries give those runs only when the shard holds every query, in order.
     Returns :func:`fbnt_ompl.bench.runner.run_queries`' result with ``extra`` (training times, roadmap builds)."""
     from fbnt_ompl.bench.runner import run_queries
@@ -79,7 +79,7 @@ def prepare_suite(world: GridWorld, robot_radius: float, specs: Sequence[Planner
                   collision) -> tuple[Scene, dict, dict]:
     """The scene, the planners (built and warmed up; OMPL reseeded per planner, so each is built the same
     whichever others are built with it) and the summary's extra rows of :func:`run_suite`."""
-    from fbnt_ompl.planners.fbnt import PLANNER_NAMES
+    from fbnt_ompl.ompl.planners.fbnt import PLANNER_NAMES
 
     seed_ompl(seed)
     needs_model = any(spec.needs_model for spec in specs)

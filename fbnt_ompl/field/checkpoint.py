@@ -1,6 +1,6 @@
 """One-file checkpoints of a trained field: weights, full config, decomposition, map fingerprint.
 
-Saved atomically with :func:`fbnt_ompl.io.atomic_write`; loaded with ``torch.load(weights_only=True)``
+Saved atomically with :func:`fbnt_ompl.core.io.atomic_write`; loaded with ``torch.load(weights_only=True)``
 (only tensors and plain containers, no code). Loading for a map whose fingerprint differs from the
 one the field was trained on (or a different robot radius) is an :class:`InputError` unless
 ``force=True``. Truncated or foreign files are an :class:`InputError` too.
@@ -17,12 +17,13 @@ from pathlib import Path
 
 import torch
 
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.decomposition import Decomposition
-from fbnt_ompl.field.model import TimeField
-from fbnt_ompl.io import atomic_write
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.field.fbnt import TimeField
+from fbnt_ompl.field.representation import field_class
+from fbnt_ompl.core.io import atomic_write
+from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
 
@@ -115,8 +116,6 @@ def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_ra
     try:
         cfg = FieldConfig.from_dict(data["config"])
         dec = Decomposition.from_dict(data["decomposition"])
-        from fbnt_ompl.field.trainer import field_class
-
         model = field_class(cfg.method)(dec, cfg)
         model.load_state_dict(data["state_dict"])
     except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as exc:

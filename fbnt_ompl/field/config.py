@@ -1,6 +1,6 @@
 """Typed configuration of an FB-NTFields time field: decomposition, network, speed model, training.
 
-Every value is checked by ``validate()``; bad values raise :class:`~fbnt_ompl.errors.InputError`
+Every value is checked by ``validate()``; bad values raise :class:`~fbnt_ompl.core.errors.InputError`
 with a one-line message naming the field. ``FieldConfig.to_dict``/``from_dict`` give a plain dict
 (JSON- and ``torch.load(weights_only=True)``-safe) for checkpoints.
 """
@@ -11,7 +11,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import Optional
 
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.core.errors import InputError
 
 
 def _check(cond: bool, msg: str) -> None:
@@ -148,6 +148,9 @@ class SingleNetConfig:
         return self
 
 
+SHARPNESS = 10.0
+"""Sharpness of P-NTFields' Softplus activation and of its smooth max/min."""
+
 METHODS = ("fbnt", "ntfields", "pntfields")
 """Field representations: FB-NTFields (subdomain encoders, the default) and the single-network baselines."""
 
@@ -240,7 +243,7 @@ class TrainConfig:
     """Per-pair loss weight exp(-time_weight T) (0 = off; >0 de-emphasises far pairs)."""
     mine_fraction: float = 0.25
     """Fraction of each epoch's pairs taken from descents of the field being trained
-    (:mod:`fbnt_ompl.field.mining`; 0 = off). They concentrate the loss where descents stall."""
+    (:mod:`fbnt_ompl.train.mining`; 0 = off). They concentrate the loss where descents stall."""
     mine_every: int = 10
     """Epochs between mining rounds (each round runs ``mine_queries`` compiled descents)."""
     mine_queries: int = 256
@@ -248,7 +251,7 @@ class TrainConfig:
     mine_from: float = 0.2
     """Fraction of the steps after which mining starts (the field needs a rough shape first)."""
     td_weight: float = 1.0
-    """Weight of the temporal-difference term (:mod:`fbnt_ompl.field.td`; 0 = off): T at a pair's start must
+    """Weight of the temporal-difference term (:mod:`fbnt_ompl.train.td`; 0 = off): T at a pair's start must
     exceed T after ``td_horizon`` guarded descent steps by the travel time of those steps."""
     td_pairs: int = 1500
     """Pairs of each batch that get a TD rollout (the first ones of the batch, which is shuffled)."""

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import DecompositionConfig
 from fbnt_ompl.field.windows import _profile_np, window_torch
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
 

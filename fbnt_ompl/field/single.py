@@ -11,11 +11,11 @@ semi-linear, viscous Eikonal equation) instead of ``S`` to the target speed. Lay
 symmetric operator follow their public code (ruiqini/NTFields, ruiqini/P-NTFields), re-written here.
 
 :class:`SingleNetField` has the interface the trainer, the descent, the subgoal graph and the planner use
-(:class:`~fbnt_ompl.field.model.TimeField`'s): ``dec`` (the same decomposition, used by the pair sampler
+(:class:`~fbnt_ompl.field.fbnt.TimeField`'s): ``dec`` (the same decomposition, used by the pair sampler
 and the subgoal graph, not by the network), ``time``, ``time_and_speed``, ``embed`` /
 ``time_from_embeddings`` (the "embedding" of a point is the point and its features) and ``fast``, the
-compiled twin (:class:`~fbnt_ompl.field.single_fast.SingleFastField`) whose descent takes the same
-compiled steps as FB-NTFields' (:func:`~fbnt_ompl.field.fast.step_update`).
+compiled twin (:class:`~fbnt_ompl.field.kernels.single.SingleFastField`) whose descent takes the same
+compiled steps as FB-NTFields' (:func:`~fbnt_ompl.field.kernels.fbnt.step_update`).
 """
 
 from __future__ import annotations
@@ -26,11 +26,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from fbnt_ompl.field.config import FieldConfig, SingleNetConfig
+from fbnt_ompl.field.config import SHARPNESS, FieldConfig, SingleNetConfig
 from fbnt_ompl.field.decomposition import Decomposition
-
-SHARPNESS = 10.0
-"""Sharpness of P-NTFields' Softplus activation and of its smooth max/min."""
 
 
 def parameter_count(cfg: SingleNetConfig, dim: int, width: int) -> int:
@@ -201,7 +198,7 @@ class SingleNetField(nn.Module):
     # --- inference ----------------------------------------------------------------------------------
     @property
     def fast(self):
-        """The compiled twin (:class:`~fbnt_ompl.field.single_fast.SingleFastField`) of the current weights,
+        """The compiled twin (:class:`~fbnt_ompl.field.kernels.single.SingleFastField`) of the current weights,
         rebuilt when they change (during training)."""
         key = tuple((p.data_ptr(), p._version) for p in self.net.parameters())
         if self._fast_cache is None or self._fast_cache[0] != key:
@@ -210,7 +207,7 @@ class SingleNetField(nn.Module):
 
     def twin(self):
         """A new compiled twin of the current weights, not cached."""
-        from fbnt_ompl.field.single_fast import SingleFastField
+        from fbnt_ompl.field.kernels.single import SingleFastField
 
         return SingleFastField(self)
 

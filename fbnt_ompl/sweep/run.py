@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
 
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.io import atomic_write, check_output_dir, check_output_file, write_json
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.io import atomic_write, check_output_dir, check_output_file, write_json
 from fbnt_ompl.sweep.spec import SweepSpec
 from fbnt_ompl.sweep.tasks import MapBench, Task, bench_work, file_digest, merge_map, plan, train_work
 

@@ -2,7 +2,7 @@
 planners x query shards), read from YAML (``yaml.safe_load``) into typed dataclasses.
 
 Paths in a spec are relative to the spec file's folder. Output paths are templates over ``{out}`` (the
-sweep's folder), ``{map}``, ``{config}`` and ``{seed}``. Bad input is an :class:`~fbnt_ompl.errors.InputError`
+sweep's folder), ``{map}``, ``{config}`` and ``{seed}``. Bad input is an :class:`~fbnt_ompl.core.errors.InputError`
 naming the file, the key and what is expected.
 """
 
@@ -14,30 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.train.options import TrainOptions
 
 DEFAULT_PLANNERS = "fbnt,rrtconnect,lazyprm,fmm"
-
-
-@dataclass
-class TrainConfigSpec:
-    """One named training configuration; unset fields keep ``fbnt-ompl train``'s defaults (same meaning as its
-    flags)."""
-
-    method: Optional[str] = None
-    """``fbnt`` (default), ``ntfields`` or ``pntfields`` (``--method``)."""
-    parameters: Optional[int] = None
-    """Target parameter count of ntfields/pntfields (``--parameters``)."""
-    time_budget: Optional[float] = None
-    """CPU seconds of training instead of a number of epochs (``--time-budget``)."""
-    epochs: Optional[int] = None
-    """Training epochs (``--epochs``)."""
-    subdomains: Optional[str] = None
-    """Subdomains per axis such as ``8x5`` (``--subdomains``)."""
-    hidden: Optional[str] = None
-    """Hidden widths of each subdomain's SIREN such as ``32,32`` (``--hidden``)."""
-    config: Optional[str] = None
-    """A FieldConfig YAML file (``--config``; may contain ``{map}``), relative to the spec file."""
 
 
 @dataclass
@@ -46,7 +26,7 @@ class TrainStage:
 
     maps: list[str]
     """Shipped map names or map files (relative to the spec file)."""
-    configs: dict[str, TrainConfigSpec] = field(default_factory=lambda: {"default": TrainConfigSpec()})
+    configs: dict[str, TrainOptions] = field(default_factory=lambda: {"default": TrainOptions()})
     """Training configs by name (default: one config ``default`` with ``fbnt-ompl train``'s defaults)."""
     seeds: list[int] = field(default_factory=lambda: [0])
     """Seeds of weights and training pairs."""
@@ -118,7 +98,7 @@ class SweepSpec:
 
     def source(self, name: str) -> str:
         """A map of the spec: a shipped name as it is, a file resolved against the spec's folder."""
-        from fbnt_ompl.maps import list_maps
+        from fbnt_ompl.core.maps import list_maps
 
         if name in {m["name"] for m in list_maps()}:
             return name
@@ -177,7 +157,7 @@ def _check(value: Any, typ: str, path, where: str) -> Any:
 
 def load_spec(path: str | os.PathLike, out: Optional[str | os.PathLike] = None) -> SweepSpec:
     """Read and check a sweep spec; ``out`` overrides its ``out`` (default ``<spec folder>/<name>_out``)."""
-    from fbnt_ompl.io import read_yaml
+    from fbnt_ompl.core.io import read_yaml
 
     path = Path(path)
     data = read_yaml(path, "sweep spec", "a sweep spec (YAML)")
@@ -200,7 +180,7 @@ def load_spec(path: str | os.PathLike, out: Optional[str | os.PathLike] = None) 
         if configs is not None:
             if not isinstance(configs, dict) or not configs:
                 raise _fail(path, "train.configs", "expected a mapping of config names to settings")
-            t = {**t, "configs": {str(k): _build(TrainConfigSpec, v, path, f"train.configs.{k}")
+            t = {**t, "configs": {str(k): _build(TrainOptions, v, path, f"train.configs.{k}")
                                   for k, v in configs.items()}}
         spec.train = _build(TrainStage, t, path, "train")
     if data.get("bench"):

@@ -9,7 +9,6 @@ the same in this process, in a local Ray worker or on a cluster node without a s
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import logging
@@ -20,7 +19,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.sweep.spec import SweepSpec
 
 log = logging.getLogger(__name__)
@@ -88,7 +87,7 @@ def file_digest(path: Path) -> str:
 
 
 def _load(spec: SweepSpec, name: str, cache: dict):
-    from fbnt_ompl.maps import load_map
+    from fbnt_ompl.core.maps import load_map
 
     if name not in cache:
         cache[name] = load_map(spec.source(name))
@@ -97,17 +96,13 @@ def _load(spec: SweepSpec, name: str, cache: dict):
 
 def train_config(spec: SweepSpec, config_name: str, map_name: str, world, seed: int):
     """The resolved FieldConfig of a training task (what ``fbnt-ompl train`` makes of the same flags)."""
-    from fbnt_ompl.field.cli import config_from_args
+    import dataclasses
 
     c = spec.train.configs[config_name]
-    config = None
     if c.config:
-        config = str(spec.resolve(c.config, map=map_name, config=config_name, seed=seed))
-    args = argparse.Namespace(method=c.method, config=config, parameters=c.parameters, time_budget=c.time_budget,
-                              hidden=c.hidden, subdomains=c.subdomains, epochs=c.epochs, seed=seed,
-                              robot_radius=spec.train.robot_radius)
+        c = dataclasses.replace(c, config=str(spec.resolve(c.config, map=map_name, config=config_name, seed=seed)))
     try:
-        return config_from_args(args, world.dim)
+        return c.resolve(world.dim, robot_radius=spec.train.robot_radius, seed=seed)
     except InputError as exc:
         raise InputError(f"{spec.path}: train.configs.{config_name} on {map_name}: {exc}") from None
 
@@ -116,7 +111,7 @@ def plan(spec: SweepSpec, only: Optional[set[str]] = None) -> tuple[list[Task], 
     """The train tasks, the bench shard tasks and the per-map merges of ``spec`` (maps are loaded here; ``{map}``
     and the labels use the world's name); ``only``: the tasks of these maps (spec entries or world names)."""
     from fbnt_ompl.bench.suite import parse_specs
-    from fbnt_ompl.queries import sample_queries
+    from fbnt_ompl.core.queries import sample_queries
 
     worlds: dict = {}
     train_tasks: list[Task] = []
@@ -201,7 +196,7 @@ def _one_thread() -> None:
     import torch
 
     torch.set_num_threads(1)
-    from fbnt_ompl._ompl import set_log_level
+    from fbnt_ompl.ompl import set_log_level
 
     set_log_level("error")
 
@@ -209,7 +204,7 @@ def _one_thread() -> None:
 def train_work(payload: dict) -> dict:
     """Train one field: ``{"model": checkpoint bytes, "report": report text, "train_s": seconds}``."""
     from fbnt_ompl.field.checkpoint import read_checkpoint
-    from fbnt_ompl.field.cli import train_and_save
+    from fbnt_ompl.pipeline import train_and_save
     from fbnt_ompl.field.config import FieldConfig
 
     _one_thread()
@@ -255,7 +250,7 @@ def merge_map(bench: MapBench, shards: list[dict], plots: bool = True) -> dict:
     per-query logs (the planners of a query from every shard in one experiment), the Planner Arena databases,
     ``runs.json``, the summary and the plots. Returns :func:`fbnt_ompl.bench.runner.write_results`' result."""
     from fbnt_ompl.bench.omplog import merge_experiments, parse_log_text, write_log
-    from fbnt_ompl.bench.records import RunRecord
+    from fbnt_ompl.ompl.records import RunRecord
     from fbnt_ompl.bench.runner import write_results
 
     order = {name: k for k, name in enumerate(bench.planners)}

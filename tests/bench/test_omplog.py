@@ -7,10 +7,10 @@ import sqlite3
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import og, ot
+from fbnt_ompl.ompl import og, ot
 from fbnt_ompl.bench.omplog import LogFormatError, format_log, logs_to_db, merge_experiments, parse_log, parse_log_text
-from fbnt_ompl.ompl_setup import make_simple_setup, to_state
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.ompl.setup import make_simple_setup, to_state
+from fbnt_ompl.core.world import GridWorld
 
 # the statistics script's fixed columns (ompl/py-bindings/ompl/_benchmark_statistics.py, readBenchmarkLog)
 EXPERIMENT_COLUMNS = ["id", "name", "totaltime", "timelimit", "memorylimit", "runcount", "version", "hostname",

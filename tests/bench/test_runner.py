@@ -8,12 +8,12 @@ import sqlite3
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import ob, og
+from fbnt_ompl.ompl import ob, og
 from fbnt_ompl.bench.omplog import parse_log
-from fbnt_ompl.bench.records import STATUS_CRASH
+from fbnt_ompl.ompl.records import STATUS_CRASH
 from fbnt_ompl.bench.runner import run_benchmark
-from fbnt_ompl.validate import Validator
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.validate import Validator
+from fbnt_ompl.core.world import GridWorld
 
 RADIUS = 0.1
 TIME_LIMIT = 1.0

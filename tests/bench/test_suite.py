@@ -10,8 +10,8 @@ import sys
 import pytest
 
 from fbnt_ompl.bench.suite import parse_specs
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.scene import PlannerSpec
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.ompl.scene import PlannerSpec
 
 
 def test_parse_specs():
@@ -28,7 +28,7 @@ def test_parse_specs():
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", *args], capture_output=True, text=True, cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli.main", *args], capture_output=True, text=True, cwd=cwd,
                           timeout=600)
 
 
@@ -68,8 +68,8 @@ def test_bench_cli_bad_input(tmp_path):
 
 def test_one_collision_model_per_command(tmp_path, monkeypatch):
     """The queries, the OMPL checker, the validator and the roadmap warm-up share one FCL model."""
-    import fbnt_ompl.collision as collision
-    from fbnt_ompl.cli import main
+    import fbnt_ompl.core.collision as collision
+    from fbnt_ompl.cli.main import main
 
     built = []
     original = collision.CollisionModel.__init__

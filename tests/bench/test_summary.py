@@ -7,12 +7,12 @@ import time
 
 import pytest
 
-from fbnt_ompl._ompl import ob
-from fbnt_ompl.bench.records import (OVER_TIME_FACTOR, OVER_TIME_SLACK_S, STATUS_CRASH, STATUS_TIMEOUT, RunRecord,
+from fbnt_ompl.ompl import ob
+from fbnt_ompl.ompl.records import (OVER_TIME_FACTOR, OVER_TIME_SLACK_S, STATUS_CRASH, STATUS_TIMEOUT, RunRecord,
                                      common_queries, is_over_time, over_time_threshold, summarize, summary_markdown)
 from fbnt_ompl.bench.runner import run_benchmark
-from fbnt_ompl.planners.fmm import SECONDS_PER_CELL, FMMPlanner
-from fbnt_ompl.queries import sample_queries
+from fbnt_ompl.ompl.planners.fmm import SECONDS_PER_CELL, FMMPlanner
+from fbnt_ompl.core.queries import sample_queries
 
 EXACT, APPROX = 6, 5
 

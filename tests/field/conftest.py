@@ -5,7 +5,7 @@ import torch
 
 from fieldtest_helpers import walls_world
 from fixture_fields import load_fixture
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.world import GridWorld
 
 
 @pytest.fixture(autouse=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from fbnt_ompl.field.config import FieldConfig
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.world import GridWorld
 from fixture_fields import empty_world  # noqa: F401  (one definition of the empty map, shared with the fixtures)
 
 

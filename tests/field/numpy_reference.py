@@ -1,4 +1,4 @@
-"""The slow numpy reference of the compiled inference (:mod:`fbnt_ompl.field.fast`): the same embedding, Jacobian
+"""The slow numpy reference of the compiled inference (:mod:`fbnt_ompl.field.kernels.fbnt`): the same embedding, Jacobian
 and time gradients written with array operations, for tests to check the compiled path against."""
 
 from __future__ import annotations

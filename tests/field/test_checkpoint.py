@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.checkpoint import load_field, save_field
-from fbnt_ompl.field.trainer import build_model
+from fbnt_ompl.train.trainer import build_model
 
 from fieldtest_helpers import empty_world, small_config
 

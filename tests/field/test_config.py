@@ -1,7 +1,7 @@
 import pytest
 
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.field.cli import parse_subdomains
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.train.options import parse_subdomains
 from fbnt_ompl.field.config import DecompositionConfig, FieldConfig, SpeedConfig, TrainConfig
 
 
@@ -63,7 +63,7 @@ def test_section_validators_return_self():
 def test_train_arguments_build_a_config():
     import argparse
 
-    from fbnt_ompl.field.cli import add_train_arguments, config_from_args
+    from fbnt_ompl.cli.train import add_train_arguments, config_from_args
 
     ap = argparse.ArgumentParser()
     add_train_arguments(ap)

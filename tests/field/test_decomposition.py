@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import DecompositionConfig
 from fbnt_ompl.field.decomposition import Decomposition
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.world import GridWorld
 
 
 def test_boxes_inside_obstacles_are_dropped(world):

@@ -1,7 +1,7 @@
 import numpy as np
 
-from fbnt_ompl.field.descent import extract_paths
-from fbnt_ompl.validate import Validator, path_length
+from fbnt_ompl.descent.descent import extract_paths
+from fbnt_ompl.core.validate import Validator, path_length
 
 from fieldtest_helpers import empty_world
 
@@ -29,7 +29,7 @@ def test_descent_of_already_met_query_is_trivial(empty_field):
 
 def test_clearance_guard_keeps_descent_out_of_walls(empty_field):
     # the constant-speed field knows nothing of the wall at x = 2 m, so it heads straight through it
-    from fbnt_ompl.field.descent import ClearanceGuard
+    from fbnt_ompl.descent.descent import ClearanceGuard
 
     from fieldtest_helpers import walls_world
 
@@ -50,7 +50,7 @@ def test_clearance_guard_keeps_descent_out_of_walls(empty_field):
 def test_clearance_guard_rejects_grid_of_other_dimension(small_house):
     import pytest
 
-    from fbnt_ompl.field.descent import ClearanceGuard
+    from fbnt_ompl.descent.descent import ClearanceGuard
 
     guard = ClearanceGuard.from_world(small_house, 0.2)
     with pytest.raises(ValueError, match="2D but the points are 3D"):
@@ -58,7 +58,7 @@ def test_clearance_guard_rejects_grid_of_other_dimension(small_house):
 
 
 def test_fallback_retries_only_stalled_queries_one_sided(empty_field):
-    from fbnt_ompl.field.descent import ClearanceGuard
+    from fbnt_ompl.descent.descent import ClearanceGuard
 
     from fieldtest_helpers import walls_world
 
@@ -81,7 +81,7 @@ def test_boundary_following_gets_round_a_wall_the_field_leaks_through(empty_fiel
     Following the wall's boundary takes them round its open end; without it the query stays stalled."""
     from fieldtest_helpers import walls_world
 
-    from fbnt_ompl.field.descent import ClearanceGuard, extract_paths
+    from fbnt_ompl.descent.descent import ClearanceGuard, extract_paths
 
     w = walls_world()  # wall at x in [1.9, 2.1] m up to y = 2.8 m
     guard = ClearanceGuard.from_world(w, 0.1)
@@ -98,7 +98,7 @@ def test_boundary_following_gets_round_a_wall_the_field_leaks_through(empty_fiel
 def test_clearance_and_normal_match_the_distance_grid():
     from fieldtest_helpers import walls_world
 
-    from fbnt_ompl.field.descent import ClearanceGuard
+    from fbnt_ompl.descent.descent import ClearanceGuard
 
     w = walls_world()
     guard = ClearanceGuard.from_world(w, 0.1)

@@ -6,8 +6,8 @@ import numpy as np
 import numpy_reference as ref
 from fieldtest_helpers import small_config
 
-from fbnt_ompl.field.fast import FastField
-from fbnt_ompl.field.trainer import build_model
+from fbnt_ompl.field.kernels.fbnt import FastField
+from fbnt_ompl.train.trainer import build_model
 
 
 def test_fast_field_matches_the_model(world):

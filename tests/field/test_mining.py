@@ -1,9 +1,9 @@
 import numpy as np
 import torch
 
-from fbnt_ompl.field.data import PairSampler
-from fbnt_ompl.field.mining import DescentMiner
-from fbnt_ompl.field.trainer import build_model, train
+from fbnt_ompl.train.sampler import PairSampler
+from fbnt_ompl.train.mining import DescentMiner
+from fbnt_ompl.train.trainer import build_model, train
 
 from fieldtest_helpers import small_config, walls_world
 
@@ -50,8 +50,8 @@ def test_training_with_mining_records_its_time():
 
 
 def test_three_dimensional_training_mines_and_descends_with_the_guard():
-    from fbnt_ompl.field.descent import ClearanceGuard, extract_paths
-    from fbnt_ompl.world import GridWorld
+    from fbnt_ompl.descent.descent import ClearanceGuard, extract_paths
+    from fbnt_ompl.core.world import GridWorld
 
     occ = np.zeros((12, 12, 12), bool)
     occ[5:7, :8, :] = True  # a wall across x with an opening at large y

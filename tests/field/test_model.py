@@ -3,8 +3,8 @@ import torch
 
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.decomposition import Decomposition
-from fbnt_ompl.field.model import TimeField
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.field.fbnt import TimeField
+from fbnt_ompl.core.world import GridWorld
 
 from fieldtest_helpers import small_config
 

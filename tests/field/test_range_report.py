@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from fieldtest_helpers import walls_world
-from fbnt_ompl.field.diagnose import KINDS, count_kinds, failure_kind
-from fbnt_ompl.field.report import RANGE_BINS, by_range, format_ranges, full_report
-from fbnt_ompl.fmm import geodesic_lengths
+from fbnt_ompl.evaluate.diagnose import KINDS, count_kinds, failure_kind
+from fbnt_ompl.evaluate.report import RANGE_BINS, by_range, format_ranges, full_report
+from fbnt_ompl.core.geodesic import geodesic_lengths
 
 
 def test_by_range_counts_each_bin():
@@ -72,12 +72,12 @@ def test_full_report_has_range_bins_and_kinds(disc_field):
 
 
 def test_diagnose_cli_writes_figures_and_summary(tmp_path, disc_field):
-    from fbnt_ompl import cli
+    import fbnt_ompl.cli.main as cli
     from fbnt_ompl.field.checkpoint import save_field
 
     mp = tmp_path / "empty.map"
     mp.write_text("type octile\nheight 4\nwidth 4\nmap\n" + "....\n" * 4)
-    from fbnt_ompl.maps import load_map
+    from fbnt_ompl.core.maps import load_map
 
     w = load_map(str(mp), cell_size=1.0)
     save_field(tmp_path / "m.pt", disc_field, w)

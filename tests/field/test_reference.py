@@ -17,12 +17,12 @@ from scipy import ndimage
 
 from fbnt_ompl.field.config import DecompositionConfig, FieldConfig, SpeedConfig
 from fbnt_ompl.field.decomposition import Decomposition
-from fbnt_ompl.field.fast import _time_grads
-from fbnt_ompl.field.model import TimeField
+from fbnt_ompl.field.kernels.fbnt import _time_grads
+from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.speed import free_speed, max_speed, speed_floor, target_speed, tsdf
-from fbnt_ompl.fmm import travel_time
-from fbnt_ompl.queries import sample_queries
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.geodesic import travel_time
+from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.core.world import GridWorld
 
 ALPHA, BETA = 2.0, 0.5
 LN3, LN2 = math.log(3.0), math.log(2.0)

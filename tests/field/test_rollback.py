@@ -7,7 +7,7 @@ import copy
 import pytest
 import torch
 
-import fbnt_ompl.field.trainer as trainer
+import fbnt_ompl.train.trainer as trainer
 from fieldtest_helpers import small_config, walls_world
 
 
@@ -77,7 +77,7 @@ def test_ctrl_c_before_any_epoch_reports_no_epoch(monkeypatch):
 def test_run_train_never_overwrites_with_an_interrupted_field(tmp_path, monkeypatch, epochs_done):
     import argparse
 
-    from fbnt_ompl.field import cli as field_cli
+    import fbnt_ompl.cli.train as field_cli
 
     world = walls_world()
     out = tmp_path / "m.pt"

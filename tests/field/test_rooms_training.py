@@ -4,11 +4,11 @@ clears a floor."""
 import numpy as np
 import pytest
 
-from fbnt_ompl.field.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
-from fbnt_ompl.field.report import success_rate
-from fbnt_ompl.fmm import geodesic_lengths
-from fbnt_ompl.queries import sample_queries
-from fbnt_ompl.validate import Validator
+from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
+from fbnt_ompl.evaluate.report import success_rate
+from fbnt_ompl.core.geodesic import geodesic_lengths
+from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.core.validate import Validator
 
 from fixture_fields import load_fixture
 

@@ -8,11 +8,11 @@ import pytest
 import torch
 
 from fieldtest_helpers import small_config, walls_world
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import METHODS, FieldConfig, method_config
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.single import SingleNetField, parameter_count, width_for
-from fbnt_ompl.field.trainer import build_model, train
+from fbnt_ompl.train.trainer import build_model, train
 
 
 def _baseline(method: str, parameters: int = 3000, fourier: int = 16) -> FieldConfig:
@@ -108,8 +108,8 @@ def test_viscous_speed_uses_the_laplacian_of_tau():
 def test_training_lowers_the_loss_and_the_checkpoint_records_the_method(method, tmp_path):
     from fbnt_ompl.field.checkpoint import load_field, read_checkpoint, save_field
 
-    from fbnt_ompl.field.data import PairSampler
-    from fbnt_ompl.field.trainer import pair_loss
+    from fbnt_ompl.train.sampler import PairSampler
+    from fbnt_ompl.train.trainer import pair_loss
 
     world = walls_world()
     cfg = _baseline(method)

@@ -4,9 +4,9 @@ import numpy as np
 
 from fieldtest_helpers import walls_world
 from fbnt_ompl.field.checkpoint import load_field, save_field
-from fbnt_ompl.field.descent import ClearanceGuard
-from fbnt_ompl.field.fast import FastField
-from fbnt_ompl.field.subgoals import (_route, build_graph, chain, descend_or_chain, graph_from_dict, graph_to_dict,
+from fbnt_ompl.descent.descent import ClearanceGuard
+from fbnt_ompl.field.kernels.fbnt import FastField
+from fbnt_ompl.descent.subgoals import (_route, build_graph, chain, descend_or_chain, graph_from_dict, graph_to_dict,
                                       path_clear, path_length)
 
 

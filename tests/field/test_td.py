@@ -6,8 +6,8 @@ import torch
 
 from fieldtest_helpers import empty_world, small_config, walls_world
 from fbnt_ompl.field.config import FieldConfig
-from fbnt_ompl.field.td import GridSampler, TDRollout, td_loss
-from fbnt_ompl.field.trainer import build_model, epoch_pairs
+from fbnt_ompl.train.td import GridSampler, TDRollout, td_loss
+from fbnt_ompl.train.trainer import build_model, epoch_pairs
 
 
 def test_grid_sampler_matches_world_distance():
@@ -97,7 +97,7 @@ def test_budget_grows_with_the_free_area():
 
 
 def test_training_with_td_runs_and_reports_finite_loss(world):
-    from fbnt_ompl.field.trainer import train
+    from fbnt_ompl.train.trainer import train
 
     cfg = small_config(epochs=3, td_weight=1.0, td_pairs=200, td_horizon=2, td_from=0.0)
     model, res = train(world, cfg, progress=False)

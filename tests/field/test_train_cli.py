@@ -7,8 +7,8 @@ import argparse
 import pytest
 import yaml
 
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.field.cli import add_train_arguments, config_from_args
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.cli.train import add_train_arguments, config_from_args
 from fbnt_ompl.field.config import FieldConfig
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import torch
 
-from fbnt_ompl.field.data import PairSampler
-from fbnt_ompl.field.trainer import build_model, pair_loss, train
+from fbnt_ompl.train.sampler import PairSampler
+from fbnt_ompl.train.trainer import build_model, pair_loss, train
 
 from fieldtest_helpers import small_config
 from fixture_fields import RECIPES

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl.maps.floorplan import (
+from fbnt_ompl.core.maps.floorplan import (
     GIBSON_TABLE,
     FloorPlanConfig,
     generate_floorplan,
@@ -13,7 +13,7 @@ from fbnt_ompl.maps.floorplan import (
     gibson_config,
     write_gibson_like,
 )
-from fbnt_ompl.maps.registry import MAPS_DIR, load_map
+from fbnt_ompl.core.maps.registry import MAPS_DIR, load_map
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +75,7 @@ def test_corridor_and_config_checks():
 
 
 def test_write_roundtrip(tmp_path, aloha, monkeypatch):
-    import fbnt_ompl.maps.floorplan as fp
+    import fbnt_ompl.core.maps.floorplan as fp
 
     monkeypatch.setattr(fp, "GIBSON_TABLE", GIBSON_TABLE[:1])
     (path,) = write_gibson_like(tmp_path)

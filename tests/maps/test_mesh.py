@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from fbnt_ompl.collision import CollisionModel
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.maps.mesh import load_mesh_world
-from fbnt_ompl.maps.registry import load_map
+from fbnt_ompl.core.collision import CollisionModel
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.maps.mesh import load_mesh_world
+from fbnt_ompl.core.maps.registry import load_map
 
 
 def _box(extent, centre):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.maps.movingai import load_movingai_map, load_scenarios
-from fbnt_ompl.maps.registry import MAPS_DIR, load_map
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.maps.movingai import load_movingai_map, load_scenarios
+from fbnt_ompl.core.maps.registry import MAPS_DIR, load_map
 
 TINY = """type octile
 height 3

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.maps.registry import MAPS_DIR, load_map
-from fbnt_ompl.maps.ros import load_ros_map, save_ros_map
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.maps.registry import MAPS_DIR, load_map
+from fbnt_ompl.core.maps.ros import load_ros_map, save_ros_map
+from fbnt_ompl.core.world import GridWorld
 
 # 2 rows x 4 columns of grey values; row 0 is the top of the image (max y)
 GREY = np.array([[0, 254, 205, 100],
@@ -307,7 +307,7 @@ def test_yaw_3_14_is_taken_as_pi(tmp_path, caplog):
     """The MIT Stata basement map has yaw 3.14: accepted as pi, with a one-line note."""
     grey = random_grey(2)
     exact = load_ros_map(yaw_map(tmp_path, grey, np.pi, name="pi"))
-    with caplog.at_level(logging.INFO, logger="fbnt_ompl.maps.ros"):
+    with caplog.at_level(logging.INFO, logger="fbnt_ompl.core.maps.ros"):
         near = load_ros_map(yaw_map(tmp_path, grey, 3.14, name="stata"))
     np.testing.assert_array_equal(near.occupied, exact.occupied)
     np.testing.assert_allclose(near.origin, exact.origin)

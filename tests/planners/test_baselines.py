@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import pytest
 
-from fbnt_ompl._ompl import ob
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.ompl import ob
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.checkpoint import save_field
-from fbnt_ompl.ompl_setup import path_to_array, to_state
-from fbnt_ompl.planners import make_planner
-from fbnt_ompl.queries import sample_queries
-from fbnt_ompl.scene import PlannerSpec, Scene
+from fbnt_ompl.ompl.setup import path_to_array, to_state
+from fbnt_ompl.ompl.planners import make_planner
+from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.ompl.scene import PlannerSpec, Scene
 
 R = 0.1
 

@@ -14,14 +14,14 @@ import time
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import ob
-from fbnt_ompl.errors import InputError
+from fbnt_ompl.ompl import ob
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.checkpoint import save_field
-from fbnt_ompl.field.descent import CHUNK, DEFAULT_GUARD
-from fbnt_ompl.ompl_setup import make_simple_setup, path_to_array, to_state
-from fbnt_ompl.planners.fbnt import FBNTPlanner, load_model
-from fbnt_ompl.queries import sample_queries
-from fbnt_ompl.validate import Validator
+from fbnt_ompl.descent.descent import CHUNK, DEFAULT_GUARD
+from fbnt_ompl.ompl.setup import make_simple_setup, path_to_array, to_state
+from fbnt_ompl.ompl.planners.fbnt import FBNTPlanner, load_model
+from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.core.validate import Validator
 
 R = 0.1
 

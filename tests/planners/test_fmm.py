@@ -10,15 +10,15 @@ import time
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import ob
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.maps.movingai import load_scenarios
-from fbnt_ompl.ompl_setup import to_state
-from fbnt_ompl.paths import rdp
-from fbnt_ompl.planners.fmm import FMMPlanner, travel_time
-from fbnt_ompl.planning import PlanSession
-from fbnt_ompl.queries import sample_queries
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.ompl import ob
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.maps.movingai import load_scenarios
+from fbnt_ompl.ompl.setup import to_state
+from fbnt_ompl.core.paths import rdp
+from fbnt_ompl.ompl.planners.fmm import FMMPlanner, travel_time
+from fbnt_ompl.ompl.session import PlanSession
+from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.core.world import GridWorld
 
 
 @pytest.fixture(scope="module")

@@ -9,13 +9,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl.errors import InputError
-from fbnt_ompl.planners import PLANNERS, make_planner, status_name
-from fbnt_ompl.planners.sampling import reset_query
-from fbnt_ompl._ompl import ob
-from fbnt_ompl.planning import PlanSession, summarise
-from fbnt_ompl.queries import sample_queries
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.ompl.planners import PLANNERS, make_planner, status_name
+from fbnt_ompl.ompl.planners.sampling import reset_query
+from fbnt_ompl.ompl import ob
+from fbnt_ompl.ompl.session import PlanSession, summarise
+from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.core.world import GridWorld
 
 R = 0.2
 CONTRACT = {"start", "goal", "planner", "status", "time_s", "path", "length", "valid", "min_clearance"}

@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fbnt_ompl._ompl import ob
-from fbnt_ompl.ompl_setup import DiscMotionValidator, DiscValidityChecker, motion_resolution, to_state
-from fbnt_ompl.planners import PLANNERS, make_planner, status_name
-from fbnt_ompl.scene import Scene
+from fbnt_ompl.ompl import ob
+from fbnt_ompl.ompl.setup import DiscMotionValidator, DiscValidityChecker, motion_resolution, to_state
+from fbnt_ompl.ompl.planners import PLANNERS, make_planner, status_name
+from fbnt_ompl.ompl.scene import Scene
 
 R = 0.1
 FREE_A = np.array([0.5, 0.5])

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from fbnt_ompl.maps.ros import save_ros_map
-from fbnt_ompl.world import GridWorld
+from fbnt_ompl.core.maps.ros import save_ros_map
+from fbnt_ompl.core.world import GridWorld
 
 TINY_FIELD = {"decomposition": {"subdomains": [2, 2], "bounds": "map"},
               "model": {"fourier_features": 8, "hidden": [16, 16], "embedding": 8},

@@ -1,0 +1,132 @@
+"""The one FCL collision model every planner and the validator share.
+
+2D: the occupied cells are merged into few axis-aligned rectangles (greedy row runs merged
+across rows), each an FCL box of unit height centred on z = 0; the robot is a sphere of radius
+``robot_radius`` at z = 0, so sphere-vs-box equals disc-vs-rectangle. Thin walls just outside the
+map border keep the robot inside. 3D mesh worlds collide the sphere with the mesh as a BVH.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import fcl
+import numpy as np
+
+from fbnt_ompl.core.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+
+def merge_rectangles(occupied: np.ndarray) -> np.ndarray:
+    """Cover the True cells of a 2D grid ``[nx, ny]`` with disjoint rectangles.
+
+    Returns ``[M, 4]`` integer ``(ix0, iy0, ix1, iy1)`` with exclusive upper ends: runs along x in
+    each row ``iy``, then a run continues the rectangle above it when it has the same x-span.
+    """
+    occ = np.asarray(occupied, bool)
+    open_rects: dict[tuple[int, int], int] = {}  # (ix0, ix1) -> iy0 of a rectangle still growing
+    done = []
+    nx, ny = occ.shape
+    for iy in range(ny + 1):
+        runs = set()
+        if iy < ny:
+            col = np.concatenate([[False], occ[:, iy], [False]]).astype(np.int8)
+            edges = np.flatnonzero(np.diff(col))
+            runs = set(zip(edges[0::2].tolist(), edges[1::2].tolist()))
+        for span in list(open_rects):
+            if span not in runs:
+                done.append((span[0], open_rects.pop(span), span[1], iy))
+        for span in runs:
+            open_rects.setdefault(span, iy)
+    return np.array(done, dtype=np.int64).reshape(-1, 4)
+
+
+class CollisionModel:
+    """FCL obstacles of a world and a sphere robot; queries take metric points ``[d]``."""
+
+    def __init__(self, world: GridWorld, robot_radius: float):
+        if not robot_radius > 0:
+            raise ValueError(f"robot radius {robot_radius}: expected a positive number of metres")
+        self.world = world
+        self.robot_radius = float(robot_radius)
+        self._objects = self._build_obstacles()
+        self.manager = fcl.DynamicAABBTreeCollisionManager()
+        self.manager.registerObjects(self._objects)
+        self.manager.setup()
+        self.robot = fcl.CollisionObject(fcl.Sphere(self.robot_radius), fcl.Transform())
+        self._request = fcl.CollisionRequest()
+        self._pos = np.zeros(3)
+        log.debug("collision model: %d FCL primitives for %s", len(self._objects), world.name)
+
+    @property
+    def n_primitives(self) -> int:
+        """Number of FCL obstacle objects (boxes, walls or one mesh)."""
+        return len(self._objects)
+
+    def _build_obstacles(self) -> list:
+        w = self.world
+        objs = []
+        if w.mesh is not None:
+            m = w.mesh
+            bvh = fcl.BVHModel()
+            bvh.beginModel(len(m.vertices), len(m.faces))
+            bvh.addSubModel(np.asarray(m.vertices, float), np.asarray(m.faces, np.int32))
+            bvh.endModel()
+            objs.append(fcl.CollisionObject(bvh, fcl.Transform()))
+        elif w.dim == 2:
+            res = w.resolution
+            for ix0, iy0, ix1, iy1 in merge_rectangles(w.occupied):
+                size = np.array([ix1 - ix0, iy1 - iy0]) * res
+                centre = w.origin + np.array([ix0 + ix1, iy0 + iy1]) * 0.5 * res
+                objs.append(fcl.CollisionObject(fcl.Box(size[0], size[1], 1.0),
+                                                fcl.Transform(np.array([centre[0], centre[1], 0.0]))))
+        else:
+            res = w.resolution
+            idx = np.argwhere(w.occupied)
+            for c in idx:
+                centre = w.origin + (c + 0.5) * res
+                objs.append(fcl.CollisionObject(fcl.Box(res, res, res), fcl.Transform(centre)))
+        objs.extend(self._border_walls())
+        return objs
+
+    def _border_walls(self) -> list:
+        """Slabs just outside each face of the map bounds (thickness 1 m)."""
+        w = self.world
+        lo, hi, d = w.lo, w.hi, w.dim
+        walls = []
+        thick = 1.0
+        for axis in range(d):
+            for side in (0, 1):
+                size = np.append(hi - lo + 2 * thick, [1.0] * (3 - d))
+                size[axis] = thick
+                centre = np.append((lo + hi) / 2, [0.0] * (3 - d))
+                centre[axis] = lo[axis] - thick / 2 if side == 0 else hi[axis] + thick / 2
+                walls.append(fcl.CollisionObject(fcl.Box(*size), fcl.Transform(centre)))
+        return walls
+
+    def _place(self, q) -> None:
+        self._pos[: len(q)] = q[: len(self._pos)]
+        self.robot.setTranslation(self._pos)
+
+    def in_collision(self, q) -> bool:
+        """Whether the robot centred at metric point ``q`` touches an obstacle or the map border."""
+        self._place(q)
+        data = fcl.CollisionData(request=self._request)
+        self.manager.collide(self.robot, data, fcl.defaultCollisionCallback)
+        if data.result.is_collision:
+            return True
+        # FCL sees only a mesh's surface: a sphere wholly inside a filled solid is caught by the voxels
+        return self.world.mesh is not None and bool(self.world.is_occupied_cell(np.asarray(q)[None])[0])
+
+    def clearance(self, q) -> float:
+        """Distance in metres from the robot's surface to the nearest obstacle (<= 0 in collision)."""
+        self._place(q)
+        data = fcl.DistanceData()
+        self.manager.distance(self.robot, data, fcl.defaultDistanceCallback)
+        return float(data.result.min_distance)
+
+
+def motion_resolution(world: GridWorld, robot_radius: float) -> float:
+    """Motion-check step in metres: a quarter of the robot radius or half a cell, whichever is smaller."""
+    return min(robot_radius / 4.0, world.resolution / 2.0)

@@ -1,0 +1,103 @@
+"""Compiled (numba) interpolation of a signed-distance grid and the travel time under the TSDF speed along motions.
+
+One multilinear interpolation (cell centres) serves the clearance guard of the descent, the objectives' motion
+costs and the planners; its numpy twin is :meth:`fbnt_ompl.core.world.GridWorld.distance`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+def flat_grid(grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A grid as the compiled interpolation takes it: flat values, shape and row-major strides (``int64``)."""
+    grid = np.ascontiguousarray(grid, dtype=float)
+    shape = np.asarray(grid.shape, np.int64)
+    strides = np.asarray([int(np.prod(shape[a + 1:])) for a in range(grid.ndim)], np.int64)
+    return grid.reshape(-1), shape, strides
+
+
+@njit(cache=True)
+def _clearance(x, grid, shape, gstrides, origin, res, grad):
+    """Multilinear interpolation of the clearance ``grid`` (flat, cell centres) at ``x [d]``; gradient into ``grad``."""
+    d = x.shape[0]
+    i0 = np.empty(d, np.int64)
+    t = np.empty(d)
+    for a in range(d):
+        u = (x[a] - origin[a]) / res - 0.5
+        i = min(max(math.floor(u), 0.0), max(shape[a] - 2.0, 0.0))
+        i0[a] = int(i)
+        t[a] = min(max(u - i, 0.0), 1.0)
+        grad[a] = 0.0
+    val = 0.0
+    for c in range(1 << d):
+        flat = 0
+        w = 1.0
+        for a in range(d):
+            b = (c >> a) & 1
+            flat += min(i0[a] + b, shape[a] - 1) * gstrides[a]
+            w *= t[a] if b else 1.0 - t[a]
+        v = grid[flat]
+        val += w * v
+        for a in range(d):
+            g = v / res if (c >> a) & 1 else -v / res
+            for e in range(d):
+                if e != a:
+                    g *= t[e] if (c >> e) & 1 else 1.0 - t[e]
+            grad[a] += g
+    return val
+
+
+@njit(cache=True)
+def clearance_batch(X, grid, shape, gstrides, origin, res):
+    """:func:`_clearance` at every row of ``X [n, d]``: values ``[n]`` and gradients ``[n, d]``."""
+    n, d = X.shape
+    vals = np.empty(n)
+    grads = np.empty((n, d))
+    g = np.empty(d)
+    for i in range(n):
+        vals[i] = _clearance(X[i], grid, shape, gstrides, origin, res, g)
+        grads[i] = g
+    return vals, grads
+
+
+@njit(cache=True)
+def motion_time_batch(A, B, cap, step, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
+    """Compiled twin of :func:`fbnt_ompl.field.speed.motion_time` for the motions ``A[i] -> B[i]`` (``[n, d]``):
+    trapezoid rule of 1/S* at pieces of at most ``step`` metres, S* from the signed distance ``grid`` (flat, cell
+    centres, interpolated as :func:`_clearance`) with the TSDF constants; returns seconds ``[n]``, or ``cap[i]``
+    as soon as the integral reaches it (``min(time, cap)``: a motion through a wall stops early)."""
+    n, d = A.shape
+    out = np.empty(n)
+    g = np.empty(d)
+    p = np.empty(d)
+    for i in range(n):
+        length = 0.0
+        for a in range(d):
+            length += (B[i, a] - A[i, a]) ** 2
+        length = math.sqrt(length)
+        if length == 0.0:
+            out[i] = 0.0
+            continue
+        m = max(1, int(math.ceil(length / step)))
+        piece = length / m
+        total = 0.0
+        out[i] = -1.0
+        for j in range(m + 1):
+            f = j / m
+            for a in range(d):
+                p[a] = A[i, a] + f * (B[i, a] - A[i, a])
+            c = _clearance(p, grid, shape, gstrides, origin, res, g) - radius
+            c = min(max(c, d_min), d_max)
+            t = s_const / d_max * c
+            inv = 1.0 / (t * t * (2.0 - t) * (2.0 - t))
+            total += 0.5 * inv if j == 0 or j == m else inv
+            if piece * total >= cap[i]:
+                out[i] = cap[i]
+                break
+        if out[i] < 0.0:
+            out[i] = piece * total
+    return out

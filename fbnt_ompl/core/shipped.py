@@ -1,0 +1,33 @@
+"""Where the shipped maps and checkpoints are: a data directory, the installed package data, or the checkout.
+
+A wheel carries the repository's ``maps/`` and ``models/`` as package data under ``fbnt_ompl/_data/``
+(copied there by ``setup.py`` at build time); an editable install and the source checkout use the
+repository's folders. ``FBNT_OMPL_DATA`` (a folder with ``maps/`` and ``models/``) overrides both, and
+``FBNT_MAPS_DIR`` the maps alone.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+KINDS = ("maps", "models")
+"""The shipped data folders."""
+
+_PACKAGE = Path(__file__).resolve().parent.parent  # fbnt_ompl/
+
+
+def data_dir(kind: str) -> Path:
+    """The folder of the shipped ``kind`` (``"maps"`` or ``"models"``), first of: ``$FBNT_MAPS_DIR`` (maps),
+    ``$FBNT_OMPL_DATA/<kind>``, the package data ``fbnt_ompl/_data/<kind>`` (wheel install), the checkout's
+    ``<kind>/`` next to the package. The last candidate is returned when none exists (it lists nothing)."""
+    if kind not in KINDS:
+        raise ValueError(f"data kind {kind!r}: expected one of {', '.join(KINDS)}")
+    if kind == "maps" and os.environ.get("FBNT_MAPS_DIR"):
+        return Path(os.environ["FBNT_MAPS_DIR"])
+    if os.environ.get("FBNT_OMPL_DATA"):
+        return Path(os.environ["FBNT_OMPL_DATA"]) / kind
+    for candidate in (_PACKAGE / "_data" / kind, _PACKAGE.parent / kind):
+        if candidate.is_dir():
+            return candidate
+    return _PACKAGE.parent / kind

@@ -1,0 +1,169 @@
+"""The FB-NTFields time field: global embedding, arrival time T and speed S (paper Sec. III, Eikonal equation, weighted average, time generator).
+
+``Phi(q) = sum_i w_i(q) Phi_i(q) / sum_i w_i(q)`` over the kept subdomains whose box contains ``q``
+(weighted average), ``T(qs, qg) = alpha (logsumexp(beta |Phi(qs) - Phi(qg)|) - log k)`` (time generator, shifted by the
+constant ``alpha log k`` so that ``T(q, q) = 0``; the shift changes no gradient), and
+``S(q) = 1 / |grad_q T|`` (Eikonal equation). T is symmetric by construction.
+
+Training uses :meth:`TimeField.time_and_speed` (autograd, differentiable in the weights).
+Planners and reports use :meth:`TimeField.time_and_grad` / :meth:`TimeField.both_grads`: no autograd graph,
+forward-mode derivatives in the compiled twin (:class:`~fbnt_ompl.field.kernels.fbnt.FastField`, numba).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.decomposition import Decomposition
+from fbnt_ompl.field.network import SubdomainEncoders
+
+
+class TimeField(nn.Module):
+    """Arrival-time field of one map: decomposition + stacked subdomain encoders + symmetric time head."""
+
+    def __init__(self, decomposition: Decomposition, cfg: FieldConfig):
+        super().__init__()
+        self.dec, self.cfg = decomposition, cfg
+        self.encoders = SubdomainEncoders(decomposition.n_sub, decomposition.dim, cfg.model)
+        self._fast_cache: tuple | None = None  # (weights key, FastField)
+
+    @property
+    def method(self) -> str:
+        """The representation (``FieldConfig.method``): ``fbnt``."""
+        return self.cfg.method
+
+    @property
+    def dim(self) -> int:
+        return self.dec.dim
+
+    def n_params(self) -> int:
+        """Trainable parameter count."""
+        return self.encoders.n_params()
+
+    # --- embedding --------------------------------------------------------------------------------
+    def _normalise(self, x: torch.Tensor, sub: torch.Tensor) -> torch.Tensor:
+        """Eq. 2: ``(q - b_min) / (b_max - b_min) - 0.5`` for points ``[..., d]`` in subdomains ``sub [...]``."""
+        lo = self.dec._t("box_lo", x.device, x.dtype)[sub]
+        hi = self.dec._t("box_hi", x.device, x.dtype)[sub]
+        return (x - lo) / (hi - lo) - 0.5
+
+    def _pairs(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Active (point, subdomain) pairs of points ``q [N, d]``: point ids, subdomain ids, normalised weights ``[P]``."""
+        idx, w = self.dec.candidates_torch(q)  # [N, 2^d], [N, 2^d]
+        wsum = w.sum(1, keepdim=True)  # [N, 1]
+        bad = (wsum[:, 0] <= 0)
+        if bool(bad.any()):  # not covered by any kept box (inside obstacles / off the map): nearest subdomain, weight 1
+            near = torch.as_tensor(self.dec.nearest(q[bad].detach().cpu().numpy()), device=q.device)
+            idx = idx.clone()
+            idx[bad, 0] = near
+            w = torch.where(bad[:, None] & (torch.arange(w.shape[1], device=q.device) == 0), torch.ones_like(w),
+                            torch.where(bad[:, None], torch.zeros_like(w), w))
+            wsum = w.sum(1, keepdim=True)
+        wn = w / wsum  # [N, 2^d] partition of unity
+        mask = w > 0
+        point = torch.arange(len(q), device=q.device)[:, None].expand_as(idx)[mask]  # [P]
+        return point, idx[mask], wn[mask]
+
+    def embed(self, q: torch.Tensor) -> torch.Tensor:
+        """Global embedding ``Phi(q)`` (weighted average, paper Sec. III-C) of points ``q [N, d]`` in metres -> ``[N, k]``, active subdomains only."""
+        point, sub, wn = self._pairs(q)
+        phi = self.encoders.forward_grouped(self._normalise(q[point], sub), sub)  # [P, k]
+        out = q.new_zeros(len(q), self.cfg.model.embedding)
+        return out.index_add(0, point, wn[:, None] * phi)  # [N, k]
+
+    def embed_dense(self, q: torch.Tensor) -> torch.Tensor:
+        """Same as :meth:`embed` but evaluating every subdomain at every point (reference, slower)."""
+        w = self.dec.dense_weights_torch(q)  # [n_sub, N]
+        wn = w / w.sum(0, keepdim=True)
+        lo = self.dec._t("box_lo", q.device, q.dtype)[:, None, :]
+        hi = self.dec._t("box_hi", q.device, q.dtype)[:, None, :]
+        xhat = (q[None] - lo) / (hi - lo) - 0.5  # [n_sub, N, d]
+        phi = self.encoders.forward_dense(xhat)  # [n_sub, N, k]
+        return (wn[..., None] * phi).sum(0)  # [N, k]
+
+    # --- time and speed -----------------------------------------------------------------------------
+    def time_from_embeddings(self, ps: torch.Tensor, pg: torch.Tensor) -> torch.Tensor:
+        """Eq. 6 on embeddings ``[N, k]`` -> ``T [N]`` (metres of free-space travel)."""
+        a, b = self.cfg.model.alpha, self.cfg.model.beta
+        return a * (torch.logsumexp(b * (ps - pg).abs(), dim=-1) - math.log(ps.shape[-1]))
+
+    def time_from_embeddings_np(self, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
+        """Numpy twin of :meth:`time_from_embeddings` for embeddings ``[..., k]`` (no autograd); returns ``[...]``."""
+        z = self.cfg.model.beta * np.abs(np.asarray(ea) - np.asarray(eb))  # [..., k]
+        zmax = z.max(-1, keepdims=True)
+        lse = np.log(np.exp(z - zmax).sum(-1)) + zmax[..., 0]
+        return self.cfg.model.alpha * (lse - math.log(z.shape[-1]))
+
+    def time(self, qs: torch.Tensor, qg: torch.Tensor, dense: bool = False) -> torch.Tensor:
+        """Arrival time ``T(qs, qg)`` for pairs ``[N, d]`` -> ``[N]``."""
+        emb = self.embed_dense if dense else self.embed
+        p = emb(torch.cat([qs, qg], 0))  # [2N, k]
+        return self.time_from_embeddings(p[: len(qs)], p[len(qs):])
+
+    def time_and_speed(self, qs: torch.Tensor, qg: torch.Tensor, create_graph: bool = True, dense: bool = False
+                       ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """T ``[N]`` and predicted speeds ``S(qs), S(qg)`` ``[N]`` via autograd (Eikonal equation), differentiable in the weights."""
+        qs = qs.detach().requires_grad_(True)
+        qg = qg.detach().requires_grad_(True)
+        t = self.time(qs, qg, dense=dense)
+        gs, gg = torch.autograd.grad(t.sum(), [qs, qg], create_graph=create_graph)  # [N, d] each
+        eps = 1e-12
+        ss = 1.0 / torch.sqrt((gs**2).sum(-1) + eps)
+        sg = 1.0 / torch.sqrt((gg**2).sum(-1) + eps)
+        return t, ss, sg
+
+    def __getstate__(self) -> dict:
+        """Copies and pickles leave the compiled twin behind (numba objects do not pickle); it is rebuilt on use."""
+        state = dict(super().__getstate__())
+        state["_fast_cache"] = None
+        state.pop("_plist", None)
+        return state
+
+    # --- inference (compiled) --------------------------------------------------------------------------
+    @property
+    def fast(self):
+        """The compiled twin (:class:`~fbnt_ompl.field.kernels.fbnt.FastField`) of the current weights, rebuilt when they
+        change (during training)."""
+        from fbnt_ompl.field.kernels.fbnt import FastField
+
+        if not hasattr(self, "_plist"):
+            self._plist = list(self.encoders.weights) + list(self.encoders.biases)
+        key = tuple((p.data_ptr(), p._version) for p in self._plist)
+        if self._fast_cache is None or self._fast_cache[0] != key:
+            self._fast_cache = (key, FastField(self))
+        return self._fast_cache[1]
+
+    def twin(self):
+        """A new compiled twin of the current weights (:class:`~fbnt_ompl.field.kernels.fbnt.FastField`), not cached."""
+        from fbnt_ompl.field.kernels.fbnt import FastField
+
+        return FastField(self)
+
+    def embed_np(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Embedding ``[N, k]`` and its Jacobian ``[N, d, k]`` (per metre) at points ``x [N, d]``; compiled, no
+        autograd."""
+        return self.fast.embed_np(np.asarray(x, float))
+
+    def time_and_grad(self, q: np.ndarray, q_other: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+        """Fast inference: ``T(q, q_other) [N]`` and ``dT/dq [N, d]`` (per metre) for points ``[N, d]`` in metres.
+
+        No autograd graph (compiled, float64, forward-mode derivatives through windows, Fourier features
+        and sine layers). ``S(q) = 1 / |dT/dq|``. By symmetry ``time_and_grad(q_other, q)`` gives the
+        gradient at the other end. Points outside every kept box use the nearest subdomain alone.
+        """
+        q = np.atleast_2d(np.asarray(q, float))
+        qo = np.atleast_2d(np.asarray(q_other, float))
+        if len(q) > chunk:
+            parts = [self.time_and_grad(q[i:i + chunk], qo[i:i + chunk], chunk) for i in range(0, len(q), chunk)]
+            return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        t, grad, _ = self.both_grads(q, qo)
+        return t, grad
+
+    def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` from one embedding pass (for path descent; compiled)."""
+        return self.fast.both_grads(qs, qg)

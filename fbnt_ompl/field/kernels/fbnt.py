@@ -1,0 +1,292 @@
+"""Compiled inference of a trained field for the planner's hot loop (numba, no autograd, float64).
+
+:class:`FastField` evaluates exactly what :meth:`TimeField.embed_np` / :meth:`TimeField.both_grads`
+evaluate - separable windows over the candidate boxes (at most 2^d per point), Fourier features,
+sine layers with forward-mode tangents, window-weighted average (paper Sec. III-B/C), eq. 6 - in one
+compiled loop, so a descent step for two points costs microseconds instead of ~60 numpy calls.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numba.typed import List
+
+from fbnt_ompl.field.kernels.common import run_descent, step_update
+
+_KINDS = {"gaussian": 0, "cosine": 1}
+
+
+@njit(cache=True)
+def _profile(u, kind, sigma, power):
+    """1D window profile and its derivative d/du at ``u`` (half-widths); zero outside ``|u| < 1``."""
+    if abs(u) >= 1.0:
+        return 0.0, 0.0
+    if kind == 0:
+        g1 = math.exp(-0.5 / sigma**2)
+        g = math.exp(-0.5 * u * u / sigma**2)
+        base = (g - g1) / (1.0 - g1)
+        dbase = -u / sigma**2 * g / (1.0 - g1)
+    else:
+        base = math.cos(0.5 * math.pi * u)
+        dbase = -0.5 * math.pi * math.sin(0.5 * math.pi * u)
+    if base <= 0.0:
+        return 0.0, 0.0 if power != 1.0 else dbase
+    if power == 1.0:
+        return base, dbase
+    return base**power, power * base ** (power - 1.0) * dbase
+
+
+@njit(cache=True)
+def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi):
+    """SIREN of subdomain ``s`` at point ``x [d]``: value into ``phi [k]``, Jacobian into ``dphi [d, k]`` (per metre)."""
+    d = x.shape[0]
+    p = freqs.shape[2]
+    h = np.empty((1 + d, 2 * p))
+    for j in range(p):
+        z = 0.0
+        for a in range(d):
+            width = box_hi[s, a] - box_lo[s, a]
+            z += ((x[a] - box_lo[s, a]) / width - 0.5) * freqs[s, a, j]
+        z *= 2.0 * math.pi
+        cz, sz = math.cos(z), math.sin(z)
+        h[0, j] = cz
+        h[0, p + j] = sz
+        for a in range(d):
+            dz = 2.0 * math.pi * freqs[s, a, j] / (box_hi[s, a] - box_lo[s, a])
+            h[1 + a, j] = -sz * dz
+            h[1 + a, p + j] = cz * dz
+    n = len(Ws)
+    for li in range(n):
+        W = Ws[li][s]  # [in, out]
+        out = W.shape[1]
+        a_ = h @ W  # [1 + d, out]
+        b = bs[li][s]
+        for o in range(out):
+            a_[0, o] += b[o]
+        if li < n - 1:
+            for o in range(out):
+                v = omega * a_[0, o]
+                c = omega * math.cos(v)
+                for r in range(1, 1 + d):
+                    a_[r, o] *= c
+                a_[0, o] = math.sin(v)
+        h = a_
+    k = h.shape[1]
+    for o in range(k):
+        phi[o] = h[0, o]
+        for a in range(d):
+            dphi[a, o] = h[1 + a, o]
+
+
+@njit(cache=True)
+def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
+           freqs, Ws, bs, omega, k):
+    """Embeddings ``[N, k]`` and Jacobians ``[N, d, k]`` of points ``X [N, d]``."""
+    n, d = X.shape
+    emb = np.zeros((n, k))
+    demb = np.zeros((n, d, k))
+    phi = np.empty(k)
+    dphi = np.empty((d, k))
+    cells = np.empty((d, 2), np.int64)
+    pv = np.empty((d, 2))
+    dv = np.empty((d, 2))
+    dw = np.empty(d)
+    dwsum = np.empty(d)
+    for i in range(n):
+        x = X[i]
+        for a in range(d):
+            u = (x[a] - lo[a]) / cell[a]
+            i0 = min(max(math.floor(u), 0.0), counts[a] - 1.0)
+            nb = i0 + 1.0 if u - i0 >= 0.5 else i0 - 1.0
+            cells[a, 0] = int(i0)
+            cells[a, 1] = int(nb)
+            for b in range(2):
+                pv[a, b], dv[a, b] = _profile((u - cells[a, b] - 0.5) / half, kind, sigma, power)
+                dv[a, b] /= half * cell[a]
+        wsum = 0.0
+        for a in range(d):
+            dwsum[a] = 0.0
+        for c in range(1 << d):
+            flat = 0
+            ok = True
+            w = 1.0
+            for a in range(d):
+                b = (c >> a) & 1
+                ci = cells[a, b]
+                if ci < 0 or ci >= counts[a]:
+                    ok = False
+                    break
+                flat += ci * strides[a]
+                w *= pv[a, b]
+            if not ok or w <= 0.0:
+                continue
+            s = grid_to_kept[flat]
+            if s < 0:
+                continue
+            for j in range(d):
+                g = dv[j, (c >> j) & 1]
+                for a in range(d):
+                    if a != j:
+                        g *= pv[a, (c >> a) & 1]
+                dw[j] = g
+            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi)
+            wsum += w
+            for a in range(d):
+                dwsum[a] += dw[a]
+            for o in range(k):
+                emb[i, o] += w * phi[o]
+                for a in range(d):
+                    demb[i, a, o] += dw[a] * phi[o] + w * dphi[a, o]
+        if wsum > 0.0:
+            for o in range(k):
+                emb[i, o] /= wsum
+            for o in range(k):
+                for a in range(d):
+                    demb[i, a, o] = (demb[i, a, o] - dwsum[a] * emb[i, o]) / wsum
+        else:  # outside every kept box: the nearest subdomain alone (as TimeField.embed_np)
+            best, s = 1e300, 0
+            for j in range(centres.shape[0]):
+                d2 = 0.0
+                for a in range(d):
+                    d2 += (x[a] - centres[j, a]) ** 2
+                if d2 < best:
+                    best, s = d2, j
+            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi)
+            for o in range(k):
+                emb[i, o] = phi[o]
+                for a in range(d):
+                    demb[i, a, o] = dphi[a, o]
+    return emb, demb
+
+
+@njit(cache=True)
+def _time_grads(es, des, eg, deg, alpha, beta):
+    """Eq. 6 and its gradients at both ends from embeddings ``[N, k]`` and Jacobians ``[N, d, k]``."""
+    n, k = es.shape
+    d = des.shape[1]
+    t = np.empty(n)
+    gs = np.zeros((n, d))
+    gg = np.zeros((n, d))
+    e = np.empty(k)
+    for i in range(n):
+        zmax = -1e300
+        for o in range(k):
+            e[o] = beta * abs(es[i, o] - eg[i, o])
+            zmax = max(zmax, e[o])
+        tot = 0.0
+        for o in range(k):
+            e[o] = math.exp(e[o] - zmax)
+            tot += e[o]
+        t[i] = alpha * (math.log(tot) + zmax - math.log(k))
+        for o in range(k):
+            diff = es[i, o] - eg[i, o]
+            sgn = 1.0 if diff > 0 else (-1.0 if diff < 0 else 0.0)
+            coef = alpha * beta * e[o] / tot * sgn
+            for a in range(d):
+                gs[i, a] += coef * des[i, a, o]
+                gg[i, a] -= coef * deg[i, a, o]
+    return t, gs, gg
+
+
+@njit(cache=True)
+def time_pair(ea, eb, alpha, beta):
+    """Eq. 6 for one pair of embeddings ``[k]`` (compiled twin of ``TimeField.time_from_embeddings_np``)."""
+    k = ea.shape[0]
+    zmax = -1e300
+    for o in range(k):
+        zmax = max(zmax, beta * abs(ea[o] - eb[o]))
+    tot = 0.0
+    for o in range(k):
+        tot += math.exp(beta * abs(ea[o] - eb[o]) - zmax)
+    return alpha * (math.log(tot) + zmax - math.log(k))
+
+
+@njit(cache=True)
+def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
+          freqs, Ws, bs, omega, k, alpha, beta):
+    """Embeddings of both ends and eq. 6 with its gradients, in one compiled call."""
+    es, des = _embed(qs, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
+                     freqs, Ws, bs, omega, k)
+    eg, deg = _embed(qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
+                     freqs, Ws, bs, omega, k)
+    return _time_grads(es, des, eg, deg, alpha, beta)
+
+
+@njit(cache=True)
+def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
+             guard, cgrid, cshape, cstrides, corigin, cres, lo, cell,
+             counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k,
+             alpha, beta):
+    """Up to ``n_steps`` of :func:`step_update` for the ``active`` queries, gradients from this field, in place;
+    returns how many points each query recorded in ``trace_* [n, n_steps, d]``."""
+    n, d = qs.shape
+    rec = np.zeros(n, np.int64)
+    for _ in range(n_steps):
+        idx = np.nonzero(active)[0]
+        if len(idx) == 0:
+            break
+        _, gs, gg = _both(qs[idx], qg[idx], lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
+                          centres, box_lo, box_hi, freqs, Ws, bs, omega, k, alpha, beta)
+        step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
+                    trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres)
+    return rec
+
+
+class FastField:
+    """Compiled twin of a :class:`TimeField` for inference: same values as ``embed_np``/``both_grads``.
+
+    Build it after training (it copies the weights); the first call compiles (cached on disk by numba).
+    """
+
+    def __init__(self, model):
+        dec, enc, cfg = model.dec, model.encoders, model.cfg
+        params = enc.numpy_params()
+        self.model = model
+        self.dim = model.dim
+        self.k = int(cfg.model.embedding)
+        self.alpha, self.beta = float(cfg.model.alpha), float(cfg.model.beta)
+        Ws, bs = List(), List()
+        for w in params["W"]:
+            Ws.append(np.ascontiguousarray(w))
+        for b in params["b"]:
+            bs.append(np.ascontiguousarray(b))
+        self._args = (np.asarray(dec.lo, float), np.asarray(dec.cell, float), np.asarray(dec.counts, np.int64),
+                      float(0.5 + dec.overlap), _KINDS[dec.window], float(dec.sigma), float(dec.power),
+                      np.asarray(dec.grid_to_kept, np.int64), np.asarray(dec._strides, np.int64),
+                      np.asarray(dec.centres, float), np.asarray(dec.box_lo, float), np.asarray(dec.box_hi, float),
+                      np.ascontiguousarray(params["freqs"]), Ws, bs, float(params["omega"]), self.k)
+
+    def embed_np(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Embedding ``[N, k]`` and Jacobian ``[N, d, k]`` (per metre) at points ``x [N, d]`` in metres."""
+        return _embed(np.ascontiguousarray(np.atleast_2d(x), dtype=float), *self._args)
+
+    def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` (as :meth:`TimeField.both_grads`)."""
+        qs = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
+        qg = np.ascontiguousarray(np.atleast_2d(qg), dtype=float)
+        return _both(qs, qg, *self._args, self.alpha, self.beta)
+
+    def descend(self, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray, best: np.ndarray,
+                since: np.ndarray, patience: int, n_steps: int, step: float, tol: float,
+                max_move: float, guard=None, moves: np.ndarray | None = None) -> tuple[list, list]:
+        """Up to ``n_steps`` descent steps in place on ``qs, qg [n, d]``; returns the new trace points of each end.
+
+        ``active``, ``steps``, ``best`` (closest distance of the two ends so far) and ``since`` (steps without
+        progress) ``[n]`` are updated in place. The traces are lists of ``[m_i, d]`` arrays. ``guard`` is an
+        optional :class:`~fbnt_ompl.descent.descent.ClearanceGuard`; ``moves [n]`` which ends move (0 both,
+        1 the start, 2 the goal; default both).
+        """
+        return run_descent(_descend, (*self._args, self.alpha, self.beta), qs, qg, active, steps, best, since,
+                           patience, n_steps, step, tol, max_move, guard, moves)
+
+    def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``T(q, q_other) [N]`` and ``dT/dq [N, d]``."""
+        t, g, _ = self.both_grads(q, q_other)
+        return t, g
+
+    def time_from_embeddings_np(self, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
+        """Eq. 6 on embeddings (delegates to the model)."""
+        return self.model.time_from_embeddings_np(ea, eb)

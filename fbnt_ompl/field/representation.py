@@ -1,0 +1,83 @@
+"""The interface every field representation offers, and the class of each method.
+
+Two representations implement it: :class:`~fbnt_ompl.field.fbnt.TimeField` (FB-NTFields: subdomain encoders
+blended by windows, paper Sec. III) and :class:`~fbnt_ompl.field.single.SingleNetField` (NTFields / P-NTFields:
+one network over the map). Each has a compiled twin for inference and descent (:class:`CompiledField`):
+:class:`~fbnt_ompl.field.kernels.fbnt.FastField` and :class:`~fbnt_ompl.field.kernels.single.SingleFastField`.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class CompiledField(Protocol):
+    """A compiled twin: numpy in, numpy out, the same values as its field; what the descent steps."""
+
+    dim: int
+
+    def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``T [N]``, ``dT/dqs [N, d]``, ``dT/dqg [N, d]`` for points in metres (T in seconds)."""
+
+    def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``T(q, q_other) [N]`` and ``dT/dq [N, d]``."""
+
+    def descend(self, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray, best: np.ndarray,
+                since: np.ndarray, patience: int, n_steps: int, step: float, tol: float, max_move: float,
+                guard=None, moves: np.ndarray | None = None) -> tuple[list, list]:
+        """Up to ``n_steps`` steps of eq. 9 in place; the new trace points of each end."""
+
+
+@runtime_checkable
+class Field(Protocol):
+    """A trained time field T(qs, qg) (a torch module) with its compiled twin."""
+
+    cfg: object
+    dec: object
+
+    @property
+    def method(self) -> str:
+        """``fbnt``, ``ntfields`` or ``pntfields``."""
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the configuration space."""
+
+    @property
+    def fast(self) -> CompiledField:
+        """The compiled twin of the current weights."""
+
+    def n_params(self) -> int:
+        """Trainable parameters."""
+
+    def time(self, qs, qg, dense: bool = False):
+        """T for torch tensors ``[N, d]`` (eq. 6)."""
+
+    def time_and_speed(self, qs, qg, create_graph: bool = True, dense: bool = False):
+        """T and the predicted speeds at both ends (what the loss of eq. 8 compares with S*)."""
+
+    def time_and_grad(self, q: np.ndarray, q_other: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+        """Numpy inference of ``T`` and ``dT/dq``."""
+
+    def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numpy inference of ``T``, ``dT/dqs`` and ``dT/dqg``."""
+
+
+def field_class(method: str) -> type:
+    """The field class of a representation: :class:`~fbnt_ompl.field.fbnt.TimeField` for ``fbnt``, else
+    :class:`~fbnt_ompl.field.single.SingleNetField` (NTFields, P-NTFields)."""
+    if method == "fbnt":
+        from fbnt_ompl.field.fbnt import TimeField
+
+        return TimeField
+    from fbnt_ompl.field.single import SingleNetField
+
+    return SingleNetField
+
+
+def compiled(model: Field | CompiledField) -> CompiledField:
+    """The compiled twin of ``model``, or ``model`` itself when it is one (same values either way)."""
+    return model if isinstance(model, CompiledField) else model.fast

@@ -1,0 +1,265 @@
+"""OMPL objectives for sampling planners (BIT*, AIT*, EIT*, LazyPRM*): path length, or travel time under the
+field's speed model, each with the Euclidean bound or the learned cost-to-go as heuristic.
+
+:class:`TravelTimeObjective` is the objective the learned T estimates the cost-to-go of: the motion cost
+is the integral of ds / S*(q) (the TSDF speed of training, slow near walls), so T(q, goal) is its
+cost-to-go. Its heuristics never exceed what they bound: the motion heuristic is
+``max(Euclidean / S_max, min(scale T(a, b), motion cost of a -> b))`` and the cost-to-go
+``max(Euclidean / S_max, scale T(q, goal))`` with the goal's embedding cached.
+
+:class:`FBNTCostToGo` is a path-length objective whose ``motionCostHeuristic(a, b)`` is
+``scale * T(a, b)`` (``form="time"``, eq. 6) or its hard-max metric form (``form="metric"``, the
+default, see :attr:`FBNTCostToGo.form`), and whose cost-to-go heuristic is the same towards the goal. The learned T is a
+travel time under a speed of at most 1 m per time unit, so it tends to *over*-estimate the path
+length near obstacles; a ``scale`` below 1 (a fixed factor, or :func:`calibrate_scale` on held-out
+pairs) pulls it back towards admissibility. Trade-off: a larger scale focuses the search harder
+(faster first solutions), an inadmissible one may make asymptotically optimal planners settle on a
+worse path or prune good ones.
+
+In ompl 1.7.0 ``OptimizationObjective.costToGo`` is not virtual from Python, so the cost-to-go is
+given through ``setCostToGoHeuristic``. Embeddings are cached per state (the goal's included), so a
+call on states seen before costs a few vector operations.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Optional
+
+import numpy as np
+
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.ompl import ob
+from fbnt_ompl.ompl.registry import LEARNED_HEURISTIC_PLANNERS, OBJECTIVES
+from fbnt_ompl.field.config import SpeedConfig
+from fbnt_ompl.core.sdf import flat_grid, motion_time_batch
+from fbnt_ompl.field.kernels.fbnt import time_pair
+from fbnt_ompl.field.fbnt import TimeField
+from fbnt_ompl.field.speed import max_speed, target_speed
+from fbnt_ompl.ompl.setup import motion_resolution, state_to_array
+
+log = logging.getLogger(__name__)
+
+
+class EmbeddingCache:
+    """Embeddings ``[k]`` of single points, cached by their coordinates (sampling planners revisit their samples);
+    emptied when it holds ``size`` of them."""
+
+    def __init__(self, model: TimeField, size: int = 200_000):
+        if getattr(model, "method", "fbnt") != "fbnt":
+            raise ValueError(f"the learned heuristic uses FB-NTFields' embedding; a {model.method} field has none")
+        self.fast = model.fast
+        """Compiled evaluation of the field."""
+        self.size = size
+        self._cache: dict[bytes, np.ndarray] = {}
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        key = q.tobytes()
+        e = self._cache.get(key)
+        if e is None:
+            if len(self._cache) >= self.size:
+                self._cache.clear()
+            e = self._cache[key] = self.fast.embed_np(q[None])[0][0]
+        return e
+
+
+def metric_form(model: TimeField, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
+    """``alpha beta max_i |Phi_i(a) - Phi_i(b)|`` for embeddings ``[..., k]`` -> ``[...]``: the hard maximum that
+    eq. 6's logsumexp smooths (at least T, at most ``alpha log k`` above it; a true metric)."""
+    m = model.cfg.model
+    return m.alpha * m.beta * np.abs(np.asarray(ea) - np.asarray(eb)).max(-1)
+
+
+class FBNTCostToGo(ob.PathLengthOptimizationObjective):
+    """Path length with the learned time field as motion-cost and cost-to-go heuristic."""
+
+    def __init__(self, si: ob.SpaceInformation, model: TimeField, scale: float = 1.0, form: str = "metric"):
+        super().__init__(si)
+        if not scale > 0:
+            raise ValueError(f"heuristic scale {scale}: expected a positive factor")
+        if form not in ("metric", "time"):
+            raise ValueError(f"heuristic form {form!r}: expected 'metric' or 'time'")
+        self.model = model
+        self._embed = EmbeddingCache(model)
+        self.scale = float(scale)
+        """Factor applied to the field (<= 1 moves the heuristic towards admissible)."""
+        self.form = form
+        """"time": ``T(a, b)`` itself (eq. 6). "metric": ``alpha beta max_i |Phi_i(a) - Phi_i(b)|``, the
+        hard maximum that eq. 6's logsumexp smooths: at most ``alpha log k`` above T, and a true metric
+        (triangle inequality). T itself breaks the triangle inequality on a few percent of triples, and
+        BIT* in ompl 1.7.0 was seen to crash (segfault) with such a heuristic."""
+        self.dim = si.getStateDimension()
+        self.calls = {"motion": 0, "cost_to_go": 0}
+        """How often OMPL called each heuristic (for profiling and tests)."""
+        self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
+        self.setCostToGoHeuristic(self._heuristic)
+
+    def time(self, a: np.ndarray, b: np.ndarray) -> float:
+        """The heuristic between two points in metres (see :attr:`form` and :attr:`scale`)."""
+        ea, eb = self._embed(a), self._embed(b)
+        if self.form == "time":
+            return self.scale * float(self.model.time_from_embeddings_np(ea, eb))
+        return self.scale * float(metric_form(self.model, ea, eb))
+
+    def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        self.calls["motion"] += 1
+        return ob.Cost(self.time(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+
+    def _cost_to_go(self, state, goal) -> ob.Cost:
+        self.calls["cost_to_go"] += 1
+        g = _goal_point(goal, self.dim)
+        if g is None:
+            return ob.Cost(0.0)
+        return ob.Cost(self.time(state_to_array(state, self.dim), g))
+
+
+class TravelTimeObjective(ob.PathLengthOptimizationObjective):
+    """Travel time under the TSDF speed S* (seconds; clearance-aware cost), optionally with the learned T.
+
+    Subclasses the path-length objective so informed samplers stay correct: S* <= 1 m/s, so a path whose
+    time is at most c is at most c metres long, and the length-informed set contains the time-informed one.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, world, robot_radius: float, speed: SpeedConfig | None = None,
+                 model: TimeField | None = None, scale: float = 1.0):
+        super().__init__(si)
+        if not scale > 0:
+            raise ValueError(f"heuristic scale {scale}: expected a positive factor")
+        self.world = world
+        self.robot_radius = float(robot_radius)
+        self.speed = speed or (model.cfg.speed if model is not None else SpeedConfig())
+        """The speed model (the field's own when a model is given)."""
+        self.step = motion_resolution(world, robot_radius)
+        """Integration step in metres (the validator's resolution)."""
+        self.s_max = max_speed(self.speed)
+        """Largest speed (m/s): ``|b - a| / s_max`` bounds every motion's time from below."""
+        self.model = model
+        self.scale = float(scale)
+        """Factor on the learned T (<= 1 moves it towards admissible)."""
+        self.dim = si.getStateDimension()
+        self.calls = {"motion": 0, "cost_to_go": 0}
+        """How often OMPL called each heuristic (for profiling and tests)."""
+        self._embed = EmbeddingCache(model) if model is not None else None
+        sp = self.speed
+        self._compiled = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float),
+                          float(world.resolution), self.robot_radius + sp.margin, sp.d_min, sp.d_max, sp.s_const)
+        self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
+        self.setCostToGoHeuristic(self._heuristic)
+
+    def motion_cost(self, a: np.ndarray, b: np.ndarray, cap: float = math.inf) -> float:
+        """Seconds of the straight motion ``a -> b``, or ``cap`` once it reaches it:
+        :func:`fbnt_ompl.field.speed.motion_time`, compiled (:func:`fbnt_ompl.field.kernels.fbnt.motion_time_batch`;
+        18 against 76 us per call on random pairs of the tests' 4 x 3 m room, a loaded machine)."""
+        return float(motion_time_batch(np.asarray(a, float)[None], np.asarray(b, float)[None],
+                                       np.array([cap]), self.step, *self._compiled)[0])
+
+    def learned(self, a: np.ndarray, b: np.ndarray) -> float:
+        """``scale * T(a, b)`` (eq. 6) with cached embeddings."""
+        m = self.model.cfg.model
+        return self.scale * time_pair(self._embed(a), self._embed(b), m.alpha, m.beta)
+
+    def motion_heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
+        """A lower bound on the time of ``a -> b``: never above :meth:`motion_cost`."""
+        euclid = float(np.linalg.norm(b - a)) / self.s_max
+        if self.model is None:
+            return euclid
+        t = self.learned(a, b)
+        return euclid if t <= euclid else self.motion_cost(a, b, cap=t)  # min(T, motion cost), stopped at T
+
+    def motionCost(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        return ob.Cost(self.motion_cost(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+
+    def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        self.calls["motion"] += 1
+        return ob.Cost(self.motion_heuristic(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+
+    def _cost_to_go(self, state, goal) -> ob.Cost:
+        self.calls["cost_to_go"] += 1
+        g = _goal_point(goal, self.dim)
+        if g is None:
+            return ob.Cost(0.0)
+        q = state_to_array(state, self.dim)
+        euclid = float(np.linalg.norm(g - q)) / self.s_max
+        return ob.Cost(euclid if self.model is None else max(euclid, self.learned(q, g)))
+
+
+def _goal_point(goal, dim: int) -> Optional[np.ndarray]:
+    """The goal state of a ``GoalState`` (None for other goal types)."""
+    try:
+        return state_to_array(goal.getState(), dim)
+    except AttributeError:
+        return None
+
+
+def calibrate_scale(model: TimeField, world, robot_radius: float, n_goals: int = 4, n_per_goal: int = 50,
+                    quantile: float = 0.05, seed: int = 0, objective: str = "length", collision=None) -> float:
+    """A scale so that ``scale * h <= optimal cost`` on all but ``quantile`` of held-out pairs, where ``h`` is the
+    learned heuristic of the objective: T for ``time`` (:class:`TravelTimeObjective`), the metric form
+    ``alpha beta max_i |Phi_i(a) - Phi_i(b)|`` of :class:`FBNTCostToGo` for ``length`` (it is at least T).
+
+    Optimal costs come from fast marching on the robot's free cells: at unit speed for the ``length``
+    objective, at the field's TSDF speed for ``time``. ``collision``: the scene's FCL model (built when None).
+    """
+    from fbnt_ompl.core.collision import CollisionModel
+    from fbnt_ompl.core.geodesic import arrival_times, read_times
+    from fbnt_ompl.core.queries import sample_free_points
+
+    rng = np.random.default_rng(seed)
+    grid = world.planning_grid(robot_radius)
+    collision, labels = collision or CollisionModel(world, robot_radius), grid.components(robot_radius)
+    speed = None if objective == "length" else (lambda sd: target_speed(sd, robot_radius, model.cfg.speed))
+    ratios = []
+    for _ in range(n_goals):
+        (goal,), _ = sample_free_points(world, robot_radius, 1, rng, collision, labels)
+        grid, geo = arrival_times(world, robot_radius, goal, speed)
+        pts, _ = sample_free_points(world, robot_radius, n_per_goal, rng, collision, labels)
+        d = read_times(grid, geo, pts)
+        if objective == "length":  # the metric form FBNTCostToGo uses
+            t = metric_form(model, model.embed_np(pts)[0], model.embed_np(goal[None])[0])  # [n, k] vs [1, k]
+        else:
+            t, _ = model.time_and_grad(pts, np.repeat(goal[None], len(pts), 0))
+        ok = np.isfinite(d) & (t > 1e-6) & (d > 4 * grid.resolution)
+        ratios.extend(d[ok] / t[ok])
+    if not ratios:
+        raise ValueError("no held-out pairs to calibrate the heuristic scale on")
+    scale = float(np.quantile(ratios, quantile))
+    log.info("heuristic scale %.3f (quantile %.2f of geodesic/T over %d pairs)", scale, quantile, len(ratios))
+    return scale
+
+
+LEARNED_BITSTAR_PRUNING = False
+"""BIT* runs with graph pruning off when its heuristic is the learned field. In ompl 1.7.0 BIT* takes every
+heuristic from ``motionCostHeuristic`` (cost-to-go = ``motionCostHeuristic(v, goal)``,
+``bitstar/CostHelper.h:190-205``; the function of ``setCostToGoHeuristic`` is never called) and its pruning
+trusts it to be a lower bound: ``ImplicitGraph.cpp:1249`` disconnects every vertex with g(v) + h(v, goal) >
+c_best, which for an over-estimating h includes vertices of the current best path; their children lose their
+parent (``ImplicitGraph.cpp:809-852``) while ``curGoalVertex_`` keeps the chain, and ``publishSolution`` ->
+``bestPathFromGoalToStart`` follows the null parent (``BITstar.cpp:783``): the segfault. The learned T is an
+estimate, not a bound, so a value above the true cost-to-go is possible; without pruning the heuristic still
+orders BIT*'s queue. Measured on a toy problem (1.5 x Euclidean heuristic, 6 seeds): 6 of 6 crash with pruning,
+0 of 6 without."""
+
+
+def make_objective(scene, heuristic: str, model=None, scale: float = 1.0, planner: Optional[str] = None,
+                   objective: str = "length"):
+    """The optimising planners' objective (``length`` or ``time``) for a :class:`~fbnt_ompl.ompl.scene.Scene`, with the
+    Euclidean bound or the learned T (``model``, scaled by ``scale``)."""
+    si = scene.si
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective {objective!r}: expected one of {', '.join(OBJECTIVES)}")
+    if objective == "time":
+        return TravelTimeObjective(si, scene.world, scene.robot_radius,
+                                   model=model if heuristic == "fbnt" else None, scale=scale)
+    if heuristic == "fbnt" and planner is not None and planner not in LEARNED_HEURISTIC_PLANNERS:
+        raise InputError(f"planner {planner} does not take the learned heuristic; use one of "
+                         f"{', '.join(LEARNED_HEURISTIC_PLANNERS)}")
+    if heuristic == "fbnt":
+        return FBNTCostToGo(si, model, scale=scale)
+    return ob.PathLengthOptimizationObjective(si)
+
+
+def apply_heuristic_rules(planner, name: str, heuristic: str) -> None:
+    """Planner settings the learned heuristic needs: BIT* without pruning (see :data:`LEARNED_BITSTAR_PRUNING`)."""
+    if name == "bitstar" and heuristic == "fbnt":
+        planner.inner.setPruning(LEARNED_BITSTAR_PRUNING)

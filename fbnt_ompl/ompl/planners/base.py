@@ -1,0 +1,99 @@
+"""What the project's Python planners share: OMPL's never-throw ``solve``, the query's states, their settings.
+
+OMPL planners report failures as status codes; an exception escaping ``solve`` would abort an
+``ompl.tools.Benchmark``. :class:`PythonPlanner` turns one into ``CRASH`` (logged), hands the
+subclass's ``_solve`` the query as numpy points, and lists its settings. Declared OMPL parameters
+cannot be added from Python in the 1.7.0 wheel (``Planner.params()`` returns a copy), so the benchmark
+runner writes :meth:`PythonPlanner.settings` into each log's planner block instead, where OMPL would
+write the declared parameters (the Planner Arena database's ``plannerConfigs``).
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Optional
+
+import numpy as np
+
+from fbnt_ompl.ompl import ob, ou
+from fbnt_ompl.ompl.setup import state_to_array
+
+log = logging.getLogger(__name__)
+
+STATUSES = (("unknown", "Unknown status"), ("invalid_start", "Invalid start"), ("invalid_goal", "Invalid goal"),
+            ("unrecognized_goal", "Unrecognized goal type"), ("timeout", "Timeout"),
+            ("approximate", "Approximate solution"), ("exact", "Exact solution"), ("crash", "Crash"),
+            ("abort", "Abort"), ("infeasible", "Infeasible"))
+"""``ob.PlannerStatus`` by number: ``(the CLI's name, the benchmark log's description)``."""
+
+
+def ompl_settings(planner: ob.Planner) -> dict[str, str]:
+    """The declared parameters of an OMPL (C++) planner, ``{name: value}``."""
+    values = ou.mapStringToString()
+    planner.params().getParams(values)
+    return {item.key(): item.data() for item in values}
+
+
+class PythonPlanner(ob.Planner):
+    """Base of the FBNT and FMM planners: subclasses implement ``_solve(ptc)`` and name their settings."""
+
+    SETTINGS: tuple[str, ...] = ()
+    """Attributes logged as the planner's configuration (:meth:`settings`)."""
+
+    def __init__(self, si: ob.SpaceInformation, name: str):
+        super().__init__(si, name)
+        self._si = si
+        self.dim = si.getStateDimension()
+        """Dimension of the state space (2 or 3)."""
+
+    def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102 (OMPL API)
+        try:
+            return self._solve(ptc)
+        except Exception as exc:  # OMPL convention: log and return a status, never throw
+            log.exception("%s planner crashed: %s", self.getName(), exc)
+            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+
+    def _solve(self, ptc) -> ob.PlannerStatus:
+        raise NotImplementedError
+
+    def settings(self) -> dict[str, str]:
+        """``{name: value}`` of :data:`SETTINGS` (what the benchmark logs record for this planner)."""
+        out = {}
+        for name in self.SETTINGS:
+            v = getattr(self, name)
+            v = getattr(v, "margin", v)  # a guard object is logged as its margin
+            out[name] = str(int(v) if isinstance(v, bool) else v)
+        return out
+
+    def query(self) -> tuple[Optional[np.ndarray], Optional[np.ndarray]]:
+        """The query's start and goal ``[d]`` in metres: the next start of the planner's input states and the
+        goal's state (or a sample of a goal region); ``(None, None)`` when there is no start."""
+        st = self.getPlannerInputStates().nextStart()
+        if st is None:
+            return None, None
+        goal_obj = self.getProblemDefinition().getGoal()
+        if hasattr(goal_obj, "getState"):
+            goal = state_to_array(goal_obj.getState(), self.dim)
+        else:
+            gs = self._si.allocState()
+            goal_obj.sampleGoal(gs)
+            goal = state_to_array(gs, self.dim)
+        return state_to_array(st, self.dim), goal
+
+    def invalid_query(self) -> Optional[ob.PlannerStatus]:
+        """``INVALID_START`` when no start state is valid, ``INVALID_GOAL`` when the goal state is invalid, else None.
+
+        Checked before planning, because OMPL's planners disagree here: BIT* reports TIMEOUT for both, RRT* an
+        approximate solution for an invalid goal, and most wait out the time limit for a valid goal. Goals
+        that are regions (no single state) are left to the planner.
+        """
+        si, pdef = self._si, self.getProblemDefinition()
+        starts = [pdef.getStartState(i) for i in range(pdef.getStartStateCount())]
+        if not any(si.satisfiesBounds(s) and si.isValid(s) for s in starts):
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        goal = pdef.getGoal()
+        if hasattr(goal, "getState"):
+            state = goal.getState()
+            if not (si.satisfiesBounds(state) and si.isValid(state)):
+                return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
+        return None

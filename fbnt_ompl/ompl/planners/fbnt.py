@@ -1,0 +1,288 @@
+"""FB-NTFields as a drop-in OMPL planner (``ss.setPlanner(FBNTPlanner(si, model))``).
+
+``solve`` reads the start and the goal from the problem definition, runs the bidirectional
+descent of the learned time field (paper eq. 9: ``q <- q - gamma S^2(q) grad_q T`` for start and
+goal together), joins the two halves and hands OMPL a ``PathGeometric``. The path is reported as an
+exact solution only when every motion passes the space information's checks; otherwise the longest
+valid prefix is an approximate solution, or, with ``repair`` on, each invalid stretch is replanned by
+RRTConnect and the planner data says it repaired. Given the ``world``, the descent keeps its points
+``guard`` metres clear of obstacles (:class:`~fbnt_ompl.descent.descent.ClearanceGuard`).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from typing import Optional, Union
+
+import numpy as np
+
+from fbnt_ompl.ompl import ob, og
+from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
+from fbnt_ompl.descent.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
+from fbnt_ompl.field.fbnt import TimeField
+from fbnt_ompl.ompl.setup import array_to_path, own_motion_validator, path_to_array, to_state
+from fbnt_ompl.core.paths import rdp
+from fbnt_ompl.ompl.planners.base import PythonPlanner
+
+log = logging.getLogger(__name__)
+
+
+PLANNER_NAMES = {"fbnt": "FBNT", "ntfields": "NTFields", "pntfields": "PNTFields"}
+"""OMPL planner name of the descent planner of each field representation (``FieldConfig.method``)."""
+
+
+def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radius=None, force: bool = False,
+               method: Optional[str] = None) -> TimeField:
+    """A trained field from an object or a checkpoint path (checked against ``world`` and ``robot_radius``, and
+    with ``method`` against its representation: ValueError for an object, InputError for a checkpoint)."""
+    if isinstance(model, (str, os.PathLike)):
+        from fbnt_ompl.field.checkpoint import load_field
+
+        return load_field(model, world=world, robot_radius=robot_radius, force=force, method=method)
+    if method is not None and getattr(model, "method", None) != method:
+        raise ValueError(f"the {method} planner needs a {method} field, not a {getattr(model, 'method', '?')} one")
+    return model
+
+
+def invalid_stretches(si: ob.SpaceInformation, points: np.ndarray, motion=None) -> list[tuple[int, int]]:
+    """Index ranges ``(a, b)`` of waypoints to replace so that every motion passes the checks.
+
+    ``points[0]`` must be a valid state (the query's start). ``motion``: the project's motion validator of
+    ``si`` (:func:`~fbnt_ompl.ompl.setup.own_motion_validator`), which checks the whole polyline in one call
+    first. Each motion is checked with ``si.checkMotion``, which also checks its end state, so waypoint states are only queried one by one
+    around a failing motion. Each range covers a run of failing motions, widened until both
+    ``points[a]`` and ``points[b]`` are valid states; overlapping ranges are merged. Empty when the path
+    is valid; ``[(-1, -1)]`` when a failing run reaches an invalid last waypoint (nothing to repair from).
+    """
+    if motion is not None and motion.check_polyline(points):
+        return []  # the common case, in one vectorised call; the motions are checked one by one only on failure
+    space = si.getStateSpace()
+    states = [to_state(space, q) for q in points]
+    ok_motion = [si.checkMotion(states[i](), states[i + 1]()) for i in range(len(points) - 1)]
+    if all(ok_motion):
+        return []
+    ok_state = {}
+
+    def valid(i: int) -> bool:
+        if i not in ok_state:
+            ok_state[i] = i == 0 or si.isValid(states[i]())
+        return ok_state[i]
+
+    out: list[tuple[int, int]] = []
+    for i, ok in enumerate(ok_motion):
+        if ok:
+            continue
+        a, b = i, i + 1
+        while a > 0 and not valid(a):
+            a -= 1
+        while b < len(points) - 1 and not valid(b):
+            b += 1
+        if not (valid(a) and valid(b)):
+            return [(-1, -1)]
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(b, out[-1][1]))
+        else:
+            out.append((a, b))
+    return out
+
+
+class FBNTPlanner(PythonPlanner):
+    """Learned FB-NTFields planner for a ``SpaceInformation`` over a real vector space in metres.
+
+    Settings (documented attributes): ``step`` (gamma, metres per descent step at unit speed),
+    ``tolerance`` (start and goal halves join when closer, metres), ``max_steps`` (descent step
+    budget), ``repair`` (replan invalid stretches with RRTConnect), ``simplify_tolerance`` (metres:
+    waypoints within it of the line through their neighbours are dropped before the checks; 0 keeps all),
+    ``guard`` (metres of robot clearance the descent keeps, using ``world``'s distance grid; None = off,
+    and off when no ``world`` is given), ``fallback`` (a stalled bidirectional descent is retried moving only
+    the start, then only the goal), ``follow`` (rounds of boundary following for ends still stalled against an
+    obstacle, 2D with the guard; 0 = off), ``subgoals`` (chain short descents through the field's subgoal graph
+    when the direct descent fails; needs ``world``; the graph comes from the checkpoint or is built in ``setup``).
+    """
+
+    SETTINGS = ("method", "step", "tolerance", "max_steps", "repair", "simplify_tolerance", "guard", "fallback",
+                "follow", "subgoals")
+
+    def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
+                 robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
+                 tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
+                 simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True,
+                 follow: int = DEFAULT_FOLLOW, subgoals: bool = True, method: str = "fbnt"):
+        if method not in PLANNER_NAMES:
+            raise ValueError(f"method {method!r}: expected one of {', '.join(PLANNER_NAMES)}")
+        super().__init__(si, PLANNER_NAMES[method])
+        self.method = method
+        """The field representation this planner descends (``fbnt``, ``ntfields``, ``pntfields``; the model's)."""
+        self.model = load_model(model, world, robot_radius, force, method=method)
+        """The trained field: a :class:`~fbnt_ompl.field.fbnt.TimeField` (fbnt) or a
+        :class:`~fbnt_ompl.field.single.SingleNetField` (ntfields, pntfields)."""
+        self.fast = self.model.twin()
+        """Its inference twin, used for every descent step (same values; compiled for fbnt)."""
+        if self.model.dim != self.dim:
+            raise ValueError(f"model is {self.model.dim}D but the state space is {self.dim}D")
+        self.step = float(step)
+        """gamma of eq. 9: metres moved per descent step at unit speed."""
+        self.tolerance = float(tolerance) if tolerance is not None else 2 * self.step
+        """The halves join when start and goal fronts are closer than this (metres)."""
+        self.max_steps = int(max_steps)
+        """Descent step budget per query."""
+        self.repair = bool(repair)
+        """Replan motions that fail the checks with RRTConnect instead of reporting failure."""
+        self.simplify_tolerance = float(simplify_tolerance)
+        """Ramer-Douglas-Peucker tolerance in metres applied to the descent path (0: off)."""
+        self.guard = ClearanceGuard.from_world(world, self.model.cfg.robot_radius, guard) \
+            if world is not None and guard is not None else None
+        """The :class:`~fbnt_ompl.descent.descent.ClearanceGuard` of the descent, or None."""
+        self.fallback = bool(fallback)
+        """Retry a stalled descent one-sided (start only, then goal only) before giving up."""
+        self.follow = int(follow)
+        """Rounds of boundary following (Bug-style) for descents still stalled against an obstacle (0 = off)."""
+        self.world = world
+        self.subgoals = bool(subgoals) and world is not None
+        """Chain descents through the subgoal graph when the direct descent fails (needs ``world``)."""
+        self.graph: Optional[SubgoalGraph] = None
+        """The field's :class:`~fbnt_ompl.descent.subgoals.SubgoalGraph` (from the checkpoint or built in ``setup``);
+        edges that fail this planner's motion checks are dropped from it as queries use them, until ``clear``."""
+        self._graph_built: Optional[SubgoalGraph] = None
+        self._warmed = False
+        self._motion = own_motion_validator(si)
+        """``si``'s :class:`~fbnt_ompl.ompl.setup.DiscMotionValidator` when it is the project's (vectorised checks)."""
+        self._checked: Optional[tuple] = None
+        self.repair_smoothing_s = 0.05
+        """Seconds of OMPL path simplification applied to a repaired path."""
+        self.repaired = False
+        """Whether the last solve repaired part of its path."""
+        self.last_stats: dict = {}
+        """Facts about the last solve (ints and floats): descent steps, converged, stretches repaired, seconds."""
+
+    # --- OMPL API ------------------------------------------------------------------------------------
+    def setup(self) -> None:  # noqa: D102
+        super().setup()
+        self._motion = own_motion_validator(self._si)  # again here: the motion validator may have been replaced
+        self._ensure_graph()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """A few descent steps between two points of the map, so that the compiled code is loaded (or, on a
+        fresh install, compiled: seconds) in ``setup`` and not inside the first timed solve."""
+        if self._warmed:
+            return
+        self._warmed = True
+        lo, hi = self.model.dec.box_lo.min(0), self.model.dec.box_hi.max(0)
+        a, b = lo + 0.4 * (hi - lo), lo + 0.6 * (hi - lo)
+        try:
+            descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard, None, a[None], b[None],
+                             step=self.step, max_steps=3, fallback=self.fallback, follow=self.follow)
+        except Exception as exc:  # noqa: BLE001 (setup must not throw; a real fault shows again in solve, as CRASH)
+            log.debug("FBNT warm-up failed: %s", exc)
+
+    def _ensure_graph(self) -> None:
+        if self.subgoals and self._graph_built is None:
+            self._graph_built = field_graph(self.model, self.world, self.guard, step=self.step) \
+                if self.guard is not None else build_graph(self.fast, self.world, self.model.cfg.robot_radius, None,
+                                                           step=self.step)
+        if self.subgoals and self.graph is None:
+            self.graph = self._graph_built.copy()
+
+    def clear(self) -> None:  # noqa: D102
+        super().clear()
+        self.graph = None  # the next solve starts from the graph as built, with none of its edges dropped
+        self.repaired = False
+        self.last_stats = {}
+
+    def clearQuery(self) -> None:  # noqa: N802, D102
+        super().clearQuery()
+        self.repaired = False
+
+    def getPlannerData(self, data) -> None:  # noqa: N802, D102
+        super().getPlannerData(data)
+        data.properties["repaired BOOLEAN"] = "1" if self.repaired else "0"
+        for k, v in self.last_stats.items():
+            kind = "REAL" if isinstance(v, float) else "INTEGER"
+            data.properties[f"{k} {kind}"] = str(v)
+
+    # --- work ----------------------------------------------------------------------------------------
+    def _simplified(self, path: np.ndarray) -> np.ndarray:
+        """The path with waypoints within :attr:`simplify_tolerance` of their neighbours' line dropped, where that
+        keeps it valid (cutting a corner can touch an obstacle); else the path as it is."""
+        if self.simplify_tolerance <= 0:
+            return path
+        short = rdp(path, self.simplify_tolerance)
+        return short if len(short) == len(path) or not self._stretches(short) else path
+
+    def _stretches(self, path: np.ndarray) -> list:
+        """:func:`invalid_stretches` of ``path``, remembered for the last path checked (checked once per solve)."""
+        key = path.tobytes()
+        if self._checked is None or self._checked[0] != key:
+            self._checked = (key, invalid_stretches(self._si, path, self._motion))
+        return self._checked[1]
+
+    def _solve(self, ptc) -> ob.PlannerStatus:
+        t0 = time.perf_counter()
+        self.repaired = False
+        pdef = self.getProblemDefinition()
+        invalid = self.invalid_query()
+        if invalid is not None:
+            return invalid
+        start, goal = self.query()
+        if start is None:
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        self._ensure_graph()
+        res = descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard,
+                               self.graph if self.subgoals else None, start[None], goal[None], step=self.step,
+                               tol=self.tolerance, max_steps=self.max_steps, should_stop=ptc,
+                               fallback=self.fallback, follow=self.follow,
+                               is_valid=lambda i, p: not self._stretches(self._simplified(p)),
+                               is_clear=lambda p: not invalid_stretches(self._si, p, self._motion))
+        path = self._simplified(res.paths[0])
+        converged = bool(res.converged[0])
+        self.last_stats = {"descent_steps": int(res.steps[0]), "converged": int(converged),
+                           "descent_mode": int(res.mode[0])}
+        if ptc() and not converged:
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        stretches = self._stretches(path)
+        if stretches and self.repair and stretches != [(-1, -1)]:
+            fixed = self._repair(path, stretches, ptc)
+            if fixed is not None:
+                path, self.repaired = fixed, True
+                stretches = []
+        self.last_stats.update(repaired=int(self.repaired), solve_s=round(time.perf_counter() - t0, 6))
+        if not stretches:
+            pdef.addSolutionPath(array_to_path(self._si, path))
+            return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
+        # the longest valid prefix from the start is the best partial path
+        end = stretches[0][0] if stretches[0][0] >= 0 else 0
+        prefix = path[: end + 1]
+        if ptc():
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        pdef.addSolutionPath(array_to_path(self._si, prefix), True, float(np.linalg.norm(prefix[-1] - goal)),
+                             self.getName())
+        return ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION)
+
+    def _repair(self, path: np.ndarray, stretches: list[tuple[int, int]], ptc) -> Optional[np.ndarray]:
+        """Replace each invalid stretch ``path[a..b]`` by an RRTConnect path between its valid ends."""
+        pieces, last = [], 0
+        space = self._si.getStateSpace()
+        for a, b in stretches:
+            pdef = ob.ProblemDefinition(self._si)
+            sa, sb = to_state(space, path[a]), to_state(space, path[b])
+            pdef.setStartAndGoalStates(sa, sb)
+            rrt = og.RRTConnect(self._si)
+            rrt.setProblemDefinition(pdef)
+            rrt.setup()
+            status = rrt.solve(ptc)
+            if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
+                log.info("FBNT repair of waypoints %d-%d failed (%s)", a, b, status)
+                return None
+            sub = pdef.getSolutionPath()
+            og.PathSimplifier(self._si).simplifyMax(sub)
+            pieces += [path[last:a], path_to_array(sub, self.dim)]
+            last = b + 1
+        pieces.append(path[last:])
+        self.last_stats["stretches_repaired"] = len(stretches)
+        # the kept field stretches of a failed descent can wander: shortcut the joined path (validity is kept)
+        joined = array_to_path(self._si, np.vstack([p for p in pieces if len(p)]))
+        og.PathSimplifier(self._si).simplify(joined, self.repair_smoothing_s)
+        return path_to_array(joined, self.dim)

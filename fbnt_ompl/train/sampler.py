@@ -1,0 +1,139 @@
+"""Training data: seeded start/goal pairs and their target speeds (paper Sec. III-E).
+
+Points are drawn over the kept subdomains (the region where the embedding is defined) in three
+groups: a ``near_fraction`` from the band of robot clearance ``d_obs - r`` in
+``[-0.05, d_max + 0.2]`` metres (where the speed changes), an ``inside_fraction`` inside obstacles,
+and the rest anywhere outside obstacles. Goals are local (start + random direction x
+U(0, ``local_extent``)) for a ``local_fraction`` of the pairs and independent points otherwise, so
+the field sees both short and map-wide pairs. The only data is points and ``world.distance``; the
+target speed uses the clearance, so only points where the robot fits get the free-space speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.decomposition import Decomposition
+from fbnt_ompl.field.speed import target_speed
+from fbnt_ompl.core.world import GridWorld
+
+
+@dataclass
+class PairBatch:
+    """Start/goal pairs with target speeds, as tensors."""
+
+    qs: torch.Tensor
+    """Starts in metres, ``[N, d]``."""
+    qg: torch.Tensor
+    """Goals in metres, ``[N, d]``."""
+    ss: torch.Tensor
+    """Target speed S* at the starts, ``[N]``."""
+    sg: torch.Tensor
+    """Target speed S* at the goals, ``[N]``."""
+
+    def __len__(self) -> int:
+        return len(self.qs)
+
+    def subset(self, idx: torch.Tensor) -> "PairBatch":
+        return PairBatch(self.qs[idx], self.qg[idx], self.ss[idx], self.sg[idx])
+
+
+class PairSampler:
+    """Seeded sampler of training pairs for one world, decomposition and config."""
+
+    def __init__(self, world: GridWorld, dec: Decomposition, cfg: FieldConfig, seed: int = 0):
+        self.world, self.dec, self.cfg = world, dec, cfg
+        self.rng = np.random.default_rng(seed)
+        self.r = cfg.robot_radius
+
+    def _uniform(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Covered uniform points ``[m, d]`` (m <= n) and their signed distances ``[m]``."""
+        x = self.dec.lo + self.rng.uniform(size=(n, self.dec.dim)) * (self.dec.hi - self.dec.lo)
+        x = x[self.dec.covers(x) & self.world.in_bounds(x)]
+        return x, self.world.distance(x)
+
+    def points(self, n: int) -> np.ndarray:
+        """``n`` points ``[n, d]`` mixing near-obstacle, inside-obstacle and free-space groups."""
+        tc = self.cfg.train
+        want = {"near": int(round(tc.near_fraction * n)), "inside": int(round(tc.inside_fraction * n))}
+        want["free"] = n - want["near"] - want["inside"]
+        got: dict[str, list] = {k: [] for k in want}
+        have = {k: 0 for k in want}
+        for _ in range(200):
+            if all(have[k] >= want[k] for k in want):
+                break
+            x, d = self._uniform(max(4 * n, 1024))
+            clear = d - self.r
+            masks = {"near": (clear >= -0.05) & (clear <= self.cfg.speed.d_max + 0.2) & (d >= 0),
+                     "inside": d < 0, "free": d >= 0}
+            for k, m in masks.items():
+                if have[k] < want[k]:
+                    pick = x[m][: want[k] - have[k]]
+                    got[k].append(pick)
+                    have[k] += len(pick)
+        else:
+            if have["free"] < want["free"]:
+                raise InputError(f"map '{self.world.name}': could not sample free points for training")
+        parts = [np.concatenate(v) for v in got.values() if v]
+        x = np.concatenate(parts)
+        if len(x) < n:  # e.g. a map without obstacles has no 'inside'/'near' points: top up with free points
+            x = np.concatenate([x, self.points_free(n - len(x))])
+        return x[self.rng.permutation(len(x))][:n]
+
+    def points_free(self, n: int) -> np.ndarray:
+        """``n`` covered points outside obstacles."""
+        out, have = [], 0
+        for _ in range(200):
+            x, d = self._uniform(max(2 * n, 256))
+            x = x[d >= 0]
+            out.append(x)
+            have += len(x)
+            if have >= n:
+                return np.concatenate(out)[:n]
+        raise InputError(f"map '{self.world.name}': could not sample free points for training")
+
+    def pairs(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` start/goal pairs ``[n, d]`` each (local and global)."""
+        tc = self.cfg.train
+        qs = self.points(n)
+        qg = self.points(n)  # global goals; a local_fraction of them is replaced below
+        n_loc = int(round(tc.local_fraction * n))
+        todo = np.arange(n_loc)
+        d = self.dec.dim
+        for _ in range(20):
+            if len(todo) == 0:
+                break
+            u = self.rng.normal(size=(len(todo), d))
+            u /= np.linalg.norm(u, axis=1, keepdims=True) + 1e-12
+            g = qs[todo] + u * self.rng.uniform(0, tc.local_extent, size=(len(todo), 1))
+            ok = self.world.in_bounds(g) & self.dec.covers(g)
+            ok[ok] &= self.world.distance(g[ok]) >= -0.05
+            qg[todo[ok]] = g[ok]
+            todo = todo[~ok]
+        return qs, qg
+
+    def batch(self, n: int, device: str | torch.device = "cpu", dtype=torch.float32,
+              extra: tuple[np.ndarray, np.ndarray] | None = None) -> PairBatch:
+        """``n`` pairs with their target speeds as tensors on ``device``.
+
+        ``extra`` (starts, goals ``[m, d]``, e.g. mined pairs) replaces up to ``m`` of the sampled pairs;
+        those with an end outside the covered map are dropped.
+        """
+        if extra is not None and len(extra[0]):
+            es, eg = extra
+            ok = self.dec.covers(es) & self.dec.covers(eg) & self.world.in_bounds(es) & self.world.in_bounds(eg)
+            es, eg = es[ok][:n], eg[ok][:n]
+            qs, qg = self.pairs(n - len(es)) if n > len(es) else (es[:0], eg[:0])
+            qs, qg = np.concatenate([qs, es]), np.concatenate([qg, eg])
+        else:
+            qs, qg = self.pairs(n)
+        sp = self.cfg.speed
+        ss = target_speed(self.world.distance(qs), self.r, sp)
+        sg = target_speed(self.world.distance(qg), self.r, sp)
+        t = lambda a: torch.as_tensor(a, dtype=dtype, device=device)  # noqa: E731
+        return PairBatch(t(qs), t(qg), t(ss), t(sg))

@@ -1,0 +1,156 @@
+"""Temporal-difference (TD) consistency of T along the descent: an addition to the paper's loss.
+
+The Eikonal loss of eq. 8 holds ``|grad T| = 1/S*`` point by point. A spurious minimum of
+``T(., g)`` (where a descent stalls) satisfies it too: the gradient flips across the minimum but its
+norm stays right. What it breaks is consistency over a finite step: along a descent the arrival time
+must fall by the travel time of each step. This module rolls out ``horizon`` steps of the same
+one-sided descent the planner runs (eq. 9 with the clearance guard, steps of ``td_step`` metres,
+the goal fixed), starting at a training pair's start, and targets
+
+    T(q_0, g)  ~  T(q_n, g) + sum_k  integral_{q_k}^{q_{k+1}} ds / S*(q)        (Bellman / TD target)
+
+with no gradient through the right-hand side (after TD-NTFields, Ni and Qureshi, ICLR 2025, whose
+target is T(q - h S grad T) + h / S). The step's travel time integrates ``1/S*`` of the training
+speed (the progressive blend while it ramps) at ``cost_points`` points per step, so a step that
+runs into the slow band along a wall pays for it. At a spurious minimum the rollout oscillates and
+the target cannot be met without removing the minimum; in free space the target is the Eikonal
+condition over the step. Half of the TD pairs roll out from the goal end (T is symmetric).
+
+The map enters only through its signed distance grid (the speed model and the guard), as in eq. 8:
+no travel-time labels. Switch: ``TrainConfig.td_weight`` (0 = off).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.fbnt import TimeField
+from fbnt_ompl.field.speed import max_speed, target_speed
+from fbnt_ompl.core.world import GridWorld
+
+
+class GridSampler:
+    """Multilinear interpolation of a world's signed distance grid (and its gradient) in torch.
+
+    Points outside the map get the nearest border value minus how far outside they are, as
+    :meth:`GridWorld.distance` does.
+    """
+
+    def __init__(self, world: GridWorld, device: torch.device | str = "cpu", dtype=torch.float32):
+        sd = np.array(world.signed_distance_grid, float)  # a writable copy
+        self.values = torch.as_tensor(sd, dtype=dtype, device=device)  # [*shape]
+        self.grads = torch.as_tensor(np.stack(np.gradient(sd, world.resolution), -1) if min(sd.shape) > 1
+                                     else np.zeros(sd.shape + (sd.ndim,)), dtype=dtype, device=device)  # [*shape, d]
+        self.origin = torch.tensor(np.array(world.origin, float), dtype=dtype, device=device)  # [d]
+        self.lo = torch.tensor(np.array(world.lo, float), dtype=dtype, device=device)
+        self.hi = torch.tensor(np.array(world.hi, float), dtype=dtype, device=device)
+        self.res = float(world.resolution)
+        self.shape = torch.as_tensor(sd.shape, device=device)  # [d]
+        self.dim = sd.ndim
+
+    def _corners(self, q: torch.Tensor):
+        u = (q - self.origin) / self.res - 0.5  # [N, d] in cell-centre units
+        top = (self.shape - 1).to(q.dtype)
+        u = torch.minimum(torch.clamp(u, min=0.0), top)
+        i0 = torch.minimum(torch.floor(u), torch.clamp(top - 1, min=0)).long()  # [N, d]
+        t = (u - i0.to(q.dtype)).clamp(0, 1)  # [N, d]
+        for c in range(1 << self.dim):
+            bits = torch.tensor([(c >> a) & 1 for a in range(self.dim)], device=q.device)
+            idx = torch.minimum(i0 + bits, self.shape - 1)  # [N, d]
+            w = torch.where(bits.bool(), t, 1 - t).prod(-1)  # [N]
+            yield tuple(idx.T), w
+
+    def distance(self, q: torch.Tensor) -> torch.Tensor:
+        """Signed distance in metres at points ``q [N, d]`` -> ``[N]``."""
+        out = sum(w * self.values[idx] for idx, w in self._corners(q))
+        outside = torch.clamp(self.lo - q, min=0) + torch.clamp(q - self.hi, min=0)
+        return out - torch.linalg.vector_norm(outside, dim=-1)
+
+    def gradient(self, q: torch.Tensor) -> torch.Tensor:
+        """Gradient of the signed distance at ``q [N, d]`` -> ``[N, d]`` (interpolated central differences)."""
+        return sum(w[:, None] * self.grads[idx] for idx, w in self._corners(q))
+
+
+class TDRollout:
+    """TD targets of one world and config (see the module docstring)."""
+
+    def __init__(self, world: GridWorld, cfg: FieldConfig, device: torch.device | str = "cpu"):
+        self.cfg = cfg
+        self.grid = GridSampler(world, device)
+        self.r = cfg.robot_radius
+        self.top = max_speed(cfg.speed)
+
+    def speed(self, q: torch.Tensor, blend: float) -> torch.Tensor:
+        """Training speed ``a S* + (1 - a) S*_max`` at ``q [N, d]`` -> ``[N]`` (``blend`` = a)."""
+        s = target_speed(self.grid.distance(q), self.r, self.cfg.speed)
+        return blend * s + (1 - blend) * self.top
+
+    def guard(self, q: torch.Tensor, margin: float) -> torch.Tensor:
+        """Points pushed up the clearance gradient to a robot clearance of at least ``margin`` metres."""
+        for _ in range(3):
+            clear = self.grid.distance(q) - self.r  # [N]
+            low = clear < margin
+            if not bool(low.any()):
+                break
+            g = self.grid.gradient(q)  # [N, d]
+            gn = torch.linalg.vector_norm(g, dim=-1, keepdim=True).clamp(min=1e-9)
+            q = torch.where(low[:, None], q + (margin - clear)[:, None] * g / gn, q)
+        return q
+
+    def step_cost(self, a: torch.Tensor, b: torch.Tensor, blend: float, points: int) -> torch.Tensor:
+        """Travel time ``integral ds / S`` along segments ``a -> b [N, d]`` (midpoint rule) -> ``[N]``."""
+        f = (torch.arange(points, device=a.device, dtype=a.dtype) + 0.5) / points  # [m]
+        pts = a[:, None] + f[None, :, None] * (b - a)[:, None]  # [N, m, d]
+        inv = 1.0 / self.speed(pts.reshape(-1, a.shape[1]), blend).reshape(len(a), points)  # [N, m]
+        return torch.linalg.vector_norm(b - a, dim=-1) * inv.mean(1)
+
+    def targets(self, model: TimeField, q0: torch.Tensor, goal: torch.Tensor, blend: float
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Rollouts from ``q0`` towards fixed ``goal`` (``[N, d]``); returns the TD targets ``[N]`` and a mask ``[N]``.
+
+        With ``td_directions`` = K > 0 the first step is also taken in K random directions and each
+        candidate continues greedily; the target is the smallest (Bellman optimality over the first step).
+        The mask keeps pairs whose rollout took at least one step (ends farther apart than a step).
+        """
+        tc = self.cfg.train
+        h = tc.td_step
+        n, d = q0.shape
+        c = 1 + tc.td_directions  # candidates per pair
+        goal_c = goal.detach().repeat(c, 1)  # [c N, d]
+        with torch.no_grad():
+            pg = model.embed(goal.detach()).repeat(c, 1)  # [c N, k] the goal's embedding, fixed for the rollout
+        q = q0.detach().repeat(c, 1)  # [c N, d]
+        cost = torch.zeros(len(q), device=q.device, dtype=q.dtype)
+        moved = torch.zeros(len(q), dtype=torch.bool, device=q.device)
+        for k in range(tc.td_horizon):
+            live = torch.linalg.vector_norm(q - goal_c, dim=-1) > h  # [c N]
+            if not bool(live.any()):
+                break
+            qv = q.clone().requires_grad_(True)
+            t = model.time_from_embeddings(model.embed(qv), pg)
+            (g,) = torch.autograd.grad(t.sum(), [qv])  # [c N, d]
+            u = -g / torch.linalg.vector_norm(g, dim=-1, keepdim=True).clamp(min=1e-9)
+            if k == 0 and c > 1:  # candidates 1.. take a random first direction
+                r = torch.randn(len(q) - n, d, device=q.device, dtype=q.dtype)
+                u = torch.cat([u[:n], r / torch.linalg.vector_norm(r, dim=-1, keepdim=True).clamp(min=1e-9)])
+            nxt = self.guard(q + h * u, tc.td_guard)
+            nxt = torch.where(live[:, None], nxt, q)
+            cost = cost + torch.where(live, self.step_cost(q, nxt, blend, tc.td_cost_points), torch.zeros_like(cost))
+            moved |= live
+            q = nxt
+        with torch.no_grad():
+            target = model.time_from_embeddings(model.embed(q), pg) + cost  # [c N]
+        return target.reshape(c, n).min(0).values, moved.reshape(c, n).any(0)
+
+
+def td_loss(model: TimeField, rollout: TDRollout, qs: torch.Tensor, qg: torch.Tensor, blend: float) -> torch.Tensor:
+    """Mean relative TD error ``((T(q0, g) - target) / (target + 0.1))^2`` over pairs ``[N, d]``; half roll out from the goal."""
+    half = len(qs) // 2
+    q0 = torch.cat([qs[:half], qg[half:]])  # [N, d] rollout starts
+    goal = torch.cat([qg[:half], qs[half:]])
+    target, keep = rollout.targets(model, q0, goal, blend)
+    t = model.time(q0, goal)  # [N], differentiable in the weights
+    err = ((t - target) / (target + 0.1)) ** 2
+    return (err * keep).sum() / keep.sum().clamp(min=1)

@@ -1,0 +1,254 @@
+"""Training loop of a time field (paper eq. 8), with the convergence aids of :class:`TrainConfig`.
+
+Each step draws ``batch_size`` pairs, predicts ``T`` and the speeds at both ends by autograd
+(Eikonal equation) and minimises at start and goal eq. 8 ``(sqrt(S/S*) - 1)^2`` (``loss='paper'``), its
+inverse ``(sqrt(S*/S) - 1)^2`` (``'inverse'``, the default: see ``TrainConfig.loss`` for the measurements)
+their sum (``'symmetric'``), ``inverse + paper_weight x paper`` (``'mixed'``) or ``(log sqrt(S/S*))^2`` (``'log'``). Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
+fresh pairs every epoch (``resample``), cosine learning-rate schedule with warm-up (``schedule``),
+gradient clipping (``grad_clip``), a Euclidean lower bound on T (``lower_bound_weight``), a progressive speed rising
+from a blend with the top speed to S* (``progressive_start``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
+rollback to the best state when an epoch's loss spikes (``rollback``). The best state (by epoch
+loss) is what the loop returns, also when interrupted with Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import torch
+from tqdm import tqdm
+
+from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.train.sampler import PairBatch, PairSampler
+from fbnt_ompl.field.decomposition import Decomposition
+from fbnt_ompl.train.mining import DescentMiner
+from fbnt_ompl.field.fbnt import TimeField
+from fbnt_ompl.field.representation import field_class
+from fbnt_ompl.field.speed import max_speed
+from fbnt_ompl.train.td import TDRollout, td_loss
+from fbnt_ompl.core.world import GridWorld
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TrainResult:
+    """What a training run did."""
+
+    seconds: float = 0.0
+    """Wall-clock training time in seconds."""
+    epochs: int = 0
+    """Epochs completed."""
+    steps: int = 0
+    """Optimiser steps taken."""
+    best_loss: float = math.inf
+    """Best epoch loss (mean of eq. 8 over the epoch's pairs)."""
+    best_epoch: int = -1
+    """Epoch of the returned state."""
+    rollbacks: int = 0
+    """How often the state was rolled back after a loss spike."""
+    interrupted: bool = False
+    """True when stopped with Ctrl-C."""
+    pairs_per_s: float = 0.0
+    """Training throughput (pairs per second)."""
+    history: list = field(default_factory=list)
+    """Epoch losses."""
+    mined_s: float = 0.0
+    """Seconds spent mining pairs from descents (part of ``seconds``)."""
+    cpu_s: float = 0.0
+    """CPU seconds of the training process (what ``TrainConfig.time_budget_s`` counts)."""
+
+
+def speed_blend(cfg: FieldConfig, progress: float) -> float:
+    """Weight a of the progressive speed ``a S* + (1 - a) S*_max`` at ``progress`` in [0, 1] of training."""
+    tc = cfg.train
+    if tc.progressive_start >= 1:
+        return 1.0
+    return tc.progressive_start + (1 - tc.progressive_start) * min(1.0, progress / tc.progressive_fraction)
+
+
+def epoch_pairs(world: GridWorld, cfg: FieldConfig) -> int:
+    """Pairs per epoch: ``max(pairs_per_epoch, pairs_per_m2 x free area in m^2)``, at most
+    ``max_pairs_per_epoch`` when that is set (the budget rule)."""
+    tc = cfg.train
+    n = max(int(tc.pairs_per_epoch), int(round(tc.pairs_per_m2 * world.free_area)))
+    if tc.max_pairs_per_epoch > 0:
+        n = min(n, max(int(tc.max_pairs_per_epoch), int(tc.pairs_per_epoch)))
+    return n
+
+
+def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = False, progress: float = 1.0
+              ) -> torch.Tensor:
+    """Mean loss over a batch (differentiable in the weights); ``dense`` evaluates every subdomain.
+
+    ``progress`` in [0, 1] is the fraction of training done (for the progressive speed).
+    """
+    t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True, dense=dense)
+    a = speed_blend(cfg, progress)
+    top = max_speed(cfg.speed)
+    rs, rg = ss / (a * b.ss + (1 - a) * top), sg / (a * b.sg + (1 - a) * top)  # S / S*
+    paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
+    inverse = (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2  # [N]
+    if cfg.train.loss == "log":  # (log sqrt(S/S*))^2: eq. 8 near S = S*, unbounded when too fast or too slow
+        loss = 0.25 * (torch.log(rs) ** 2 + torch.log(rg) ** 2)
+    else:
+        loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse,
+                "mixed": inverse + cfg.train.paper_weight * paper}[cfg.train.loss]
+    if cfg.train.lower_bound_weight > 0:
+        lb = torch.linalg.vector_norm(b.qs - b.qg, dim=-1) / max_speed(cfg.speed)  # [N] straight line at top speed
+        loss = loss + cfg.train.lower_bound_weight * (torch.relu(lb - t) / (lb + 0.1)) ** 2
+    if cfg.train.time_weight > 0:
+        wt = torch.exp(-cfg.train.time_weight * t.detach())
+        return (wt * loss).sum() / wt.sum()
+    return loss.mean()
+
+
+def _lr_factor(step: int, total: int, cfg: FieldConfig, frac: float | None = None) -> float:
+    """Learning-rate factor at ``step`` of ``total``; ``frac`` (time budget) replaces the fraction of the
+    cosine schedule done."""
+    tc = cfg.train
+    if tc.schedule == "constant":
+        return 1.0
+    if step < tc.warmup_steps:
+        return (step + 1) / tc.warmup_steps
+    if frac is None:
+        frac = min(1.0, (step - tc.warmup_steps) / max(1, total - tc.warmup_steps))
+    lo = tc.lr_final / tc.lr
+    return lo + (1 - lo) * 0.5 * (1 + math.cos(math.pi * frac))
+
+
+def resolve_device(device: str) -> torch.device:
+    """``cpu`` or ``cuda`` (InputError when CUDA is asked for but not available)."""
+    if device not in ("cpu", "cuda") and not device.startswith("cuda:"):
+        raise InputError(f"device '{device}': expected cpu or cuda")
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise InputError(f"device '{device}': CUDA is not available on this machine")
+    return torch.device(device)
+
+
+def build_model(world: GridWorld, cfg: FieldConfig) -> TimeField:
+    """Validated config -> decomposition -> untrained field of ``cfg.method`` (:func:`field_class`)."""
+    cfg.validate(world.dim)
+    torch.manual_seed(cfg.model.seed)
+    dec = Decomposition.build(world, cfg.decomposition)
+    return field_class(cfg.method)(dec, cfg)
+
+
+def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: bool = True,
+          model: TimeField | None = None) -> tuple[TimeField, TrainResult]:
+    """Train a field for ``world`` per ``cfg``; returns the best state (also after Ctrl-C) and a summary.
+
+    ``progress`` shows a progress bar. With ``cfg.train.time_budget_s`` the run lasts that long (see there).
+    """
+    dev = resolve_device(device)
+    tc = cfg.train
+    if tc.threads:
+        torch.set_num_threads(tc.threads)
+    model = (model or build_model(world, cfg)).to(dev)
+    sampler = PairSampler(world, model.dec, cfg, seed=tc.seed)
+    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    n_pairs = epoch_pairs(world, cfg)
+    scale = n_pairs / tc.pairs_per_epoch  # the budget's growth with the map, also applied to mining
+    steps_per_epoch = math.ceil(n_pairs / tc.batch_size)
+    budget = float(tc.time_budget_s)
+    total = tc.epochs * steps_per_epoch if not budget else 0
+    res = TrainResult()
+
+    def done() -> float:
+        """Fraction of training done: of the steps, or of the time budget (CPU seconds of this process)."""
+        if budget:
+            return min(1.0, (time.process_time() - c0) / budget)
+        return res.steps / max(total, 1)
+
+    def set_lr() -> None:
+        f = _lr_factor(res.steps, total, cfg, frac=done() if budget else None)
+        for group in opt.param_groups:
+            group["lr"] = tc.lr * f
+
+    best_state = copy.deepcopy(model.state_dict())
+    gen = torch.Generator(device="cpu").manual_seed(tc.seed)
+    t0, c0 = time.perf_counter(), time.process_time()
+    data = None
+    miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1) \
+        if tc.mine_fraction > 0 else None
+    rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
+    bar = tqdm(total=total or None, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
+    try:
+        if budget:
+            log.info("training: epochs of %d pairs for %.0f s", n_pairs, budget)
+        else:
+            log.info("training: %d epochs of %d pairs (%d steps)", tc.epochs, n_pairs, total)
+        epoch = -1
+        mine_epoch = None
+        while (epoch + 1 < tc.epochs) if not budget else (epoch < 0 or done() < 1.0):
+            epoch += 1
+            extra = None
+            if miner is not None and done() >= tc.mine_from:
+                mine_epoch = epoch if mine_epoch is None else mine_epoch
+                if (epoch - mine_epoch) % tc.mine_every == 0 or len(miner.pool_s) == 0:
+                    tm = time.perf_counter()
+                    miner.mine(model)
+                    res.mined_s += time.perf_counter() - tm
+                    bar.set_description(f"train (mined, {miner.stalled}/{miner.queries} stalled)")
+                extra = miner.draw(int(round(tc.mine_fraction * n_pairs)))
+            if data is None or tc.resample or extra is not None:
+                data = sampler.batch(n_pairs, device=dev, extra=extra)
+            perm = torch.randperm(len(data), generator=gen).to(dev)
+            tot, cnt = 0.0, 0
+            for s in range(steps_per_epoch):
+                if budget and s > 0 and done() >= 1.0:  # the budget ends inside this epoch
+                    break
+                b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
+                prog = done()
+                set_lr()
+                loss = pair_loss(model, b, cfg, progress=prog)
+                if rollout is not None and prog >= tc.td_from:
+                    m = min(tc.td_pairs, len(b))
+                    loss = loss + tc.td_weight * td_loss(model, rollout, b.qs[:m], b.qg[:m], speed_blend(cfg, prog))
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                if tc.grad_clip > 0:
+                    torch.nn.utils.clip_grad_norm_(model.parameters(), tc.grad_clip)
+                opt.step()
+                res.steps += 1
+                lv = float(loss.detach())
+                tot += lv * len(b)
+                cnt += len(b)
+                el = time.perf_counter() - t0
+                bar.update(1)
+                bar.set_postfix(loss=f"{lv:.4f}", pairs_s=f"{res.steps * tc.batch_size / max(el, 1e-9):.0f}",
+                                epoch=epoch)
+            ep_loss = tot / max(cnt, 1)
+            ramping = tc.progressive_start < 1 and done() < tc.progressive_fraction
+            if ramping and math.isfinite(ep_loss):  # targets still changing: losses are not comparable
+                res.best_loss, res.best_epoch = math.inf, epoch
+                best_state = copy.deepcopy(model.state_dict())
+            elif not math.isfinite(ep_loss) or (tc.rollback and math.isfinite(res.best_loss)
+                                                and ep_loss > tc.rollback * res.best_loss):
+                log.warning("epoch %d loss %.4g spiked (best %.4g): rolling back", epoch, ep_loss, res.best_loss)
+                model.load_state_dict(best_state)
+                opt.state.clear()
+                res.rollbacks += 1
+            elif ep_loss < res.best_loss:
+                res.best_loss, res.best_epoch = ep_loss, epoch
+                best_state = copy.deepcopy(model.state_dict())
+            res.history.append(ep_loss)
+            res.epochs = epoch + 1
+            log.debug("epoch %d loss %.5f", epoch, ep_loss)
+    except KeyboardInterrupt:
+        res.interrupted = True
+        log.warning("interrupted after %d steps: keeping the best state (epoch %d, loss %.4g)",
+                    res.steps, res.best_epoch, res.best_loss)
+    finally:
+        bar.close()
+    model.load_state_dict(best_state)
+    res.seconds = time.perf_counter() - t0
+    res.cpu_s = time.process_time() - c0
+    res.pairs_per_s = res.steps * tc.batch_size / max(res.seconds, 1e-9)
+    model.eval()
+    return model, res
