@@ -12,7 +12,7 @@ import argparse
 from fbnt_ompl.bench.machine import machine_line
 from fbnt_ompl.ompl import set_log_level
 from fbnt_ompl.core.maps import load_map
-from fbnt_ompl.ompl.session import PlanSession, summarise
+from fbnt_ompl.ompl.session import PlanSession, plan_summary
 from fbnt_ompl.core.queries import sample_queries
 
 
@@ -38,7 +38,7 @@ def main() -> None:
             session = PlanSession(world, args.robot_radius, planner, seed=args.seed)
             session.build_roadmap()
             recs = [session.solve(q[:2], q[2:], args.time_limit) for q in queries]
-            s = summarise(recs)
+            s = plan_summary(recs)
             print(f"| {name} | {planner} | {s['success']:.0%} | {s['median_time_s'] * 1e3:.1f} | "
                   f"{s['mean_length']:.2f} | {session.roadmap_time_s:.2f} |", flush=True)
 

@@ -43,56 +43,51 @@ TRAINING_KEYS = ("epochs", "steps", "best_loss", "pairs_per_s", "interrupted", "
 
 
 def worker(args: argparse.Namespace) -> int:
-    """Train (or load) the field of one map and write its report JSON."""
+    """Train (with the library's pipeline) or load the field of one map and write its report JSON."""
     import torch
 
-    from fbnt_ompl.field.checkpoint import load_field, save_field
-    from fbnt_ompl.descent.descent import DEFAULT_GUARD
-    from fbnt_ompl.descent.subgoals import field_graph, graph_to_dict
-    from fbnt_ompl.train.options import read_field_config
-    from fbnt_ompl.field.config import method_config
-    from fbnt_ompl.evaluate.report import full_report
-    from fbnt_ompl.train.trainer import epoch_pairs, train
     from fbnt_ompl.core.io import write_json
     from fbnt_ompl.core.maps import load_map
+    from fbnt_ompl.evaluate.report import full_report
+    from fbnt_ompl.field.checkpoint import load_field
+    from fbnt_ompl.pipeline import train_and_save
+    from fbnt_ompl.train.options import TrainOptions
+    from fbnt_ompl.train.trainer import epoch_pairs
 
     torch.set_num_threads(1)
     out = Path(args.out)
     world = load_map(args.worker)
+    t0 = time.perf_counter()
     if args.evaluate:
         model = load_field(Path(args.evaluate) / f"{args.worker}.pt", world)
-        result = None
         meta = getattr(model, "meta", {}) or {}
         train_s = (meta.get("extra") or {}).get("train_s")
+        graph = None
+        if not args.no_chains:
+            from fbnt_ompl.descent.subgoals import field_graph
+
+            graph = field_graph(model, world)
+        rep = full_report(model, world, None, n_queries=args.queries, graph=graph, chains=not args.no_chains)
+        report_s = round(time.perf_counter() - t0, 1)
     else:
-        cfg = read_field_config(args.config) if args.config else \
-            method_config(args.method, args.parameters if args.method != "fbnt" else None)
+        options = TrainOptions(method=None if args.config else args.method, config=args.config,
+                               parameters=args.parameters if args.method != "fbnt" and not args.config else None,
+                               time_budget=args.time_budget)
+        cfg = options.resolve(world.dim, robot_radius=args.robot_radius, seed=0)
         if args.method == "fbnt" and args.parameters:
             cfg.model.hidden = fbnt_hidden(world, cfg, args.parameters)
-        if args.time_budget:
-            cfg.train.time_budget_s = float(args.time_budget)
-        cfg.robot_radius = args.robot_radius
-        cfg.validate(world.dim)
-        model, result = train(world, cfg, progress=False)
-        save_field(out / f"{args.worker}.pt", model, world, extra={"train_s": result.seconds, "epochs": result.epochs,
-                                                                   "cpu_s": result.cpu_s})
-        train_s = result.seconds
-    t0 = time.perf_counter()
-    graph = None if args.no_chains else field_graph(model, world)
-    if not args.evaluate and graph is not None:
-        save_field(out / f"{args.worker}.pt", model, world,
-                   extra={"train_s": result.seconds, "epochs": result.epochs, "cpu_s": result.cpu_s,
-                          "subgoals": graph_to_dict(graph, DEFAULT_GUARD)})
-    rep = full_report(model, world, result, n_queries=args.queries, graph=graph, chains=not args.no_chains)
+            cfg.validate(world.dim)
+        trained = train_and_save(world, cfg, out / f"{args.worker}.pt", report_queries=args.queries, progress=False,
+                                 chains=not args.no_chains)
+        model, rep, train_s, report_s = trained.model, trained.report, trained.result.seconds, trained.report_s
     earlier = out / f"{args.worker}.json"
     if args.evaluate and earlier.exists():  # keep the figures of the training run that made the checkpoint
-        trained = json.loads(earlier.read_text())
+        trained_before = json.loads(earlier.read_text())
         for k in TRAINING_KEYS:
-            if k in trained:
-                rep.setdefault(k, trained[k])
+            if k in trained_before:
+                rep.setdefault(k, trained_before[k])
     rep.update({"free_area_m2": round(world.free_area, 1), "variant": args.name, "train_s": train_s,
-                "method": model.cfg.method,
-                "pairs_per_epoch": epoch_pairs(world, model.cfg), "report_s": round(time.perf_counter() - t0, 1),
+                "method": model.cfg.method, "pairs_per_epoch": epoch_pairs(world, model.cfg), "report_s": report_s,
                 "config": model.cfg.to_dict()})
     write_json(out / f"{args.worker}.json", rep)
     return 0

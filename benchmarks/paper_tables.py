@@ -56,7 +56,7 @@ LEVELS = (("success", "eq. 9 descent"), ("success_field", "+ guard, fallback, bo
 
 def train_cmd(map_spec: str, out: Path, extra: list[str]) -> list[str]:
     """The ``fbnt-ompl train`` command line that makes ``out``."""
-    return [sys.executable, "-m", "fbnt_ompl.cli.main", "train", map_spec, "-o", str(out), "--no-progress", *extra]
+    return [sys.executable, "-m", "fbnt_ompl.cli", "train", map_spec, "-o", str(out), "--no-progress", *extra]
 
 
 def ensure_model(map_spec: str, out: Path, extra: list[str] = ()) -> tuple[Path, float]:

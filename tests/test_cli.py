@@ -15,7 +15,7 @@ CONTRACT = {"start", "goal", "planner", "status", "time_s", "path", "length", "v
 
 
 def cli(*args, cwd=None, timeout=180):
-    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli.main", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, timeout=timeout)
 
 

@@ -32,7 +32,7 @@ def test_exit_code_is_honest():
 
 
 def test_cli_maps_lists_shipped_maps():
-    r = _run(["-m", "fbnt_ompl.cli.main", "maps"])
+    r = _run(["-m", "fbnt_ompl.cli", "maps"])
     assert r.returncode == 0, r.stderr[-2000:]
     assert "Traceback" not in r.stderr
     names = {line.split()[0] for line in r.stdout.splitlines()[1:] if line.strip()}
@@ -43,7 +43,7 @@ def test_cli_maps_lists_shipped_maps():
 def test_the_core_does_not_load_ompl():
     """World, maps, collision, validator, field training and report work without OMPL (and the CLI module
     itself imports nothing heavy, so Ctrl-C from its first moment is caught)."""
-    code = ("import sys; import fbnt_ompl.cli.main; heavy = [m for m in ('numpy', 'torch', 'ompl') if m in sys.modules]; "
+    code = ("import sys; import fbnt_ompl.cli.commands; heavy = [m for m in ('numpy', 'torch', 'ompl') if m in sys.modules]; "
             "assert not heavy, heavy; "
             "import fbnt_ompl.core.world, fbnt_ompl.core.maps, fbnt_ompl.core.collision, fbnt_ompl.core.validate, fbnt_ompl.core.geodesic, "
             "fbnt_ompl.core.queries, fbnt_ompl.train.trainer, fbnt_ompl.evaluate.report, fbnt_ompl.field.checkpoint; "

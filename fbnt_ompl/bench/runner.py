@@ -49,7 +49,7 @@ from fbnt_ompl.ompl import ob, og, ot, ou, set_log_level
 from fbnt_ompl.bench.omplog import ExperimentLog, PlannerLog, logs_to_db, merge_experiments, parse_log, write_log
 from fbnt_ompl.bench.figures import plot_distributions, plot_query
 from fbnt_ompl.ompl.records import (STATUS_CRASH, RunRecord, common_queries, over_time_threshold,
-                                     summarize, summary_markdown)
+                                     bench_statistics, summary_markdown)
 from fbnt_ompl.core.io import atomic_write, write_json
 from fbnt_ompl.ompl.setup import path_to_array, to_state
 from fbnt_ompl.ompl.planners.base import PythonPlanner
@@ -450,7 +450,7 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
     write_json(out / "runs.json", [r.to_dict() for r in records])
     files["runs"] = str(out / "runs.json")
 
-    stats = summarize(records, names, len(queries), time_limit)
+    stats = bench_statistics(records, names, len(queries), time_limit)
     solved_by_all = common_queries(records, names, len(queries))
     ranges = success_by_range(world, robot_radius, queries, records, names)
     summary = {

@@ -2,6 +2,6 @@
 
 import sys
 
-from fbnt_ompl.cli.main import main
+from fbnt_ompl.cli.commands import main
 
 sys.exit(main())

@@ -1,7 +1,7 @@
 """Argument types and options shared by the ``fbnt-ompl`` sub-commands (argparse only, no heavy imports).
 
 Each type turns bad text into ``argparse.ArgumentTypeError``, which the CLI reports as one line with
-exit code 2 (see :mod:`fbnt_ompl.cli.main`).
+exit code 2 (see :mod:`fbnt_ompl.cli.commands`).
 """
 
 from __future__ import annotations

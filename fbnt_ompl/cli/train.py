@@ -1,12 +1,13 @@
 """``fbnt-ompl train MAP -o MODEL.pt`` and ``fbnt-ompl diagnose``: the field's sub-commands.
 
-:mod:`fbnt_ompl.cli.main` adds their arguments (:func:`add_train_arguments`, :func:`add_diagnose_arguments`)
+:mod:`fbnt_ompl.cli.commands` adds their arguments (:func:`add_train_arguments`, :func:`add_diagnose_arguments`)
 and calls :func:`run_train` / :func:`run_diagnose`.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 from dataclasses import fields
 
@@ -63,10 +64,12 @@ def run_train(args: argparse.Namespace) -> int:
     cfg = config_from_args(args, world.dim)
     from fbnt_ompl.pipeline import train_and_save
 
-    text = train_and_save(world, cfg, args.output, args.report_queries, device=args.device,
-                          progress=not args.no_progress, as_json=args.json)
-    if text:
-        print(text)
+    trained = train_and_save(world, cfg, args.output, args.report_queries, device=args.device,
+                             progress=not args.no_progress)
+    if trained.report is not None:
+        from fbnt_ompl.evaluate.report import format_report
+
+        print(json.dumps(trained.report, indent=1, default=float) if args.json else format_report(trained.report))
     return 0
 
 

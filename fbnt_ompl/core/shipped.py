@@ -31,3 +31,21 @@ def data_dir(kind: str) -> Path:
         if candidate.is_dir():
             return candidate
     return _PACKAGE.parent / kind
+
+
+def shipped_models() -> list[str]:
+    """Names of the maps that have a shipped checkpoint (``models/NAME.pt``)."""
+    folder = data_dir("models")
+    return sorted(p.stem for p in folder.glob("*.pt")) if folder.is_dir() else []
+
+
+def model_path(model: str | os.PathLike) -> Path:
+    """The checkpoint file ``model`` names: a file path as it is, or a shipped map's name (``"small_house"``, no
+    folder and no suffix) as its shipped checkpoint, which works after ``pip install`` too. A name that is neither
+    an existing file nor a shipped model is returned as a path (the loader reports it missing)."""
+    path = Path(model)
+    if not path.exists() and not path.suffix and len(path.parts) == 1:
+        candidate = data_dir("models") / f"{path.name}.pt"
+        if candidate.is_file():
+            return candidate
+    return path

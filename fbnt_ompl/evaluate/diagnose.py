@@ -112,7 +112,7 @@ def plot_failure(world: GridWorld, model: TimeField, start: np.ndarray, goal: np
     ends = np.stack([ts[-1], tg[-1]])
     ax.plot(ends[:, 0], ends[:, 1], "x", color="red", ms=10, mew=2.5, ls="none")
     grid = world.planning_grid(r)
-    from fbnt_ompl.train.td import GridSampler  # the distance gradient the guard uses
+    from fbnt_ompl.train.losses.td import GridSampler  # the distance gradient the guard uses
 
     gs = GridSampler(grid)
     import torch

@@ -23,6 +23,7 @@ from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.representation import field_class
 from fbnt_ompl.core.io import atomic_write
+from fbnt_ompl.core.shipped import model_path, shipped_models
 from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -51,10 +52,13 @@ def save_field(path: str | os.PathLike, model: TimeField, world: GridWorld, extr
 
 
 def read_checkpoint(path: str | os.PathLike) -> dict:
-    """The raw checkpoint dict; InputError for a missing, truncated or foreign file."""
-    path = Path(path)
+    """The raw checkpoint dict; InputError for a missing, truncated or foreign file. ``path`` may also be a shipped
+    map's name (:func:`fbnt_ompl.core.shipped.model_path`)."""
+    path = model_path(path)
     if not path.exists():
-        raise InputError(f"{path}: model file not found")
+        shipped = shipped_models()
+        hint = f" (nor a shipped model; shipped: {', '.join(shipped)})" if not Path(path).suffix and shipped else ""
+        raise InputError(f"{path}: model file not found{hint}")
     if path.is_dir():
         raise InputError(f"{path}: is a folder, expected a model file from 'fbnt-ompl train'")
     try:

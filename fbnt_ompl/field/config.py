@@ -251,7 +251,7 @@ class TrainConfig:
     mine_from: float = 0.2
     """Fraction of the steps after which mining starts (the field needs a rough shape first)."""
     td_weight: float = 1.0
-    """Weight of the temporal-difference term (:mod:`fbnt_ompl.train.td`; 0 = off): T at a pair's start must
+    """Weight of the temporal-difference term (:mod:`fbnt_ompl.train.losses.td`; 0 = off): T at a pair's start must
     exceed T after ``td_horizon`` guarded descent steps by the travel time of those steps."""
     td_pairs: int = 1500
     """Pairs of each batch that get a TD rollout (the first ones of the batch, which is shuffled)."""

@@ -157,7 +157,7 @@ def common_queries(records: list[RunRecord], planners: list[str], n_queries: int
     return common
 
 
-def summarize(records: list[RunRecord], planners: list[str], n_queries: int, time_limit: float,
+def bench_statistics(records: list[RunRecord], planners: list[str], n_queries: int, time_limit: float,
               over_time_factor: float = OVER_TIME_FACTOR,
               over_time_slack: float = OVER_TIME_SLACK_S) -> dict[str, dict]:
     """Per-planner statistics over ``records`` (all queries).

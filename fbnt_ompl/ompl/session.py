@@ -162,7 +162,7 @@ class PlanSession:
         return rec.judge(got["path"], self.scene.validator, start, goal)
 
 
-def summarise(records: list[dict]) -> dict:
+def plan_summary(records: list[dict]) -> dict:
     """Success rate (validated only), median/mean time and mean length of valid paths of ``plan`` records."""
     ok = [r for r in records if r["valid"]]
     times = [r["time_s"] for r in records]

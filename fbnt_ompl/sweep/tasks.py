@@ -204,6 +204,7 @@ def _one_thread() -> None:
 def train_work(payload: dict) -> dict:
     """Train one field: ``{"model": checkpoint bytes, "report": report text, "train_s": seconds}``."""
     from fbnt_ompl.field.checkpoint import read_checkpoint
+    from fbnt_ompl.evaluate.report import format_report
     from fbnt_ompl.pipeline import train_and_save
     from fbnt_ompl.field.config import FieldConfig
 
@@ -211,7 +212,8 @@ def train_work(payload: dict) -> dict:
     cfg = FieldConfig.from_dict(payload["config"])
     with tempfile.TemporaryDirectory(prefix="fbnt_sweep_") as tmp:
         out = Path(tmp) / "model.pt"
-        text = train_and_save(payload["world"], cfg, out, payload["report_queries"], progress=False)
+        trained = train_and_save(payload["world"], cfg, out, payload["report_queries"], progress=False)
+        text = format_report(trained.report) if trained.report is not None else ""
         data = out.read_bytes()
         train_s = read_checkpoint(out).get("extra", {}).get("train_s")
     return {"model": data, "report": text, "train_s": train_s}

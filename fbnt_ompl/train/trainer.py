@@ -24,13 +24,13 @@ from tqdm import tqdm
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
-from fbnt_ompl.train.sampler import PairBatch, PairSampler
+from fbnt_ompl.train.sampler import PairSampler
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.train.mining import DescentMiner
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.representation import field_class
-from fbnt_ompl.field.speed import max_speed
-from fbnt_ompl.train.td import TDRollout, td_loss
+from fbnt_ompl.train.losses.eikonal import pair_loss, speed_blend
+from fbnt_ompl.train.losses.td import TDRollout, td_loss
 from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -64,14 +64,6 @@ class TrainResult:
     """CPU seconds of the training process (what ``TrainConfig.time_budget_s`` counts)."""
 
 
-def speed_blend(cfg: FieldConfig, progress: float) -> float:
-    """Weight a of the progressive speed ``a S* + (1 - a) S*_max`` at ``progress`` in [0, 1] of training."""
-    tc = cfg.train
-    if tc.progressive_start >= 1:
-        return 1.0
-    return tc.progressive_start + (1 - tc.progressive_start) * min(1.0, progress / tc.progressive_fraction)
-
-
 def epoch_pairs(world: GridWorld, cfg: FieldConfig) -> int:
     """Pairs per epoch: ``max(pairs_per_epoch, pairs_per_m2 x free area in m^2)``, at most
     ``max_pairs_per_epoch`` when that is set (the budget rule)."""
@@ -80,32 +72,6 @@ def epoch_pairs(world: GridWorld, cfg: FieldConfig) -> int:
     if tc.max_pairs_per_epoch > 0:
         n = min(n, max(int(tc.max_pairs_per_epoch), int(tc.pairs_per_epoch)))
     return n
-
-
-def pair_loss(model: TimeField, b: PairBatch, cfg: FieldConfig, dense: bool = False, progress: float = 1.0
-              ) -> torch.Tensor:
-    """Mean loss over a batch (differentiable in the weights); ``dense`` evaluates every subdomain.
-
-    ``progress`` in [0, 1] is the fraction of training done (for the progressive speed).
-    """
-    t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True, dense=dense)
-    a = speed_blend(cfg, progress)
-    top = max_speed(cfg.speed)
-    rs, rg = ss / (a * b.ss + (1 - a) * top), sg / (a * b.sg + (1 - a) * top)  # S / S*
-    paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
-    inverse = (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2  # [N]
-    if cfg.train.loss == "log":  # (log sqrt(S/S*))^2: eq. 8 near S = S*, unbounded when too fast or too slow
-        loss = 0.25 * (torch.log(rs) ** 2 + torch.log(rg) ** 2)
-    else:
-        loss = {"paper": paper, "inverse": inverse, "symmetric": paper + inverse,
-                "mixed": inverse + cfg.train.paper_weight * paper}[cfg.train.loss]
-    if cfg.train.lower_bound_weight > 0:
-        lb = torch.linalg.vector_norm(b.qs - b.qg, dim=-1) / max_speed(cfg.speed)  # [N] straight line at top speed
-        loss = loss + cfg.train.lower_bound_weight * (torch.relu(lb - t) / (lb + 0.1)) ** 2
-    if cfg.train.time_weight > 0:
-        wt = torch.exp(-cfg.train.time_weight * t.detach())
-        return (wt * loss).sum() / wt.sum()
-    return loss.mean()
 
 
 def _lr_factor(step: int, total: int, cfg: FieldConfig, frac: float | None = None) -> float:
@@ -139,11 +105,66 @@ def build_model(world: GridWorld, cfg: FieldConfig) -> TimeField:
     return field_class(cfg.method)(dec, cfg)
 
 
+class _Schedule:
+    """How far training is (of its steps, or of its CPU-time budget) and the learning rate that follows."""
+
+    def __init__(self, cfg: FieldConfig, total: int, opt: torch.optim.Optimizer, res: TrainResult):
+        self.cfg, self.total, self.opt, self.res = cfg, total, opt, res
+        self.budget = float(cfg.train.time_budget_s)
+        self.c0 = time.process_time()
+
+    def done(self) -> float:
+        """Fraction of training done: of the steps, or of the time budget (CPU seconds of this process)."""
+        if self.budget:
+            return min(1.0, (time.process_time() - self.c0) / self.budget)
+        return self.res.steps / max(self.total, 1)
+
+    def set_lr(self) -> None:
+        tc = self.cfg.train
+        f = _lr_factor(self.res.steps, self.total, self.cfg, frac=self.done() if self.budget else None)
+        for group in self.opt.param_groups:
+            group["lr"] = tc.lr * f
+
+
+def _step_loss(model, b, cfg: FieldConfig, rollout, prog: float) -> torch.Tensor:
+    """The loss of one batch: eq. 8 (:func:`pair_loss`) plus, once ``td_from`` is reached, the weighted TD term."""
+    tc = cfg.train
+    loss = pair_loss(model, b, cfg, progress=prog)
+    if rollout is not None and prog >= tc.td_from:
+        m = min(tc.td_pairs, len(b))
+        loss = loss + tc.td_weight * td_loss(model, rollout, b.qs[:m], b.qg[:m], speed_blend(cfg, prog))
+    return loss
+
+
+def _keep_best(model, opt, cfg: FieldConfig, res: TrainResult, epoch: int, ep_loss: float, best_state: dict,
+               done: float) -> dict:
+    """After an epoch: keep its state when it is the best so far (always while the progressive speed still ramps:
+    the losses are not comparable then), or roll back to the best state after a loss spike; returns the best
+    state."""
+    tc = cfg.train
+    ramping = tc.progressive_start < 1 and done < tc.progressive_fraction
+    if ramping and math.isfinite(ep_loss):  # targets still changing: losses are not comparable
+        res.best_loss, res.best_epoch = math.inf, epoch
+        best_state = copy.deepcopy(model.state_dict())
+    elif not math.isfinite(ep_loss) or (tc.rollback and math.isfinite(res.best_loss)
+                                        and ep_loss > tc.rollback * res.best_loss):
+        log.warning("epoch %d loss %.4g spiked (best %.4g): rolling back", epoch, ep_loss, res.best_loss)
+        model.load_state_dict(best_state)
+        opt.state.clear()
+        res.rollbacks += 1
+    elif ep_loss < res.best_loss:
+        res.best_loss, res.best_epoch = ep_loss, epoch
+        best_state = copy.deepcopy(model.state_dict())
+    return best_state
+
+
 def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: bool = True,
           model: TimeField | None = None) -> tuple[TimeField, TrainResult]:
     """Train a field for ``world`` per ``cfg``; returns the best state (also after Ctrl-C) and a summary.
 
     ``progress`` shows a progress bar. With ``cfg.train.time_budget_s`` the run lasts that long (see there).
+    Each epoch draws its pairs (with mined pairs when mining is on), takes ``steps_per_epoch`` optimiser steps
+    of :func:`_step_loss`, then keeps the best state or rolls back (:func:`_keep_best`).
     """
     dev = resolve_device(device)
     tc = cfg.train
@@ -158,21 +179,10 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     budget = float(tc.time_budget_s)
     total = tc.epochs * steps_per_epoch if not budget else 0
     res = TrainResult()
-
-    def done() -> float:
-        """Fraction of training done: of the steps, or of the time budget (CPU seconds of this process)."""
-        if budget:
-            return min(1.0, (time.process_time() - c0) / budget)
-        return res.steps / max(total, 1)
-
-    def set_lr() -> None:
-        f = _lr_factor(res.steps, total, cfg, frac=done() if budget else None)
-        for group in opt.param_groups:
-            group["lr"] = tc.lr * f
-
     best_state = copy.deepcopy(model.state_dict())
     gen = torch.Generator(device="cpu").manual_seed(tc.seed)
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0 = time.perf_counter()
+    sched = _Schedule(cfg, total, opt, res)
     data = None
     miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1) \
         if tc.mine_fraction > 0 else None
@@ -185,10 +195,10 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             log.info("training: %d epochs of %d pairs (%d steps)", tc.epochs, n_pairs, total)
         epoch = -1
         mine_epoch = None
-        while (epoch + 1 < tc.epochs) if not budget else (epoch < 0 or done() < 1.0):
+        while (epoch + 1 < tc.epochs) if not budget else (epoch < 0 or sched.done() < 1.0):
             epoch += 1
             extra = None
-            if miner is not None and done() >= tc.mine_from:
+            if miner is not None and sched.done() >= tc.mine_from:
                 mine_epoch = epoch if mine_epoch is None else mine_epoch
                 if (epoch - mine_epoch) % tc.mine_every == 0 or len(miner.pool_s) == 0:
                     tm = time.perf_counter()
@@ -201,15 +211,12 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             perm = torch.randperm(len(data), generator=gen).to(dev)
             tot, cnt = 0.0, 0
             for s in range(steps_per_epoch):
-                if budget and s > 0 and done() >= 1.0:  # the budget ends inside this epoch
+                if budget and s > 0 and sched.done() >= 1.0:  # the budget ends inside this epoch
                     break
                 b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
-                prog = done()
-                set_lr()
-                loss = pair_loss(model, b, cfg, progress=prog)
-                if rollout is not None and prog >= tc.td_from:
-                    m = min(tc.td_pairs, len(b))
-                    loss = loss + tc.td_weight * td_loss(model, rollout, b.qs[:m], b.qg[:m], speed_blend(cfg, prog))
+                prog = sched.done()
+                sched.set_lr()
+                loss = _step_loss(model, b, cfg, rollout, prog)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if tc.grad_clip > 0:
@@ -224,19 +231,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                 bar.set_postfix(loss=f"{lv:.4f}", pairs_s=f"{res.steps * tc.batch_size / max(el, 1e-9):.0f}",
                                 epoch=epoch)
             ep_loss = tot / max(cnt, 1)
-            ramping = tc.progressive_start < 1 and done() < tc.progressive_fraction
-            if ramping and math.isfinite(ep_loss):  # targets still changing: losses are not comparable
-                res.best_loss, res.best_epoch = math.inf, epoch
-                best_state = copy.deepcopy(model.state_dict())
-            elif not math.isfinite(ep_loss) or (tc.rollback and math.isfinite(res.best_loss)
-                                                and ep_loss > tc.rollback * res.best_loss):
-                log.warning("epoch %d loss %.4g spiked (best %.4g): rolling back", epoch, ep_loss, res.best_loss)
-                model.load_state_dict(best_state)
-                opt.state.clear()
-                res.rollbacks += 1
-            elif ep_loss < res.best_loss:
-                res.best_loss, res.best_epoch = ep_loss, epoch
-                best_state = copy.deepcopy(model.state_dict())
+            best_state = _keep_best(model, opt, cfg, res, epoch, ep_loss, best_state, sched.done())
             res.history.append(ep_loss)
             res.epochs = epoch + 1
             log.debug("epoch %d loss %.5f", epoch, ep_loss)
@@ -248,7 +243,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
         bar.close()
     model.load_state_dict(best_state)
     res.seconds = time.perf_counter() - t0
-    res.cpu_s = time.process_time() - c0
+    res.cpu_s = time.process_time() - sched.c0
     res.pairs_per_s = res.steps * tc.batch_size / max(res.seconds, 1e-9)
     model.eval()
     return model, res

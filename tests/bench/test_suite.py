@@ -28,7 +28,7 @@ def test_parse_specs():
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli.main", *args], capture_output=True, text=True, cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", *args], capture_output=True, text=True, cwd=cwd,
                           timeout=600)
 
 
@@ -69,7 +69,7 @@ def test_bench_cli_bad_input(tmp_path):
 def test_one_collision_model_per_command(tmp_path, monkeypatch):
     """The queries, the OMPL checker, the validator and the roadmap warm-up share one FCL model."""
     import fbnt_ompl.core.collision as collision
-    from fbnt_ompl.cli.main import main
+    from fbnt_ompl.cli.commands import main
 
     built = []
     original = collision.CollisionModel.__init__

@@ -9,7 +9,7 @@ import pytest
 
 from fbnt_ompl.ompl import ob
 from fbnt_ompl.ompl.records import (OVER_TIME_FACTOR, OVER_TIME_SLACK_S, STATUS_CRASH, STATUS_TIMEOUT, RunRecord,
-                                     common_queries, is_over_time, over_time_threshold, summarize, summary_markdown)
+                                     common_queries, is_over_time, over_time_threshold, bench_statistics, summary_markdown)
 from fbnt_ompl.bench.runner import run_benchmark
 from fbnt_ompl.ompl.planners.fmm import SECONDS_PER_CELL, FMMPlanner
 from fbnt_ompl.core.queries import sample_queries
@@ -53,7 +53,7 @@ def test_over_time_rule_is_relative():
 
 def test_summarize_hand_made_records():
     assert common_queries(RECORDS, PLANNERS, 4) == {0}  # C solved nothing and does not empty it
-    s = summarize(RECORDS, PLANNERS, 4, time_limit=1.0)
+    s = bench_statistics(RECORDS, PLANNERS, 4, time_limit=1.0)
     a, b, c = s["A"], s["B"], s["C"]
     counts = ("n_runs", "n_success", "n_exact", "n_approximate", "n_invalid", "n_crash", "n_timeout", "n_over_time",
               "n_repaired")
@@ -73,11 +73,11 @@ def test_summarize_hand_made_records():
     assert c["time"] == {"mean": None, "std": None, "median": None, "min": None, "max": None}
     assert c["length_common"]["mean"] is None and c["time_all"]["mean"] == pytest.approx(2.0)
     # the rule's parameters are arguments: a flat 1 x limit + 0.1 s puts B's 1.104 s success over time
-    assert summarize(RECORDS, PLANNERS, 4, 1.0, over_time_factor=1.0, over_time_slack=0.1)["B"]["n_over_time"] == 1
+    assert bench_statistics(RECORDS, PLANNERS, 4, 1.0, over_time_factor=1.0, over_time_slack=0.1)["B"]["n_over_time"] == 1
 
 
 def test_summary_markdown_rows():
-    stats = summarize(RECORDS, PLANNERS, 4, time_limit=1.0)
+    stats = bench_statistics(RECORDS, PLANNERS, 4, time_limit=1.0)
     summary = {"config": {"map": "m", "n_queries": 4, "robot_radius": 0.2, "time_limit": 1.0, "seed": 0},
                "planners": stats, "n_queries_solved_by_all": 1, "extra": {}, "errors": []}
     md = summary_markdown(summary)

@@ -1,5 +1,5 @@
 """A catalogue of bad and hostile input to every sub-command: exit code 2, one line naming the value or file,
-no traceback, and nothing already on disk lost. Run in-process through ``fbnt_ompl.cli.main.main`` (fast); a few
+no traceback, and nothing already on disk lost. Run in-process through ``fbnt_ompl.cli.commands.main`` (fast); a few
 cases run as a subprocess to also catch crashes below Python (a segfault is a negative return code)."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import torch
 
-from fbnt_ompl.cli.main import main
+from fbnt_ompl.cli.commands import main
 from fbnt_ompl.core.maps.ros import save_ros_map
 from fbnt_ompl.core.world import GridWorld
 
@@ -276,7 +276,7 @@ def test_bad_input_is_one_line_and_exit_2(case, files, capsys):
 @pytest.mark.parametrize("argv", [["show", M, "-o", "{dir}/map.xyz"],
                                   ["plan", M, "--planner", "rrtconnect", "--queries", "500", "--plot", "{dir}/p.xyz"]])
 def test_a_figure_format_is_refused_before_the_map_is_read(argv, files, capsys, monkeypatch):
-    import fbnt_ompl.cli.main as cli
+    import fbnt_ompl.cli.commands as cli
 
     def no_work(args):
         raise AssertionError("the map was read before the figure path was checked")
@@ -296,21 +296,21 @@ def test_the_catalogue_is_large():
 def test_no_crash_below_python(argv, files):
     """Values that once crashed FCL (a segfault, exit 139) are refused in a real process."""
     argv = [a.format(**files) for a in argv]
-    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli.main", *argv], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", *argv], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2, (r.returncode, r.stderr[-2000:])
     lines = [line for line in r.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("fbnt-ompl: error: "), r.stderr
 
 
 def test_internal_errors_have_their_own_code(monkeypatch, capsys):
-    import fbnt_ompl.cli.main as cli
+    import fbnt_ompl.cli.commands as cli
 
     def broken(args):
         raise ZeroDivisionError("a bug")
 
     monkeypatch.setattr(cli, "cmd_maps", broken)
     code, lines = run(["maps"], capsys)
-    assert code == cli.EXIT_INTERNAL == 3 and cli.EXIT_INPUT == 2 and cli.EXIT_INVALID == 1
+    assert code == cli.EXIT_INTERNAL == 3 and cli.EXIT_INPUT == 2 and cli.EXIT_SOME_FAILED == 1
     assert len(lines) == 1 and "internal error: ZeroDivisionError: a bug" in lines[0] and "--debug" in lines[0]
 
 

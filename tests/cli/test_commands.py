@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
-from fbnt_ompl.cli.main import main
+from fbnt_ompl.cli.commands import main
 from fbnt_ompl.core.maps.ros import save_ros_map
 from fbnt_ompl.core.world import GridWorld
 
@@ -65,7 +65,7 @@ def tiny(tmp_path_factory):
 def trained(tiny):
     """``fbnt-ompl train`` run end to end (a subprocess: progress, report, the saved checkpoint)."""
     model = tiny["dir"] / "tiny.pt"
-    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli.main", "train", tiny["map"], "-o", model, "--config",
+    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", "train", tiny["map"], "-o", model, "--config",
                         tiny["config"], "--robot-radius", "0.1", "--report-queries", "6", "--json", "--seed", "3"],
                        capture_output=True, text=True, timeout=600)
     return r, model
@@ -101,7 +101,7 @@ def test_plan_with_the_trained_field(trained, tiny, capsys):
 def trained_ntfields(tiny):
     """``fbnt-ompl train --method ntfields`` for a three-second budget (a subprocess)."""
     model = tiny["dir"] / "tiny_ntf.pt"
-    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli.main", "train", tiny["map"], "-o", model, "--method", "ntfields",
+    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", "train", tiny["map"], "-o", model, "--method", "ntfields",
                         "--parameters", "3000", "--time-budget", "3", "--robot-radius", "0.1", "--report-queries", "4",
                         "--json", "--no-progress"], capture_output=True, text=True, timeout=600)
     return r, model
@@ -137,7 +137,7 @@ def _catches_sigint(pid: int) -> bool:
     """True once the command's Python has installed its SIGINT handler (bit 2 of SigCgt in /proc/PID/status),
     after the exec (before it, the forked child still has the test runner's handlers)."""
     try:
-        if b"fbnt_ompl.cli.main" not in Path(f"/proc/{pid}/cmdline").read_bytes():
+        if b"fbnt_ompl.cli" not in Path(f"/proc/{pid}/cmdline").read_bytes():
             return False
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
             if line.startswith("SigCgt:"):
@@ -153,7 +153,7 @@ def test_ctrl_c_in_the_first_epoch_keeps_an_existing_model(tiny, tmp_path):
     model.write_bytes(b"a trained model the user wants to keep")
     digest = hashlib.sha256(model.read_bytes()).hexdigest()
     slow = tiny_field_config(tmp_path / "slow.yaml", pairs=3_000_000, epochs=50)  # the first epoch takes long
-    p = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli.main", "-v", "train", tiny["map"], "-o", model,
+    p = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "-v", "train", tiny["map"], "-o", model,
                           "--config", slow, "--robot-radius", "0.1", "--no-progress"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     try:
@@ -183,7 +183,7 @@ def _in_main(pid: int) -> bool:
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("delay", [0.0, 0.3, 1.0])
 def test_ctrl_c_at_start_up_is_one_line_and_130(delay):
-    p = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli.main", "plan", "small_house", "--planner", "rrtconnect",
+    p = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "plan", "small_house", "--planner", "rrtconnect",
                           "--queries", "500"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          preexec_fn=_default_sigint)
     try:
@@ -202,7 +202,7 @@ def test_ctrl_c_at_start_up_is_one_line_and_130(delay):
 
 def test_demo_end_to_end(tmp_path):
     out = tmp_path / "demo"
-    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli.main", "demo", "--queries", "2", "--time-limit", "2",
+    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", "demo", "--queries", "2", "--time-limit", "2",
                         "--out", out], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert "fbnt" in r.stdout and "rrtconnect" in r.stdout and "fmm" in r.stdout

@@ -72,7 +72,7 @@ def test_full_report_has_range_bins_and_kinds(disc_field):
 
 
 def test_diagnose_cli_writes_figures_and_summary(tmp_path, disc_field):
-    import fbnt_ompl.cli.main as cli
+    import fbnt_ompl.cli.commands as cli
     from fbnt_ompl.field.checkpoint import save_field
 
     mp = tmp_path / "empty.map"

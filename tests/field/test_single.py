@@ -109,7 +109,7 @@ def test_training_lowers_the_loss_and_the_checkpoint_records_the_method(method, 
     from fbnt_ompl.field.checkpoint import load_field, read_checkpoint, save_field
 
     from fbnt_ompl.train.sampler import PairSampler
-    from fbnt_ompl.train.trainer import pair_loss
+    from fbnt_ompl.train.losses.eikonal import pair_loss
 
     world = walls_world()
     cfg = _baseline(method)

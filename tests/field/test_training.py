@@ -6,7 +6,8 @@ import pytest
 import torch
 
 from fbnt_ompl.train.sampler import PairSampler
-from fbnt_ompl.train.trainer import build_model, pair_loss, train
+from fbnt_ompl.train.losses.eikonal import pair_loss
+from fbnt_ompl.train.trainer import build_model, train
 
 from fieldtest_helpers import small_config
 from fixture_fields import RECIPES

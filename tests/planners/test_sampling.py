@@ -13,7 +13,7 @@ from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.ompl.planners import PLANNERS, make_planner, status_name
 from fbnt_ompl.ompl.planners.sampling import reset_query
 from fbnt_ompl.ompl import ob
-from fbnt_ompl.ompl.session import PlanSession, summarise
+from fbnt_ompl.ompl.session import PlanSession, plan_summary
 from fbnt_ompl.core.queries import sample_queries
 from fbnt_ompl.core.world import GridWorld
 
@@ -46,7 +46,7 @@ def test_solves_20_queries_validly(small_house, queries, planner):
         assert rec["min_clearance"] > 0
         assert rec["length"] >= np.linalg.norm(q[2:] - q[:2]) - 1e-6
         assert 0 < rec["time_s"] < 5.0 + 1.0
-    s = summarise(records)
+    s = plan_summary(records)
     assert s["queries"] == 20 and s["success"] == 1.0
 
 

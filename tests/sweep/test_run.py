@@ -15,7 +15,7 @@ import pytest
 import torch
 import yaml
 
-from fbnt_ompl.cli.main import main
+from fbnt_ompl.cli.commands import main
 from fbnt_ompl.sweep.run import run_sweep
 from fbnt_ompl.sweep.spec import load_spec
 
@@ -37,7 +37,7 @@ def weights(path: Path) -> dict:
 
 
 def cli(*argv) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli.main", *map(str, argv)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", *map(str, argv)], capture_output=True, text=True,
                           timeout=900)
 
 
@@ -134,7 +134,7 @@ def _default_sigint() -> None:
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_a_killed_task_is_retried(sweep_dir, tiny_spec):
     spec = tiny_spec(sweep_dir, epochs=12, seeds=(0,), bench=False)
-    proc = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli.main", "sweep", str(spec), "--jobs", "2"],
+    proc = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "sweep", str(spec), "--jobs", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline, victim = time.time() + 120, None
@@ -174,7 +174,7 @@ def test_a_failing_task_is_reported_and_run_again_next_time(sweep_dir, tiny_spec
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_ctrl_c_keeps_finished_tasks(sweep_dir, tiny_spec):
     spec = tiny_spec(sweep_dir, epochs=3, seeds=(0, 1, 2), bench=False)
-    proc = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli.main", "sweep", str(spec), "--jobs", "1"],
+    proc = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "sweep", str(spec), "--jobs", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     try:
         line = ""

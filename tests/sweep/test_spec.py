@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import yaml
 
-from fbnt_ompl.cli.main import main
+from fbnt_ompl.cli.commands import main
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.sweep.spec import load_spec
 from fbnt_ompl.sweep.tasks import plan

@@ -54,3 +54,21 @@ def test_the_wheel_carries_every_shipped_map_and_model(tmp_path):
     models = sorted(p.name for p in (ROOT / "models").glob("*.pt"))
     assert models and all(f"fbnt_ompl/_data/models/{p}" in names for p in models)
     assert "fbnt_ompl/core/shipped.py" in names
+
+
+def test_a_shipped_checkpoint_is_found_by_its_map_name(monkeypatch, tmp_path):
+    from fbnt_ompl.core.errors import InputError
+    from fbnt_ompl.field.checkpoint import load_field, read_checkpoint
+
+    monkeypatch.delenv("FBNT_OMPL_DATA", raising=False)
+    assert "small_house" in data.shipped_models()
+    assert data.model_path("small_house") == data.data_dir("models") / "small_house.pt"
+    assert read_checkpoint("small_house")["map"]["name"] == "small_house"
+    assert load_field("small_house").method == "fbnt"
+    # a path stays a path, and a file in the working folder wins over a shipped name
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "small_house").write_bytes(b"not a checkpoint")
+    assert data.model_path("small_house") == Path("small_house")
+    assert data.model_path("models/small_house.pt") == Path("models/small_house.pt")
+    with pytest.raises(InputError, match="nor a shipped model; shipped: .*small_house"):
+        read_checkpoint("no_such_map")

@@ -22,8 +22,9 @@ from fbnt_ompl.core.errors import InputError
 
 log = logging.getLogger("fbnt_ompl")
 
-EXIT_INVALID = 1
-"""``validate``: some paths are invalid."""
+EXIT_SOME_FAILED = 1
+"""The command ran, and some of its results failed: ``validate`` found invalid paths, or ``sweep`` tasks failed
+(those run again on the next run of the spec)."""
 EXIT_INPUT = 2
 """Bad input."""
 EXIT_INTERNAL = 3
@@ -85,7 +86,7 @@ def _queries_from_args(args, world, collision=None):
 def cmd_plan(args) -> int:
     from fbnt_ompl.core.io import check_output_file, write_json
     from fbnt_ompl.ompl.registry import FIELD_PLANNERS
-    from fbnt_ompl.ompl.session import PlanSession, summarise
+    from fbnt_ompl.ompl.session import PlanSession, plan_summary
 
     if args.json:
         check_output_file(args.json, "--json")
@@ -126,7 +127,7 @@ def cmd_plan(args) -> int:
         records.append(session.solve(q[:d], q[d:], args.time_limit))
     if args.json:
         write_json(args.json, records)
-    s = summarise(records)
+    s = plan_summary(records)
     print(f"{args.planner}: {sum(r['valid'] for r in records)}/{len(records)} valid, "
           f"median time {s['median_time_s'] * 1e3:.1f} ms, mean length {s['mean_length']:.2f} m")
     if args.plot:
@@ -205,7 +206,7 @@ def cmd_validate(args) -> int:
             print(f"path {k}: valid, length {verdict.length:.3f} m, min clearance {verdict.min_clearance:.3f} m, "
                   f"{verdict.n_waypoints} waypoints, turning {verdict.turning:.2f} rad")
     print(f"{len(data) - bad}/{len(data)} paths valid")
-    return EXIT_INVALID if bad else 0
+    return EXIT_SOME_FAILED if bad else 0
 
 
 def cmd_queries(args) -> int:
@@ -272,10 +273,6 @@ def cmd_demo(args) -> int:
     return _bench(world, args, specs, queries, collision)
 
 
-EXIT_TASKS_FAILED = 1
-"""``sweep``: some tasks failed (they run again on the next run of the spec)."""
-
-
 def cmd_sweep(args) -> int:
     from fbnt_ompl.sweep.run import print_plan, run_sweep
     from fbnt_ompl.sweep.spec import load_spec
@@ -289,7 +286,7 @@ def cmd_sweep(args) -> int:
     report = run_sweep(spec, address=args.address, jobs=args.jobs, retries=args.retries, progress=tty,
                        echo=None if tty else (lambda line: print(line, file=sys.stderr, flush=True)), only=only)
     print("\n".join(report.lines()))
-    return EXIT_TASKS_FAILED if report.failed else 0
+    return EXIT_SOME_FAILED if report.failed else 0
 
 
 def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
@@ -320,7 +317,7 @@ def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from fbnt_ompl.ompl.registry import PLANNERS
+    from fbnt_ompl.ompl.planners import PLANNERS  # loads torch and OMPL here, where main() holds Ctrl-C back
 
     parser = _Parser(prog="fbnt-ompl", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv: debug)")
