@@ -21,7 +21,7 @@ from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.fbnt import TimeField
-from fbnt_ompl.field.representation import field_class
+from fbnt_ompl.field.methods import field_class
 from fbnt_ompl.core.io import atomic_write
 from fbnt_ompl.core.shipped import model_path, shipped_models
 from fbnt_ompl.core.world import GridWorld

@@ -21,9 +21,10 @@ from torch import nn
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.network import SubdomainEncoders
+from fbnt_ompl.field.representation import FieldFacts
 
 
-class TimeField(nn.Module):
+class TimeField(FieldFacts, nn.Module):
     """Arrival-time field of one map: decomposition + stacked subdomain encoders + symmetric time head."""
 
     def __init__(self, decomposition: Decomposition, cfg: FieldConfig):
@@ -31,15 +32,6 @@ class TimeField(nn.Module):
         self.dec, self.cfg = decomposition, cfg
         self.encoders = SubdomainEncoders(decomposition.n_sub, decomposition.dim, cfg.model)
         self._fast_cache: tuple | None = None  # (weights key, FastField)
-
-    @property
-    def method(self) -> str:
-        """The representation (``FieldConfig.method``): ``fbnt``."""
-        return self.cfg.method
-
-    @property
-    def dim(self) -> int:
-        return self.dec.dim
 
     def n_params(self) -> int:
         """Trainable parameter count."""

@@ -1,4 +1,4 @@
-"""The interface every field representation offers, and the class of each method.
+"""The interface every field representation offers (the class of each method: :mod:`fbnt_ompl.field.methods`).
 
 Two representations implement it: :class:`~fbnt_ompl.field.fbnt.TimeField` (FB-NTFields: subdomain encoders
 blended by windows, paper Sec. III) and :class:`~fbnt_ompl.field.single.SingleNetField` (NTFields / P-NTFields:
@@ -66,16 +66,21 @@ class Field(Protocol):
         """Numpy inference of ``T``, ``dT/dqs`` and ``dT/dqg``."""
 
 
-def field_class(method: str) -> type:
-    """The field class of a representation: :class:`~fbnt_ompl.field.fbnt.TimeField` for ``fbnt``, else
-    :class:`~fbnt_ompl.field.single.SingleNetField` (NTFields, P-NTFields)."""
-    if method == "fbnt":
-        from fbnt_ompl.field.fbnt import TimeField
+class FieldFacts:
+    """What both representations answer from their config and decomposition (mixed into each torch module)."""
 
-        return TimeField
-    from fbnt_ompl.field.single import SingleNetField
+    cfg: object
+    dec: object
 
-    return SingleNetField
+    @property
+    def method(self) -> str:
+        """The representation (``FieldConfig.method``): ``fbnt``, ``ntfields`` or ``pntfields``."""
+        return self.cfg.method
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the configuration space (the decomposition's)."""
+        return self.dec.dim
 
 
 def compiled(model: Field | CompiledField) -> CompiledField:

@@ -28,6 +28,7 @@ from torch import nn
 
 from fbnt_ompl.field.config import SHARPNESS, FieldConfig, SingleNetConfig
 from fbnt_ompl.field.decomposition import Decomposition
+from fbnt_ompl.field.representation import FieldFacts
 
 
 def parameter_count(cfg: SingleNetConfig, dim: int, width: int) -> int:
@@ -111,7 +112,7 @@ class SingleNetwork(nn.Module):
         return torch.sigmoid(0.1 * self.gen_out(x))[:, 0]
 
 
-class SingleNetField(nn.Module):
+class SingleNetField(FieldFacts, nn.Module):
     """Arrival-time field ``T = |qs - qg| / tau(qs, qg)`` of one network over the map (NTFields, P-NTFields)."""
 
     def __init__(self, decomposition: Decomposition, cfg: FieldConfig):
@@ -123,14 +124,6 @@ class SingleNetField(nn.Module):
         self.length = float((hi - lo).max())
         """Normalising length L in metres: the network sees ``(q - centre) / L``."""
         self._fast_cache: tuple | None = None
-
-    @property
-    def method(self) -> str:
-        return self.cfg.method
-
-    @property
-    def dim(self) -> int:
-        return self.dec.dim
 
     def n_params(self) -> int:
         """Trainable parameter count (the fixed frequencies are not counted)."""

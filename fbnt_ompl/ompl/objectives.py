@@ -71,7 +71,38 @@ def metric_form(model: TimeField, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
     return m.alpha * m.beta * np.abs(np.asarray(ea) - np.asarray(eb)).max(-1)
 
 
-class FBNTCostToGo(ob.PathLengthOptimizationObjective):
+class _HeuristicObjective(ob.PathLengthOptimizationObjective):
+    """An objective whose two heuristics OMPL calls are numpy functions of points in metres: the motion heuristic
+    :meth:`heuristic` (``motionCostHeuristic``) and the cost-to-go :meth:`cost_to_go` (``setCostToGoHeuristic``,
+    since ``costToGo`` is not virtual in the 1.7.0 bindings); counts the calls."""
+
+    def __init__(self, si: ob.SpaceInformation):
+        super().__init__(si)
+        self.dim = si.getStateDimension()
+        self.calls = {"motion": 0, "cost_to_go": 0}
+        """How often OMPL called each heuristic (for profiling and tests)."""
+        self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
+        self.setCostToGoHeuristic(self._heuristic)
+
+    def heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
+        raise NotImplementedError
+
+    def cost_to_go(self, q: np.ndarray, goal: np.ndarray) -> float:
+        raise NotImplementedError
+
+    def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        self.calls["motion"] += 1
+        return ob.Cost(self.heuristic(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+
+    def _cost_to_go(self, state, goal) -> ob.Cost:
+        self.calls["cost_to_go"] += 1
+        g = _goal_point(goal, self.dim)
+        if g is None:
+            return ob.Cost(0.0)
+        return ob.Cost(self.cost_to_go(state_to_array(state, self.dim), g))
+
+
+class FBNTCostToGo(_HeuristicObjective):
     """Path length with the learned time field as motion-cost and cost-to-go heuristic."""
 
     def __init__(self, si: ob.SpaceInformation, model: TimeField, scale: float = 1.0, form: str = "metric"):
@@ -89,11 +120,6 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
         hard maximum that eq. 6's logsumexp smooths: at most ``alpha log k`` above T, and a true metric
         (triangle inequality). T itself breaks the triangle inequality on a few percent of triples, and
         BIT* in ompl 1.7.0 was seen to crash (segfault) with such a heuristic."""
-        self.dim = si.getStateDimension()
-        self.calls = {"motion": 0, "cost_to_go": 0}
-        """How often OMPL called each heuristic (for profiling and tests)."""
-        self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
-        self.setCostToGoHeuristic(self._heuristic)
 
     def time(self, a: np.ndarray, b: np.ndarray) -> float:
         """The heuristic between two points in metres (see :attr:`form` and :attr:`scale`)."""
@@ -102,19 +128,14 @@ class FBNTCostToGo(ob.PathLengthOptimizationObjective):
             return self.scale * float(self.model.time_from_embeddings_np(ea, eb))
         return self.scale * float(metric_form(self.model, ea, eb))
 
-    def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
-        self.calls["motion"] += 1
-        return ob.Cost(self.time(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+    def heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
+        return self.time(a, b)
 
-    def _cost_to_go(self, state, goal) -> ob.Cost:
-        self.calls["cost_to_go"] += 1
-        g = _goal_point(goal, self.dim)
-        if g is None:
-            return ob.Cost(0.0)
-        return ob.Cost(self.time(state_to_array(state, self.dim), g))
+    def cost_to_go(self, q: np.ndarray, goal: np.ndarray) -> float:
+        return self.time(q, goal)
 
 
-class TravelTimeObjective(ob.PathLengthOptimizationObjective):
+class TravelTimeObjective(_HeuristicObjective):
     """Travel time under the TSDF speed S* (seconds; clearance-aware cost), optionally with the learned T.
 
     Subclasses the path-length objective so informed samplers stay correct: S* <= 1 m/s, so a path whose
@@ -137,15 +158,10 @@ class TravelTimeObjective(ob.PathLengthOptimizationObjective):
         self.model = model
         self.scale = float(scale)
         """Factor on the learned T (<= 1 moves it towards admissible)."""
-        self.dim = si.getStateDimension()
-        self.calls = {"motion": 0, "cost_to_go": 0}
-        """How often OMPL called each heuristic (for profiling and tests)."""
         self._embed = EmbeddingCache(model) if model is not None else None
         sp = self.speed
         self._compiled = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float),
                           float(world.resolution), self.robot_radius + sp.margin, sp.d_min, sp.d_max, sp.s_const)
-        self._heuristic = ob.CostToGoHeuristic(self._cost_to_go)  # keep a reference alive
-        self.setCostToGoHeuristic(self._heuristic)
 
     def motion_cost(self, a: np.ndarray, b: np.ndarray, cap: float = math.inf) -> float:
         """Seconds of the straight motion ``a -> b``, or ``cap`` once it reaches it:
@@ -170,18 +186,13 @@ class TravelTimeObjective(ob.PathLengthOptimizationObjective):
     def motionCost(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
         return ob.Cost(self.motion_cost(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
 
-    def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
-        self.calls["motion"] += 1
-        return ob.Cost(self.motion_heuristic(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+    def heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
+        return self.motion_heuristic(a, b)
 
-    def _cost_to_go(self, state, goal) -> ob.Cost:
-        self.calls["cost_to_go"] += 1
-        g = _goal_point(goal, self.dim)
-        if g is None:
-            return ob.Cost(0.0)
-        q = state_to_array(state, self.dim)
-        euclid = float(np.linalg.norm(g - q)) / self.s_max
-        return ob.Cost(euclid if self.model is None else max(euclid, self.learned(q, g)))
+    def cost_to_go(self, q: np.ndarray, goal: np.ndarray) -> float:
+        """``max(|q - goal| / S_max, T(q, goal))``; the Euclidean bound alone without a model."""
+        euclid = float(np.linalg.norm(goal - q)) / self.s_max
+        return euclid if self.model is None else max(euclid, self.learned(q, goal))
 
 
 def _goal_point(goal, dim: int) -> Optional[np.ndarray]:

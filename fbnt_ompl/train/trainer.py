@@ -28,7 +28,7 @@ from fbnt_ompl.train.sampler import PairSampler
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.train.mining import DescentMiner
 from fbnt_ompl.field.fbnt import TimeField
-from fbnt_ompl.field.representation import field_class
+from fbnt_ompl.field.methods import field_class
 from fbnt_ompl.train.losses.eikonal import pair_loss, speed_blend
 from fbnt_ompl.train.losses.td import TDRollout, td_loss
 from fbnt_ompl.core.world import GridWorld

@@ -80,6 +80,17 @@ class PythonPlanner(ob.Planner):
             goal = state_to_array(gs, self.dim)
         return state_to_array(st, self.dim), goal
 
+    def checked_query(self) -> tuple[Optional[ob.PlannerStatus], Optional[np.ndarray], Optional[np.ndarray]]:
+        """``(status, start, goal)``: the INVALID_START / INVALID_GOAL status of a query that cannot be planned
+        (:meth:`invalid_query`, or no start among the input states) and no points, else ``(None, start, goal)``."""
+        invalid = self.invalid_query()
+        if invalid is not None:
+            return invalid, None, None
+        start, goal = self.query()
+        if start is None:
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START), None, None
+        return None, start, goal
+
     def invalid_query(self) -> Optional[ob.PlannerStatus]:
         """``INVALID_START`` when no start state is valid, ``INVALID_GOAL`` when the goal state is invalid, else None.
 

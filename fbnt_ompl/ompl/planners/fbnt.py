@@ -223,12 +223,9 @@ class FBNTPlanner(PythonPlanner):
         t0 = time.perf_counter()
         self.repaired = False
         pdef = self.getProblemDefinition()
-        invalid = self.invalid_query()
+        invalid, start, goal = self.checked_query()
         if invalid is not None:
             return invalid
-        start, goal = self.query()
-        if start is None:
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         self._ensure_graph()
         res = descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard,
                                self.graph if self.subgoals else None, start[None], goal[None], step=self.step,

@@ -170,12 +170,9 @@ class FMMPlanner(PythonPlanner):
             return bool(ptc()) or time.perf_counter() >= deadline
 
         pdef = self.getProblemDefinition()
-        invalid = self.invalid_query()
+        invalid, start, goal = self.checked_query()
         if invalid is not None:
             return invalid
-        start, goal = self.query()
-        if start is None:
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         estimate = self.estimate_seconds()
         if estimate > deadline - time.perf_counter() or stop():
             log.debug("FMM: estimated %.4f s, %.4f s left: timeout", estimate, deadline - time.perf_counter())

@@ -1,0 +1,92 @@
+"""The benchmark scripts that made the README's tables run and print what their tables need.
+
+Each runs as a user runs it (a subprocess from the checkout), on a tiny map or budget, or on the committed results.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from fbnt_ompl.core.maps.ros import save_ros_map
+from fbnt_ompl.core.world import GridWorld
+
+ROOT = Path(__file__).resolve().parents[2]
+BENCH = ROOT / "benchmarks"
+TINY_FIELD = {"decomposition": {"subdomains": [2, 2], "bounds": "map"},
+              "model": {"fourier_features": 8, "hidden": [16, 16], "embedding": 8},
+              "train": {"epochs": 2, "pairs_per_epoch": 1000, "pairs_per_m2": 0.0, "batch_size": 500,
+                        "local_extent": 1.5, "td_pairs": 100, "mine_queries": 10}}
+
+
+def run(script: str, *args, cwd: Path = ROOT, timeout: int = 600) -> subprocess.CompletedProcess:
+    r = subprocess.run([sys.executable, str(BENCH / script), *map(str, args)], capture_output=True, text=True,
+                       cwd=cwd, timeout=timeout)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "Traceback" not in r.stderr
+    return r
+
+
+@pytest.fixture(scope="module")
+def tiny_map(tmp_path_factory) -> Path:
+    """A folder with ``tiny.yaml`` (4 x 3 m, a wall from the lower border) and ``field.yaml`` (a seconds-long field)."""
+    d = tmp_path_factory.mktemp("bench_scripts")
+    occ = np.zeros((40, 30), bool)
+    occ[18:22, :20] = True
+    save_ros_map(GridWorld(occ, 0.1, np.zeros(2), name="tiny"), d / "tiny.yaml")
+    (d / "field.yaml").write_text(yaml.safe_dump(TINY_FIELD))
+    return d
+
+
+def test_field_suite_trains_through_the_pipeline_and_tabulates(tiny_map):
+    out = tiny_map / "suite"
+    r = run("field_suite.py", "--maps", "tiny.yaml", "--config", "field.yaml", "--queries", 4, "--jobs", 1,
+            "--robot-radius", 0.1, "--out", out, cwd=tiny_map)
+    rep = json.loads((out / "tiny.yaml.json").read_text())
+    assert rep["epochs"] == 2 and rep["success_guarded"]["queries"] == 4 and "by_range" in rep["success_field"]
+    assert rep["config"]["model"]["hidden"] == [16, 16]  # the config file's field, trained by the pipeline
+    from fbnt_ompl.field.checkpoint import read_checkpoint
+
+    extra = read_checkpoint(out / "tiny.yaml.pt")["extra"]
+    assert "subgoals" in extra and extra["report"]["success_guarded"]["queries"] == 4
+    assert "tiny.yaml" in r.stdout and (out / "summary.md").exists()
+
+
+@pytest.mark.parametrize("table", ["gibson", "realworld"])
+def test_paper_tables_print_the_committed_sweep_results(table):
+    r = run("paper_tables.py", table)
+    header = next(line for line in r.stdout.splitlines() if line.startswith("| map |"))
+    assert header.split("|")[2:-1] == [" fbnt ", " ntfields ", " pntfields ", " rrtconnect ", " lazyprm ", " fmm "]
+    rows = [line for line in r.stdout.splitlines() if line.startswith("| ") and "m^2" in line]
+    assert len(rows) == {"gibson": 10, "realworld": 2}[table]
+    assert all(row.count("%") == 6 for row in rows), rows  # a success rate in every planner's cell
+
+
+def test_field_suite_table_of_the_committed_results(tmp_path):
+    src = BENCH / "results" / "field_suite" / "default"
+    out = tmp_path / "default"
+    shutil.copytree(src, out)
+    r = run("field_suite.py", "--table-only", "--out", out)
+    for m in ("small_house", "willow_garage", "den520d"):
+        assert m in r.stdout
+    assert (out / "success_by_range.png").exists()
+
+
+def test_baselines_print_a_row_per_planner():
+    r = run("baselines.py", "--maps", "small_house", "--planners", "rrtconnect", "fmm", "--queries", 2,
+            "--time-limit", 2)
+    rows = [line for line in r.stdout.splitlines() if line.startswith("| small_house |")]
+    assert [row.split("|")[2].strip() for row in rows] == ["rrtconnect", "fmm"], r.stdout
+    assert all(row.split("|")[3].strip().endswith("%") for row in rows), r.stdout
+
+
+def test_fbnt_planner_benchmark_prints_its_timing():
+    r = run("fbnt_planner.py", "--map", "small_house", "--model", ROOT / "models" / "small_house.pt", "--queries", 3)
+    assert "planning time: median" in r.stdout and "solved by: direct" in r.stdout
