@@ -55,9 +55,7 @@ def main() -> None:
     t0 = time.perf_counter()
     for q in queries:
         descend_or_chain(planner.fast, world, args.robot_radius, planner.guard,
-                         planner.graph if planner.subgoals else None, q[None, :d], q[None, d:], step=planner.step,
-                         tol=planner.tolerance, max_steps=planner.max_steps, fallback=planner.fallback,
-                         follow=planner.follow)
+                         planner.graph if planner.subgoals else None, q[None, :d], q[None, d:], planner.options)
     descent = (time.perf_counter() - t0) / len(queries)
     print(machine_line())
     print(f"map {world.name}, model {args.model} ({planner.model.n_params()} parameters), {len(queries)} seeded "

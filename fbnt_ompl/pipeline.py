@@ -38,7 +38,7 @@ def train_and_save(world, cfg: FieldConfig, output, report_queries: int = 100, d
     """Train ``cfg`` on ``world`` and save the field to ``output`` with its subgoal graph (``chains``) and, with
     ``report_queries`` > 0, its report. Ctrl-C saves the best state so far (never over a finished field) and
     raises KeyboardInterrupt; a checkpoint is written before the graph and the report, so no training is lost."""
-    from fbnt_ompl.descent.descent import DEFAULT_GUARD
+    from fbnt_ompl.descent.options import DEFAULT_GUARD
     from fbnt_ompl.descent.subgoals import field_graph, graph_to_dict
     from fbnt_ompl.evaluate.report import full_report
     from fbnt_ompl.field.checkpoint import save_field

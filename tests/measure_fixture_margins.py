@@ -43,7 +43,7 @@ def planner_counts(seed: int | None) -> dict:
     """tests/planners/test_fbnt.py and test_baselines.py: exact solves of the open room's seeded queries."""
     from test_fbnt import R, _count_exact
 
-    from fbnt_ompl.descent.descent import DEFAULT_GUARD
+    from fbnt_ompl.descent.options import DEFAULT_GUARD
     from fbnt_ompl.ompl.setup import make_simple_setup
     from fbnt_ompl.ompl.planners.fbnt import FBNTPlanner
     from fbnt_ompl.core.queries import sample_queries
@@ -85,7 +85,7 @@ def baseline_counts(seed: int | None) -> dict:
 
 def rooms_figures(seed: int | None) -> dict:
     """tests/field/test_rooms_training.py: success by range bin and with boundary following."""
-    from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
+    from fbnt_ompl.descent.options import DescentOptions
     from fbnt_ompl.evaluate.report import success_rate
     from fbnt_ompl.core.geodesic import geodesic_lengths
     from fbnt_ompl.core.queries import sample_queries
@@ -96,13 +96,12 @@ def rooms_figures(seed: int | None) -> dict:
     v = Validator(world, r)
     q = sample_queries(world, r, 60, seed=0, collision=v.collision)
     lengths = geodesic_lengths(world, r, q[:, :2], q[:, 2:])
-    s = success_rate(model, world, validator=v, queries=q, lengths=lengths, guard=DEFAULT_GUARD, fallback=True,
-                     follow=DEFAULT_FOLLOW)
+    s = success_rate(model, world, validator=v, queries=q, lengths=lengths, options=DescentOptions.field_only())
     out = {"rooms success": round(s["success"], 3),
            "rooms bins (>= 5 queries)": [f"{b['solved']}/{b['queries']}" for b in s["by_range"] if b["queries"] >= 5]}
     q = sample_queries(world, r, 60, seed=1, collision=v.collision)
-    off = success_rate(model, world, validator=v, queries=q, guard=DEFAULT_GUARD, fallback=True, follow=0)
-    on = success_rate(model, world, validator=v, queries=q, guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
+    off = success_rate(model, world, validator=v, queries=q, options=DescentOptions(follow=0, subgoals=False))
+    on = success_rate(model, world, validator=v, queries=q, options=DescentOptions.field_only())
     out["rooms following on/off /60"] = f"{on['solved']}/{off['solved']}"
     return out
 

@@ -12,7 +12,7 @@ import logging
 from dataclasses import fields
 
 from fbnt_ompl.cli.args import DEFAULT_RADIUS, add_map_arguments, count, load_map_from_args, robot_radius, seed
-from fbnt_ompl.field.config import METHODS, FieldConfig
+from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.train.options import TrainOptions
 
 log = logging.getLogger(__name__)
@@ -24,21 +24,14 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", required=True, metavar="MODEL.pt", help="where to write the trained field")
     parser.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS,
                         help="robot radius in metres (default 0.2)")
-    parser.add_argument("--subdomains", default=None, metavar="NxM",
-                        help="subdomains per axis, e.g. 8x5 (default: from a 3 m target width)")
-    parser.add_argument("--method", choices=METHODS, default=None,
-                        help="representation: fbnt (FB-NTFields, the default), ntfields or pntfields (one network over "
-                             "the map; same speed model, sampler, training loop, descent and validator)")
-    parser.add_argument("--parameters", type=count("parameters", 100, 10**9), default=None,
-                        help="ntfields/pntfields: target parameter count (default 69000 / 74000)")
-    parser.add_argument("--epochs", type=count("epochs", 0, 10**6), default=None,
-                        help="training epochs (default from the config)")
-    parser.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
-                        help="train for this many CPU seconds instead of a number of epochs (schedules follow the time)")
-    parser.add_argument("--hidden", default=None, metavar="W,W",
-                        help="hidden sine-layer widths of each subdomain's SIREN, e.g. 32,32 (default 20,20; fbnt only)")
-    parser.add_argument("--config", default=None, metavar="FIELD.yaml",
-                        help="a FieldConfig in YAML (the checkpoint's 'config' form); flags above override it")
+    for f in fields(TrainOptions):  # the training options, declared once (train.options.TrainOptions)
+        meta = dict(f.metadata)
+        kind = f.name.replace("_", " ")
+        if "range" in meta:
+            meta["type"] = count(kind, *meta.pop("range"))
+        elif "float" in str(f.type):
+            meta["type"] = float
+        parser.add_argument("--" + f.name.replace("_", "-"), default=None, **meta)
     parser.add_argument("--seed", type=seed, default=0, help="seed of weights and training pairs (default 0)")
     parser.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     parser.add_argument("--report-queries", type=count("report queries", 0), default=100,
@@ -86,7 +79,7 @@ def add_diagnose_arguments(parser: argparse.ArgumentParser) -> None:
 def run_diagnose(args: argparse.Namespace) -> int:
     """Descend seeded queries as the planner does, classify each failure, draw a figure per failed query."""
     from fbnt_ompl.field.checkpoint import load_field
-    from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
+    from fbnt_ompl.descent.options import DescentOptions
     from fbnt_ompl.evaluate.diagnose import count_kinds, plot_failure
     from fbnt_ompl.evaluate.report import by_range, format_ranges, judge_queries
     from fbnt_ompl.core.geodesic import geodesic_lengths
@@ -103,7 +96,7 @@ def run_diagnose(args: argparse.Namespace) -> int:
     q = sample_queries(world, r, args.queries, seed=args.seed, collision=v.collision)
     d = world.dim
     lengths = geodesic_lengths(world, r, q[:, :d], q[:, d:])
-    res, _, ok, kinds, _ = judge_queries(model, world, q, v, guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
+    res, _, ok, kinds, _ = judge_queries(model, world, q, v, DescentOptions.field_only())
     failed = [i for i in range(len(q)) if not ok[i]]
     drawn = []
     if world.dim == 2:

@@ -28,6 +28,7 @@ from typing import Callable
 import numpy as np
 
 from fbnt_ompl.core.sdf import clearance_batch, flat_grid
+from fbnt_ompl.descent.options import DEFAULT_GUARD
 from fbnt_ompl.field.kernels.fbnt import FastField
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.representation import compiled
@@ -36,14 +37,6 @@ from fbnt_ompl.core.world import GridWorld
 
 CHUNK = 64
 """Descent steps per compiled call; the stop condition is polled between calls."""
-
-
-DEFAULT_GUARD = 0.03
-"""Default clearance margin of :class:`ClearanceGuard` in metres."""
-
-
-DEFAULT_FOLLOW = 3
-"""Default rounds of boundary following (:func:`follow_boundary`) for stalled 2D descents."""
 
 
 @dataclass(frozen=True)

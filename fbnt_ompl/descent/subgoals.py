@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, ClearanceGuard, extract_paths
+from fbnt_ompl.descent.descent import ClearanceGuard, extract_paths
+from fbnt_ompl.descent.options import DEFAULT_FOLLOW, DEFAULT_GUARD, DescentOptions
 from fbnt_ompl.field.kernels.fbnt import FastField
 from fbnt_ompl.core.paths import densify, path_length
 from fbnt_ompl.core.world import GridWorld
@@ -258,12 +259,14 @@ def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: Clearan
 
 
 def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard,
-                     graph: SubgoalGraph | None, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
-                     max_steps: int = 1500, tol: float | None = None, should_stop=None, fallback: bool = True,
-                     follow: int = DEFAULT_FOLLOW, keep_traces: bool = False, is_valid=None, is_clear=None):
-    """The planner's descent. Without ``graph``: :func:`~fbnt_ompl.descent.descent.extract_paths` with the guard,
-    ``fallback`` and ``follow``. With it: the bidirectional descent alone, then for the queries it did not solve
-    a chain through ``graph``, then for those still unsolved the one-sided fallback and boundary following.
+                     graph: SubgoalGraph | None, starts: np.ndarray, goals: np.ndarray,
+                     options: DescentOptions = DescentOptions(), should_stop=None, keep_traces: bool = False,
+                     is_valid=None, is_clear=None):
+    """The planner's descent with ``options`` (step, tolerance, budget, fallback, following; ``guard`` is the
+    :class:`~fbnt_ompl.descent.descent.ClearanceGuard` the caller built for ``options.guard``, ``graph`` the subgoal
+    graph or None). Without ``graph``: :func:`~fbnt_ompl.descent.descent.extract_paths` with the guard, fallback and
+    following. With it: the bidirectional descent alone, then for the queries it did not solve a chain through
+    ``graph``, then for those still unsolved the one-sided fallback and boundary following.
 
     ``is_valid(i, path)`` is the caller's collision check of query ``i``'s path (the Validator, OMPL's motion
     checks); without it :func:`path_clear` on the distance grid decides. ``is_clear(path)`` is the same check
@@ -272,10 +275,12 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
     Returns the :class:`~fbnt_ompl.descent.descent.DescentResult`; chained queries count as converged and
     have ``mode`` 4 (their traces stay those of the failed direct descent).
     """
+    step, fallback, follow = options.step, options.fallback, options.follow
+
     def direct(a, b, full):
-        return extract_paths(fast, a, b, step=step, tol=tol, max_steps=max_steps, should_stop=should_stop,
-                             guard=guard, fallback=fallback and full, follow=follow if full else 0,
-                             keep_traces=keep_traces)
+        return extract_paths(fast, a, b, step=step, tol=options.tol, max_steps=options.max_steps,
+                             should_stop=should_stop, guard=guard, fallback=fallback and full,
+                             follow=follow if full else 0, keep_traces=keep_traces)
 
     check = is_valid or (lambda i, p: path_clear(world, robot_radius, p))
     if graph is None:
@@ -329,8 +334,6 @@ def graph_from_dict(data: dict) -> SubgoalGraph:
 def field_graph(model, world: GridWorld, guard: ClearanceGuard | None = None, step: float = 0.03) -> SubgoalGraph:
     """The subgoal graph of a trained field: the one stored in its checkpoint when it was built with the same guard
     margin, else built now (with ``guard``, default the planner's default guard)."""
-    from fbnt_ompl.descent.descent import DEFAULT_GUARD
-
     r = model.cfg.robot_radius
     guard = guard or ClearanceGuard.from_world(world, r, DEFAULT_GUARD)
     cached = ((getattr(model, "meta", None) or {}).get("extra") or {}).get("subgoals")

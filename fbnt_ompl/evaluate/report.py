@@ -18,7 +18,8 @@ import numpy as np
 import torch
 
 from fbnt_ompl.train.sampler import PairSampler
-from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
+from fbnt_ompl.descent.descent import ClearanceGuard
+from fbnt_ompl.descent.options import DescentOptions
 from fbnt_ompl.evaluate.diagnose import count_kinds, failure_kinds
 from fbnt_ompl.descent.subgoals import descend_or_chain, field_graph
 from fbnt_ompl.field.fbnt import TimeField
@@ -51,9 +52,8 @@ def by_range(ok: np.ndarray, lengths: np.ndarray, edges=RANGE_BINS) -> list[dict
     return out
 
 
-def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: Validator, step: float = 0.03,
-                  max_steps: int = 1500, guard: float | None = None, fallback: bool = False,
-                  follow: int = 0, graph=None) -> tuple:
+def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: Validator,
+                  options: DescentOptions = DescentOptions.eq9(), graph=None) -> tuple:
     """Descend queries ``q [n, 2d]`` and judge them: ``(DescentResult with traces, verdicts, ok [n], kinds, seconds)``.
 
     A query is ok only when the field itself joined the ends (no straight-line repair) and the
@@ -62,7 +62,7 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
     """
     d = world.dim
     r = model.cfg.robot_radius
-    cg = ClearanceGuard.from_world(world, r, guard) if guard is not None else None
+    cg = ClearanceGuard.from_world(world, r, options.guard) if options.guard is not None else None
     fast = model.fast
     judged: dict = {}  # (query, path bytes) -> Verdict: each path is validated once
 
@@ -73,8 +73,8 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
         return judged[key]
 
     t0 = time.perf_counter()
-    res = descend_or_chain(fast, world, r, cg, graph, q[:, :d], q[:, d:], step=step, max_steps=max_steps,
-                           fallback=fallback, follow=follow, keep_traces=True, is_valid=lambda i, p: verdict(i, p).valid,
+    res = descend_or_chain(fast, world, r, cg, graph if options.subgoals else None, q[:, :d], q[:, d:], options,
+                           keep_traces=True, is_valid=lambda i, p: verdict(i, p).valid,
                            is_clear=lambda p: validator(p).valid)
     dt = time.perf_counter() - t0
     verdicts = [verdict(i, p) for i, p in enumerate(res.paths)]
@@ -83,15 +83,13 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
     return res, verdicts, ok, kinds, dt
 
 
-def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0, step: float = 0.03,
-                 max_steps: int = 1500, validator: Validator | None = None, guard: float | None = None,
-                 fallback: bool = False, queries: np.ndarray | None = None,
-                 lengths: np.ndarray | None = None, follow: int = 0, graph=None) -> dict:
+def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0,
+                 validator: Validator | None = None, options: DescentOptions = DescentOptions.eq9(),
+                 queries: np.ndarray | None = None, lengths: np.ndarray | None = None, graph=None) -> dict:
     """Fraction of ``n`` seeded queries whose descent path the Validator accepts, with timings.
 
-    ``guard`` (metres, None = off) turns on the :class:`~fbnt_ompl.descent.descent.ClearanceGuard` with that
-    margin; ``fallback`` the one-sided descents of stalled queries and ``follow`` the rounds of boundary
-    following, ``graph`` the subgoal chains of queries whose descent failed (as the planner does). ``queries``
+    ``options`` are the descent's aids (default: eq. 9 alone); ``graph`` gives the subgoal chains of queries
+    whose descent failed (as the planner does) when ``options.subgoals`` is on. ``queries``
     (``[n, 2d]``) replaces the seeded sample; with ``lengths`` (their geodesic lengths in metres,
     :func:`~fbnt_ompl.core.geodesic.geodesic_lengths`) the result also holds success per range bin.
     The per-query verdicts are under ``ok`` (bool list) and ``kinds`` (the failure kind of each query or None).
@@ -100,14 +98,14 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
     v = validator or Validator(world, r)
     q = sample_queries(world, r, n, seed=seed, collision=v.collision) if queries is None else queries
     n = len(q)
-    res, verdicts, ok, kinds, dt = judge_queries(model, world, q, v, step, max_steps, guard, fallback, follow, graph)
+    res, verdicts, ok, kinds, dt = judge_queries(model, world, q, v, options, graph)
     reasons: dict[str, int] = {}
     for vd, conv in zip(verdicts, res.converged):
         if not (vd.valid and conv):
             key = "not converged" if not conv else vd.reason.split(" at ")[0].split(" [")[0]
             reasons[key] = reasons.get(key, 0) + 1
-    out = {"queries": n, "seed": seed, "guard": guard, "fallback": fallback, "follow": follow,
-           "subgoals": graph is not None, "chained": int((res.mode == 4).sum()),
+    out = {"queries": n, "seed": seed, "guard": options.guard, "fallback": options.fallback, "follow": options.follow,
+           "subgoals": graph is not None and options.subgoals, "chained": int((res.mode == 4).sum()),
            "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
            "converged": int(res.converged.sum()),
            "mean_length_m": float(np.mean([vd.length for vd, o in zip(verdicts, ok) if o])) if ok.any() else None,
@@ -185,7 +183,7 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         lengths = geodesic_lengths(world, r, q[:, :d], q[:, d:])
         rep["success"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths)
         rep["success_field"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
-                                            guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
+                                            options=DescentOptions.field_only())
         rep["geodesic_m"] = [round(float(x), 3) for x in lengths]
         if not chains:
             return rep
@@ -193,7 +191,7 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
             graph = field_graph(model, world)
         rep["subgoal_graph"] = {"nodes": len(graph.nodes), "edges": len(graph.edges), "build_s": round(graph.build_s, 2)}
         rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
-                                              guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW, graph=graph)
+                                              options=DescentOptions(), graph=graph)
     return rep
 
 

@@ -16,8 +16,6 @@ from fbnt_ompl.ompl.planners.base import STATUSES
 
 STATUS_NAMES = [description for _, description in STATUSES]
 """``ob.PlannerStatus`` values by number, as the log's ``status ENUM`` describes them."""
-STATUS_NUMBERS = {short: number for number, (short, _) in enumerate(STATUSES)}
-"""``ob.PlannerStatus`` numbers by the CLI's name (``"exact"`` -> 6)."""
 STATUS_TIMEOUT = [short for short, _ in STATUSES].index("timeout")
 STATUS_CRASH = [short for short, _ in STATUSES].index("crash")
 

@@ -14,8 +14,8 @@ from typing import Optional
 
 import numpy as np
 
-from fbnt_ompl.ompl import ou
-from fbnt_ompl.ompl.records import STATUS_NUMBERS, RunRecord
+from fbnt_ompl.ompl import ob, ou
+from fbnt_ompl.ompl.records import RunRecord
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.ompl.planners import plan_query
 from fbnt_ompl.ompl.planners.sampling import WrappedPlanner
@@ -155,10 +155,11 @@ class PlanSession:
     def solve_record(self, start, goal, time_limit: float) -> RunRecord:
         """Plan one query; its :class:`~fbnt_ompl.ompl.records.RunRecord`, judged by the validator."""
         got = plan_query(self.scene.ss, start, goal, time_limit)
-        status = STATUS_NUMBERS.get(got["status"], 0)
+        status = got["status"]
         rec = RunRecord(query=-1, planner=self.name, status=status, time=got["time_s"],
-                        exact=got["status"] == "exact", approximate=got["status"] == "approximate",
-                        crashed=got["status"] == "crash", start=got["start"], goal=got["goal"])
+                        exact=status == ob.PlannerStatus.EXACT_SOLUTION,
+                        approximate=status == ob.PlannerStatus.APPROXIMATE_SOLUTION,
+                        crashed=status == ob.PlannerStatus.CRASH, start=got["start"], goal=got["goal"])
         return rec.judge(got["path"], self.scene.validator, start, goal)
 
 

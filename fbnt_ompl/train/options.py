@@ -8,11 +8,11 @@ config entry (the same names), and :meth:`TrainOptions.resolve` makes the valida
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 from fbnt_ompl.core.errors import InputError
-from fbnt_ompl.field.config import FieldConfig, method_config
+from fbnt_ompl.field.config import METHODS, FieldConfig, method_config
 
 
 def parse_subdomains(text: str) -> tuple[int, ...]:
@@ -40,21 +40,35 @@ def read_field_config(path: str) -> FieldConfig:
 
 @dataclass
 class TrainOptions:
-    """One training's options; unset ones keep the defaults of the method's FieldConfig (errors name the flag)."""
+    """One training's options; unset ones keep the defaults of the method's FieldConfig (errors name the flag).
 
-    method: Optional[str] = None
+    Each field is declared here once: ``fbnt-ompl train`` makes its flag from it (``--`` and the name with
+    dashes; the type from the annotation, ``range`` and ``choices`` from the metadata) and a sweep's training
+    config takes the same names as keys."""
+
+    method: Optional[str] = field(default=None, metadata={
+        "choices": METHODS, "help": "representation: fbnt (FB-NTFields, the default), ntfields or pntfields (one "
+        "network over the map; same speed model, sampler, training loop, descent and validator)"})
     """``fbnt`` (default), ``ntfields`` or ``pntfields`` (``--method``)."""
-    parameters: Optional[int] = None
+    parameters: Optional[int] = field(default=None, metadata={
+        "range": (100, 10**9), "help": "ntfields/pntfields: target parameter count (default 69000 / 74000)"})
     """Target parameter count of ntfields/pntfields (``--parameters``)."""
-    time_budget: Optional[float] = None
+    time_budget: Optional[float] = field(default=None, metadata={
+        "metavar": "SECONDS",
+        "help": "train for this many CPU seconds instead of a number of epochs (schedules follow the time)"})
     """CPU seconds of training instead of a number of epochs (``--time-budget``)."""
-    epochs: Optional[int] = None
+    epochs: Optional[int] = field(default=None, metadata={
+        "range": (0, 10**6), "help": "training epochs (default from the config)"})
     """Training epochs (``--epochs``)."""
-    subdomains: Optional[str] = None
+    subdomains: Optional[str] = field(default=None, metadata={
+        "metavar": "NxM", "help": "subdomains per axis, e.g. 8x5 (default: from a 3 m target width)"})
     """Subdomains per axis such as ``8x5`` (``--subdomains``)."""
-    hidden: Optional[str] = None
+    hidden: Optional[str] = field(default=None, metadata={
+        "metavar": "W,W",
+        "help": "hidden sine-layer widths of each subdomain's SIREN, e.g. 32,32 (default 20,20; fbnt only)"})
     """Hidden widths of each subdomain's SIREN such as ``32,32`` (``--hidden``)."""
-    config: Optional[str] = None
+    config: Optional[str] = field(default=None, metadata={
+        "metavar": "FIELD.yaml", "help": "a FieldConfig in YAML (the checkpoint's 'config' form); flags above override it"})
     """A FieldConfig YAML file (``--config``); the options above override it."""
 
     def resolve(self, dim: int, robot_radius: float, seed: int) -> FieldConfig:

@@ -4,7 +4,7 @@ clears a floor."""
 import numpy as np
 import pytest
 
-from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, DEFAULT_GUARD
+from fbnt_ompl.descent.options import DescentOptions
 from fbnt_ompl.evaluate.report import success_rate
 from fbnt_ompl.core.geodesic import geodesic_lengths
 from fbnt_ompl.core.queries import sample_queries
@@ -28,8 +28,7 @@ def test_success_clears_a_floor_in_every_range_bin(rooms_and_field):
     v = Validator(world, r)
     q = sample_queries(world, r, 60, seed=0, collision=v.collision)
     lengths = geodesic_lengths(world, r, q[:, :2], q[:, 2:])
-    s = success_rate(model, world, validator=v, queries=q, lengths=lengths, guard=DEFAULT_GUARD, fallback=True,
-                     follow=DEFAULT_FOLLOW)
+    s = success_rate(model, world, validator=v, queries=q, lengths=lengths, options=DescentOptions.field_only())
     counted = [b for b in s["by_range"] if b["queries"] >= 5]
     assert counted, s["by_range"]
     for b in counted:
@@ -42,7 +41,7 @@ def test_boundary_following_adds_solved_queries(rooms_and_field):
     r = model.cfg.robot_radius
     v = Validator(world, r)
     q = sample_queries(world, r, 60, seed=1, collision=v.collision)
-    off = success_rate(model, world, validator=v, queries=q, guard=DEFAULT_GUARD, fallback=True, follow=0)
-    on = success_rate(model, world, validator=v, queries=q, guard=DEFAULT_GUARD, fallback=True, follow=DEFAULT_FOLLOW)
+    off = success_rate(model, world, validator=v, queries=q, options=DescentOptions(follow=0, subgoals=False))
+    on = success_rate(model, world, validator=v, queries=q, options=DescentOptions.field_only())
     assert on["solved"] >= off["solved"]
     assert np.all(np.array(on["ok"]) >= np.array(off["ok"]))  # following only starts where the descent stalled

@@ -5,6 +5,7 @@ import numpy as np
 from fieldtest_helpers import walls_world
 from fbnt_ompl.field.checkpoint import load_field, save_field
 from fbnt_ompl.descent.descent import ClearanceGuard
+from fbnt_ompl.descent.options import DescentOptions
 from fbnt_ompl.field.kernels.fbnt import FastField
 from fbnt_ompl.descent.subgoals import (_route, build_graph, chain, descend_or_chain, graph_from_dict, graph_to_dict,
                                       path_clear, path_length)
@@ -33,8 +34,8 @@ def test_chain_solves_what_the_direct_descent_cannot(empty_field):
     """The constant-speed field leaks through the wall; without following, only the chain gets round it."""
     w, guard, fast, g = _setup(empty_field)
     s, goal = np.array([[1.4, 1.2]]), np.array([[2.6, 1.2]])
-    direct = descend_or_chain(fast, w, 0.1, guard, None, s, goal, follow=0)
-    chained = descend_or_chain(fast, w, 0.1, guard, g, s, goal, follow=0)
+    direct = descend_or_chain(fast, w, 0.1, guard, None, s, goal, DescentOptions(follow=0))
+    chained = descend_or_chain(fast, w, 0.1, guard, g, s, goal, DescentOptions(follow=0))
     assert not direct.converged[0]
     assert chained.converged[0] and chained.mode[0] == 4
     p = chained.paths[0]

@@ -17,7 +17,8 @@ import pytest
 from fbnt_ompl.ompl import ob
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.checkpoint import save_field
-from fbnt_ompl.descent.descent import CHUNK, DEFAULT_GUARD
+from fbnt_ompl.descent.descent import CHUNK
+from fbnt_ompl.descent.options import DEFAULT_GUARD
 from fbnt_ompl.ompl.setup import make_simple_setup, path_to_array, to_state
 from fbnt_ompl.ompl.planners.fbnt import FBNTPlanner, load_model
 from fbnt_ompl.core.queries import sample_queries

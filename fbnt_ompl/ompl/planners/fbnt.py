@@ -11,6 +11,7 @@ RRTConnect and the planner data says it repaired. Given the ``world``, the desce
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import time
@@ -19,7 +20,8 @@ from typing import Optional, Union
 import numpy as np
 
 from fbnt_ompl.ompl import ob, og
-from fbnt_ompl.descent.descent import DEFAULT_FOLLOW, DEFAULT_GUARD, ClearanceGuard
+from fbnt_ompl.descent.descent import ClearanceGuard
+from fbnt_ompl.descent.options import DEFAULT_FOLLOW, DEFAULT_GUARD, DescentOptions
 from fbnt_ompl.descent.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.ompl.setup import array_to_path, own_motion_validator, path_to_array, to_state
@@ -157,6 +159,13 @@ class FBNTPlanner(PythonPlanner):
         self.last_stats: dict = {}
         """Facts about the last solve (ints and floats): descent steps, converged, stretches repaired, seconds."""
 
+    @property
+    def options(self) -> DescentOptions:
+        """This planner's descent settings as one :class:`~fbnt_ompl.descent.options.DescentOptions`."""
+        return DescentOptions(step=self.step, tolerance=self.tolerance, max_steps=self.max_steps,
+                              guard=self.guard.margin if self.guard is not None else None, fallback=self.fallback,
+                              follow=self.follow, subgoals=self.subgoals)
+
     # --- OMPL API ------------------------------------------------------------------------------------
     def setup(self) -> None:  # noqa: D102
         super().setup()
@@ -174,7 +183,7 @@ class FBNTPlanner(PythonPlanner):
         a, b = lo + 0.4 * (hi - lo), lo + 0.6 * (hi - lo)
         try:
             descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard, None, a[None], b[None],
-                             step=self.step, max_steps=3, fallback=self.fallback, follow=self.follow)
+                             dataclasses.replace(self.options, max_steps=3))
         except Exception as exc:  # noqa: BLE001 (setup must not throw; a real fault shows again in solve, as CRASH)
             log.debug("FBNT warm-up failed: %s", exc)
 
@@ -228,10 +237,8 @@ class FBNTPlanner(PythonPlanner):
             return invalid
         self._ensure_graph()
         res = descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard,
-                               self.graph if self.subgoals else None, start[None], goal[None], step=self.step,
-                               tol=self.tolerance, max_steps=self.max_steps, should_stop=ptc,
-                               fallback=self.fallback, follow=self.follow,
-                               is_valid=lambda i, p: not self._stretches(self._simplified(p)),
+                               self.graph if self.subgoals else None, start[None], goal[None], self.options,
+                               should_stop=ptc, is_valid=lambda i, p: not self._stretches(self._simplified(p)),
                                is_clear=lambda p: not invalid_stretches(self._si, p, self._motion))
         path = self._simplified(res.paths[0])
         converged = bool(res.converged[0])

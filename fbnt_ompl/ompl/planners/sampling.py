@@ -192,7 +192,8 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
 
     The planner keeps what it built (a roadmap) across calls; only the query is cleared. A planner with a
     ``time_limit`` attribute (:class:`~fbnt_ompl.ompl.planners.fmm.FMMPlanner`) has it set to ``time_limit``. Returns
-    ``start``, ``goal``, ``status``, ``time_s`` (the whole solve, smoothing included, seconds) and ``path``.
+    ``start``, ``goal``, ``status`` (the ``ob.PlannerStatus`` number, :data:`~fbnt_ompl.ompl.planners.base.STATUSES`;
+    ``crash`` when the solve raised), ``time_s`` (the whole solve, smoothing included, seconds) and ``path``.
     """
     planner = ss.getPlanner()
     if hasattr(planner, "time_limit"):  # planners that budget their own work (FMMPlanner) get the limit
@@ -204,14 +205,13 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
     ss.setStartAndGoalStates(s, g)
     t0 = time.perf_counter()
     try:
-        result = ss.solve(float(time_limit))
-        status = status_name(result)
+        status = int(ss.solve(float(time_limit)).getStatus())
         path = None
-        if status in ("exact", "approximate"):
+        if status in (ob.PlannerStatus.EXACT_SOLUTION, ob.PlannerStatus.APPROXIMATE_SOLUTION):
             path = path_to_array(ss.getSolutionPath(), len(start))
     except Exception as exc:  # a planner bug must not lose the other queries
         log.error("planner %s crashed: %s", planner.getName(), exc)
-        status, path = "crash", None
+        status, path = int(ob.PlannerStatus.CRASH), None
     elapsed = time.perf_counter() - t0
     return {
         "start": [float(v) for v in start],
