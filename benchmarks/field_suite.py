@@ -8,8 +8,9 @@
 size (for fbnt: two sine layers of the width that gives N parameters on the map), ``--time-budget`` trains each
 map for S CPU seconds instead of the epochs (``benchmarks/paper_tables.py`` compares the methods that way).
 
-Each map runs in its own process (``--jobs`` at a time, one torch thread each) and writes
-``OUT/MAP.json`` (and ``OUT/MAP.pt`` when it trains) atomically, so an interrupted suite resumes where it
+Each map is a task on a local Ray (:func:`fbnt_ompl.sweep.run.run_jobs`: ``--jobs`` at a time, one torch thread
+each) and writes ``OUT/MAP.json`` (and ``OUT/MAP.pt`` when it trains, by :func:`fbnt_ompl.pipeline.train_and_save`)
+atomically, so an interrupted suite resumes where it
 stopped: maps whose JSON exists are skipped (``--force`` redoes them). ``--evaluate DIR`` loads
 ``DIR/MAP.pt`` instead of training (into the same folder, it keeps the training run's figures and
 log). Figures per map: parameters, subdomains kept, training time,
@@ -22,10 +23,10 @@ per geodesic-length bin (unit-speed FMM from the start) and overall. The table g
 from __future__ import annotations
 
 import argparse
+import copy
+import functools
 import json
 import logging
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -56,7 +57,7 @@ def worker(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(1)
     out = Path(args.out)
-    world = load_map(args.worker)
+    world = load_map(getattr(args, "map_file", None) or args.worker)
     t0 = time.perf_counter()
     if args.evaluate:
         model = load_field(Path(args.evaluate) / f"{args.worker}.pt", world)
@@ -91,6 +92,13 @@ def worker(args: argparse.Namespace) -> int:
                 "config": model.cfg.to_dict()})
     write_json(out / f"{args.worker}.json", rep)
     return 0
+
+
+def _map_job(args: argparse.Namespace, files: dict, m: str) -> int:
+    """:func:`worker` for map ``m``: a shipped name, or a map file (``files``: its path as the driver found it)."""
+    job = copy.copy(args)
+    job.worker, job.map_file = m, files.get(m)
+    return worker(job)
 
 
 def fbnt_hidden(world, cfg, target: int) -> tuple[int, int]:
@@ -216,41 +224,22 @@ def main(argv=None) -> int:
     ap.add_argument("--force", action="store_true", help="redo maps whose results exist")
     ap.add_argument("--table-only", action="store_true",
                     help="run nothing: write the tables (summary.md) and the figure of what exists")
-    ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    out = Path(args.out) if args.out else RESULTS / args.name
+    out = (Path(args.out) if args.out else RESULTS / args.name).resolve()
     args.out = str(out)
-    if args.worker:
-        return worker(args)
+    args.config = str(Path(args.config).resolve()) if args.config else None
+    args.evaluate = str(Path(args.evaluate).resolve()) if args.evaluate else None
     out.mkdir(parents=True, exist_ok=True)
-    todo = [m for m in args.maps if args.force or not (out / f"{m}.json").exists()]
-    running: list[tuple] = []  # (map, process, start time, log file)
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    from tqdm import tqdm
+    todo = [] if args.table_only else [m for m in args.maps if args.force or not (out / f"{m}.json").exists()]
+    if todo:
+        from fbnt_ompl.sweep.run import run_jobs
 
-    bar = tqdm(total=len(todo), unit="map", desc=f"suite {args.name}", disable=args.table_only)
-    while (todo or running) and not args.table_only:
-        while todo and len(running) < args.jobs:
-            m = todo.pop(0)
-            cmd = [sys.executable, __file__, "--worker", m, "--name", args.name, "--out", str(out),
-                   "--queries", str(args.queries), "--robot-radius", str(args.robot_radius)]
-            cmd += ["--config", args.config] if args.config else []
-            cmd += ["--method", args.method] + (["--parameters", str(args.parameters)] if args.parameters else [])
-            cmd += ["--time-budget", str(args.time_budget)] if args.time_budget else []
-            cmd += ["--no-chains"] if args.no_chains else []
-            cmd += ["--evaluate", args.evaluate] if args.evaluate else []
-            log = open(out / (f"{m}.evaluate.log" if args.evaluate else f"{m}.log"), "w")  # keeps the training log
-            running.append((m, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), time.time(), log))
-        time.sleep(2)
-        for item in list(running):
-            m, proc, t0, log = item
-            if proc.poll() is not None:
-                running.remove(item)
-                bar.update(1)
-                bar.write(f"{m}: {'done' if proc.returncode == 0 else f'failed (exit {proc.returncode}), see {log.name}'}"
-                          f" in {time.time() - t0:.0f} s")
-    bar.close()
+        files = {m: str(Path(m).resolve()) for m in todo if Path(m).is_file()}  # map files, as the driver finds them
+        failed = run_jobs(functools.partial(_map_job, args, files), todo, args.jobs)
+        for k, cause in failed.items():
+            if cause is not None:
+                print(f"{todo[k]}: failed: {cause}", file=sys.stderr)
     maps = list(args.maps)
     text = f"Field suite, variant `{args.name}`" + (f" (`{args.config}`)" if args.config else "") + \
         f", {args.queries} seeded queries per map, robot radius {args.robot_radius} m\n\n" + \

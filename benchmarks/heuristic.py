@@ -5,7 +5,8 @@ learned T} on the travel-time objective (or on path length), against the optimum
     python benchmarks/heuristic.py --objective length --queries 10 --scale auto
     python benchmarks/heuristic.py --objective time --table-only            # the table of what exists
 
-Each (map, planner, heuristic) runs in its own process (``--jobs`` at a time, one torch thread each) and writes
+Each (map, planner, heuristic) is a task on a local Ray (:func:`fbnt_ompl.sweep.run.run_jobs`: ``--jobs`` at a time,
+one torch thread each) and writes
 ``OUT/MAP__PLANNER__HEURISTIC.json`` atomically, so a rerun resumes. Every query runs once for the largest
 budget; the termination condition's callback samples the planner's own "best cost" progress property (the
 same for all four planners, LazyPRM* included) to give the time of the first solution, the cost at each
@@ -19,10 +20,9 @@ validator accepts its final path.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -99,6 +99,15 @@ def run_one(session, start, goal, horizon: float, opt: float) -> dict:
         final = path_cost(session, path)
     return {"status": str(status.getStatus()), "valid": bool(valid), "final_cost": final, "optimum": float(opt),
             "trace": trace}
+
+
+def _job(args, job: tuple) -> int:
+    """:func:`worker` for one (map, planner, heuristic)."""
+    import copy
+
+    one = copy.copy(args)
+    one.worker = list(job)
+    return worker(one)
 
 
 def worker(args) -> int:
@@ -224,13 +233,10 @@ def main() -> int:
     ap.add_argument("--out", default=None, help="results folder (default results/heuristic/OBJECTIVE)")
     ap.add_argument("--table-only", action="store_true")
     ap.add_argument("--control", action="store_true", help=f"also run BIT* as '{CONTROL}' (see CONTROL)")
-    ap.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     args.scale = args.scale if args.scale == "auto" else float(args.scale)
-    out = Path(args.out or RESULTS / args.objective)
+    out = Path(args.out or RESULTS / args.objective).resolve()
     args.out = str(out)
-    if args.worker:
-        return worker(args)
     out.mkdir(parents=True, exist_ok=True)
     if not args.table_only:
         from fbnt_ompl.field.checkpoint import load_field
@@ -248,22 +254,12 @@ def main() -> int:
         todo = [(m, p, h) for m in args.maps for p in args.planners
                 for h in HEURISTICS + ((CONTROL,) if args.control and p == "bitstar" else ())
                 if not (out / f"{m}__{p}__{h}.json").exists()]
-        base = [sys.executable, __file__, "--objective", args.objective, "--budgets", *map(str, args.budgets),
-                "--robot-radius", str(args.robot_radius), "--scale", str(args.scale), "--seed", str(args.seed),
-                "--out", str(out)]
-        running: list[tuple[subprocess.Popen, tuple]] = []
-        env = {**os.environ, "OMP_NUM_THREADS": "1"}
-        while todo or running:
-            while todo and len(running) < args.jobs:
-                job = todo.pop(0)
-                log = open(out / f"{'__'.join(job)}.log", "w")
-                running.append((subprocess.Popen(base + ["--worker", *job], stdout=log, stderr=log, env=env), job))
-            time.sleep(1.0)
-            for p, job in list(running):
-                if p.poll() is not None:
-                    running.remove((p, job))
-                    print(f"{'/'.join(job)}: {'done' if p.returncode == 0 else f'failed (exit {p.returncode})'}",
-                          file=sys.stderr, flush=True)
+        from fbnt_ompl.sweep.run import run_jobs
+
+        failed = run_jobs(functools.partial(_job, args), todo, args.jobs, label="/".join)
+        for k, cause in failed.items():
+            if cause is not None:
+                print(f"{'/'.join(todo[k])}: failed: {cause}", file=sys.stderr)
     text = (f"# Learned heuristic, objective {args.objective}\n\n"
             f"`python benchmarks/heuristic.py --objective {args.objective} --queries {args.queries}"
             f" --scale {args.scale}`; {args.queries} seeded queries per map, one run each for "

@@ -23,7 +23,7 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.io import atomic_write, check_output_dir, check_output_file, write_json
@@ -383,3 +383,52 @@ def print_plan(spec: SweepSpec, out=None, only: Optional[set[str]] = None) -> in
         print(f"merge   {len(m.shards)} shards of {m.name} -> {m.output}", file=out)
     print(f"{len(train) + len(bench)} tasks, {n} to run", file=out)
     return n
+
+
+def run_jobs(work: Callable[[Any], Any], jobs: list, n_parallel: int = 2, label: Callable[[Any], str] = str,
+             echo: Optional[Callable[[str], None]] = None) -> dict[int, Optional[str]]:
+    """Run ``work(job)`` for every job as tasks on a local Ray of this process (``n_parallel`` at a time, one torch
+    thread each): the parallel runner of the benchmark scripts, which keep their own outputs (each ``work`` writes
+    its files atomically). Returns ``{index: None (done) or the failure's one-line cause}``; ``echo`` gets a line
+    per finished job (default: the progress bar's ``write``). Ctrl-C cancels what runs and re-raises."""
+    from tqdm import tqdm
+
+    if not jobs:
+        return {}
+    ray = _start_ray(None, n_parallel)
+    remote = ray.remote(_job_entry).options(num_cpus=1, max_retries=0)
+    bar = tqdm(total=len(jobs), unit="job", desc="jobs", dynamic_ncols=True)
+    say = echo or bar.write
+    pending = {remote.remote(work, job): k for k, job in enumerate(jobs)}
+    out: dict[int, Optional[str]] = {}
+    t0 = time.perf_counter()
+    try:
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
+            for ref in ready:
+                k = pending.pop(ref)
+                try:
+                    ray.get(ref)
+                    out[k] = None
+                except Exception as exc:  # noqa: BLE001 - a failed job is reported, the others go on
+                    cause = getattr(exc, "cause", exc)
+                    out[k] = f"{type(cause).__name__}: {str(cause).splitlines()[0] if str(cause) else ''}"
+                say(f"{label(jobs[k])}: {'done' if out[k] is None else 'failed: ' + out[k]} "
+                    f"({time.perf_counter() - t0:.0f} s)")
+                bar.update(1)
+    except KeyboardInterrupt:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        bar.close()
+        ray.shutdown()
+    return out
+
+
+def _job_entry(work, job):
+    """A job of :func:`run_jobs` in its worker: one torch thread, OMPL quiet."""
+    from fbnt_ompl.sweep.tasks import _one_thread
+
+    _one_thread()
+    return work(job)

@@ -234,3 +234,16 @@ def test_a_local_sweep_starts_its_own_ray_beside_a_started_cluster(sweep_dir, ti
     # the log without a terminal: each task's start, then its end
     label = report.done[0]
     assert lines.index(f"started {label}") < next(i for i, x in enumerate(lines) if f"{label}: done in " in x)
+
+
+
+def test_run_jobs_runs_every_job_and_reports_a_failure_with_its_cause(tmp_path):
+    from fbnt_ompl.sweep.run import run_jobs
+
+    lines = []
+    jobs = [str(tmp_path / "a"), str(tmp_path / "b"), str(tmp_path / "no" / "c"), str(tmp_path / "d")]
+    out = run_jobs(os.mkdir, jobs, n_parallel=2, echo=lines.append)  # the third has no parent folder: it fails
+    assert out[0] is None and out[1] is None and out[3] is None
+    assert out[2] is not None and out[2].startswith("FileNotFoundError"), out[2]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "d"]
+    assert len(lines) == 4 and sum("failed" in line for line in lines) == 1
