@@ -56,20 +56,22 @@ def rooms_world() -> GridWorld:
                               name="rooms")
 
 
-def small_field_config() -> FieldConfig:
-    """2x2 subdomains, tiny SIRENs, a few seconds of training on two cores."""
-    cfg = FieldConfig(robot_radius=0.1)
+def tiny_config(robot_radius: float, hidden: tuple = (16, 16), embedding: int = 8, **train) -> FieldConfig:
+    """2x2 subdomains over the map, tiny SIRENs (8 Fourier features), the ``train`` settings given."""
+    cfg = FieldConfig(robot_radius=robot_radius)
     cfg.decomposition.subdomains = (2, 2)
     cfg.decomposition.bounds = "map"
     cfg.model.fourier_features = 8
-    cfg.model.hidden = (24, 24)
-    cfg.model.embedding = 12
-    cfg.train.epochs = 25
-    cfg.train.pairs_per_epoch = 4000
-    cfg.train.batch_size = 1000
-    cfg.train.local_extent = 2.0
-    cfg.train.seed = 0
+    cfg.model.hidden = tuple(hidden)
+    cfg.model.embedding = embedding
+    for k, v in train.items():
+        setattr(cfg.train, k, v)
     return cfg
+
+
+def small_field_config() -> FieldConfig:
+    """A few seconds of training on two cores: 24-wide SIRENs, 12-dimensional embedding."""
+    return tiny_config(0.1, (24, 24), 12, epochs=25, pairs_per_epoch=4000, batch_size=1000, local_extent=2.0, seed=0)
 
 
 def small_baseline_config(method: str) -> FieldConfig:
@@ -88,15 +90,8 @@ def small_baseline_config(method: str) -> FieldConfig:
 
 def empty_field_config() -> FieldConfig:
     """Constant speed on :func:`empty_world` (except a 2 cm band at the map border), no robot radius."""
-    cfg = FieldConfig(robot_radius=0.0)
-    cfg.decomposition.subdomains = (2, 2)
-    cfg.decomposition.bounds = "map"
-    cfg.model.fourier_features = 8
-    cfg.model.hidden = (16, 16)
-    cfg.model.embedding = 8
-    tc = cfg.train
-    tc.epochs, tc.pairs_per_epoch, tc.batch_size, tc.lr, tc.lr_final = 40, 8000, 1000, 5e-3, 5e-4
-    tc.near_fraction, tc.inside_fraction, tc.local_fraction, tc.local_extent = 0.0, 0.0, 0.5, 2.0
+    cfg = tiny_config(0.0, epochs=40, pairs_per_epoch=8000, batch_size=1000, lr=5e-3, lr_final=5e-4,
+                      near_fraction=0.0, inside_fraction=0.0, local_fraction=0.5, local_extent=2.0)
     cfg.speed.d_min, cfg.speed.d_max = 0.005, 0.02
     return cfg
 

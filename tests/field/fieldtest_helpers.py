@@ -6,7 +6,7 @@ import numpy as np
 
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.core.world import GridWorld
-from fixture_fields import empty_world  # noqa: F401  (one definition of the empty map, shared with the fixtures)
+from fixture_fields import empty_world, tiny_config  # noqa: F401  (empty_world: one definition, shared)
 
 
 def walls_world(name: str = "walls") -> GridWorld:
@@ -18,17 +18,5 @@ def walls_world(name: str = "walls") -> GridWorld:
 
 
 def small_config(**train) -> FieldConfig:
-    """A small, fast field: 2x2 subdomains, tiny SIRENs."""
-    cfg = FieldConfig(robot_radius=0.1)
-    cfg.decomposition.subdomains = (2, 2)
-    cfg.decomposition.bounds = "map"
-    cfg.model.fourier_features = 8
-    cfg.model.hidden = (16, 16)
-    cfg.model.embedding = 8
-    cfg.train.epochs = 3
-    cfg.train.pairs_per_epoch = 1000
-    cfg.train.batch_size = 500
-    cfg.train.local_extent = 1.5
-    for k, v in train.items():
-        setattr(cfg.train, k, v)
-    return cfg
+    """A small, fast field: 2x2 subdomains, tiny SIRENs, 3 short epochs (``train`` overrides)."""
+    return tiny_config(0.1, **{"epochs": 3, "pairs_per_epoch": 1000, "batch_size": 500, "local_extent": 1.5, **train})
