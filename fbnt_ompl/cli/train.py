@@ -29,8 +29,6 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         kind = f.name.replace("_", " ")
         if "range" in meta:
             meta["type"] = count(kind, *meta.pop("range"))
-        elif "float" in str(f.type):
-            meta["type"] = float
         parser.add_argument("--" + f.name.replace("_", "-"), default=None, **meta)
     parser.add_argument("--seed", type=seed, default=0, help="seed of weights and training pairs (default 0)")
     parser.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")

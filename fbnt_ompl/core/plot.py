@@ -71,13 +71,20 @@ def _figure_format(path: str | os.PathLike) -> str:
     return Path(path).suffix.lstrip(".").lower() or "png"
 
 
+def _backend_formats() -> dict[str, str]:
+    """The formats the Agg backend knows: suffix -> description."""
+    fig = plt.figure()
+    try:
+        return fig.canvas.get_supported_filetypes()
+    finally:
+        plt.close(fig)
+
+
 @functools.lru_cache(maxsize=None)
 def _format_problem(fmt: str) -> Optional[str]:
     """Why the backend cannot write ``fmt`` here (None if it can): unknown to it, or its writer fails on a tiny
     figure (a format that needs a program or library this machine lacks, such as LaTeX for PGF)."""
-    supported = plt.figure().canvas.get_supported_filetypes()
-    plt.close("all")
-    if fmt not in supported:
+    if fmt not in _backend_formats():
         return "is not a format matplotlib writes"
     fig, ax = plt.subplots(figsize=(0.5, 0.5))
     ax.plot([0, 1], [0, 1])
@@ -93,20 +100,24 @@ def _format_problem(fmt: str) -> Optional[str]:
 
 def figure_formats() -> list[str]:
     """File suffixes (without the dot) that :func:`save_figure` can write on this machine."""
-    supported = plt.figure().canvas.get_supported_filetypes()
-    plt.close("all")
-    return sorted(fmt for fmt in supported if _format_problem(fmt) is None)
+    return sorted(fmt for fmt in _backend_formats() if _format_problem(fmt) is None)
+
+
+def _check_format(path: str | os.PathLike, where: str) -> str:
+    """The format of figure file ``path``; :class:`InputError` (naming ``where``) when it cannot be written here."""
+    fmt = _figure_format(path)
+    problem = _format_problem(fmt)
+    if problem is not None:
+        raise InputError(f"{where}: figure format '.{fmt}' {problem}; expected one of "
+                         f"{', '.join('.' + f for f in figure_formats())}")
+    return fmt
 
 
 def check_figure_path(path: str | os.PathLike, what: str = "figure") -> Path:
     """Raise :class:`InputError` unless a figure can be written at ``path``: a writable place (as
     :func:`fbnt_ompl.core.io.check_output_file`) and a suffix the backend writes here. Call it before any long work."""
     path = check_output_file(path, what)
-    fmt = _figure_format(path)
-    problem = _format_problem(fmt)
-    if problem is not None:
-        raise InputError(f"{what} {path}: figure format '.{fmt}' {problem}; expected one of "
-                         f"{', '.join('.' + f for f in figure_formats())}")
+    _check_format(path, f"{what} {path}")
     return path
 
 
@@ -114,15 +125,12 @@ def save_figure(fig, path: str | os.PathLike, dpi: int = 120) -> None:
     """Save ``fig`` atomically in the format of the suffix of ``path`` (PNG without one) and close it.
 
     A format the backend cannot write is an :class:`InputError` before anything is written."""
-    fmt = _figure_format(path)
-    problem = _format_problem(fmt)
-    if problem is not None:
+    try:
+        fmt = _check_format(path, str(path))
+        with atomic_write(path, "wb") as fh:
+            fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight")
+    finally:
         plt.close(fig)
-        raise InputError(f"{path}: figure format '.{fmt}' {problem}; expected one of "
-                         f"{', '.join('.' + f for f in figure_formats())}")
-    with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
 
 
 def plot_world(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.ndarray] = (),

@@ -8,12 +8,11 @@ one network over the map). Each has a compiled twin for inference and descent (:
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Protocol
 
 import numpy as np
 
 
-@runtime_checkable
 class CompiledField(Protocol):
     """A compiled twin: numpy in, numpy out, the same values as its field; what the descent steps."""
 
@@ -31,7 +30,6 @@ class CompiledField(Protocol):
         """Up to ``n_steps`` steps of eq. 9 in place; the new trace points of each end."""
 
 
-@runtime_checkable
 class Field(Protocol):
     """A trained time field T(qs, qg) (a torch module) with its compiled twin."""
 
@@ -84,5 +82,6 @@ class FieldFacts:
 
 
 def compiled(model: Field | CompiledField) -> CompiledField:
-    """The compiled twin of ``model``, or ``model`` itself when it is one (same values either way)."""
-    return model if isinstance(model, CompiledField) else model.fast
+    """The compiled twin of ``model`` (a field: both representations are :class:`FieldFacts`), or ``model`` itself
+    when it is a twin already (same values either way)."""
+    return model.fast if isinstance(model, FieldFacts) else model

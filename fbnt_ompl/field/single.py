@@ -15,7 +15,7 @@ symmetric operator follow their public code (ruiqini/NTFields, ruiqini/P-NTField
 and the subgoal graph, not by the network), ``time``, ``time_and_speed``, ``embed`` /
 ``time_from_embeddings`` (the "embedding" of a point is the point and its features) and ``fast``, the
 compiled twin (:class:`~fbnt_ompl.field.kernels.single.SingleFastField`) whose descent takes the same
-compiled steps as FB-NTFields' (:func:`~fbnt_ompl.field.kernels.fbnt.step_update`).
+compiled steps as FB-NTFields' (:func:`~fbnt_ompl.field.kernels.common.step_update`).
 """
 
 from __future__ import annotations

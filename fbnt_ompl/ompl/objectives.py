@@ -165,7 +165,7 @@ class TravelTimeObjective(_HeuristicObjective):
 
     def motion_cost(self, a: np.ndarray, b: np.ndarray, cap: float = math.inf) -> float:
         """Seconds of the straight motion ``a -> b``, or ``cap`` once it reaches it:
-        :func:`fbnt_ompl.field.speed.motion_time`, compiled (:func:`fbnt_ompl.field.kernels.fbnt.motion_time_batch`;
+        :func:`fbnt_ompl.field.speed.motion_time`, compiled (:func:`fbnt_ompl.core.sdf.motion_time_batch`;
         18 against 76 us per call on random pairs of the tests' 4 x 3 m room, a loaded machine)."""
         return float(motion_time_batch(np.asarray(a, float)[None], np.asarray(b, float)[None],
                                        np.array([cap]), self.step, *self._compiled)[0])

@@ -12,7 +12,7 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 
-from fbnt_ompl.ompl.planners.base import STATUSES
+from fbnt_ompl.ompl.planners.base import STATUSES, status_name
 
 STATUS_NAMES = [description for _, description in STATUSES]
 """``ob.PlannerStatus`` values by number, as the log's ``status ENUM`` describes them."""
@@ -85,8 +85,8 @@ class RunRecord:
         """The record as ``fbnt-ompl plan --json`` writes it (the CLI contract: ``start, goal, planner, status,
         time_s, path, length, valid, min_clearance``, and ``reason`` for a path the validator rejects)."""
         has_path = self.path is not None and len(self.path) > 0
-        out = {"start": self.start, "goal": self.goal, "planner": self.planner, "status": STATUSES[self.status][0]
-               if 0 <= self.status < len(STATUSES) else "unknown", "time_s": self.time,
+        out = {"start": self.start, "goal": self.goal, "planner": self.planner, "status": status_name(self.status),
+               "time_s": self.time,
                "path": np.round(self.path, 6).tolist() if has_path else [],
                "length": self.path_len if has_path else 0.0, "valid": self.valid, "min_clearance": self.min_clearance}
         if has_path and not self.valid:

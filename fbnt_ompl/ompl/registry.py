@@ -8,13 +8,15 @@ from __future__ import annotations
 
 from fbnt_ompl.field.config import METHODS
 
-SAMPLING_PLANNERS = ("rrtconnect", "lazyprm", "lazyprmstar", "bitstar", "aitstar", "eitstar", "prm", "rrtstar")
-"""OMPL's own planners by CLI name."""
+SAMPLING_PLANNERS = {"rrtconnect": "RRTConnect", "lazyprm": "LazyPRM", "lazyprmstar": "LazyPRMstar",
+                     "bitstar": "BITstar", "aitstar": "AITstar", "eitstar": "EITstar", "prm": "PRM",
+                     "rrtstar": "RRTstar"}
+"""OMPL's own planners: CLI name -> class name in ``ompl.geometric``."""
 
 FIELD_PLANNERS = METHODS
 """Descent planners of a trained field, one per representation (``fbnt-ompl train --method``)."""
 
-PLANNERS = SAMPLING_PLANNERS + ("fmm",) + FIELD_PLANNERS
+PLANNERS = tuple(SAMPLING_PLANNERS) + ("fmm",) + FIELD_PLANNERS
 """Every planner name the CLI accepts."""
 
 SMOOTHED = ("rrtconnect", "lazyprm", "prm")

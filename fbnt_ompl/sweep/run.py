@@ -411,8 +411,7 @@ def run_jobs(work: Callable[[Any], Any], jobs: list, n_parallel: int = 2, label:
                     ray.get(ref)
                     out[k] = None
                 except Exception as exc:  # noqa: BLE001 - a failed job is reported, the others go on
-                    cause = getattr(exc, "cause", exc)
-                    out[k] = f"{type(cause).__name__}: {str(cause).splitlines()[0] if str(cause) else ''}"
+                    out[k] = _cause(exc)
                 say(f"{label(jobs[k])}: {'done' if out[k] is None else 'failed: ' + out[k]} "
                     f"({time.perf_counter() - t0:.0f} s)")
                 bar.update(1)

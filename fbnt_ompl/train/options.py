@@ -43,7 +43,7 @@ class TrainOptions:
     """One training's options; unset ones keep the defaults of the method's FieldConfig (errors name the flag).
 
     Each field is declared here once: ``fbnt-ompl train`` makes its flag from it (``--`` and the name with
-    dashes; the type from the annotation, ``range`` and ``choices`` from the metadata) and a sweep's training
+    dashes; ``type``, ``range``, ``choices``, ``metavar`` and ``help`` from the metadata; text without a ``type``) and a sweep's training
     config takes the same names as keys."""
 
     method: Optional[str] = field(default=None, metadata={
@@ -54,7 +54,7 @@ class TrainOptions:
         "range": (100, 10**9), "help": "ntfields/pntfields: target parameter count (default 69000 / 74000)"})
     """Target parameter count of ntfields/pntfields (``--parameters``)."""
     time_budget: Optional[float] = field(default=None, metadata={
-        "metavar": "SECONDS",
+        "type": float, "metavar": "SECONDS",
         "help": "train for this many CPU seconds instead of a number of epochs (schedules follow the time)"})
     """CPU seconds of training instead of a number of epochs (``--time-budget``)."""
     epochs: Optional[int] = field(default=None, metadata={

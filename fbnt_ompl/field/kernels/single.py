@@ -5,7 +5,7 @@ evaluates - Fourier features, the encoder's linear layers and residual blocks, t
 the generator, ``tau = sigmoid(0.1 y)``, ``T = |qs - qg| / tau`` - in float64 with forward-mode tangents
 (``d`` per end through the encoder, ``2d`` through the generator), so ``T`` and both gradients come
 out of one compiled pass and a descent step costs microseconds instead of an autograd call. The
-descent applies the same compiled step as FB-NTFields' (:func:`~fbnt_ompl.field.kernels.fbnt.step_update`).
+descent applies the same compiled step as FB-NTFields' (:func:`~fbnt_ompl.field.kernels.common.step_update`).
 """
 
 from __future__ import annotations
@@ -154,7 +154,7 @@ def _both(qs, qg, centre, length, freqs, n_fourier, eWs, ebs, n_enc, gWs, gbs, n
 def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
              guard, cgrid, cshape, cstrides, corigin, cres,
              centre, length, freqs, n_fourier, eWs, ebs, n_enc, gWs, gbs, n_gen, gen_in, act, sym, sharp):
-    """Up to ``n_steps`` of :func:`~fbnt_ompl.field.kernels.fbnt.step_update` with this field's gradients, in place."""
+    """Up to ``n_steps`` of :func:`~fbnt_ompl.field.kernels.common.step_update` with this field's gradients, in place."""
     n = qs.shape[0]
     rec = np.zeros(n, np.int64)
     for _ in range(n_steps):

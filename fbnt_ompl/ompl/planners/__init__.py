@@ -4,6 +4,7 @@
 :func:`fbnt_ompl.ompl.setup.make_simple_setup`.
 """
 
-from fbnt_ompl.ompl.planners.sampling import PLANNERS, make_planner, plan_query, status_name
+from fbnt_ompl.ompl.planners.base import status_name
+from fbnt_ompl.ompl.planners.sampling import PLANNERS, make_planner, plan_query
 
 __all__ = ["PLANNERS", "make_planner", "plan_query", "status_name"]

@@ -27,6 +27,14 @@ STATUSES = (("unknown", "Unknown status"), ("invalid_start", "Invalid start"), (
 """``ob.PlannerStatus`` by number: ``(the CLI's name, the benchmark log's description)``."""
 
 
+def status_name(status) -> str:
+    """The CLI's lower-case name of an ``ob.PlannerStatus``, of the status a solve returned, or of its number
+    (:data:`STATUSES`; ``unknown`` for a number outside them)."""
+    code = getattr(status, "getStatus", None)
+    number = int(code() if callable(code) else status)
+    return STATUSES[number][0] if 0 <= number < len(STATUSES) else "unknown"
+
+
 def ompl_settings(planner: ob.Planner) -> dict[str, str]:
     """The declared parameters of an OMPL (C++) planner, ``{name: value}``."""
     values = ou.mapStringToString()

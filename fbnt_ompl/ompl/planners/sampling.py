@@ -15,25 +15,16 @@ import numpy as np
 
 from fbnt_ompl.ompl import ob, og
 from fbnt_ompl.ompl.registry import FIELD_PLANNERS, PLANNERS, SAMPLING_PLANNERS, SMOOTHED  # noqa: F401
-from fbnt_ompl.ompl.planners.base import STATUSES, PythonPlanner, ompl_settings
+from fbnt_ompl.ompl.planners.base import PythonPlanner, ompl_settings
 from fbnt_ompl.ompl.setup import path_to_array, to_state
 
 log = logging.getLogger(__name__)
 
-SAMPLING: dict[str, Callable] = {name: getattr(og, cls) for name, cls in zip(SAMPLING_PLANNERS, (
-    "RRTConnect", "LazyPRM", "LazyPRMstar", "BITstar", "AITstar", "EITstar", "PRM", "RRTstar"))}
+SAMPLING: dict[str, Callable] = {name: getattr(og, cls) for name, cls in SAMPLING_PLANNERS.items()}
 """OMPL's planner classes by CLI name (:data:`fbnt_ompl.ompl.registry.SAMPLING_PLANNERS`)."""
 
 ROADMAP_TYPES = (og.LazyPRM, og.LazyPRMstar, og.PRM)
 """Planners that keep a roadmap across queries: only their query is cleared between queries."""
-
-def status_name(status) -> str:
-    """The CLI's lower-case name of an ``ob.PlannerStatus`` (or of the status a solve returned), from
-    :data:`~fbnt_ompl.ompl.planners.base.STATUSES`."""
-    code = getattr(status, "getStatus", None)
-    number = int(code() if callable(code) else status)
-    return STATUSES[number][0] if 0 <= number < len(STATUSES) else "unknown"
-
 
 def make_planner(name: str, scene, **options) -> ob.Planner:
     """A planner called ``name`` for a :class:`~fbnt_ompl.ompl.scene.Scene`.
@@ -193,7 +184,7 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
     The planner keeps what it built (a roadmap) across calls; only the query is cleared. A planner with a
     ``time_limit`` attribute (:class:`~fbnt_ompl.ompl.planners.fmm.FMMPlanner`) has it set to ``time_limit``. Returns
     ``start``, ``goal``, ``status`` (the ``ob.PlannerStatus`` number, :data:`~fbnt_ompl.ompl.planners.base.STATUSES`;
-    ``crash`` when the solve raised), ``time_s`` (the whole solve, smoothing included, seconds) and ``path``.
+    ``ob.PlannerStatus.CRASH`` when the solve raised), ``time_s`` (the whole solve, smoothing included, seconds) and ``path``.
     """
     planner = ss.getPlanner()
     if hasattr(planner, "time_limit"):  # planners that budget their own work (FMMPlanner) get the limit
