@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 import pytest
@@ -119,3 +120,25 @@ def test_planners_call_the_learned_time_heuristic_and_solve(trained_room, planne
     assert rec["valid"], rec.get("reason")
     if planner == "bitstar":
         assert not session.planner.inner.getPruning()  # see fbnt_ompl.ompl.objectives.LEARNED_BITSTAR_PRUNING
+
+
+def test_euclidean_length_objective_is_made_in_cxx(small_house):
+    from fbnt_ompl.ompl import ob, og
+    from fbnt_ompl.ompl.objectives import make_objective, path_length_objective
+    from fbnt_ompl.ompl.scene import Scene
+
+    scene = Scene.build(small_house, 0.2)
+    si = scene.si
+    a, b = to_state(si.getStateSpace(), [0.0, 0.0]), to_state(si.getStateSpace(), [0.3, 0.4])
+
+    def cost_of(objective):
+        objective.motionCost = types.MethodType(lambda self, s1, s2: ob.Cost(7.0), objective)
+        path = og.PathGeometric(si)
+        path.append(a())
+        path.append(b())
+        return path.cost(objective).value()
+
+    assert cost_of(path_length_objective(si)) == pytest.approx(0.5)  # OMPL called its own motionCost
+    assert cost_of(ob.PathLengthOptimizationObjective(si)) == 7.0  # one made from Python is looked up
+    made = make_objective(scene, "euclidean", objective="length")
+    assert made.getDescription() == "Path Length" and cost_of(made) == pytest.approx(0.5)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import gc
+import types
+
 import numpy as np
 import pytest
 
@@ -17,6 +20,7 @@ from fbnt_ompl.ompl.setup import (
     make_space,
     motion_resolution,
     path_to_array,
+    real_vector_space,
     state_to_array,
     to_state,
 )
@@ -166,3 +170,35 @@ def test_scene_takes_a_collision_model_of_its_own_world_only(small_house):
     assert Scene.build(small_house, 0.2, collision=cm).collision is cm
     with pytest.raises(ValueError, match="another world or robot radius"):
         Scene.build(small_house, 0.3, collision=cm)
+
+
+def _overridden(obj, name, fn):
+    """``obj`` with method ``name`` replaced on the instance: OMPL calls it only if ``obj`` was made from Python."""
+    setattr(obj, name, types.MethodType(fn, obj))
+    return obj
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_space_is_made_in_cxx(dim):
+    space = real_vector_space(dim)
+    assert space.getDimension() == dim
+    bounds = ob.RealVectorBounds(dim)
+    bounds.setLow(0.0)
+    bounds.setHigh(1.0)
+    space.setBounds(bounds)
+    a, b = to_state(space, [0.0] * dim), to_state(space, [0.3, 0.4] + [0.0] * (dim - 2))
+    si = ob.SpaceInformation(_overridden(space, "distance", lambda self, s1, s2: 123.0))
+    assert si.distance(a(), b()) == pytest.approx(0.5)  # OMPL did not look for a Python override
+    python_made = ob.RealVectorStateSpace(dim)
+    python_made.setBounds(bounds)
+    si = ob.SpaceInformation(_overridden(python_made, "distance", lambda self, s1, s2: 123.0))
+    assert si.distance(a(), b()) == 123.0  # the check above can fail
+    with pytest.raises(ValueError, match="expected 2 or 3"):
+        real_vector_space(4)
+
+
+def test_setup_space_outlives_its_maker(small_house):
+    ss = make_simple_setup(small_house, 0.2)
+    gc.collect()
+    space = ss.getStateSpace()
+    assert space.getDimension() == 2 and space.getBounds().high[0] == pytest.approx(12.5)

@@ -3,9 +3,14 @@ field's speed model, each with the Euclidean bound or the learned cost-to-go as 
 
 :class:`TravelTimeObjective` is the objective the learned T estimates the cost-to-go of: the motion cost
 is the integral of ds / S*(q) (the TSDF speed of training, slow near walls), so T(q, goal) is its
-cost-to-go. Its heuristics never exceed what they bound: the motion heuristic is
+cost-to-go; its heuristics are the Euclidean bounds. :class:`LearnedTravelTimeObjective` adds the learned
+T, and its heuristics never exceed what they bound: the motion heuristic is
 ``max(Euclidean / S_max, min(scale T(a, b), motion cost of a -> b))`` and the cost-to-go
 ``max(Euclidean / S_max, scale T(q, goal))`` with the goal's embedding cached.
+
+Every objective here is a Python subclass of an OMPL class, and OMPL then looks for a Python override on each of
+its virtual calls (cost arithmetic included); the Euclidean length objective is therefore OMPL's own, made in C++
+(:func:`path_length_objective`).
 
 :class:`FBNTCostToGo` is a path-length objective whose ``motionCostHeuristic(a, b)`` is
 ``scale * T(a, b)`` (``form="time"``, eq. 6) or its hard-max metric form (``form="metric"``, the
@@ -30,7 +35,7 @@ from typing import Optional
 import numpy as np
 
 from fbnt_ompl.core.errors import InputError
-from fbnt_ompl.ompl import ob
+from fbnt_ompl.ompl import ob, og
 from fbnt_ompl.ompl.registry import LEARNED_HEURISTIC_PLANNERS, OBJECTIVES
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.core.sdf import flat_grid, motion_time_batch
@@ -135,33 +140,23 @@ class FBNTCostToGo(_HeuristicObjective):
         return self.time(q, goal)
 
 
-class TravelTimeObjective(_HeuristicObjective):
-    """Travel time under the TSDF speed S* (seconds; clearance-aware cost), optionally with the learned T.
+class _TravelTime:
+    """The travel-time motion cost, shared by :class:`TravelTimeObjective` and :class:`LearnedTravelTimeObjective`."""
 
-    Subclasses the path-length objective so informed samplers stay correct: S* <= 1 m/s, so a path whose
-    time is at most c is at most c metres long, and the length-informed set contains the time-informed one.
-    """
-
-    def __init__(self, si: ob.SpaceInformation, world, robot_radius: float, speed: SpeedConfig | None = None,
-                 model: TimeField | None = None, scale: float = 1.0):
-        super().__init__(si)
-        if not scale > 0:
-            raise ValueError(f"heuristic scale {scale}: expected a positive factor")
+    def _set_speed(self, si: ob.SpaceInformation, world, robot_radius: float, speed: SpeedConfig) -> None:
+        self.dim = si.getStateDimension()
         self.world = world
         self.robot_radius = float(robot_radius)
-        self.speed = speed or (model.cfg.speed if model is not None else SpeedConfig())
+        self.speed = speed
         """The speed model (the field's own when a model is given)."""
         self.step = motion_resolution(world, robot_radius)
         """Integration step in metres (the validator's resolution)."""
-        self.s_max = max_speed(self.speed)
-        """Largest speed (m/s): ``|b - a| / s_max`` bounds every motion's time from below."""
-        self.model = model
-        self.scale = float(scale)
-        """Factor on the learned T (<= 1 moves it towards admissible)."""
-        self._embed = EmbeddingCache(model) if model is not None else None
-        sp = self.speed
+        self.s_max = max_speed(speed)
+        """Largest speed (m/s, at most 1): ``|b - a| / s_max`` bounds every motion's time from below."""
         self._compiled = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float),
-                          float(world.resolution), self.robot_radius + sp.margin, sp.d_min, sp.d_max, sp.s_const)
+                          float(world.resolution), self.robot_radius + speed.margin, speed.d_min, speed.d_max,
+                          speed.s_const)
+        self.motion_cost(world.lo, world.lo)  # loads the compiled kernel now, not inside the first solve
 
     def motion_cost(self, a: np.ndarray, b: np.ndarray, cap: float = math.inf) -> float:
         """Seconds of the straight motion ``a -> b``, or ``cap`` once it reaches it:
@@ -170,29 +165,67 @@ class TravelTimeObjective(_HeuristicObjective):
         return float(motion_time_batch(np.asarray(a, float)[None], np.asarray(b, float)[None],
                                        np.array([cap]), self.step, *self._compiled)[0])
 
+    def motionCost(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        return ob.Cost(self.motion_cost(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+
+
+class TravelTimeObjective(_TravelTime, ob.PathLengthOptimizationObjective):
+    """Travel time under the TSDF speed S* (seconds; clearance-aware cost) with the Euclidean bound.
+
+    The motion heuristic ``|b - a| / S_max`` is one call of OMPL's distance (the planner that calls it most, AIT*,
+    makes hundreds of thousands of calls in 5 s on an office floor); the cost-to-go is OMPL's own (C++) distance to
+    the goal, which S* <= 1 m/s makes a lower bound as well (equal to ``|q - goal| / S_max`` at the default speed,
+    whose S_max is 1). Subclasses the path-length objective so informed samplers stay correct: a path
+    whose time is at most c is at most c metres long, and the length-informed set contains the time-informed one.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, world, robot_radius: float, speed: SpeedConfig | None = None):
+        ob.PathLengthOptimizationObjective.__init__(self, si)
+        self._set_speed(si, world, robot_radius, speed or SpeedConfig())
+        self._distance = si.distance
+        self._inv_s_max = 1.0 / self.s_max
+        self.model = None
+        """No learned field (see :class:`LearnedTravelTimeObjective`)."""
+
+    def motion_heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
+        """The lower bound on the time of ``a -> b``: ``|b - a| / S_max`` (never above :meth:`motion_cost`)."""
+        return float(np.linalg.norm(b - a)) * self._inv_s_max
+
+    def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        return ob.Cost(self._distance(s1, s2) * self._inv_s_max)  # one C++ call: AIT* makes ~10^5 a second
+
+
+class LearnedTravelTimeObjective(_TravelTime, _HeuristicObjective):
+    """Travel time under the field's TSDF speed S* (seconds) with the learned T tightening the Euclidean bound."""
+
+    def __init__(self, si: ob.SpaceInformation, world, robot_radius: float, model: TimeField, scale: float = 1.0):
+        _HeuristicObjective.__init__(self, si)
+        if not scale > 0:
+            raise ValueError(f"heuristic scale {scale}: expected a positive factor")
+        self._set_speed(si, world, robot_radius, model.cfg.speed)
+        self.model = model
+        self.scale = float(scale)
+        """Factor on the learned T (<= 1 moves it towards admissible)."""
+        self._embed = EmbeddingCache(model)
+
     def learned(self, a: np.ndarray, b: np.ndarray) -> float:
         """``scale * T(a, b)`` (eq. 6) with cached embeddings."""
         m = self.model.cfg.model
         return self.scale * time_pair(self._embed(a), self._embed(b), m.alpha, m.beta)
 
     def motion_heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
-        """A lower bound on the time of ``a -> b``: never above :meth:`motion_cost`."""
+        """A lower bound on the time of ``a -> b``: ``max(|b - a| / S_max, min(scale T, motion cost))``, never above
+        :meth:`motion_cost`."""
         euclid = float(np.linalg.norm(b - a)) / self.s_max
-        if self.model is None:
-            return euclid
         t = self.learned(a, b)
         return euclid if t <= euclid else self.motion_cost(a, b, cap=t)  # min(T, motion cost), stopped at T
-
-    def motionCost(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
-        return ob.Cost(self.motion_cost(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
 
     def heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
         return self.motion_heuristic(a, b)
 
     def cost_to_go(self, q: np.ndarray, goal: np.ndarray) -> float:
-        """``max(|q - goal| / S_max, T(q, goal))``; the Euclidean bound alone without a model."""
-        euclid = float(np.linalg.norm(goal - q)) / self.s_max
-        return euclid if self.model is None else max(euclid, self.learned(q, goal))
+        """``max(|q - goal| / S_max, scale T(q, goal))``."""
+        return max(float(np.linalg.norm(goal - q)) / self.s_max, self.learned(q, goal))
 
 
 def _goal_point(goal, dim: int) -> Optional[np.ndarray]:
@@ -260,14 +293,30 @@ def make_objective(scene, heuristic: str, model=None, scale: float = 1.0, planne
     if objective not in OBJECTIVES:
         raise InputError(f"objective {objective!r}: expected one of {', '.join(OBJECTIVES)}")
     if objective == "time":
-        return TravelTimeObjective(si, scene.world, scene.robot_radius,
-                                   model=model if heuristic == "fbnt" else None, scale=scale)
+        if heuristic == "fbnt":
+            return LearnedTravelTimeObjective(si, scene.world, scene.robot_radius, model, scale=scale)
+        return TravelTimeObjective(si, scene.world, scene.robot_radius, model.cfg.speed if model is not None else None)
     if heuristic == "fbnt" and planner is not None and planner not in LEARNED_HEURISTIC_PLANNERS:
         raise InputError(f"planner {planner} does not take the learned heuristic; use one of "
                          f"{', '.join(LEARNED_HEURISTIC_PLANNERS)}")
     if heuristic == "fbnt":
         return FBNTCostToGo(si, model, scale=scale)
-    return ob.PathLengthOptimizationObjective(si)
+    return path_length_objective(si)
+
+
+def path_length_objective(si: ob.SpaceInformation) -> ob.OptimizationObjective:
+    """OMPL's path-length objective with the Euclidean bound, constructed in C++.
+
+    One constructed from Python is a boost.python wrapper: every cost OMPL combines or compares then first
+    looks for a Python override under the GIL, which slows the planners that do the most cost arithmetic
+    (AIT*'s reverse search most). A planner's ``setup()`` without an objective makes OMPL's own: it is taken
+    from there.
+    """
+    pdef = ob.ProblemDefinition(si)
+    maker = og.RRTstar(si)
+    maker.setProblemDefinition(pdef)
+    maker.setup()
+    return pdef.getOptimizationObjective()
 
 
 def apply_heuristic_rules(planner, name: str, heuristic: str) -> None:

@@ -13,6 +13,22 @@ SAMPLING_PLANNERS = {"rrtconnect": "RRTConnect", "lazyprm": "LazyPRM", "lazyprms
                      "rrtstar": "RRTstar"}
 """OMPL's own planners: CLI name -> class name in ``ompl.geometric``."""
 
+PLANNER_SETTINGS: dict[str, dict[str, str]] = {
+    "aitstar": {"samples_per_batch": "500"},
+}
+"""Declared parameters of OMPL's planners that differ from OMPL's defaults, by CLI name; the same on every map.
+
+- AIT* ``samples_per_batch`` 500 (OMPL: 100). AIT*'s reverse search runs over the whole batch before the
+  forward search checks an edge; with 100 samples on an office floor the batch's graph rarely connects start and
+  goal through the doors, and every failed edge restarts the repair of the reverse tree. 500 samples connect it
+  in the first batches (Willow Garage, length objective, 20 seeded queries, 5 s: 15 solved against 9; the small
+  house: 20 against 20; benchmarks/README.md, issue 27).
+
+BIT*, EIT*, LazyPRM*, RRT*, RRTConnect, LazyPRM and PRM run with OMPL's defaults (measured: EIT* with
+``batch_size`` 500 solves 16 of the same 20 against 15, within the spread of seeds). Every planner's settings are
+written into the benchmark logs.
+"""
+
 FIELD_PLANNERS = METHODS
 """Descent planners of a trained field, one per representation (``fbnt-ompl train --method``)."""
 

@@ -96,9 +96,24 @@ class DiscMotionValidator(ob.MotionValidator):
         return False
 
 
+def real_vector_space(dim: int) -> ob.RealVectorStateSpace:
+    """An OMPL ``RealVectorStateSpace`` of dimension ``dim`` (2 or 3) constructed in C++.
+
+    A space constructed from Python is a boost.python wrapper whose every virtual call (``distance``,
+    ``interpolate``, ...) first looks for a Python override under the GIL; OMPL's planners call ``distance``
+    millions of times. The position subspace of ``SE2StateSpace`` / ``SE3StateSpace`` is a plain C++
+    ``RealVectorStateSpace`` of dimension 2 / 3, held by a shared pointer that outlives its parent.
+    """
+    if dim == 2:
+        return ob.SE2StateSpace().getSubspace(0)
+    if dim == 3:
+        return ob.SE3StateSpace().getSubspace(0)
+    raise ValueError(f"state dimension {dim}: expected 2 or 3")
+
+
 def make_space(world: GridWorld) -> ob.RealVectorStateSpace:
-    """A real vector space of the world's dimension bounded by the map, in metres."""
-    space = ob.RealVectorStateSpace(world.dim)
+    """A real vector space of the world's dimension bounded by the map, in metres (:func:`real_vector_space`)."""
+    space = real_vector_space(world.dim)
     bounds = ob.RealVectorBounds(world.dim)
     for k in range(world.dim):
         bounds.setLow(k, float(world.lo[k]))

@@ -130,3 +130,19 @@ def test_factory_and_status_names(small_house):
     assert status_name(ob.PlannerStatus.EXACT_SOLUTION) == "exact"
     assert status_name(ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)) == "timeout"
     assert status_name(ob.PlannerStatus(ob.PlannerStatus.INVALID_START)) == "invalid_start"
+
+
+def test_catalogue_settings_reach_the_planner_and_survive_clear(small_house):
+    from fbnt_ompl.ompl.planners.base import ompl_settings
+    from fbnt_ompl.ompl.registry import PLANNER_SETTINGS
+    from fbnt_ompl.ompl.scene import PlannerSpec
+
+    session = PlanSession(small_house, R, "rrtconnect")
+    from fbnt_ompl.ompl import og
+
+    assert PLANNER_SETTINGS["aitstar"]["samples_per_batch"] != ompl_settings(og.AITstar(session.scene.si))["samples_per_batch"]
+    planner = PlannerSpec("aitstar").build(session.scene)
+    for _ in range(2):  # a new planner is made at clear(): it keeps the values
+        assert ompl_settings(planner.inner)["samples_per_batch"] == PLANNER_SETTINGS["aitstar"]["samples_per_batch"]
+        assert planner.settings()["samples_per_batch"] == PLANNER_SETTINGS["aitstar"]["samples_per_batch"]
+        planner.clear()

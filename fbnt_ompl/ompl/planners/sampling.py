@@ -14,7 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from fbnt_ompl.ompl import ob, og
-from fbnt_ompl.ompl.registry import FIELD_PLANNERS, PLANNERS, SAMPLING_PLANNERS, SMOOTHED  # noqa: F401
+from fbnt_ompl.ompl.registry import FIELD_PLANNERS, PLANNER_SETTINGS, PLANNERS, SAMPLING_PLANNERS, SMOOTHED  # noqa: F401
 from fbnt_ompl.ompl.planners.base import PythonPlanner, ompl_settings
 from fbnt_ompl.ompl.setup import path_to_array, to_state
 
@@ -41,6 +41,9 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
         if options:
             raise ValueError(f"planner {name!r} takes no options {sorted(options)}")
         planner = SAMPLING[name](si)
+        for key, value in PLANNER_SETTINGS.get(name, {}).items():
+            if not planner.params().setParam(key, value):
+                raise ValueError(f"planner {name!r} has no parameter {key!r}")
         keep = isinstance(planner, ROADMAP_TYPES) and objective is None
         return WrappedPlanner(si, planner, keep_roadmap=keep, smooth=name in SMOOTHED, objective=objective)
     if name == "fmm":
