@@ -68,7 +68,8 @@ def worker(args: argparse.Namespace) -> int:
             from fbnt_ompl.descent.subgoals import field_graph
 
             graph = field_graph(model, world)
-        rep = full_report(model, world, None, n_queries=args.queries, graph=graph, chains=not args.no_chains)
+        rep = full_report(model, world, None, n_queries=args.queries, graph=graph, chains=not args.no_chains,
+                          quality=not args.no_quality)
         report_s = round(time.perf_counter() - t0, 1)
     else:
         options = TrainOptions(method=None if args.config else args.method, config=args.config,
@@ -79,7 +80,7 @@ def worker(args: argparse.Namespace) -> int:
             cfg.model.hidden = fbnt_hidden(world, cfg, args.parameters)
             cfg.validate(world.dim)
         trained = train_and_save(world, cfg, out / f"{args.worker}.pt", report_queries=args.queries, progress=False,
-                                 chains=not args.no_chains)
+                                 chains=not args.no_chains, quality=not args.no_quality)
         model, rep, train_s, report_s = trained.model, trained.report, trained.result.seconds, trained.report_s
     earlier = out / f"{args.worker}.json"
     if args.evaluate and earlier.exists():  # keep the figures of the training run that made the checkpoint
@@ -145,6 +146,40 @@ def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
         cells += [_cell(rows, i) for i in range(len(rows))]
         cells += [f"**{100 * s['success']:.1f} %** ({s['solved']}/{s['queries']})", f"{met} of {len(counted)}"]
         lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+QUALITY_ROWS = (("success_guarded", "planner"), ("success_field", "field's own descent"), ("success", "eq. 9 alone"))
+"""The descents of the quality table: report key, name."""
+
+
+def _q(x, fmt: str = "{:.2f}") -> str:
+    return "-" if x is None else fmt.format(x)
+
+
+def quality_table(out: Path, maps: list[str]) -> str:
+    """Path quality against FMM's time-optimal path per map and descent (issue 24's goals 1 and 3): travel time /
+    FMM path's (median, p90), length / geodesic (median), minimum clearance / FMM path's (medians), and T / the
+    optimal travel time (median, p95) of the field on the same queries."""
+    head = ["map", "descent", "success", "compared", "time / FMM median", "p90", "length / geodesic",
+            "clearance [m] (FMM's)", "clearance ratio", "T / optimum median", "p95"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m in maps:
+        p = out / f"{m}.json"
+        rep = json.loads(p.read_text()) if p.exists() else {}
+        if "bound" not in rep:
+            continue
+        b = rep["bound"]
+        for key, name in QUALITY_ROWS:
+            if "quality" not in rep.get(key, {}):
+                continue
+            s, qd = rep[key], rep[key]["quality"]
+            c = qd["clearance"]
+            lines.append("| " + " | ".join([
+                m, name, f"{100 * s['success']:.1f} %", str(qd["queries"]), _q(qd["time_ratio"]["median"]),
+                _q(qd["time_ratio"]["p90"]), _q(qd["length_ratio"]["median"]),
+                f"{_q(c['median_m'], '{:.3f}')} ({_q(c['fmm_median_m'], '{:.3f}')})", _q(c["ratio"]),
+                _q(b["median"]), _q(b["p95"])]) + " |")
     return "\n".join(lines)
 
 
@@ -215,6 +250,8 @@ def main(argv=None) -> int:
                     help="train each map for this many seconds (TrainConfig.time_budget_s) instead of the epochs")
     ap.add_argument("--no-chains", action="store_true",
                     help="leave out the planner's figure with subgoal chains (and the graph): a cheaper report")
+    ap.add_argument("--no-quality", action="store_true",
+                    help="leave out path quality against FMM's path and T / optimum (one FMM solve per query)")
     ap.add_argument("--maps", nargs="+", default=list(SUITE))
     ap.add_argument("--jobs", type=int, default=2, help="maps at a time (one process and torch thread each)")
     ap.add_argument("--queries", type=int, default=200)
@@ -246,7 +283,8 @@ def main(argv=None) -> int:
         "Planner's descent (eq. 9 + guard + one-sided fallback + boundary following + subgoal chains):\n\n" + \
         table(out, maps) + "\n\nThe field's own descent (the same without subgoal chains):\n\n" + \
         table(out, maps, "success_field") + "\n\nFailure kinds of the field's own descent:\n\n" + \
-        kinds_table(out, maps) + f"\n\n{machine_line()}\n"
+        kinds_table(out, maps) + "\n\nPath quality against FMM's time-optimal path on the same queries (queries both "
+        "solved), and T / the optimal travel time:\n\n" + quality_table(out, maps) + f"\n\n{machine_line()}\n"
     print(text)
     (out / "summary.md").write_text(text)
     plot(out, maps, out / "success_by_range.png")

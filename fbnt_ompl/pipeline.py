@@ -34,9 +34,9 @@ class Trained:
 
 
 def train_and_save(world, cfg: FieldConfig, output, report_queries: int = 100, device: str = "cpu",
-                   progress: bool = True, chains: bool = True) -> Trained:
+                   progress: bool = True, chains: bool = True, quality: bool = False) -> Trained:
     """Train ``cfg`` on ``world`` and save the field to ``output`` with its subgoal graph (``chains``) and, with
-    ``report_queries`` > 0, its report. Ctrl-C saves the best state so far (never over a finished field) and
+    ``report_queries`` > 0, its report (with the paths' quality against FMM's and T / optimum: ``quality``). Ctrl-C saves the best state so far (never over a finished field) and
     raises KeyboardInterrupt; a checkpoint is written before the graph and the report, so no training is lost."""
     from fbnt_ompl.descent.options import DEFAULT_GUARD
     from fbnt_ompl.descent.subgoals import field_graph, graph_to_dict
@@ -69,7 +69,8 @@ def train_and_save(world, cfg: FieldConfig, output, report_queries: int = 100, d
         save_field(out, model, world, extra=extra)
     trained = Trained(model, result, out)
     if report_queries:
-        trained.report = full_report(model, world, result, n_queries=report_queries, graph=graph, chains=chains)
+        trained.report = full_report(model, world, result, n_queries=report_queries, graph=graph, chains=chains,
+                                     quality=quality)
         save_field(out, model, world, extra={**extra, "report": trained.report})
     trained.report_s = round(time.perf_counter() - t0, 1)
     return trained

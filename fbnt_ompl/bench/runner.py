@@ -307,6 +307,30 @@ def success_by_range(world: GridWorld, robot_radius: float, queries: np.ndarray,
     return out
 
 
+def quality_by_planner(world: GridWorld, robot_radius: float, queries: np.ndarray, records: list, names: list[str],
+                       geodesic: Optional[np.ndarray] = None) -> dict:
+    """Each planner's successful paths against FMM's time-optimal path on the same query (the TSDF speed of the
+    default :class:`~fbnt_ompl.field.config.SpeedConfig`): :func:`fbnt_ompl.evaluate.quality.path_quality` without
+    its per-query list, by planner (one FMM solve per query)."""
+    from fbnt_ompl.evaluate.quality import Reference, path_quality
+    from fbnt_ompl.field.config import SpeedConfig
+
+    q = np.asarray(queries, float)
+    speed = SpeedConfig()
+    ref = Reference.build(world, robot_radius, speed, q, geodesic=geodesic)
+    out = {}
+    for name in names:
+        ok = np.zeros(len(q), bool)
+        paths: list = [None] * len(q)
+        for r in records:
+            if r.planner == name and r.success:
+                ok[r.query], paths[r.query] = True, r.path
+        qd = path_quality(world, robot_radius, speed, paths, ok, ref)
+        qd.pop("per_query")
+        out[name] = qd
+    return out
+
+
 def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, PlannerFactory], queries: np.ndarray,
                   time_limit: float, out_dir: str | os.PathLike, seed: int = 0, scene: Optional[Scene] = None,
                   progress: bool = True, extra_info: Optional[Mapping[str, Any]] = None, *,
@@ -453,6 +477,7 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
     stats = bench_statistics(records, names, len(queries), time_limit)
     solved_by_all = common_queries(records, names, len(queries))
     ranges = success_by_range(world, robot_radius, queries, records, names)
+    quality = quality_by_planner(world, robot_radius, queries, records, names, np.asarray(ranges["geodesic_m"]))
     summary = {
         "config": {"map": world.name, "map_source": world.source, "n_queries": int(len(queries)),
                    "robot_radius": float(robot_radius), "time_limit": float(time_limit),
@@ -461,6 +486,7 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
                    "ompl_planner_names": {k: f"geometric_{k}" for k in names}},
         "planners": stats,
         "by_range": ranges,
+        "quality": quality,
         "n_queries_solved_by_all": len(solved_by_all),
         "wall_time_s": wall_time_s,
         "extra": dict(extra_info or {}),

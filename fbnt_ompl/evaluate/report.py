@@ -21,6 +21,7 @@ from fbnt_ompl.train.sampler import PairSampler
 from fbnt_ompl.descent.descent import ClearanceGuard
 from fbnt_ompl.descent.options import DescentOptions
 from fbnt_ompl.evaluate.diagnose import count_kinds, failure_kinds
+from fbnt_ompl.evaluate.quality import Reference, bound_ratio, path_quality
 from fbnt_ompl.descent.subgoals import descend_or_chain, field_graph
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.speed import target_speed
@@ -85,7 +86,8 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
 
 def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0,
                  validator: Validator | None = None, options: DescentOptions = DescentOptions.eq9(),
-                 queries: np.ndarray | None = None, lengths: np.ndarray | None = None, graph=None) -> dict:
+                 queries: np.ndarray | None = None, lengths: np.ndarray | None = None, graph=None,
+                 reference=None) -> dict:
     """Fraction of ``n`` seeded queries whose descent path the Validator accepts, with timings.
 
     ``options`` are the descent's aids (default: eq. 9 alone); ``graph`` gives the subgoal chains of queries
@@ -93,6 +95,8 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
     (``[n, 2d]``) replaces the seeded sample; with ``lengths`` (their geodesic lengths in metres,
     :func:`~fbnt_ompl.core.geodesic.geodesic_lengths`) the result also holds success per range bin.
     The per-query verdicts are under ``ok`` (bool list) and ``kinds`` (the failure kind of each query or None).
+    With ``reference`` (a :class:`~fbnt_ompl.evaluate.quality.Reference` of the same queries) the result also holds
+    the paths' ``quality`` (:func:`~fbnt_ompl.evaluate.quality.path_quality`).
     """
     r = model.cfg.robot_radius
     v = validator or Validator(world, r)
@@ -113,6 +117,8 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
            "kinds": kinds}
     if lengths is not None:
         out["by_range"] = by_range(ok, np.asarray(lengths, float))
+    if reference is not None:
+        out["quality"] = path_quality(world, r, model.cfg.speed, res.paths, ok, reference, v)
     return out
 
 
@@ -158,11 +164,13 @@ def fmm_relative_error(model: TimeField, world: GridWorld, n_pairs: int = 200, n
 
 
 def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries: int = 100, query_seed: int = 0,
-                fmm_pairs: int = 200, graph=None, chains: bool = True) -> dict:
+                fmm_pairs: int = 200, graph=None, chains: bool = True, quality: bool = False) -> dict:
     """Parameter count, subdomains kept, training time and all quality figures as one dict.
 
     ``graph``: the field's :class:`~fbnt_ompl.descent.subgoals.SubgoalGraph` (built here when None); ``chains``
-    False leaves out the planner's figure with subgoal chains (``success_guarded``) and the graph.
+    False leaves out the planner's figure with subgoal chains (``success_guarded``) and the graph. ``quality``
+    adds, on the same queries, each descent's path quality against FMM's time-optimal path and ``bound``, T / the
+    optimal travel time (:mod:`fbnt_ompl.evaluate.quality`; one FMM solve per query).
     """
     rep = {"map": world.name, "robot_radius": model.cfg.robot_radius, "parameters": model.n_params(),
            "subdomains_kept": model.dec.n_sub, "subdomain_grid": model.dec.counts.tolist()}
@@ -181,9 +189,17 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         q = sample_queries(world, r, n_queries, seed=query_seed, collision=v.collision)
         d = world.dim
         lengths = geodesic_lengths(world, r, q[:, :d], q[:, d:])
-        rep["success"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths)
+        ref = None
+        if quality:
+            ref = Reference.build(world, r, model.cfg.speed, q, v, lengths)
+            rep["bound"] = bound_ratio(model.time_and_grad(q[:, :d], q[:, d:])[0], ref)
+            rep["fmm_path"] = {"solved": int(np.isfinite(ref.fmm_time).sum()),
+                               "time_ratio_optimum": _median(ref.fmm_time / ref.optimal_time),
+                               "clearance_median_m": _median(ref.fmm_clearance)}
+        rep["success"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
+                                      reference=ref)
         rep["success_field"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
-                                            options=DescentOptions.field_only())
+                                            options=DescentOptions.field_only(), reference=ref)
         rep["geodesic_m"] = [round(float(x), 3) for x in lengths]
         if not chains:
             return rep
@@ -191,8 +207,14 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
             graph = field_graph(model, world)
         rep["subgoal_graph"] = {"nodes": len(graph.nodes), "edges": len(graph.edges), "build_s": round(graph.build_s, 2)}
         rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
-                                              options=DescentOptions(), graph=graph)
+                                              options=DescentOptions(), graph=graph, reference=ref)
     return rep
+
+
+def _median(x: np.ndarray):
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return float(np.median(x)) if len(x) else None
 
 
 def format_ranges(rows: list[dict]) -> str:

@@ -243,6 +243,19 @@ def summary_markdown(summary: dict) -> str:
             if name in ranges:
                 lines.append(f"| {name} | " + " | ".join(
                     f"{100 * r['success']:.1f}% ({r['queries']})" if r["queries"] else "–" for r in ranges[name]) + " |")
+    quality = summary.get("quality")
+    if quality:
+        f = lambda x, fmt="{:.2f}": "–" if x is None else fmt.format(x)  # noqa: E731
+        lines += ["", "Path quality against FMM's time-optimal path on the same query (travel time under the TSDF "
+                  "speed; over the queries both solved):", "",
+                  "| Planner | Compared | Time / FMM median | Time / FMM p90 | Length / geodesic median "
+                  "| Min clearance median [m] (FMM's) | Clearance ratio |", "|---|---|---|---|---|---|---|"]
+        for name in summary["planners"]:
+            if name in quality:
+                qd, c = quality[name], quality[name]["clearance"]
+                lines.append(f"| {name} | {qd['queries']} | {f(qd['time_ratio']['median'])} | "
+                             f"{f(qd['time_ratio']['p90'])} | {f(qd['length_ratio']['median'])} | "
+                             f"{f(c['median_m'], '{:.3f}')} ({f(c['fmm_median_m'], '{:.3f}')}) | {f(c['ratio'])} |")
     extra = _flatten(summary.get("extra") or {})
     if extra:
         lines += ["", "| Extra | Value |", "|---|---|"]

@@ -43,6 +43,11 @@ def test_bench_cli_writes_log_db_summary_and_plots(tmp_path):
     for key in ("rrtconnect", "fmm"):
         mine = [x for x in runs if x["planner"] == key]
         assert summary["planners"][key]["n_success"] == sum(x["success"] for x in mine)
+    # paths against FMM's time-optimal path: the FMM baseline's own is that path (simplified), RRTConnect's is not faster
+    assert summary["quality"]["fmm"]["queries"] == 2
+    assert summary["quality"]["fmm"]["time_ratio"]["median"] == pytest.approx(1.0, abs=0.02)
+    assert summary["quality"]["rrtconnect"]["time_ratio"]["median"] >= 0.98
+    assert "Path quality against FMM's time-optimal path" in (out / "summary.md").read_text()
     with sqlite3.connect(out / "benchmark.db") as db:
         assert db.execute("select count(*) from runs").fetchone()[0] == 4
         configs = dict(db.execute("select name, settings from plannerConfigs").fetchall())

@@ -88,3 +88,19 @@ def test_diagnose_cli_writes_figures_and_summary(tmp_path, disc_field):
     summ = json.loads((out / "summary.json").read_text())
     assert summ["queries"] == 5 and len(summ["by_range"]) == 5
     assert len(summ["figures"]) == min(2, 5 - summ["solved"])
+
+
+def test_report_quality_against_fmm(trained_room):
+    world, model = trained_room
+    rep = full_report(model, world, None, n_queries=12, fmm_pairs=0, chains=False, quality=True)
+    assert rep["fmm_path"]["solved"] == 12
+    assert rep["fmm_path"]["time_ratio_optimum"] == pytest.approx(1.0, abs=0.05)  # FMM's path is the optimum's
+    assert rep["bound"]["pairs"] == 12 and 0.5 < rep["bound"]["median"] < 2.0
+    for key in ("success", "success_field"):
+        s = rep[key]
+        q = s["quality"]
+        assert q["queries"] <= s["solved"] and len(q["per_query"]) == 12
+        if q["queries"]:
+            assert q["time_ratio"]["median"] >= 0.97  # no valid path beats FMM's by more than its grid error
+            assert q["length_ratio"]["median"] >= 0.97
+    json.dumps(rep)  # the report stays JSON

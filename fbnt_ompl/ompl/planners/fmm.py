@@ -19,15 +19,14 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import Callable, Optional
+from typing import Optional
 
 import numpy as np
-from scipy import ndimage
 
 from fbnt_ompl.ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import target_speed
-from fbnt_ompl.core.geodesic import travel_time  # noqa: F401 (re-exported: the baseline's solver)
+from fbnt_ompl.core.geodesic import POLL_STEPS, descent_gradient, follow_gradient, travel_time  # noqa: F401
 from fbnt_ompl.ompl.setup import array_to_path
 from fbnt_ompl.core.paths import rdp
 from fbnt_ompl.ompl.planners.base import PythonPlanner
@@ -40,76 +39,6 @@ SECONDS_PER_CELL = 1.5e-7
 the planning grid, in seconds. Measured on this project's 2-core machine with two trainings running:
 1.6-2.3e-7 s on Willow Garage (344k cells), 1.5-2.2e-7 s on small_house (250k cells). Each planner
 replaces it by what its own solves measure (:attr:`FMMPlanner.seconds_per_cell`)."""
-
-POLL_STEPS = 8
-"""Descent steps between two checks of the termination condition (one step costs about 0.1 ms)."""
-
-
-def descent_gradient(grid: GridWorld, time_field: np.ndarray) -> Optional[np.ndarray]:
-    """Gradient ``[d, *shape]`` of the travel time with masked cells filled in, or None when nothing was reached.
-
-    Masked cells take the time of the nearest reached cell plus their distance to it (unit
-    slowness), so the field stays smooth at the mask's edge and gently points away from obstacles.
-    """
-    finite = np.isfinite(time_field)
-    if not finite.any():
-        return None
-    dist, nearest = ndimage.distance_transform_edt(~finite, return_indices=True)
-    t = time_field[tuple(nearest)] + dist * grid.resolution
-    return np.stack(np.gradient(t, grid.resolution), axis=0)
-
-
-def follow_gradient(grid: GridWorld, grads: Optional[np.ndarray], start: np.ndarray, goal: np.ndarray, step: float,
-                    max_steps: int, should_stop: Callable[[], bool]) -> tuple[np.ndarray, bool]:
-    """Follow ``-grads`` (from :func:`descent_gradient`) from ``start`` in steps of ``step`` metres.
-
-    Returns the path ``[n, d]`` and whether it reached ``goal``. ``should_stop`` is checked before the
-    first step and then every :data:`POLL_STEPS` steps; when it returns True the path so far is returned.
-    """
-    if grads is None:
-        return start[None], False
-    shape = np.array(grads.shape[1:])
-    res = grid.resolution
-    q = start.astype(float).copy()
-    pts = [q.copy()]
-    reach = max(1.5 * res, step)
-    for k in range(max_steps):
-        if np.linalg.norm(q - goal) <= reach:
-            pts.append(goal.astype(float).copy())
-            return np.array(pts), True
-        if k % POLL_STEPS == 0 and should_stop():
-            break
-        g = _interp_vector(grads, (q - grid.origin) / res - 0.5, shape)
-        n = np.linalg.norm(g)
-        if not np.isfinite(n) or n < 1e-12:
-            break
-        q = q - step * g / n
-        pts.append(q.copy())
-    return np.array(pts), False
-
-
-def descend(grid: GridWorld, time_field: np.ndarray, start: np.ndarray, goal: np.ndarray, step: float,
-            max_steps: int, should_stop: Callable[[], bool]) -> tuple[np.ndarray, bool]:
-    """Follow ``-grad T`` from ``start`` in steps of ``step`` metres; returns the path ``[n, d]`` and whether it reached ``goal``.
-
-    :func:`descent_gradient` then :func:`follow_gradient`.
-    """
-    return follow_gradient(grid, descent_gradient(grid, time_field), start, goal, step, max_steps, should_stop)
-
-
-def _interp_vector(field: np.ndarray, x: np.ndarray, shape: np.ndarray) -> np.ndarray:
-    """Multilinear interpolation of ``field`` ``[c, *shape]`` at fractional cell index ``x`` ``[d]``."""
-    x = np.clip(x, 0, shape - 1.000001)
-    i0 = np.floor(x).astype(int)
-    f = x - i0
-    d = len(x)
-    out = np.zeros(field.shape[0])
-    for corner in range(1 << d):
-        bits = [(corner >> a) & 1 for a in range(d)]
-        w = np.prod([f[a] if b else 1 - f[a] for a, b in enumerate(bits)])
-        idx = tuple(min(i0[a] + b, shape[a] - 1) for a, b in enumerate(bits))
-        out += w * field[(slice(None),) + idx]
-    return out
 
 
 class FMMPlanner(PythonPlanner):

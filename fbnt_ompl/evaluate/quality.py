@@ -1,0 +1,124 @@
+"""What a user's paths are worth against the time-optimal one, and the learned T against the optimum.
+
+* :func:`path_time` - the travel time of a polyline under the TSDF speed S*: the integral of ds / S*, the cost the
+  field's T estimates (seconds).
+* :class:`Reference` - per query the optimal travel time (FMM arrival time at S* on the planning grid, the cells
+  where the robot does not fit masked) and FMM's path down that time field, with its travel time, length and
+  minimum clearance: FMM's path is what the FMM baseline planner returns, time-optimal on its grid.
+* :func:`path_quality` - a set of paths against the reference: travel time / FMM path's (median, p90), length /
+  geodesic (median), minimum clearance / FMM path's (median of each), over the queries both solved.
+* :func:`bound_ratio` - T(start, goal) / optimal travel time on the queries (median, p95): below 1 is a lower
+  bound, as an admissible heuristic must be.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fbnt_ompl.core.collision import motion_resolution
+from fbnt_ompl.core.geodesic import arrival_times, descend, geodesic_lengths, read_times
+from fbnt_ompl.core.paths import path_length
+from fbnt_ompl.core.sdf import flat_grid, motion_time_batch
+from fbnt_ompl.core.validate import Validator
+from fbnt_ompl.core.world import GridWorld
+from fbnt_ompl.field.config import SpeedConfig
+from fbnt_ompl.field.speed import target_speed
+
+
+def path_time(world: GridWorld, robot_radius: float, speed: SpeedConfig, path: np.ndarray) -> float:
+    """Seconds to travel the polyline ``path [n, d]`` under S*: each segment by
+    :func:`fbnt_ompl.field.speed.motion_time` (compiled twin :func:`fbnt_ompl.core.sdf.motion_time_batch`), at the
+    validator's resolution; ``inf`` for an empty path."""
+    path = np.asarray(path, float)
+    if len(path) == 0:
+        return float("inf")
+    if len(path) == 1:
+        return 0.0
+    compiled = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float), float(world.resolution),
+                float(robot_radius) + speed.margin, speed.d_min, speed.d_max, speed.s_const)
+    a, b = np.ascontiguousarray(path[:-1]), np.ascontiguousarray(path[1:])  # [n - 1, d] each
+    caps = np.full(len(a), np.inf)
+    return float(motion_time_batch(a, b, caps, motion_resolution(world, robot_radius), *compiled).sum())
+
+
+@dataclass
+class Reference:
+    """The time-optimal figures of a set of queries (build with :meth:`build`); arrays are ``[n]``."""
+
+    optimal_time: np.ndarray
+    """FMM's arrival time at S* from the goal, read at the start (seconds; ``inf`` where not joined)."""
+    geodesic: np.ndarray
+    """Shortest length at unit speed (metres)."""
+    fmm_time: np.ndarray
+    """Travel time of FMM's path (:func:`path_time`; ``nan`` where FMM's descent did not reach the goal validly)."""
+    fmm_length: np.ndarray
+    """Length of FMM's path (metres)."""
+    fmm_clearance: np.ndarray
+    """Minimum clearance of FMM's path (metres, the validator's figure)."""
+
+    @classmethod
+    def build(cls, world: GridWorld, robot_radius: float, speed: SpeedConfig, queries: np.ndarray,
+              validator: Validator | None = None, geodesic: np.ndarray | None = None) -> "Reference":
+        """FMM at S* from each query's goal, its path from the start (judged by ``validator``), ``queries [n, 2d]``."""
+        d = world.dim
+        v = validator or Validator(world, robot_radius)
+        n = len(queries)
+        opt, t, length, clear = (np.full(n, np.nan) for _ in range(4))
+        for i, q in enumerate(np.asarray(queries, float)):
+            start, goal = q[:d], q[d:]
+            grid, times = arrival_times(world, robot_radius, goal, lambda sd: target_speed(sd, robot_radius, speed))
+            opt[i] = read_times(grid, times, start[None])[0]
+            path, reached = descend(grid, times, start, goal, 0.5 * grid.resolution,
+                                    20 * int(sum(grid.occupied.shape)), lambda: False)
+            verdict = v(path, start, goal)
+            if reached and verdict.valid:
+                t[i] = path_time(world, robot_radius, speed, path)
+                length[i], clear[i] = verdict.length, verdict.min_clearance
+        if geodesic is None:
+            geodesic = geodesic_lengths(world, robot_radius, queries[:, :d], queries[:, d:])
+        return cls(opt, np.asarray(geodesic, float), t, length, clear)
+
+
+def _stat(x: np.ndarray, q: float) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(np.quantile(x, q)) if len(x) else None
+
+
+def path_quality(world: GridWorld, robot_radius: float, speed: SpeedConfig, paths, ok: np.ndarray,
+                 ref: Reference, validator: Validator | None = None) -> dict:
+    """Paths ``[n]`` (validated success ``ok [n]``) against ``ref``: ratios per query where both solved, summarised.
+
+    Returns ``queries`` (those compared), ``time_ratio`` (median, p90) against FMM's path, ``time_ratio_optimum``
+    (median, p90) against the optimal time, ``length_ratio`` (median) against the geodesic, and ``clearance`` (the
+    medians of the paths' and FMM's minimum clearance, metres, and their ratio); ``per_query`` the time ratios.
+    """
+    v = validator or Validator(world, robot_radius)
+    ok = np.asarray(ok, bool)
+    n = len(ok)
+    t, length, clear = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    for i in np.flatnonzero(ok & np.isfinite(ref.fmm_time)):
+        p = np.asarray(paths[i], float)
+        t[i] = path_time(world, robot_radius, speed, p)
+        length[i] = path_length(p)
+        clear[i] = v(p).min_clearance
+    both = np.isfinite(t)
+    ratio = t / ref.fmm_time  # [n]
+    ratio_opt = t / ref.optimal_time
+    length_ratio = length / np.maximum(ref.geodesic, 1e-9)
+    own, fmm = _stat(clear[both], 0.5), _stat(ref.fmm_clearance[both], 0.5)
+    return {"queries": int(both.sum()),
+            "time_ratio": {"median": _stat(ratio, 0.5), "p90": _stat(ratio, 0.9)},
+            "time_ratio_optimum": {"median": _stat(ratio_opt, 0.5), "p90": _stat(ratio_opt, 0.9)},
+            "length_ratio": {"median": _stat(length_ratio, 0.5)},
+            "clearance": {"median_m": own, "fmm_median_m": fmm,
+                          "ratio": own / fmm if own is not None and fmm else None},
+            "per_query": [None if not np.isfinite(x) else round(float(x), 4) for x in ratio]}
+
+
+def bound_ratio(times: np.ndarray, ref: Reference) -> dict:
+    """``T / optimal travel time`` of the queries (``times [n]``: the field's T(start, goal)): median and p95."""
+    r = np.asarray(times, float) / ref.optimal_time  # [n]
+    keep = np.isfinite(r) & (ref.optimal_time > 0)
+    return {"pairs": int(keep.sum()), "median": _stat(r[keep], 0.5), "p95": _stat(r[keep], 0.95)}
