@@ -278,13 +278,14 @@ def main(argv=None) -> int:
             if cause is not None:
                 print(f"{todo[k]}: failed: {cause}", file=sys.stderr)
     maps = list(args.maps)
-    text = f"Field suite, variant `{args.name}`" + (f" (`{args.config}`)" if args.config else "") + \
-        f", {args.queries} seeded queries per map, robot radius {args.robot_radius} m\n\n" + \
-        "Planner's descent (eq. 9 + guard + one-sided fallback + boundary following + subgoal chains):\n\n" + \
-        table(out, maps) + "\n\nThe field's own descent (the same without subgoal chains):\n\n" + \
-        table(out, maps, "success_field") + "\n\nFailure kinds of the field's own descent:\n\n" + \
-        kinds_table(out, maps) + "\n\nPath quality against FMM's time-optimal path on the same queries (queries both "
-        "solved), and T / the optimal travel time:\n\n" + quality_table(out, maps) + f"\n\n{machine_line()}\n"
+    text = (f"Field suite, variant `{args.name}`" + (f" (`{args.config}`)" if args.config else "")
+            + f", {args.queries} seeded queries per map, robot radius {args.robot_radius} m\n\n"
+            + "Planner's descent (eq. 9 + guard + one-sided fallback + boundary following + subgoal chains):\n\n"
+            + table(out, maps) + "\n\nThe field's own descent (the same without subgoal chains):\n\n"
+            + table(out, maps, "success_field") + "\n\nFailure kinds of the field's own descent:\n\n"
+            + kinds_table(out, maps) + "\n\nPath quality against FMM's time-optimal path on the same queries "
+            + "(queries both solved), and T / the optimal travel time:\n\n" + quality_table(out, maps)
+            + f"\n\n{machine_line()}\n")
     print(text)
     (out / "summary.md").write_text(text)
     plot(out, maps, out / "success_by_range.png")

@@ -57,6 +57,8 @@ def test_field_suite_trains_through_the_pipeline_and_tabulates(tiny_map):
     extra = read_checkpoint(out / "tiny.yaml.pt")["extra"]
     assert "subgoals" in extra and extra["report"]["success_guarded"]["queries"] == 4
     assert "tiny.yaml" in r.stdout and (out / "summary.md").exists()
+    assert rep["bound"]["pairs"] == 4 and "quality" in rep["success_field"]  # issue 24's figures, on the same queries
+    assert "| tiny.yaml | field's own descent |" in r.stdout
 
 
 @pytest.mark.parametrize("table", ["gibson", "realworld"])
