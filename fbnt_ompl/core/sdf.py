@@ -101,3 +101,27 @@ def motion_time_batch(A, B, cap, step, grid, shape, gstrides, origin, res, radiu
         if out[i] < 0.0:
             out[i] = piece * total
     return out
+
+
+@njit(cache=True)
+def segment_clear_batch(A, B, step, limit, grid, shape, gstrides, origin, res):
+    """Whether the straight motions ``A[i] -> B[i]`` (``[n, d]``) keep the interpolated signed distance ``grid``
+    (flat, cell centres, as :func:`_clearance`) at or above ``limit`` metres at every point ``step`` metres apart,
+    both ends included -> ``[n]`` bool; each motion stops at its first point below."""
+    n, d = A.shape
+    out = np.ones(n, np.bool_)
+    g = np.empty(d)
+    p = np.empty(d)
+    for i in range(n):
+        length = 0.0
+        for a in range(d):
+            length += (B[i, a] - A[i, a]) ** 2
+        m = max(1, int(math.ceil(math.sqrt(length) / step)))
+        for j in range(m + 1):
+            f = j / m
+            for a in range(d):
+                p[a] = A[i, a] + f * (B[i, a] - A[i, a])
+            if _clearance(p, grid, shape, gstrides, origin, res, g) < limit:
+                out[i] = False
+                break
+    return out

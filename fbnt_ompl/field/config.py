@@ -233,6 +233,11 @@ class TrainConfig:
     distance over S*_max (NTFields builds the same bound in as T = |qs - qg| / tau with tau < 1). Without it the
     Eikonal loss alone let the embedding fold: distant points got nearly equal embeddings (T 2.6 m where FMM
     gives 10 m on small_house) and descents stalled far from each other."""
+    upper_bound_weight: float = 0.0
+    """Weight of the sight-line upper bound ``(relu(T - c) / (c + 0.1))^2`` (0 = off): for a pair whose straight
+    segment the robot can travel (clearance >= 0 at the validator's resolution), ``c`` is that segment's travel
+    time under S*, and the optimal time is at most ``c`` (the local constraint of quasimetric RL, Wang et al. 2023;
+    no solver). With the Euclidean lower bound it pins T along sight lines and caps over-estimation."""
     progressive_start: float = 0.3
     """Progressive speed (P-NTFields): train against a S* + (1 - a) S*_max with a rising linearly from
     ``progressive_start`` to 1 over the first ``progressive_fraction`` of the steps (1 = off). On small_house
@@ -313,6 +318,7 @@ class TrainConfig:
                f"loss '{self.loss}': expected 'paper', 'inverse', 'symmetric', 'mixed' or 'log'")
         _check(self.paper_weight >= 0, f"paper_weight {self.paper_weight}: expected >= 0")
         _check(self.lower_bound_weight >= 0, f"lower_bound_weight {self.lower_bound_weight}: expected >= 0")
+        _check(self.upper_bound_weight >= 0, f"upper_bound_weight {self.upper_bound_weight}: expected >= 0")
         _check(0 < self.progressive_start <= 1, f"progressive_start {self.progressive_start}: expected in (0, 1]")
         _check(0 < self.progressive_fraction <= 1,
                f"progressive_fraction {self.progressive_fraction}: expected in (0, 1]")

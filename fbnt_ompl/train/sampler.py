@@ -35,12 +35,36 @@ class PairBatch:
     """Target speed S* at the starts, ``[N]``."""
     sg: torch.Tensor
     """Target speed S* at the goals, ``[N]``."""
+    sight: torch.Tensor | None = None
+    """Travel time under S* of the straight segment start -> goal where the robot can travel it, else ``inf``,
+    ``[N]`` (:func:`sight_line_times`; None unless ``upper_bound_weight`` > 0)."""
 
     def __len__(self) -> int:
         return len(self.qs)
 
     def subset(self, idx: torch.Tensor) -> "PairBatch":
-        return PairBatch(self.qs[idx], self.qg[idx], self.ss[idx], self.sg[idx])
+        return PairBatch(self.qs[idx], self.qg[idx], self.ss[idx], self.sg[idx],
+                         None if self.sight is None else self.sight[idx])
+
+
+def sight_line_times(world: GridWorld, robot_radius: float, cfg: FieldConfig, qs: np.ndarray, qg: np.ndarray
+                     ) -> np.ndarray:
+    """Seconds under S* of each straight segment ``qs[i] -> qg[i]`` (``[n, d]``) along which the robot's clearance
+    stays >= 0 at the validator's resolution, ``inf`` for the others -> ``[n]`` (compiled:
+    :func:`~fbnt_ompl.core.sdf.segment_clear_batch`, :func:`~fbnt_ompl.core.sdf.motion_time_batch`)."""
+    from fbnt_ompl.core.collision import motion_resolution
+    from fbnt_ompl.core.sdf import flat_grid, motion_time_batch, segment_clear_batch
+
+    a, b = np.ascontiguousarray(qs, float), np.ascontiguousarray(qg, float)
+    grid = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float), float(world.resolution))
+    step = motion_resolution(world, robot_radius)
+    free = segment_clear_batch(a, b, step, float(robot_radius), *grid)  # [n]
+    out = np.full(len(a), np.inf)
+    sp = cfg.speed
+    if free.any():
+        out[free] = motion_time_batch(a[free], b[free], np.full(int(free.sum()), np.inf), step, *grid,
+                                      float(robot_radius) + sp.margin, sp.d_min, sp.d_max, sp.s_const)
+    return out
 
 
 class PairSampler:
@@ -136,4 +160,7 @@ class PairSampler:
         ss = target_speed(self.world.distance(qs), self.r, sp)
         sg = target_speed(self.world.distance(qg), self.r, sp)
         t = lambda a: torch.as_tensor(a, dtype=dtype, device=device)  # noqa: E731
-        return PairBatch(t(qs), t(qg), t(ss), t(sg))
+        sight = None
+        if self.cfg.train.upper_bound_weight > 0:
+            sight = t(sight_line_times(self.world, self.r, self.cfg, qs, qg))
+        return PairBatch(t(qs), t(qg), t(ss), t(sg), sight)

@@ -69,3 +69,37 @@ def test_constant_speed_gives_euclidean_time(trained_empty_field):
     rel = np.abs(t - euclid) / euclid
     assert np.median(rel) < 0.12, np.median(rel)  # seeds 0-3: 0.014-0.017
     assert np.median(np.abs(np.linalg.norm(g, axis=1) - 1)) < 0.1
+
+
+def test_sight_line_times_are_the_free_segments_travel_times():
+    from fbnt_ompl.field.speed import motion_time
+    from fbnt_ompl.train.sampler import sight_line_times
+    from fieldtest_helpers import walls_world
+
+    w = walls_world()  # wall across x = 2 m below y = 2.8 m
+    cfg = small_config()
+    qs = np.array([[1.5, 1.5], [1.5, 1.5], [2.5, 3.5], [1.5, 2.0]])
+    qg = np.array([[1.5, 2.5], [2.5, 1.5], [3.5, 3.5], [1.5, 2.0]])  # free, through the wall, free, zero length
+    c = sight_line_times(w, 0.1, cfg, qs, qg)
+    assert np.isinf(c[1]) and np.isfinite(c[[0, 2, 3]]).all() and c[3] == 0.0
+    step = 0.025
+    for i in (0, 2):
+        assert c[i] == pytest.approx(motion_time(w, 0.1, cfg.speed, qs[i], qg[i], step), rel=1e-3)
+        assert c[i] >= np.linalg.norm(qg[i] - qs[i])  # S* <= 1 m/s
+
+
+def test_upper_bound_penalises_only_a_time_above_the_sight_line(world):
+    torch.manual_seed(0)
+    cfg = small_config(upper_bound_weight=1.0)
+    model = build_model(world, cfg)
+    sampler = PairSampler(world, model.dec, cfg, seed=3)
+    b = sampler.batch(400, dtype=torch.float32)
+    assert b.sight is not None and torch.isfinite(b.sight).any() and torch.isinf(b.sight).any()
+    off = small_config(upper_bound_weight=0.0)
+    with_ub = pair_loss(model, b, cfg).item()
+    without = pair_loss(model, b, off).item()
+    t = model.time_and_speed(b.qs, b.qg)[0].detach()
+    seen = torch.isfinite(b.sight)
+    over = (torch.relu(t[seen] - b.sight[seen]) / (b.sight[seen] + 0.1)) ** 2
+    assert with_ub - without == pytest.approx(over.sum().item() / len(b), rel=1e-3, abs=1e-7)
+    assert PairSampler(world, model.dec, off, seed=3).batch(10).sight is None  # off: nothing computed

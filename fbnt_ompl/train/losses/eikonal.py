@@ -2,7 +2,7 @@
 
 The field's speed at both ends of a pair, ``S = 1 / |grad T|``, is compared with the (progressively blended)
 target speed S* of the TSDF model; the terms and their switches are in :class:`~fbnt_ompl.field.config.TrainConfig`
-(``loss``, ``paper_weight``, ``lower_bound_weight``, ``time_weight``, ``progressive_*``).
+(``loss``, ``paper_weight``, ``lower_bound_weight``, ``upper_bound_weight``, ``time_weight``, ``progressive_*``).
 """
 
 from __future__ import annotations
@@ -43,6 +43,11 @@ def pair_loss(model: Field, b: PairBatch, cfg: FieldConfig, dense: bool = False,
     if cfg.train.lower_bound_weight > 0:
         lb = torch.linalg.vector_norm(b.qs - b.qg, dim=-1) / max_speed(cfg.speed)  # [N] straight line at top speed
         loss = loss + cfg.train.lower_bound_weight * (torch.relu(lb - t) / (lb + 0.1)) ** 2
+    if cfg.train.upper_bound_weight > 0 and b.sight is not None:
+        seen = torch.isfinite(b.sight)  # [N] pairs joined by a sight line
+        c = torch.where(seen, b.sight, torch.zeros_like(b.sight))
+        ub = torch.where(seen, (torch.relu(t - c) / (c + 0.1)) ** 2, torch.zeros_like(t))
+        loss = loss + cfg.train.upper_bound_weight * ub
     if cfg.train.time_weight > 0:
         wt = torch.exp(-cfg.train.time_weight * t.detach())
         return (wt * loss).sum() / wt.sum()
