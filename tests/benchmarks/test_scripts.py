@@ -92,3 +92,17 @@ def test_baselines_print_a_row_per_planner():
 def test_fbnt_planner_benchmark_prints_its_timing():
     r = run("fbnt_planner.py", "--map", "small_house", "--model", ROOT / "models" / "small_house.pt", "--queries", 3)
     assert "planning time: median" in r.stdout and "solved by: direct" in r.stdout
+
+
+def test_planner_settings_prints_solved_counts_with_the_catalogue_settings(tmp_path):
+    from fbnt_ompl.ompl.registry import PLANNER_SETTINGS
+
+    r = run("planner_settings.py", "--map", "small_house", "--planners", "aitstar", "rrtstar", "--queries", 2,
+            "--time-limit", 1, "--jobs", 1, "--out", tmp_path,
+            "--set", "rrtstar:range=1.5")
+    rows = {line.split("|")[1].strip(): line for line in r.stdout.splitlines() if line.startswith("| ") and "/2 |" in line}
+    assert set(rows) == {"aitstar", "rrtstar"}
+    assert f"samples_per_batch={PLANNER_SETTINGS['aitstar']['samples_per_batch']}" in rows["aitstar"]
+    assert "range=1.5" in rows["rrtstar"]
+    saved = json.loads((tmp_path / "aitstar.json").read_text())
+    assert 0 <= saved["solved"] <= saved["queries"] == 2
