@@ -238,6 +238,10 @@ class TrainConfig:
     segment the robot can travel (clearance >= 0 at the validator's resolution), ``c`` is that segment's travel
     time under S*, and the optimal time is at most ``c`` (the local constraint of quasimetric RL, Wang et al. 2023;
     no solver). With the Euclidean lower bound it pins T along sight lines and caps over-estimation."""
+    seam_weight: float = 0.0
+    """Weight of the seam-agreement penalty ``(alpha beta)^2 sum_i w_i |Phi_i - Phi|^2`` at both ends of each pair
+    (0 = off; FB-NTFields only): the subdomains blended at a point are pulled to one embedding, which bounds the
+    window-gradient term of grad Phi that turns grad T without changing its length."""
     progressive_start: float = 0.3
     """Progressive speed (P-NTFields): train against a S* + (1 - a) S*_max with a rising linearly from
     ``progressive_start`` to 1 over the first ``progressive_fraction`` of the steps (1 = off). On small_house
@@ -319,6 +323,7 @@ class TrainConfig:
         _check(self.paper_weight >= 0, f"paper_weight {self.paper_weight}: expected >= 0")
         _check(self.lower_bound_weight >= 0, f"lower_bound_weight {self.lower_bound_weight}: expected >= 0")
         _check(self.upper_bound_weight >= 0, f"upper_bound_weight {self.upper_bound_weight}: expected >= 0")
+        _check(self.seam_weight >= 0, f"seam_weight {self.seam_weight}: expected >= 0")
         _check(0 < self.progressive_start <= 1, f"progressive_start {self.progressive_start}: expected in (0, 1]")
         _check(0 < self.progressive_fraction <= 1,
                f"progressive_fraction {self.progressive_fraction}: expected in (0, 1]")

@@ -68,6 +68,16 @@ class TimeField(FieldFacts, nn.Module):
         out = q.new_zeros(len(q), self.cfg.model.embedding)
         return out.index_add(0, point, wn[:, None] * phi)  # [N, k]
 
+    def seam_spread(self, q: torch.Tensor) -> torch.Tensor:
+        """``sum_i w_i |Phi_i(q) - Phi(q)|^2`` at points ``q [N, d]`` -> ``[N]``: how far the subdomains' embeddings
+        blended at a point disagree (0 where one subdomain covers it). Blending gives ``grad Phi = sum_i w_i grad
+        Phi_i + sum_i (grad w_i)(Phi_i - Phi)``; the second term, which the Eikonal loss never sees, grows with it."""
+        point, sub, wn = self._pairs(q)
+        phi = self.encoders.forward_grouped(self._normalise(q[point], sub), sub)  # [P, k]
+        mean = q.new_zeros(len(q), self.cfg.model.embedding).index_add(0, point, wn[:, None] * phi)  # [N, k]
+        dev = wn * ((phi - mean[point]) ** 2).sum(-1)  # [P]
+        return q.new_zeros(len(q)).index_add(0, point, dev)  # [N]
+
     def embed_dense(self, q: torch.Tensor) -> torch.Tensor:
         """Same as :meth:`embed` but evaluating every subdomain at every point (reference, slower)."""
         w = self.dec.dense_weights_torch(q)  # [n_sub, N]

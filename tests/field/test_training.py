@@ -103,3 +103,20 @@ def test_upper_bound_penalises_only_a_time_above_the_sight_line(world):
     over = (torch.relu(t[seen] - b.sight[seen]) / (b.sight[seen] + 0.1)) ** 2
     assert with_ub - without == pytest.approx(over.sum().item() / len(b), rel=1e-3, abs=1e-7)
     assert PairSampler(world, model.dec, off, seed=3).batch(10).sight is None  # off: nothing computed
+
+
+def test_seam_spread_is_zero_inside_one_subdomain_and_enters_the_loss(world):
+    torch.manual_seed(0)
+    cfg = small_config(seam_weight=0.5)
+    model = build_model(world, cfg)
+    sampler = PairSampler(world, model.dec, cfg, seed=4)
+    b = sampler.batch(300, dtype=torch.float32)
+    pts = torch.cat([b.qs, b.qg])
+    spread = model.seam_spread(pts).detach()  # [2N]
+    idx, w = model.dec.candidates_torch(pts)
+    single = (w > 0).sum(1) == 1  # points one subdomain covers alone
+    assert single.any() and (~single).any()
+    assert torch.all(spread[single] == 0) and torch.all(spread[~single] >= 0) and spread[~single].max() > 0
+    m = cfg.model
+    extra = 0.5 * (m.alpha * m.beta) ** 2 * (spread[:len(b)] + spread[len(b):]).mean().item()
+    assert pair_loss(model, b, cfg).item() - pair_loss(model, b, small_config()).item() == pytest.approx(extra, rel=1e-3)

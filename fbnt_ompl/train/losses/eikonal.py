@@ -2,7 +2,7 @@
 
 The field's speed at both ends of a pair, ``S = 1 / |grad T|``, is compared with the (progressively blended)
 target speed S* of the TSDF model; the terms and their switches are in :class:`~fbnt_ompl.field.config.TrainConfig`
-(``loss``, ``paper_weight``, ``lower_bound_weight``, ``upper_bound_weight``, ``time_weight``, ``progressive_*``).
+(``loss``, ``paper_weight``, ``lower_bound_weight``, ``upper_bound_weight``, ``seam_weight``, ``time_weight``, ``progressive_*``).
 """
 
 from __future__ import annotations
@@ -48,6 +48,10 @@ def pair_loss(model: Field, b: PairBatch, cfg: FieldConfig, dense: bool = False,
         c = torch.where(seen, b.sight, torch.zeros_like(b.sight))
         ub = torch.where(seen, (torch.relu(t - c) / (c + 0.1)) ** 2, torch.zeros_like(t))
         loss = loss + cfg.train.upper_bound_weight * ub
+    if cfg.train.seam_weight > 0 and hasattr(model, "seam_spread"):
+        m = cfg.model
+        spread = model.seam_spread(torch.cat([b.qs, b.qg], 0))  # [2N]
+        loss = loss + cfg.train.seam_weight * (m.alpha * m.beta) ** 2 * (spread[:len(b)] + spread[len(b):])
     if cfg.train.time_weight > 0:
         wt = torch.exp(-cfg.train.time_weight * t.detach())
         return (wt * loss).sum() / wt.sum()
