@@ -18,14 +18,13 @@ PLANNER_SETTINGS: dict[str, dict[str, str]] = {
 }
 """Declared parameters of OMPL's planners that differ from OMPL's defaults, by CLI name; the same on every map.
 
-- AIT* ``samples_per_batch`` 500 (OMPL: 100). AIT*'s reverse search runs over the whole batch before the
-  forward search checks an edge; with 100 samples on an office floor the batch's graph rarely connects start and
-  goal through the doors, and every failed edge restarts the repair of the reverse tree. 500 samples connect it
-  in the first batches (Willow Garage, length objective, 20 seeded queries, 5 s: 15 solved against 9; the small
-  house: 20 against 20; benchmarks/README.md, issue 27).
+- AIT* ``samples_per_batch`` 500 (OMPL: 100). OMPL's default suits problems the size of its demos; on an office
+  floor AIT* solves more queries in the same time with larger batches, best at 500 of 100-1000 (Willow Garage, length objective, 20 seeded queries, 5 s: 11 solved against 9 as
+  ``fbnt-ompl plan`` runs them, 15 against 9 with the planner straight on the scene; the small house: 20 against
+  20; benchmarks/README.md, issue 27).
 
 BIT*, EIT*, LazyPRM*, RRT*, RRTConnect, LazyPRM and PRM run with OMPL's defaults (measured: EIT* with
-``batch_size`` 500 solves 16 of the same 20 against 15, within the spread of seeds). Every planner's settings are
+``batch_size`` 500 solves 16 of the same 20 against 15 straight on the scene, within the spread of seeds). Every planner's settings are
 written into the benchmark logs.
 """
 

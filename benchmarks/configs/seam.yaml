@@ -1,0 +1,5 @@
+# Issue 24 lead: the default field plus the seam-agreement penalty (TrainConfig.seam_weight); the choice of the
+# weight is in benchmarks/README.md (issue 24).
+#   python benchmarks/field_suite.py --name seam --config benchmarks/configs/seam.yaml
+train:
+  seam_weight: 0.01
