@@ -308,16 +308,18 @@ def success_by_range(world: GridWorld, robot_radius: float, queries: np.ndarray,
 
 
 def quality_by_planner(world: GridWorld, robot_radius: float, queries: np.ndarray, records: list, names: list[str],
-                       geodesic: Optional[np.ndarray] = None) -> dict:
+                       geodesic: Optional[np.ndarray] = None, validator=None) -> dict:
     """Each planner's successful paths against FMM's time-optimal path on the same query (the TSDF speed of the
     default :class:`~fbnt_ompl.field.config.SpeedConfig`): :func:`fbnt_ompl.evaluate.quality.path_quality` without
-    its per-query list, by planner (one FMM solve per query)."""
+    its per-query list, by planner (one FMM solve per query; ``validator`` judges the paths, built when None)."""
+    from fbnt_ompl.core.validate import Validator
     from fbnt_ompl.evaluate.quality import Reference, path_quality
     from fbnt_ompl.field.config import SpeedConfig
 
     q = np.asarray(queries, float)
     speed = SpeedConfig()
-    ref = Reference.build(world, robot_radius, speed, q, geodesic=geodesic)
+    validator = validator or Validator(world, robot_radius)
+    ref = Reference.build(world, robot_radius, speed, q, validator=validator, geodesic=geodesic)
     out = {}
     for name in names:
         ok = np.zeros(len(q), bool)
@@ -325,7 +327,7 @@ def quality_by_planner(world: GridWorld, robot_radius: float, queries: np.ndarra
         for r in records:
             if r.planner == name and r.success:
                 ok[r.query], paths[r.query] = True, r.path
-        qd = path_quality(world, robot_radius, speed, paths, ok, ref)
+        qd = path_quality(world, robot_radius, speed, paths, ok, ref, validator)
         qd.pop("per_query")
         out[name] = qd
     return out
@@ -374,7 +376,8 @@ def run_benchmark(world: GridWorld, robot_radius: float, planners: Mapping[str, 
     experiments = [parse_log(p) for p in ran["logs"]]  # read once: the per-query database and the per-map one
     result = write_results(world, robot_radius, list(planners), queries, ran["runs"], experiments, time_limit,
                            out_dir, seed=seed, wall_time_s=ran["wall_time_s"], extra_info=extra_info,
-                           errors=ran["errors"], memory_limit_mb=memory_limit_mb, plots=plots)
+                           errors=ran["errors"], memory_limit_mb=memory_limit_mb, plots=plots,
+                           validator=ran["validator"])
     result["instances"] = ran["instances"]
     return result
 
@@ -445,17 +448,18 @@ def run_queries(world: GridWorld, robot_radius: float, planners: Mapping[str, Pl
         ou.setLogLevel(old_level)
     records = [session.records[(qi, k)] for qi in ids for k in names if (qi, k) in session.records]
     return {"runs": records, "logs": log_paths, "errors": errors, "wall_time_s": time.perf_counter() - t_start,
-            "instances": instances}
+            "instances": instances, "validator": validator}
 
 
 def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], queries: np.ndarray,
                   records: Sequence[RunRecord], experiments: Sequence[ExperimentLog], time_limit: float,
                   out_dir: str | os.PathLike, seed: int = 0, wall_time_s: float = math.nan,
                   extra_info: Optional[Mapping[str, Any]] = None, errors: Sequence[str] = (),
-                  memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB, plots: bool = True) -> dict:
+                  memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB, plots: bool = True, validator=None) -> dict:
     """The results of a benchmark of ``names`` on all ``queries`` (records numbered ``0..n-1``) from its runs and
     its per-query experiments: the databases, ``map.log``, ``runs.json``, ``summary.json``/``.md`` and the plots
-    (see :func:`run_benchmark` for the files). Returns ``{"summary", "runs", "files"}``."""
+    (see :func:`run_benchmark` for the files); ``validator``: the benchmark's, which judges the reference paths of
+    the quality figures (built when None). Returns ``{"summary", "runs", "files"}``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     queries = np.asarray(queries, float).reshape(-1, 2 * world.dim)
@@ -477,7 +481,8 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
     stats = bench_statistics(records, names, len(queries), time_limit)
     solved_by_all = common_queries(records, names, len(queries))
     ranges = success_by_range(world, robot_radius, queries, records, names)
-    quality = quality_by_planner(world, robot_radius, queries, records, names, np.asarray(ranges["geodesic_m"]))
+    quality = quality_by_planner(world, robot_radius, queries, records, names, np.asarray(ranges["geodesic_m"]),
+                                 validator)
     summary = {
         "config": {"map": world.name, "map_source": world.source, "n_queries": int(len(queries)),
                    "robot_radius": float(robot_radius), "time_limit": float(time_limit),
