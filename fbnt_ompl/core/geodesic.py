@@ -35,14 +35,22 @@ def travel_time(grid: GridWorld, goal: np.ndarray, speed: np.ndarray, blocked: n
     return t
 
 
-def arrival_times(world: GridWorld, robot_radius: float, source: np.ndarray,
-                  speed: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[GridWorld, np.ndarray]:
-    """``(planning grid, arrival time [*shape])`` from ``source`` (metres) for a robot of ``robot_radius``:
-    :func:`travel_time` on ``world.planning_grid`` with the cells where the robot does not fit masked; unit
-    speed (times are lengths in metres), or ``speed`` (signed distance grid in metres -> m/s)."""
+def planning_problem(world: GridWorld, robot_radius: float, speed: Callable[[np.ndarray], np.ndarray] | None = None
+                     ) -> tuple[GridWorld, np.ndarray, np.ndarray]:
+    """``(planning grid, speed [*shape], blocked [*shape])`` that :func:`travel_time` solves for a robot of
+    ``robot_radius``: ``world.planning_grid``, unit speed (times are lengths in metres) or ``speed`` (signed distance
+    grid in metres -> m/s), and the cells where the robot does not fit."""
     grid = world.planning_grid(robot_radius)
     blocked = ~grid.robot_free_mask(robot_radius)
     s = np.ones(grid.occupied.shape) if speed is None else np.asarray(speed(grid.signed_distance_grid), float)
+    return grid, s, blocked
+
+
+def arrival_times(world: GridWorld, robot_radius: float, source: np.ndarray,
+                  speed: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[GridWorld, np.ndarray]:
+    """``(planning grid, arrival time [*shape])`` from ``source`` (metres): :func:`travel_time` on the
+    :func:`planning_problem` of ``world``, ``robot_radius`` and ``speed``."""
+    grid, s, blocked = planning_problem(world, robot_radius, speed)
     return grid, travel_time(grid, np.asarray(source, float), s, blocked)
 
 
@@ -75,6 +83,12 @@ def geodesic_lengths(world: GridWorld, robot_radius: float, starts: np.ndarray, 
 
 POLL_STEPS = 8
 """Descent steps between two checks of the termination condition (of :func:`follow_gradient`; one step costs about 0.1 ms)."""
+
+
+def descent_settings(grid: GridWorld) -> tuple[float, int]:
+    """``(step in metres, largest number of steps)`` of the descent down a travel time on ``grid``: half a cell, and
+    20 times the sum of the grid's sides."""
+    return 0.5 * grid.resolution, 20 * int(sum(grid.occupied.shape))
 
 
 def descent_gradient(grid: GridWorld, time_field: np.ndarray) -> Optional[np.ndarray]:

@@ -20,6 +20,11 @@ def flat_grid(grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return grid.reshape(-1), shape, strides
 
 
+def world_grid(world) -> tuple:
+    """A world's signed-distance grid as the compiled kernels take it: ``(*flat_grid(...), origin, resolution)``."""
+    return (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float), float(world.resolution))
+
+
 @njit(cache=True)
 def _clearance(x, grid, shape, gstrides, origin, res, grad):
     """Multilinear interpolation of the clearance ``grid`` (flat, cell centres) at ``x [d]``; gradient into ``grad``."""

@@ -18,29 +18,31 @@ from dataclasses import dataclass
 import numpy as np
 
 from fbnt_ompl.core.collision import motion_resolution
-from fbnt_ompl.core.geodesic import arrival_times, descend, geodesic_lengths, read_times
+from fbnt_ompl.core.geodesic import (descend, descent_settings, geodesic_lengths, planning_problem, read_times,
+                                     travel_time)
 from fbnt_ompl.core.paths import path_length
-from fbnt_ompl.core.sdf import flat_grid, motion_time_batch
+from fbnt_ompl.core.sdf import motion_time_batch
 from fbnt_ompl.core.validate import Validator
 from fbnt_ompl.core.world import GridWorld
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.field.speed import target_speed
+from fbnt_ompl.field.speed import motion_time_args, target_speed
 
 
-def path_time(world: GridWorld, robot_radius: float, speed: SpeedConfig, path: np.ndarray) -> float:
+def path_time(world: GridWorld, robot_radius: float, speed: SpeedConfig, path: np.ndarray,
+              args: tuple | None = None) -> float:
     """Seconds to travel the polyline ``path [n, d]`` under S*: each segment by
     :func:`fbnt_ompl.field.speed.motion_time` (compiled twin :func:`fbnt_ompl.core.sdf.motion_time_batch`), at the
-    validator's resolution; ``inf`` for an empty path."""
+    validator's resolution; ``inf`` for an empty path. ``args``: :func:`~fbnt_ompl.field.speed.motion_time_args` of
+    the same world, radius and speed, made once for many paths (made here when None)."""
     path = np.asarray(path, float)
     if len(path) == 0:
         return float("inf")
     if len(path) == 1:
         return 0.0
-    compiled = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float), float(world.resolution),
-                float(robot_radius) + speed.margin, speed.d_min, speed.d_max, speed.s_const)
+    args = args if args is not None else motion_time_args(world, robot_radius, speed)
     a, b = np.ascontiguousarray(path[:-1]), np.ascontiguousarray(path[1:])  # [n - 1, d] each
     caps = np.full(len(a), np.inf)
-    return float(motion_time_batch(a, b, caps, motion_resolution(world, robot_radius), *compiled).sum())
+    return float(motion_time_batch(a, b, caps, motion_resolution(world, robot_radius), *args).sum())
 
 
 @dataclass
@@ -66,22 +68,26 @@ class Reference:
         v = validator or Validator(world, robot_radius)
         n = len(queries)
         opt, t, length, clear = (np.full(n, np.nan) for _ in range(4))
+        grid, s, blocked = planning_problem(world, robot_radius, lambda sd: target_speed(sd, robot_radius, speed))
+        step, budget = descent_settings(grid)  # as the FMM baseline planner descends
+        args = motion_time_args(world, robot_radius, speed)
         for i, q in enumerate(np.asarray(queries, float)):
             start, goal = q[:d], q[d:]
-            grid, times = arrival_times(world, robot_radius, goal, lambda sd: target_speed(sd, robot_radius, speed))
+            times = travel_time(grid, goal, s, blocked)
             opt[i] = read_times(grid, times, start[None])[0]
-            path, reached = descend(grid, times, start, goal, 0.5 * grid.resolution,
-                                    20 * int(sum(grid.occupied.shape)), lambda: False)
+            path, reached = descend(grid, times, start, goal, step, budget, lambda: False)
             verdict = v(path, start, goal)
             if reached and verdict.valid:
-                t[i] = path_time(world, robot_radius, speed, path)
+                t[i] = path_time(world, robot_radius, speed, path, args)
                 length[i], clear[i] = verdict.length, verdict.min_clearance
         if geodesic is None:
             geodesic = geodesic_lengths(world, robot_radius, queries[:, :d], queries[:, d:])
         return cls(opt, np.asarray(geodesic, float), t, length, clear)
 
 
-def _stat(x: np.ndarray, q: float) -> float | None:
+def finite_quantile(x: np.ndarray, q: float) -> float | None:
+    """Quantile ``q`` of the finite values of ``x``, or None when there are none."""
+    x = np.asarray(x, float)
     x = x[np.isfinite(x)]
     return float(np.quantile(x, q)) if len(x) else None
 
@@ -98,20 +104,21 @@ def path_quality(world: GridWorld, robot_radius: float, speed: SpeedConfig, path
     ok = np.asarray(ok, bool)
     n = len(ok)
     t, length, clear = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    args = motion_time_args(world, robot_radius, speed)
     for i in np.flatnonzero(ok & np.isfinite(ref.fmm_time)):
         p = np.asarray(paths[i], float)
-        t[i] = path_time(world, robot_radius, speed, p)
+        t[i] = path_time(world, robot_radius, speed, p, args)
         length[i] = path_length(p)
         clear[i] = v(p).min_clearance
     both = np.isfinite(t)
     ratio = t / ref.fmm_time  # [n]
     ratio_opt = t / ref.optimal_time
     length_ratio = length / np.maximum(ref.geodesic, 1e-9)
-    own, fmm = _stat(clear[both], 0.5), _stat(ref.fmm_clearance[both], 0.5)
+    own, fmm = finite_quantile(clear[both], 0.5), finite_quantile(ref.fmm_clearance[both], 0.5)
     return {"queries": int(both.sum()),
-            "time_ratio": {"median": _stat(ratio, 0.5), "p90": _stat(ratio, 0.9)},
-            "time_ratio_optimum": {"median": _stat(ratio_opt, 0.5), "p90": _stat(ratio_opt, 0.9)},
-            "length_ratio": {"median": _stat(length_ratio, 0.5)},
+            "time_ratio": {"median": finite_quantile(ratio, 0.5), "p90": finite_quantile(ratio, 0.9)},
+            "time_ratio_optimum": {"median": finite_quantile(ratio_opt, 0.5), "p90": finite_quantile(ratio_opt, 0.9)},
+            "length_ratio": {"median": finite_quantile(length_ratio, 0.5)},
             "clearance": {"median_m": own, "fmm_median_m": fmm,
                           "ratio": own / fmm if own is not None and fmm else None},
             "per_query": [None if not np.isfinite(x) else round(float(x), 4) for x in ratio]}
@@ -121,4 +128,4 @@ def bound_ratio(times: np.ndarray, ref: Reference) -> dict:
     """``T / optimal travel time`` of the queries (``times [n]``: the field's T(start, goal)): median and p95."""
     r = np.asarray(times, float) / ref.optimal_time  # [n]
     keep = np.isfinite(r) & (ref.optimal_time > 0)
-    return {"pairs": int(keep.sum()), "median": _stat(r[keep], 0.5), "p95": _stat(r[keep], 0.95)}
+    return {"pairs": int(keep.sum()), "median": finite_quantile(r[keep], 0.5), "p95": finite_quantile(r[keep], 0.95)}

@@ -21,7 +21,7 @@ from fbnt_ompl.train.sampler import PairSampler
 from fbnt_ompl.descent.descent import ClearanceGuard
 from fbnt_ompl.descent.options import DescentOptions
 from fbnt_ompl.evaluate.diagnose import count_kinds, failure_kinds
-from fbnt_ompl.evaluate.quality import Reference, bound_ratio, path_quality
+from fbnt_ompl.evaluate.quality import Reference, bound_ratio, finite_quantile, path_quality
 from fbnt_ompl.descent.subgoals import descend_or_chain, field_graph
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.speed import target_speed
@@ -194,8 +194,8 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
             ref = Reference.build(world, r, model.cfg.speed, q, v, lengths)
             rep["bound"] = bound_ratio(model.time_and_grad(q[:, :d], q[:, d:])[0], ref)
             rep["fmm_path"] = {"solved": int(np.isfinite(ref.fmm_time).sum()),
-                               "time_ratio_optimum": _median(ref.fmm_time / ref.optimal_time),
-                               "clearance_median_m": _median(ref.fmm_clearance)}
+                               "time_ratio_optimum": finite_quantile(ref.fmm_time / ref.optimal_time, 0.5),
+                               "clearance_median_m": finite_quantile(ref.fmm_clearance, 0.5)}
         rep["success"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
                                       reference=ref)
         rep["success_field"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
@@ -209,12 +209,6 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
                                               options=DescentOptions(), graph=graph, reference=ref)
     return rep
-
-
-def _median(x: np.ndarray):
-    x = np.asarray(x, float)
-    x = x[np.isfinite(x)]
-    return float(np.median(x)) if len(x) else None
 
 
 def format_ranges(rows: list[dict]) -> str:

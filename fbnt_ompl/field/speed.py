@@ -48,6 +48,14 @@ def max_speed(cfg: SpeedConfig) -> float:
     return 1.0 if cfg.s_const >= 1 else free_speed(cfg)
 
 
+def motion_time_args(world, robot_radius: float, cfg: SpeedConfig) -> tuple:
+    """What :func:`fbnt_ompl.core.sdf.motion_time_batch` takes after ``step``: the world's grid
+    (:func:`~fbnt_ompl.core.sdf.world_grid`) and the TSDF constants of ``cfg`` for a robot of ``robot_radius``."""
+    from fbnt_ompl.core.sdf import world_grid
+
+    return (*world_grid(world), float(robot_radius) + cfg.margin, cfg.d_min, cfg.d_max, cfg.s_const)
+
+
 def motion_time(world, robot_radius: float, cfg: SpeedConfig, a: np.ndarray, b: np.ndarray, step: float) -> float:
     """Travel time in seconds of the straight motion ``a -> b`` (metres) under S*: the integral of ds / S*(q).
 

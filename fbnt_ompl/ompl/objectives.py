@@ -38,10 +38,10 @@ from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.ompl import ob, og
 from fbnt_ompl.ompl.registry import LEARNED_HEURISTIC_PLANNERS, OBJECTIVES
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.core.sdf import flat_grid, motion_time_batch
+from fbnt_ompl.core.sdf import motion_time_batch
 from fbnt_ompl.field.kernels.fbnt import time_pair
 from fbnt_ompl.field.fbnt import TimeField
-from fbnt_ompl.field.speed import max_speed, target_speed
+from fbnt_ompl.field.speed import max_speed, motion_time_args, target_speed
 from fbnt_ompl.ompl.setup import motion_resolution, state_to_array
 
 log = logging.getLogger(__name__)
@@ -153,9 +153,7 @@ class _TravelTime:
         """Integration step in metres (the validator's resolution)."""
         self.s_max = max_speed(speed)
         """Largest speed (m/s, at most 1): ``|b - a| / s_max`` bounds every motion's time from below."""
-        self._compiled = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float),
-                          float(world.resolution), self.robot_radius + speed.margin, speed.d_min, speed.d_max,
-                          speed.s_const)
+        self._compiled = motion_time_args(world, robot_radius, speed)
         self.motion_cost(world.lo, world.lo)  # loads the compiled kernel now, not inside the first solve
 
     def motion_cost(self, a: np.ndarray, b: np.ndarray, cap: float = math.inf) -> float:

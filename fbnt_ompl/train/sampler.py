@@ -53,17 +53,16 @@ def sight_line_times(world: GridWorld, robot_radius: float, cfg: FieldConfig, qs
     stays >= 0 at the validator's resolution, ``inf`` for the others -> ``[n]`` (compiled:
     :func:`~fbnt_ompl.core.sdf.segment_clear_batch`, :func:`~fbnt_ompl.core.sdf.motion_time_batch`)."""
     from fbnt_ompl.core.collision import motion_resolution
-    from fbnt_ompl.core.sdf import flat_grid, motion_time_batch, segment_clear_batch
+    from fbnt_ompl.core.sdf import motion_time_batch, segment_clear_batch, world_grid
+    from fbnt_ompl.field.speed import motion_time_args
 
     a, b = np.ascontiguousarray(qs, float), np.ascontiguousarray(qg, float)
-    grid = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float), float(world.resolution))
     step = motion_resolution(world, robot_radius)
-    free = segment_clear_batch(a, b, step, float(robot_radius), *grid)  # [n]
+    free = segment_clear_batch(a, b, step, float(robot_radius), *world_grid(world))  # [n]
     out = np.full(len(a), np.inf)
-    sp = cfg.speed
     if free.any():
-        out[free] = motion_time_batch(a[free], b[free], np.full(int(free.sum()), np.inf), step, *grid,
-                                      float(robot_radius) + sp.margin, sp.d_min, sp.d_max, sp.s_const)
+        out[free] = motion_time_batch(a[free], b[free], np.full(int(free.sum()), np.inf), step,
+                                      *motion_time_args(world, robot_radius, cfg.speed))
     return out
 
 

@@ -26,7 +26,8 @@ import numpy as np
 from fbnt_ompl.ompl import ob
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import target_speed
-from fbnt_ompl.core.geodesic import POLL_STEPS, descent_gradient, follow_gradient, travel_time  # noqa: F401
+from fbnt_ompl.core.geodesic import (POLL_STEPS, descent_gradient, descent_settings, follow_gradient,  # noqa: F401
+                                     planning_problem, travel_time)
 from fbnt_ompl.ompl.setup import array_to_path
 from fbnt_ompl.core.paths import rdp
 from fbnt_ompl.ompl.planners.base import PythonPlanner
@@ -61,19 +62,16 @@ class FMMPlanner(PythonPlanner):
         self.robot_radius = float(robot_radius)
         self.speed_model = speed_model
         """"tsdf" (the learned field's target speed S*) or "unit" (speed 1 wherever the robot fits)."""
-        self.grid = world.planning_grid(robot_radius)
+        cfg = speed_cfg or SpeedConfig()
+        grid, speed, blocked = planning_problem(
+            world, robot_radius, None if speed_model == "unit" else lambda sd: target_speed(sd, self.robot_radius, cfg))
+        self.grid = grid
         """The refined grid the travel time is solved on."""
-        self.step = 0.5 * self.grid.resolution
-        """Descent step in metres."""
-        self.max_steps = 20 * int(sum(self.grid.occupied.shape))
-        """Largest number of descent steps per query."""
-        sd = self.grid.signed_distance_grid
-        self.blocked = ~self.grid.robot_free_mask(self.robot_radius)
+        self.step, self.max_steps = descent_settings(grid)
+        """Descent step in metres, and the largest number of descent steps per query."""
+        self.blocked = blocked
         """Cells where the robot disc does not fit (with half a planning cell of margin for the FCL model)."""
-        if speed_model == "unit":
-            self.speed = np.ones_like(sd)
-        else:
-            self.speed = target_speed(sd, self.robot_radius, speed_cfg or SpeedConfig())
+        self.speed = speed
         """Speed per planning cell (metres per time unit)."""
         self.last_time_field: Optional[np.ndarray] = None
         """Travel-time grid of the last query (for plots), or None."""
