@@ -149,7 +149,8 @@ def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
     return "\n".join(lines)
 
 
-QUALITY_ROWS = (("success_guarded", "planner"), ("success_field", "field's own descent"), ("success", "eq. 9 alone"))
+QUALITY_ROWS = (("success_guarded", "planner"), ("success_unrefined", "planner, unrefined"),
+                ("success_field", "field's own descent"), ("success", "eq. 9 alone"))
 """The descents of the quality table: report key, name."""
 
 

@@ -39,7 +39,13 @@ def rdp(path: np.ndarray, tol: float) -> np.ndarray:
     path = np.ascontiguousarray(path, dtype=float)
     if len(path) <= 2:
         return path
-    return path[_rdp_keep(path, float(tol))]
+    return path[rdp_mask(path, tol)]
+
+
+def rdp_mask(path: np.ndarray, tol: float) -> np.ndarray:
+    """``[n]`` bool: the waypoints of ``path [n, d]`` that :func:`rdp` keeps."""
+    path = np.ascontiguousarray(path, dtype=float)
+    return np.ones(len(path), bool) if len(path) <= 2 else _rdp_keep(path, float(tol))
 
 
 @njit(cache=True)

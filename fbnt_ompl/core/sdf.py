@@ -57,14 +57,46 @@ def _clearance(x, grid, shape, gstrides, origin, res, grad):
 
 
 @njit(cache=True)
+def _clearance_2d(x, grid, shape, gstrides, origin, res, grad):
+    """:func:`_clearance` for ``d = 2`` without temporary arrays (the same operations in the same order)."""
+    u0 = (x[0] - origin[0]) / res - 0.5
+    u1 = (x[1] - origin[1]) / res - 0.5
+    f0 = min(max(math.floor(u0), 0.0), max(shape[0] - 2.0, 0.0))
+    f1 = min(max(math.floor(u1), 0.0), max(shape[1] - 2.0, 0.0))
+    i0, i1 = int(f0), int(f1)
+    t0 = min(max(u0 - f0, 0.0), 1.0)
+    t1 = min(max(u1 - f1, 0.0), 1.0)
+    a0, a1 = i0 * gstrides[0], min(i0 + 1, shape[0] - 1) * gstrides[0]
+    b0, b1 = i1 * gstrides[1], min(i1 + 1, shape[1] - 1) * gstrides[1]
+    v00, v10, v01, v11 = grid[a0 + b0], grid[a1 + b0], grid[a0 + b1], grid[a1 + b1]
+    val = (1.0 - t0) * (1.0 - t1) * v00
+    val += t0 * (1.0 - t1) * v10
+    val += (1.0 - t0) * t1 * v01
+    val += t0 * t1 * v11
+    g0 = -v00 / res * (1.0 - t1)
+    g0 += v10 / res * (1.0 - t1)
+    g0 += -v01 / res * t1
+    g0 += v11 / res * t1
+    g1 = -v00 / res * (1.0 - t0)
+    g1 += -v10 / res * t0
+    g1 += v01 / res * (1.0 - t0)
+    g1 += v11 / res * t0
+    grad[0] = g0
+    grad[1] = g1
+    return val
+
+
+@njit(cache=True)
 def clearance_batch(X, grid, shape, gstrides, origin, res):
     """:func:`_clearance` at every row of ``X [n, d]``: values ``[n]`` and gradients ``[n, d]``."""
     n, d = X.shape
     vals = np.empty(n)
     grads = np.empty((n, d))
     g = np.empty(d)
+    two = d == 2
     for i in range(n):
-        vals[i] = _clearance(X[i], grid, shape, gstrides, origin, res, g)
+        vals[i] = _clearance_2d(X[i], grid, shape, gstrides, origin, res, g) if two else \
+            _clearance(X[i], grid, shape, gstrides, origin, res, g)
         grads[i] = g
     return vals, grads
 
@@ -79,6 +111,7 @@ def motion_time_batch(A, B, cap, step, grid, shape, gstrides, origin, res, radiu
     out = np.empty(n)
     g = np.empty(d)
     p = np.empty(d)
+    two = d == 2
     for i in range(n):
         length = 0.0
         for a in range(d):
@@ -95,7 +128,8 @@ def motion_time_batch(A, B, cap, step, grid, shape, gstrides, origin, res, radiu
             f = j / m
             for a in range(d):
                 p[a] = A[i, a] + f * (B[i, a] - A[i, a])
-            c = _clearance(p, grid, shape, gstrides, origin, res, g) - radius
+            c = (_clearance_2d(p, grid, shape, gstrides, origin, res, g) if two else
+                 _clearance(p, grid, shape, gstrides, origin, res, g)) - radius
             c = min(max(c, d_min), d_max)
             t = s_const / d_max * c
             inv = 1.0 / (t * t * (2.0 - t) * (2.0 - t))
@@ -117,6 +151,7 @@ def segment_clear_batch(A, B, step, limit, grid, shape, gstrides, origin, res):
     out = np.ones(n, np.bool_)
     g = np.empty(d)
     p = np.empty(d)
+    two = d == 2
     for i in range(n):
         length = 0.0
         for a in range(d):
@@ -126,7 +161,9 @@ def segment_clear_batch(A, B, step, limit, grid, shape, gstrides, origin, res):
             f = j / m
             for a in range(d):
                 p[a] = A[i, a] + f * (B[i, a] - A[i, a])
-            if _clearance(p, grid, shape, gstrides, origin, res, g) < limit:
+            sd = _clearance_2d(p, grid, shape, gstrides, origin, res, g) if two else \
+                _clearance(p, grid, shape, gstrides, origin, res, g)
+            if sd < limit:
                 out[i] = False
                 break
     return out

@@ -97,6 +97,9 @@ class DescentResult:
     mode: np.ndarray | None = None
     """``[n]`` int: the pass whose path is returned: 0 bidirectional, 1 start only, 2 goal only (see ``fallback``),
     3 bidirectional after boundary following (see ``follow``)."""
+    refined: np.ndarray | None = None
+    """``[n]`` bool: the path was replaced by a faster refinement
+    (:func:`~fbnt_ompl.descent.subgoals.descend_or_chain` with a refiner)."""
 
 
 def _descent_pass(fast: FastField, qs: np.ndarray, qg: np.ndarray, mode: int, step: float, tol: float,

@@ -1,4 +1,4 @@
-"""How a path is descended from a field: the eq. 9 step and the aids switched on, as one value."""
+"""How a path is descended from a field: the eq. 9 step, the aids and the refinement switched on, as one value."""
 
 from __future__ import annotations
 
@@ -31,6 +31,9 @@ class DescentOptions:
     """Rounds of boundary following for ends still stalled against an obstacle (2D, with the guard; 0: off)."""
     subgoals: bool = True
     """Chain short descents through the field's subgoal graph where the direct descent fails."""
+    refine: bool = True
+    """Refine each found path under the travel-time objective (:mod:`fbnt_ompl.descent.refine`: shortcuts and an
+    elastic band on the map's TSDF speed; a path is only replaced by a faster one that passes the same check)."""
 
     @property
     def tol(self) -> float:
@@ -40,9 +43,10 @@ class DescentOptions:
     @classmethod
     def eq9(cls, step: float = 0.03, max_steps: int = 1500) -> "DescentOptions":
         """The bidirectional descent of eq. 9 alone: no guard, fallback, following or chains."""
-        return cls(step=step, max_steps=max_steps, guard=None, fallback=False, follow=0, subgoals=False)
+        return cls(step=step, max_steps=max_steps, guard=None, fallback=False, follow=0, subgoals=False, refine=False)
 
     @classmethod
     def field_only(cls) -> "DescentOptions":
-        """The planner's descent without subgoal chains (the field's own descent: guard, fallback, following)."""
-        return cls(subgoals=False)
+        """The planner's descent without subgoal chains or refinement (the field's own descent: guard, fallback,
+        following)."""
+        return cls(subgoals=False, refine=False)

@@ -261,7 +261,7 @@ def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: Clearan
 def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, guard: ClearanceGuard,
                      graph: SubgoalGraph | None, starts: np.ndarray, goals: np.ndarray,
                      options: DescentOptions = DescentOptions(), should_stop=None, keep_traces: bool = False,
-                     is_valid=None, is_clear=None):
+                     is_valid=None, is_clear=None, refiner=None):
     """The planner's descent with ``options`` (step, tolerance, budget, fallback, following; ``guard`` is the
     :class:`~fbnt_ompl.descent.descent.ClearanceGuard` the caller built for ``options.guard``, ``graph`` the subgoal
     graph or None). Without ``graph``: :func:`~fbnt_ompl.descent.descent.extract_paths` with the guard, fallback and
@@ -271,10 +271,34 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
     ``is_valid(i, path)`` is the caller's collision check of query ``i``'s path (the Validator, OMPL's motion
     checks); without it :func:`path_clear` on the distance grid decides. ``is_clear(path)`` is the same check
     for a piece of a path (a chain's edges and links, see :func:`chain`); without it :func:`path_clear`.
+    ``refiner`` is the :class:`~fbnt_ompl.descent.refine.PathRefiner` the caller built for ``options.refine``
+    (None: no refinement): every converged path that passes ``is_valid`` is then replaced by its refinement where
+    that is faster and passes ``is_valid`` too.
 
     Returns the :class:`~fbnt_ompl.descent.descent.DescentResult`; chained queries count as converged and
     have ``mode`` 4 (their traces stay those of the failed direct descent).
     """
+    check = is_valid or (lambda i, p: path_clear(world, robot_radius, p))
+    res = _descend_or_chain(fast, world, robot_radius, guard, graph, starts, goals, options, should_stop,
+                            keep_traces, check, is_clear)
+    res.refined = np.zeros(len(res.paths), bool)
+    if refiner is None or not options.refine:
+        return res
+    for i, p in enumerate(res.paths):
+        if not res.converged[i]:
+            continue
+        if should_stop is not None and should_stop():
+            break
+        if check(i, p):
+            new = refiner.refine(p, lambda c, i=i: check(i, c))
+            res.refined[i] = new is not p
+            res.paths[i] = new
+    return res
+
+
+def _descend_or_chain(fast, world, robot_radius, guard, graph, starts, goals, options, should_stop, keep_traces,
+                      check, is_clear):
+    """:func:`descend_or_chain` before refinement; ``check(i, path)`` is the caller's check (or the grid's)."""
     step, fallback, follow = options.step, options.fallback, options.follow
 
     def direct(a, b, full):
@@ -282,7 +306,6 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
                              should_stop=should_stop, guard=guard, fallback=fallback and full,
                              follow=follow if full else 0, keep_traces=keep_traces)
 
-    check = is_valid or (lambda i, p: path_clear(world, robot_radius, p))
     if graph is None:
         return direct(starts, goals, True)
     res = direct(starts, goals, False)  # the bidirectional descent alone first: cheap, and enough for most queries

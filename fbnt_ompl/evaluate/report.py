@@ -20,6 +20,7 @@ import torch
 from fbnt_ompl.train.sampler import PairSampler
 from fbnt_ompl.descent.descent import ClearanceGuard
 from fbnt_ompl.descent.options import DescentOptions
+from fbnt_ompl.descent.refine import PathRefiner
 from fbnt_ompl.evaluate.diagnose import count_kinds, failure_kinds
 from fbnt_ompl.evaluate.quality import Reference, bound_ratio, finite_quantile, path_quality
 from fbnt_ompl.descent.subgoals import descend_or_chain, field_graph
@@ -74,9 +75,10 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
         return judged[key]
 
     t0 = time.perf_counter()
+    refiner = PathRefiner.from_world(world, r, model.cfg.speed, options.guard) if options.refine else None
     res = descend_or_chain(fast, world, r, cg, graph if options.subgoals else None, q[:, :d], q[:, d:], options,
                            keep_traces=True, is_valid=lambda i, p: verdict(i, p).valid,
-                           is_clear=lambda p: validator(p).valid)
+                           is_clear=lambda p: validator(p).valid, refiner=refiner)
     dt = time.perf_counter() - t0
     verdicts = [verdict(i, p) for i, p in enumerate(res.paths)]
     ok = np.array([vd.valid and c for vd, c in zip(verdicts, res.converged)], bool)
@@ -110,6 +112,7 @@ def success_rate(model: TimeField, world: GridWorld, n: int = 100, seed: int = 0
             reasons[key] = reasons.get(key, 0) + 1
     out = {"queries": n, "seed": seed, "guard": options.guard, "fallback": options.fallback, "follow": options.follow,
            "subgoals": graph is not None and options.subgoals, "chained": int((res.mode == 4).sum()),
+           "refine": options.refine, "refined": int(res.refined.sum()),
            "success": float(ok.mean()) if n else 0.0, "solved": int(ok.sum()),
            "converged": int(res.converged.sum()),
            "mean_length_m": float(np.mean([vd.length for vd, o in zip(verdicts, ok) if o])) if ok.any() else None,
@@ -208,6 +211,9 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
         rep["subgoal_graph"] = {"nodes": len(graph.nodes), "edges": len(graph.edges), "build_s": round(graph.build_s, 2)}
         rep["success_guarded"] = success_rate(model, world, seed=query_seed, validator=v, queries=q, lengths=lengths,
                                               options=DescentOptions(), graph=graph, reference=ref)
+        rep["success_unrefined"] = success_rate(model, world, seed=query_seed, validator=v, queries=q,
+                                                lengths=lengths, options=DescentOptions(refine=False), graph=graph,
+                                                reference=ref)
     return rep
 
 
@@ -239,7 +245,7 @@ def format_report(rep: dict) -> str:
     if "subgoal_graph" in rep:
         sg = rep["subgoal_graph"]
         lines.append(f"subgoal graph {sg['nodes']} nodes, {sg['edges']} edges, built in {sg['build_s']:.1f} s")
-    for key in ("success", "success_field", "success_guarded"):
+    for key in ("success", "success_field", "success_unrefined", "success_guarded"):
         if key not in rep:
             continue
         s = rep[key]
@@ -247,6 +253,7 @@ def format_report(rep: dict) -> str:
         how += " + one-sided fallback" if s.get("fallback") else ""
         how += " + boundary following" if s.get("follow") else ""
         how += f" + subgoal chains ({s.get('chained', 0)} chained)" if s.get("subgoals") else ""
+        how += f" + refinement ({s.get('refined', 0)} refined)" if s.get("refine") else ""
         lines.append(f"success ({how}) {s['solved']}/{s['queries']} = {100 * s['success']:.1f}% validator-valid "
                      f"(converged {s['converged']}, descent {s['descent_s']:.1f} s)"
                      + (f", failures {s['failures']}" if s["failures"] else ""))

@@ -216,3 +216,26 @@ def test_simplification_never_makes_a_valid_path_invalid(trained_room):
     np.testing.assert_array_equal(planner._simplified(round_box), round_box)  # RDP alone: through the box
     open_floor = np.array([[0.3, 0.3], [0.8, 0.32], [1.3, 0.3]])  # nothing in the way: simplified
     np.testing.assert_array_equal(planner._simplified(open_floor), open_floor[[0, 2]])
+
+
+def test_refinement_makes_paths_faster_and_never_slower(trained_room, room_queries):
+    """The planner with and without refinement on the same queries: every refined path is valid and no slower
+    under the travel-time objective, and together they are faster."""
+    from fbnt_ompl.evaluate.quality import path_time
+
+    world, model = trained_room
+    ss = make_simple_setup(world, R)
+    validator = Validator(world, R)
+    times = {}
+    for refine in (True, False):
+        planner = FBNTPlanner(ss.getSpaceInformation(), model, world=world, robot_radius=R, refine=refine)
+        assert planner.settings()["refine"] == str(int(refine))
+        times[refine] = []
+        for q in room_queries[:20]:
+            assert _solve(ss, planner, q[:2], q[2:]).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+            path = path_to_array(ss.getSolutionPath(), 2)
+            assert validator(path, q[:2], q[2:]).valid
+            times[refine].append(path_time(world, R, model.cfg.speed, path))
+    on, off = np.array(times[True]), np.array(times[False])
+    assert np.all(on <= off * (1 + 1e-6)), (on / off).round(3)
+    assert on.sum() < 0.9 * off.sum(), (on.sum(), off.sum())  # committed field: 0.19

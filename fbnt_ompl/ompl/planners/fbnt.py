@@ -22,6 +22,7 @@ import numpy as np
 from fbnt_ompl.ompl import ob, og
 from fbnt_ompl.descent.descent import ClearanceGuard
 from fbnt_ompl.descent.options import DEFAULT_FOLLOW, DEFAULT_GUARD, DescentOptions
+from fbnt_ompl.descent.refine import PathRefiner
 from fbnt_ompl.descent.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.ompl.setup import array_to_path, own_motion_validator, path_to_array, to_state
@@ -101,17 +102,19 @@ class FBNTPlanner(PythonPlanner):
     and off when no ``world`` is given), ``fallback`` (a stalled bidirectional descent is retried moving only
     the start, then only the goal), ``follow`` (rounds of boundary following for ends still stalled against an
     obstacle, 2D with the guard; 0 = off), ``subgoals`` (chain short descents through the field's subgoal graph
-    when the direct descent fails; needs ``world``; the graph comes from the checkpoint or is built in ``setup``).
+    when the direct descent fails; needs ``world``; the graph comes from the checkpoint or is built in ``setup``),
+    ``refine`` (replace the found path by a faster one under the travel-time objective, shortcuts and an elastic band
+    on ``world``'s TSDF speed, where it passes the same checks: :mod:`fbnt_ompl.descent.refine`; needs ``world``).
     """
 
     SETTINGS = ("method", "step", "tolerance", "max_steps", "repair", "simplify_tolerance", "guard", "fallback",
-                "follow", "subgoals")
+                "follow", "subgoals", "refine")
 
     def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
                  robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
                  tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
                  simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True,
-                 follow: int = DEFAULT_FOLLOW, subgoals: bool = True, method: str = "fbnt"):
+                 follow: int = DEFAULT_FOLLOW, subgoals: bool = True, method: str = "fbnt", refine: bool = True):
         if method not in PLANNER_NAMES:
             raise ValueError(f"method {method!r}: expected one of {', '.join(PLANNER_NAMES)}")
         super().__init__(si, PLANNER_NAMES[method])
@@ -144,6 +147,12 @@ class FBNTPlanner(PythonPlanner):
         self.world = world
         self.subgoals = bool(subgoals) and world is not None
         """Chain descents through the subgoal graph when the direct descent fails (needs ``world``)."""
+        self.refine = bool(refine) and world is not None
+        """Refine found paths under the travel-time objective (needs ``world``)."""
+        self.refiner = PathRefiner.from_world(world, self.model.cfg.robot_radius, self.model.cfg.speed,
+                                              guard) \
+            if world is not None else None
+        """The :class:`~fbnt_ompl.descent.refine.PathRefiner` of ``world`` (None without one)."""
         self.graph: Optional[SubgoalGraph] = None
         """The field's :class:`~fbnt_ompl.descent.subgoals.SubgoalGraph` (from the checkpoint or built in ``setup``);
         edges that fail this planner's motion checks are dropped from it as queries use them, until ``clear``."""
@@ -164,7 +173,7 @@ class FBNTPlanner(PythonPlanner):
         """This planner's descent settings as one :class:`~fbnt_ompl.descent.options.DescentOptions`."""
         return DescentOptions(step=self.step, tolerance=self.tolerance, max_steps=self.max_steps,
                               guard=self.guard.margin if self.guard is not None else None, fallback=self.fallback,
-                              follow=self.follow, subgoals=self.subgoals)
+                              follow=self.follow, subgoals=self.subgoals, refine=self.refine)
 
     # --- OMPL API ------------------------------------------------------------------------------------
     def setup(self) -> None:  # noqa: D102
@@ -184,6 +193,8 @@ class FBNTPlanner(PythonPlanner):
         try:
             descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard, None, a[None], b[None],
                              dataclasses.replace(self.options, max_steps=3))
+            if self.refiner is not None:
+                self.refiner.refine(np.array([a, 0.5 * (a + b), b]), lambda p: False)
         except Exception as exc:  # noqa: BLE001 (setup must not throw; a real fault shows again in solve, as CRASH)
             log.debug("FBNT warm-up failed: %s", exc)
 
@@ -239,11 +250,12 @@ class FBNTPlanner(PythonPlanner):
         res = descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard,
                                self.graph if self.subgoals else None, start[None], goal[None], self.options,
                                should_stop=ptc, is_valid=lambda i, p: not self._stretches(self._simplified(p)),
-                               is_clear=lambda p: not invalid_stretches(self._si, p, self._motion))
+                               is_clear=lambda p: not invalid_stretches(self._si, p, self._motion),
+                               refiner=self.refiner)
         path = self._simplified(res.paths[0])
         converged = bool(res.converged[0])
         self.last_stats = {"descent_steps": int(res.steps[0]), "converged": int(converged),
-                           "descent_mode": int(res.mode[0])}
+                           "descent_mode": int(res.mode[0]), "refined": int(res.refined[0])}
         if ptc() and not converged:
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         stretches = self._stretches(path)

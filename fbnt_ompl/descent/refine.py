@@ -1,0 +1,274 @@
+"""Refinement of a found path under the travel-time objective: shortcuts and an elastic band, no solver.
+
+The descent's aids (guard, boundary following, subgoal chains) hand back valid paths that can slide along
+walls and take detours. This module lowers a path's travel time ``J = integral ds / S*(q)`` (the cost T
+estimates, :func:`fbnt_ompl.field.speed.motion_time`) in two compiled passes, using only the map's signed
+distance and the TSDF speed:
+
+1. *Shortcuts.* From each kept vertex, the farthest later vertex of the path's Ramer-Douglas-Peucker
+   simplification is joined straight where that segment keeps the clearance margin and takes less time than
+   the stretch of path it replaces.
+2. *Elastic band.* The shortcut path, resampled every ``spacing`` metres, descends the discrete travel time
+   ``J = sum_k l_k (w_k + w_k+1) / 2`` with ``w = 1 / S*``: each interior point moves against the part of
+   ``dJ/dx_k`` normal to the path, scaled by the inverse of the tension's stiffness ``w_k (1/l_k-1 + 1/l_k)``,
+   never more than a quarter of a spacing per iteration and never below the clearance margin. Tension
+   straightens the path; the gradient of ``w`` pushes it out of the slow band along walls.
+
+:meth:`PathRefiner.refine` returns the best of the three (descent path, shortcut path, relaxed path) that the
+caller's collision check accepts and that takes the least time; a path is never made slower.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+from numba import njit
+
+from fbnt_ompl.core.collision import motion_resolution
+from fbnt_ompl.core.paths import rdp, rdp_mask
+from fbnt_ompl.core.sdf import _clearance, _clearance_2d
+from fbnt_ompl.descent.options import DEFAULT_GUARD
+from fbnt_ompl.field.config import SpeedConfig
+from fbnt_ompl.field.speed import motion_time_args
+
+
+@njit(cache=True)
+def _inv_speed(c, d_min, d_max, s_const):
+    """``w = 1 / S*`` at robot clearance ``c`` (metres) and ``dw/dc`` (TSDF speed, paper Sec. III-E)."""
+    cc = min(max(c, d_min), d_max)
+    t = s_const / d_max * cc
+    s = t * t * (2.0 - t) * (2.0 - t)
+    ds_dt = 4.0 * t * (2.0 - t) * (1.0 - t)
+    dw = 0.0 if (c <= d_min or c >= d_max) else -ds_dt / (s * s) * s_const / d_max
+    return 1.0 / s, dw
+
+
+@njit(cache=True)
+def _segment(a, b, cap, step, limit, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
+    """Travel time of the straight motion ``a -> b`` (trapezoid rule at pieces of at most ``step`` metres), or
+    ``inf`` once it reaches ``cap`` or a point's signed distance falls below ``limit`` metres."""
+    d = a.shape[0]
+    g = np.empty(d)
+    p = np.empty(d)
+    two = d == 2
+    length = 0.0
+    for k in range(d):
+        length += (b[k] - a[k]) ** 2
+    length = math.sqrt(length)
+    m = max(1, int(math.ceil(length / step)))
+    piece = length / m
+    total = 0.0
+    for j in range(m + 1):
+        f = j / m
+        for k in range(d):
+            p[k] = a[k] + f * (b[k] - a[k])
+        sd = _clearance_2d(p, grid, shape, gstrides, origin, res, g) if two else \
+            _clearance(p, grid, shape, gstrides, origin, res, g)
+        if sd < limit:
+            return math.inf
+        w = _inv_speed(sd - radius, d_min, d_max, s_const)[0]
+        total += 0.5 * w if j == 0 or j == m else w
+        if piece * total >= cap:
+            return math.inf
+    return piece * total
+
+
+@njit(cache=True)
+def _shortcut(P, cand, step, limit, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
+    """Greedy shortcuts of the path ``P [n, d]`` between its vertices ``cand [m]`` (increasing, first and last
+    included): from each kept vertex, the farthest candidate joined by a faster free segment. Returns the kept
+    indices into ``P``."""
+    n = P.shape[0]
+    cum = np.zeros(n)  # [n] travel time along P up to each point
+    for i in range(n - 1):
+        cum[i + 1] = cum[i] + _segment(P[i], P[i + 1], math.inf, step, -math.inf, grid, shape, gstrides, origin,
+                                       res, radius, d_min, d_max, s_const)
+    m = cand.shape[0]
+    keep = [cand[0]]
+    a = 0
+    while a < m - 1:
+        nxt = a + 1
+        for b in range(m - 1, a + 1, -1):
+            i, j = cand[a], cand[b]
+            if _segment(P[i], P[j], cum[j] - cum[i], step, limit, grid, shape, gstrides, origin, res, radius,
+                        d_min, d_max, s_const) < math.inf:
+                nxt = b
+                break
+        if nxt == a + 1:
+            # no shortcut from here: keep the original points up to the next candidate
+            for k in range(cand[a] + 1, cand[a + 1]):
+                keep.append(k)
+        keep.append(cand[nxt])
+        a = nxt
+    return np.array(keep)
+
+
+@njit(cache=True)
+def _path_time(P, step, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
+    """Travel time of the polyline ``P [n, d]`` (:func:`_segment` per segment, no clearance limit)."""
+    total = 0.0
+    for i in range(P.shape[0] - 1):
+        total += _segment(P[i], P[i + 1], math.inf, step, -math.inf, grid, shape, gstrides, origin, res, radius,
+                          d_min, d_max, s_const)
+    return total
+
+
+@njit(cache=True)
+def _resample(X, spacing):
+    """Points every ``spacing`` metres or less along the polyline ``X [n, d]`` by arc length, ends included."""
+    n, d = X.shape
+    cum = np.zeros(n)
+    for i in range(n - 1):
+        s = 0.0
+        for a in range(d):
+            s += (X[i + 1, a] - X[i, a]) ** 2
+        cum[i + 1] = cum[i] + math.sqrt(s)
+    m = max(1, int(math.ceil(cum[n - 1] / spacing)))
+    out = np.empty((m + 1, d))
+    j = 0
+    for k in range(m + 1):
+        s = cum[n - 1] * k / m
+        while j < n - 2 and cum[j + 1] < s:
+            j += 1
+        seg = cum[j + 1] - cum[j]
+        f = 0.0 if seg <= 0.0 else min(max((s - cum[j]) / seg, 0.0), 1.0)
+        for a in range(d):
+            out[k, a] = X[j, a] + f * (X[j + 1, a] - X[j, a])
+    out[0] = X[0]
+    out[m] = X[n - 1]
+    return out
+
+
+@njit(cache=True)
+def _band(P, spacing, iters, every, rate, limit, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
+    """The elastic band of ``P``: resampled at ``spacing``, ``iters`` iterations of :func:`_relax`, resampled every
+    ``every`` of them."""
+    X = _resample(P, spacing)
+    done = 0
+    while done < iters and X.shape[0] >= 3:
+        k = min(every, iters - done)
+        _relax(X, k, rate, limit, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const)
+        done += k
+        if done < iters:
+            X = _resample(X, spacing)
+    return X
+
+
+@njit(cache=True)
+def _relax(X, iters, rate, limit, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
+    """``iters`` elastic-band iterations on ``X [n, d]`` (in place; the ends stay fixed), see the module text."""
+    n, d = X.shape
+    w = np.empty(n)
+    gw = np.empty((n, d))
+    g = np.empty(d)
+    q = np.empty(d)
+    sd = np.empty(n)
+    two = d == 2
+    for _ in range(iters):
+        for k in range(n):
+            sd[k] = _clearance_2d(X[k], grid, shape, gstrides, origin, res, g) if two else \
+                _clearance(X[k], grid, shape, gstrides, origin, res, g)
+            wk, dw = _inv_speed(sd[k] - radius, d_min, d_max, s_const)
+            w[k] = wk
+            for a in range(d):
+                gw[k, a] = dw * g[a]
+        for k in range(1, n - 1):
+            l0 = 0.0
+            l1 = 0.0
+            tn = 0.0
+            for a in range(d):
+                l0 += (X[k, a] - X[k - 1, a]) ** 2
+                l1 += (X[k + 1, a] - X[k, a]) ** 2
+                tn += (X[k + 1, a] - X[k - 1, a]) ** 2
+            l0, l1, tn = math.sqrt(l0), math.sqrt(l1), math.sqrt(tn)
+            if l0 < 1e-9 or l1 < 1e-9 or tn < 1e-9:
+                continue
+            dot = 0.0
+            for a in range(d):
+                g[a] = (0.5 * (w[k - 1] + w[k]) * (X[k, a] - X[k - 1, a]) / l0
+                        - 0.5 * (w[k] + w[k + 1]) * (X[k + 1, a] - X[k, a]) / l1
+                        + 0.5 * (l0 + l1) * gw[k, a])  # dJ/dx_k
+                dot += g[a] * (X[k + 1, a] - X[k - 1, a]) / tn
+            stiff = w[k] * (1.0 / l0 + 1.0 / l1)
+            move = 0.0
+            for a in range(d):
+                q[a] = -rate * (g[a] - dot * (X[k + 1, a] - X[k - 1, a]) / tn) / stiff  # normal part only
+                move += q[a] ** 2
+            move = math.sqrt(move)
+            cap = 0.25 * min(l0, l1)
+            if move > cap:
+                for a in range(d):
+                    q[a] *= cap / move
+            for a in range(d):
+                q[a] += X[k, a]
+            # the interpolated distance changes by at most sqrt(d) <= 2 times the move (d <= 3): check only near the limit
+            if sd[k] - limit > 2.0 * min(move, cap) or (_clearance_2d(q, grid, shape, gstrides, origin, res, g)
+                                                        if two else _clearance(q, grid, shape, gstrides, origin,
+                                                                               res, g)) >= limit:
+                for a in range(d):
+                    X[k, a] = q[a]
+    return X
+
+
+@dataclass(frozen=True)
+class PathRefiner:
+    """Refines paths on one map for one robot and speed model (build with :meth:`from_world`)."""
+
+    args: tuple
+    """The compiled kernels' grid and TSDF arguments (:func:`~fbnt_ompl.field.speed.motion_time_args`)."""
+    step: float
+    """Travel-time and clearance sampling step along a segment (metres; the validator's resolution)."""
+    limit: float
+    """Smallest signed distance a refined point or shortcut may have: robot radius plus the margin (metres)."""
+    spacing: float = 0.1
+    """Point spacing of the elastic band (metres)."""
+    iterations: int = 60
+    """Elastic-band iterations (resampled to :attr:`spacing` every :data:`RESAMPLE` of them)."""
+    rate: float = 0.5
+    """Step of an elastic-band iteration, as a fraction of the Newton step of the tension term."""
+    simplify: float = 0.01
+    """Ramer-Douglas-Peucker tolerance of the returned path (metres)."""
+
+    @classmethod
+    def from_world(cls, world, robot_radius: float, speed: SpeedConfig, margin: Optional[float] = DEFAULT_GUARD,
+                   **kw) -> "PathRefiner":
+        """The refiner of a robot of ``robot_radius`` metres in ``world`` under ``speed``; refined paths keep
+        ``margin`` metres of robot clearance (the descent guard's; None: 0)."""
+        return cls(motion_time_args(world, robot_radius, speed), motion_resolution(world, robot_radius),
+                   float(robot_radius) + float(margin or 0.0), **kw)
+
+    def time(self, path: np.ndarray) -> float:
+        """Travel time in seconds of the polyline ``path [n, d]`` (``inf`` where it leaves the margin)."""
+        return float(_path_time(np.ascontiguousarray(path, dtype=float), self.step, *self.args))
+
+    def shortcut(self, path: np.ndarray) -> np.ndarray:
+        """Pass 1: the path with faster free straight segments between its simplification's vertices."""
+        p = np.ascontiguousarray(path, dtype=float)
+        if len(p) < 3:
+            return p
+        cand = np.flatnonzero(rdp_mask(p, 0.5 * self.spacing)).astype(np.int64)  # [m] vertex indices
+        return p[_shortcut(p, cand, self.step, self.limit, *self.args)]
+
+    def relax(self, path: np.ndarray) -> np.ndarray:
+        """Pass 2: the elastic band on ``path`` resampled at :attr:`spacing`, then simplified."""
+        x = _band(np.ascontiguousarray(path, dtype=float), self.spacing, self.iterations, RESAMPLE, self.rate,
+                  self.limit, *self.args)
+        return rdp(x, self.simplify)
+
+    def refine(self, path: np.ndarray, is_valid: Callable[[np.ndarray], bool]) -> np.ndarray:
+        """The fastest of ``path``, its shortcut and its relaxed shortcut that ``is_valid`` accepts (``path`` itself
+        is not checked again: the caller found it valid)."""
+        path = np.asarray(path, float)
+        short = self.shortcut(path)
+        t_path = self.time(path)
+        for t, _, cand in sorted((self.time(c), k, c) for k, c in enumerate((self.relax(short), short))):
+            if t < t_path and is_valid(cand):
+                return cand
+        return path
+
+
+RESAMPLE = 10
+"""Elastic-band iterations between two resamplings of the band to its spacing."""
