@@ -1,9 +1,15 @@
-"""What the learned cost-to-go buys OMPL's optimising planners: BIT*, AIT*, EIT*, LazyPRM* x {Euclidean bound,
-learned T} on the travel-time objective (or on path length), against the optimum of the same objective.
+"""What the learned field buys OMPL's optimising planners: BIT*, AIT*, EIT*, LazyPRM*, RRT* x the ways to use it
+(``--heuristic`` of ``plan``: the Euclidean bound, the learned T as heuristic, T as EIT*'s best estimate, the fbnt
+planner's path as the first samples) on the travel-time objective (or on path length), against the optimum of the
+same objective.
 
     python benchmarks/heuristic.py --objective time --queries 30            # house, depot, Willow Garage
     python benchmarks/heuristic.py --objective length --queries 10 --scale auto
+    python benchmarks/heuristic.py --maps willow_garage atkinson_1f --planners bitstar aitstar eitstar rrtstar \
+        --heuristics euclidean fbnt-estimate fbnt-seed --out benchmarks/results/heuristic/ways_time
     python benchmarks/heuristic.py --objective time --table-only            # the table of what exists
+
+``fbnt-estimate`` runs for EIT* only (no other planner reads ``motionCostBestEstimate``).
 
 Each (map, planner, heuristic) is a task on a local Ray (:func:`fbnt_ompl.sweep.run.run_jobs`: ``--jobs`` at a time,
 one torch thread each) and writes
@@ -35,12 +41,17 @@ from fbnt_ompl.core.shipped import data_dir
 RESULTS = Path(__file__).resolve().parent / "results" / "heuristic"
 MAPS = ("small_house", "depot", "willow_garage")
 PLANNERS = ("bitstar", "aitstar", "eitstar", "lazyprmstar")
-HEURISTICS = ("euclidean", "fbnt")
+HEURISTICS = ("euclidean", "fbnt", "fbnt-estimate", "fbnt-seed")
+"""The ways to use the field (:data:`fbnt_ompl.ompl.registry.HEURISTICS`), in table order."""
+ESTIMATE_READERS = ("eitstar",)
+"""The planners that read ``motionCostBestEstimate`` (OMPL 1.7.0 sources: only EIT*'s queues and reverse search)."""
 CONTROL = "euclidean-nopruning"
 """``--control``: BIT* with the Euclidean bound and pruning off, as it runs with the learned heuristic (which
 separates the effect of the heuristic from that of switching pruning off)."""
 WITHIN = 1.05
 """'Near-optimal' means a cost within 5 % of the optimum."""
+WITHIN_1 = 1.01
+"""The second column: within 1 % of the optimum."""
 
 
 def optimum(world, robot_radius: float, queries: np.ndarray, objective: str, model) -> np.ndarray:
@@ -97,8 +108,27 @@ def run_one(session, start, goal, horizon: float, opt: float) -> dict:
         path = path_to_array(pdef.getSolutionPath(), len(start))
         valid = session.validator(path, start, goal).valid
         final = path_cost(session, path)
+    seed_s = getattr(planner, "last_stats", {}).get("seed_s")
     return {"status": str(status.getStatus()), "valid": bool(valid), "final_cost": final, "optimum": float(opt),
-            "trace": trace}
+            "trace": trace, "seed_s": seed_s}
+
+
+def per_call_us(session, heuristic: str, n: int = 2000) -> float:
+    """Microseconds per call of what the option adds to the planner's search, timed from Python on random state
+    pairs: the learned estimate (``fbnt-estimate``), else the motion heuristic (the learned one for ``fbnt``,
+    the Euclidean bound otherwise)."""
+    from fbnt_ompl.ompl.setup import to_state
+
+    world, space, obj = session.scene.world, session.ss.getStateSpace(), session.objective
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(world.lo, world.hi, (n, 2, world.dim))
+    scoped = [(to_state(space, a), to_state(space, b)) for a, b in pts]  # owners of the states
+    states = [(a.get(), b.get()) for a, b in scoped]
+    call = obj.motionCostBestEstimate if heuristic == "fbnt-estimate" else obj.motionCostHeuristic
+    t0 = time.perf_counter()
+    for a, b in states:
+        call(a, b)
+    return 1e6 * (time.perf_counter() - t0) / n
 
 
 def _job(args, job: tuple) -> int:
@@ -134,7 +164,10 @@ def worker(args) -> int:
         session.planner.inner.setPruning(False)
     d = world.dim
     runs = [run_one(session, q[:d], q[d:], max(args.budgets), o) for q, o in zip(queries, opt)]
-    calls = getattr(session.objective, "calls", {})
+    calls = dict(getattr(session.objective, "calls", {}))
+    if hasattr(session.objective, "estimates"):
+        calls["estimate"] = session.objective.estimates
+    calls["per_call_us"] = round(per_call_us(session, heuristic), 2)
     write_json(out / f"{map_name}__{planner}__{heuristic}.json",
                {"map": map_name, "planner": planner, "heuristic": heuristic, "objective": args.objective,
                 "scale": session.heuristic_scale, "budgets": args.budgets, "runs": runs, "heuristic_calls": calls})
@@ -179,7 +212,8 @@ def table(out: Path, maps, planners, budgets) -> str:
     horizon = max(budgets)
     head = ["map", "planner", "heuristic", "solved", "first solution median [s]"]
     head += [f"cost / optimum @{b:g} s" for b in budgets]
-    head += ["time to within 5 % median [s] (reached)", "speed-up to within 5 % vs euclidean"]
+    head += ["time to within 5 % median [s] (reached)", "within 1 % median [s] (reached)",
+             "fbnt inside [ms] median", "calls per run", "us per call", "speed-up to within 5 % vs euclidean"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m in maps:
         opt = best_known(out, m)
@@ -204,6 +238,16 @@ def table(out: Path, maps, planners, budgets) -> str:
                 t5[h] = float(np.median(times)) if times else math.inf
                 reached = sum(math.isfinite(t) for t in times)
                 cells.append(f"{_fmt_time(t5[h], horizon)} ({reached}/{len(runs)})")
+                t1 = [(_time_to(r["trace"], WITHIN_1 * r["optimum"]) if r["valid"] else math.inf) for r in runs]
+                cells.append(f"{_fmt_time(float(np.median(t1)), horizon)} ({sum(math.isfinite(t) for t in t1)}/"
+                             f"{len(runs)})" if t1 else "-")
+                seed_s = [r["seed_s"] for r in runs if r.get("seed_s") is not None]
+                cells.append(f"{1e3 * np.median(seed_s):.1f}" if seed_s else "-")
+                calls = data.get("heuristic_calls", {})
+                n_calls = calls.get("estimate") if h == "fbnt-estimate" else (
+                    calls.get("motion", 0) + calls.get("cost_to_go", 0) if "motion" in calls else None)
+                cells.append(f"{n_calls / len(runs):,.0f}" if n_calls is not None and runs else "-")
+                cells.append(f"{calls['per_call_us']:.1f}" if "per_call_us" in calls else "-")
                 rows[h] = cells
             for h, cells in rows.items():
                 if h != "euclidean" and "euclidean" in t5:
@@ -223,6 +267,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", nargs="+", default=list(MAPS))
     ap.add_argument("--planners", nargs="+", default=list(PLANNERS))
+    ap.add_argument("--heuristics", nargs="+", default=["euclidean", "fbnt"], choices=HEURISTICS,
+                    help="the ways to use the field to run (default: euclidean fbnt)")
     ap.add_argument("--objective", choices=("time", "length"), default="time")
     ap.add_argument("--queries", type=int, default=30)
     ap.add_argument("--budgets", type=float, nargs="+", default=[0.5, 1.0, 2.0, 5.0])
@@ -252,8 +298,9 @@ def main() -> int:
                 q = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
                 write_json(f, {"queries": q, "optimum": optimum(world, args.robot_radius, q, args.objective, model)})
         todo = [(m, p, h) for m in args.maps for p in args.planners
-                for h in HEURISTICS + ((CONTROL,) if args.control and p == "bitstar" else ())
-                if not (out / f"{m}__{p}__{h}.json").exists()]
+                for h in tuple(args.heuristics) + ((CONTROL,) if args.control and p == "bitstar" else ())
+                if not (out / f"{m}__{p}__{h}.json").exists()
+                and (h != "fbnt-estimate" or p in ESTIMATE_READERS)]
         from fbnt_ompl.sweep.run import run_jobs
 
         failed = run_jobs(functools.partial(_job, args), todo, args.jobs, label="/".join)

@@ -110,6 +110,8 @@ def cmd_plan(args) -> int:
             options["follow"] = 0
         if args.no_subgoals:
             options["subgoals"] = False
+        if args.no_refine:
+            options["refine"] = False
         if args.guard is not None:
             options["guard"] = args.guard or None  # 0 switches the guard off
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
@@ -318,6 +320,7 @@ def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
 
 def build_parser() -> argparse.ArgumentParser:
     from fbnt_ompl.ompl.planners import PLANNERS  # loads torch and OMPL here, where main() holds Ctrl-C back
+    from fbnt_ompl.ompl.registry import HEURISTICS
 
     parser = _Parser(prog="fbnt-ompl", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv: debug)")
@@ -343,8 +346,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--roadmap-warmup", type=count("roadmap warm-up", 0, 1000), default=5,
                    help="warm-up queries that grow a LazyPRM/PRM roadmap before timing (default 5)")
     p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf", help="FMM speed model (default tsdf)")
-    p.add_argument("--heuristic", choices=("euclidean", "fbnt"), default="euclidean",
-                   help="cost-to-go heuristic of bitstar/aitstar/eitstar/lazyprmstar (default euclidean)")
+    p.add_argument("--heuristic", choices=HEURISTICS, default="euclidean",
+                   help="how bitstar/aitstar/eitstar/lazyprmstar/rrtstar use the field: euclidean (the Euclidean "
+                        "bound alone, default), fbnt (the learned T as heuristic), fbnt-estimate (T as EIT*'s best "
+                        "estimate), fbnt-seed (the fbnt planner's path as the first samples)")
     p.add_argument("--repair", action="store_true", help="fbnt, ntfields, pntfields: replan invalid stretches with RRTConnect")
     p.add_argument("--guard", type=number("guard", allow_zero=True, at_most=10.0), default=None, metavar="M",
                    help="fbnt, ntfields, pntfields: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
@@ -352,6 +357,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fbnt, ntfields, pntfields: do not chain descents through the field's subgoal graph when the direct descent fails")
     p.add_argument("--no-follow", action="store_true",
                    help="fbnt, ntfields, pntfields: do not follow an obstacle's boundary from a stalled descent (2D)")
+    p.add_argument("--no-refine", action="store_true",
+                   help="fbnt, ntfields, pntfields: return the descent's path as found, not refined under the travel-time objective")
     p.add_argument("--no-fallback", action="store_true",
                    help="fbnt, ntfields, pntfields: do not retry a stalled descent one-sided (start only, then goal only)")
     p.set_defaults(func=cmd_plan)
@@ -371,7 +378,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmark planners through ompl.tools.Benchmark (logs, database, summary, plots)",
                        parents=[par["map"], par["robot"], par["seed"], par["time"], par["model"], par["optimising"]])
     p.add_argument("--planners", default="fbnt,rrtconnect,lazyprm,fmm",
-                   help="comma-separated planners; aitstar/eitstar/lazyprmstar/rrtstar take +fbnt (learned heuristic); "
+                   help="comma-separated planners; bitstar/aitstar/eitstar/lazyprmstar/rrtstar take +fbnt (learned "
+                        "heuristic), +fbnt-estimate or +fbnt-seed (see plan --heuristic); "
                         "fbnt+repair repairs invalid stretches with RRTConnect")
     p.add_argument("--queries", type=queries_or_count, default="50", help="a number N of seeded queries, or a JSON/.scen file")
     p.add_argument("--start", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)

@@ -36,7 +36,7 @@ import numpy as np
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.ompl import ob, og
-from fbnt_ompl.ompl.registry import LEARNED_HEURISTIC_PLANNERS, OBJECTIVES
+from fbnt_ompl.ompl.registry import LEARNED_HEURISTIC_PLANNERS, LEARNED_HEURISTICS, OBJECTIVES
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.core.sdf import motion_time_batch
 from fbnt_ompl.field.kernels.fbnt import time_pair
@@ -140,6 +140,13 @@ class FBNTCostToGo(_HeuristicObjective):
         return self.time(q, goal)
 
 
+BOUND_SHRINK = 1.0 - 1e-9
+"""Factor on the Euclidean bounds of the objectives whose motion cost is computed otherwise (the travel-time
+integral, a cost in Python): in free space cost and bound are equal up to rounding, and BIT* in 1.7.0 prunes a
+vertex of its own best path (and then follows its null parent: a segfault, see :data:`LEARNED_BITSTAR_PRUNING`)
+when rounding puts the bound a few ulps above the cost."""
+
+
 class _TravelTime:
     """The travel-time motion cost, shared by :class:`TravelTimeObjective` and :class:`LearnedTravelTimeObjective`."""
 
@@ -181,12 +188,13 @@ class TravelTimeObjective(_TravelTime, ob.PathLengthOptimizationObjective):
         ob.PathLengthOptimizationObjective.__init__(self, si)
         self._set_speed(si, world, robot_radius, speed or SpeedConfig())
         self._distance = si.distance
-        self._inv_s_max = 1.0 / self.s_max
+        self._inv_s_max = BOUND_SHRINK / self.s_max
         self.model = None
         """No learned field (see :class:`LearnedTravelTimeObjective`)."""
 
     def motion_heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
-        """The lower bound on the time of ``a -> b``: ``|b - a| / S_max`` (never above :meth:`motion_cost`)."""
+        """The lower bound on the time of ``a -> b``: ``|b - a| / S_max`` (never above :meth:`motion_cost`; times
+        :data:`BOUND_SHRINK`)."""
         return float(np.linalg.norm(b - a)) * self._inv_s_max
 
     def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
@@ -224,6 +232,87 @@ class LearnedTravelTimeObjective(_TravelTime, _HeuristicObjective):
     def cost_to_go(self, q: np.ndarray, goal: np.ndarray) -> float:
         """``max(|q - goal| / S_max, scale T(q, goal))``."""
         return max(float(np.linalg.norm(goal - q)) / self.s_max, self.learned(q, goal))
+
+
+class _LearnedEstimate:
+    """``motionCostBestEstimate(a, b)`` = the learned ``T(a, b)`` (eq. 6, cached embeddings): an estimate that may
+    exceed the cost, which EIT* orders its search by while it prunes with the admissible ``motionCostHeuristic``
+    (OMPL's objective keeps the two apart)."""
+
+    def _set_estimate(self, si: ob.SpaceInformation, model: TimeField) -> None:
+        self.dim = si.getStateDimension()
+        self.model = model
+        self._embed = EmbeddingCache(model)
+        self.estimates = 0
+        """How often OMPL asked for the best estimate."""
+
+    def estimate(self, a: np.ndarray, b: np.ndarray) -> float:
+        """The learned ``T(a, b)`` in seconds (metres at the free-space speed of 1)."""
+        m = self.model.cfg.model
+        return float(time_pair(self._embed(a), self._embed(b), m.alpha, m.beta))
+
+    def motionCostBestEstimate(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        self.estimates += 1
+        return ob.Cost(self.estimate(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))
+
+
+class EstimateTravelTimeObjective(_LearnedEstimate, TravelTimeObjective):
+    """:class:`TravelTimeObjective` (Euclidean bounds) with the learned T as the best estimate of a motion's time."""
+
+    def __init__(self, si: ob.SpaceInformation, world, robot_radius: float, model: TimeField):
+        TravelTimeObjective.__init__(self, si, world, robot_radius, model.cfg.speed)
+        self._set_estimate(si, model)
+
+
+class EstimateLengthObjective(_LearnedEstimate, ob.PathLengthOptimizationObjective):
+    """Path length (Euclidean bounds) with the learned T as the best estimate of a motion's length (T is a time at
+    a free-space speed of 1 m/s: metres where the motion keeps clear of walls)."""
+
+    def __init__(self, si: ob.SpaceInformation, model: TimeField):
+        ob.PathLengthOptimizationObjective.__init__(self, si)
+        self._set_estimate(si, model)
+
+
+class _Seedable:
+    """An objective on OMPL's base class, whose informed sampler (``RejectionInfSampler``) draws from the state
+    space's sampler, so that a seeded sampler (:mod:`fbnt_ompl.ompl.seeding`) reaches BIT*, AIT* and EIT*. The
+    Euclidean bound is the motion heuristic and OMPL's distance to the goal region the cost-to-go."""
+
+    def _set_bounds(self, si: ob.SpaceInformation, inv_speed: float) -> None:
+        self._distance = si.distance
+        self._inv_s_max = BOUND_SHRINK * float(inv_speed)
+        self._cost_to_go_fn = ob.CostToGoHeuristic(self._goal_bound)  # keep a reference alive
+        self.setCostToGoHeuristic(self._cost_to_go_fn)
+
+    def _goal_bound(self, state, goal) -> ob.Cost:
+        return ob.Cost(max(goal.distanceGoal(state), 0.0) * self._inv_s_max)
+
+    def stateCost(self, s) -> ob.Cost:  # noqa: N802 (OMPL API)
+        return self.identityCost()
+
+    def motionCostHeuristic(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        return ob.Cost(self._distance(s1, s2) * self._inv_s_max)
+
+
+class SeedableTravelTimeObjective(_Seedable, _TravelTime, ob.OptimizationObjective):
+    """:class:`TravelTimeObjective`'s costs and bounds on OMPL's base objective (see :class:`_Seedable`)."""
+
+    def __init__(self, si: ob.SpaceInformation, world, robot_radius: float, speed: SpeedConfig | None = None):
+        ob.OptimizationObjective.__init__(self, si)
+        self._set_speed(si, world, robot_radius, speed or SpeedConfig())
+        self._set_bounds(si, 1.0 / self.s_max)
+        self.model = None
+
+
+class SeedableLengthObjective(_Seedable, ob.OptimizationObjective):
+    """Path length and its Euclidean bounds on OMPL's base objective (see :class:`_Seedable`)."""
+
+    def __init__(self, si: ob.SpaceInformation):
+        ob.OptimizationObjective.__init__(self, si)
+        self._set_bounds(si, 1.0)
+
+    def motionCost(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
+        return ob.Cost(self._distance(s1, s2))
 
 
 def _goal_point(goal, dim: int) -> Optional[np.ndarray]:
@@ -285,20 +374,30 @@ orders BIT*'s queue. Measured on a toy problem (1.5 x Euclidean heuristic, 6 see
 
 def make_objective(scene, heuristic: str, model=None, scale: float = 1.0, planner: Optional[str] = None,
                    objective: str = "length"):
-    """The optimising planners' objective (``length`` or ``time``) for a :class:`~fbnt_ompl.ompl.scene.Scene`, with the
-    Euclidean bound or the learned T (``model``, scaled by ``scale``)."""
+    """The optimising planners' objective (``length`` or ``time``) for a :class:`~fbnt_ompl.ompl.scene.Scene` and
+    ``heuristic`` (:data:`~fbnt_ompl.ompl.registry.HEURISTICS`): the Euclidean bound, the learned T (``model``,
+    scaled by ``scale``) as heuristic or as best estimate, or the Euclidean bound on the base class for seeding."""
     si = scene.si
     if objective not in OBJECTIVES:
         raise InputError(f"objective {objective!r}: expected one of {', '.join(OBJECTIVES)}")
+    if heuristic in LEARNED_HEURISTICS and planner is not None and planner not in LEARNED_HEURISTIC_PLANNERS:
+        raise InputError(f"planner {planner} does not take the learned heuristic; use one of "
+                         f"{', '.join(LEARNED_HEURISTIC_PLANNERS)}")
+    speed = model.cfg.speed if model is not None else None
     if objective == "time":
         if heuristic == "fbnt":
             return LearnedTravelTimeObjective(si, scene.world, scene.robot_radius, model, scale=scale)
-        return TravelTimeObjective(si, scene.world, scene.robot_radius, model.cfg.speed if model is not None else None)
-    if heuristic == "fbnt" and planner is not None and planner not in LEARNED_HEURISTIC_PLANNERS:
-        raise InputError(f"planner {planner} does not take the learned heuristic; use one of "
-                         f"{', '.join(LEARNED_HEURISTIC_PLANNERS)}")
+        if heuristic == "fbnt-estimate":
+            return EstimateTravelTimeObjective(si, scene.world, scene.robot_radius, model)
+        if heuristic == "fbnt-seed":
+            return SeedableTravelTimeObjective(si, scene.world, scene.robot_radius, speed)
+        return TravelTimeObjective(si, scene.world, scene.robot_radius, speed)
     if heuristic == "fbnt":
         return FBNTCostToGo(si, model, scale=scale)
+    if heuristic == "fbnt-estimate":
+        return EstimateLengthObjective(si, model)
+    if heuristic == "fbnt-seed":
+        return SeedableLengthObjective(si)
     return path_length_objective(si)
 
 

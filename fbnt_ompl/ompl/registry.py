@@ -43,8 +43,16 @@ OPTIMISING = ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar")
 LEARNED_HEURISTIC_PLANNERS = OPTIMISING
 """Planners that take the learned heuristic (all optimising ones)."""
 
-HEURISTICS = ("euclidean", "fbnt")
-"""Heuristics of the optimising planners: the admissible Euclidean bound, or the learned T."""
+HEURISTICS = ("euclidean", "fbnt", "fbnt-estimate", "fbnt-seed")
+"""How the optimising planners use the field (``--heuristic``): ``euclidean`` the admissible Euclidean bound
+alone; ``fbnt`` the learned T as the admissible heuristic (scaled by ``--heuristic-scale``); ``fbnt-estimate`` the
+Euclidean bound for pruning and the learned T as OMPL's best estimate of a motion's cost
+(``motionCostBestEstimate``, which EIT* orders its search by; the other planners do not read it);
+``fbnt-seed`` the Euclidean bound, with the learned planner's path of the query handed to the planner as its
+first samples (:mod:`fbnt_ompl.ompl.seeding`)."""
+
+LEARNED_HEURISTICS = ("fbnt", "fbnt-estimate", "fbnt-seed")
+"""The :data:`HEURISTICS` that need a trained field."""
 
 OBJECTIVES = ("length", "time")
 """Objectives of the optimising planners: path length (metres), or travel time under the TSDF speed (seconds,

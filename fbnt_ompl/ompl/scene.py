@@ -122,8 +122,9 @@ class PlannerSpec:
     name: str
     """One of :data:`fbnt_ompl.ompl.registry.PLANNERS`."""
     heuristic: str = "euclidean"
-    """``euclidean`` or ``fbnt`` (the learned T) for the optimising planners; ``repair`` for ``fbnt`` means
-    the learned planner with RRTConnect repair of invalid stretches."""
+    """How the optimising planners use the field (:data:`~fbnt_ompl.ompl.registry.HEURISTICS`: ``euclidean``,
+    ``fbnt``, ``fbnt-estimate``, ``fbnt-seed``); ``repair`` for ``fbnt`` means the learned planner with RRTConnect
+    repair of invalid stretches."""
     objective: str = "length"
     """What the optimising planners minimise: ``length`` or ``time`` (:data:`fbnt_ompl.ompl.registry.OBJECTIVES`)."""
     options: dict = field(default_factory=dict)
@@ -139,7 +140,9 @@ class PlannerSpec:
         """Whether the planner needs a trained field (``fbnt``, ``ntfields``, ``pntfields``, or a learned heuristic)."""
         from fbnt_ompl.ompl.registry import FIELD_PLANNERS
 
-        return self.name in FIELD_PLANNERS or self.heuristic == "fbnt"
+        from fbnt_ompl.ompl.registry import LEARNED_HEURISTICS
+
+        return self.name in FIELD_PLANNERS or self.heuristic in LEARNED_HEURISTICS
 
     @property
     def keeps_roadmap(self) -> bool:
@@ -164,8 +167,8 @@ class PlannerSpec:
         if self.name in FIELD_PLANNERS and self.heuristic == "repair":
             return
         if self.heuristic not in HEURISTICS:
-            raise InputError(f"heuristic {self.heuristic!r}: expected 'euclidean' or 'fbnt'")
-        if self.heuristic == "fbnt" and self.name not in LEARNED_HEURISTIC_PLANNERS:
+            raise InputError(f"heuristic {self.heuristic!r}: expected one of {', '.join(HEURISTICS)}")
+        if self.heuristic != "euclidean" and self.name not in LEARNED_HEURISTIC_PLANNERS:
             raise InputError(f"planner {self.name} does not take the learned heuristic; use one of "
                              f"{', '.join(LEARNED_HEURISTIC_PLANNERS)}")
 
@@ -182,9 +185,13 @@ class PlannerSpec:
         self.check()
         options = dict(self.options)
         if self.name in OPTIMISING:
-            learned = scene.field("fbnt") if self.heuristic == "fbnt" else None
-            scale = scene.heuristic_scale(heuristic_scale, self.objective, seed) if learned is not None else 1.0
+            learned = scene.field("fbnt") if self.needs_model else None
+            scale = scene.heuristic_scale(heuristic_scale, self.objective, seed) if self.heuristic == "fbnt" else 1.0
             options["objective"] = make_objective(scene, self.heuristic, learned, scale, self.name, self.objective)
+            if self.heuristic == "fbnt-seed":
+                from fbnt_ompl.ompl.seeding import FieldSeeder
+
+                options["seeder"] = FieldSeeder(scene.si, learned, scene.world, scene.robot_radius)
         if self.name in FIELD_PLANNERS:
             options["model"] = scene.field(self.name)
             options.setdefault("repair", self.heuristic == "repair")

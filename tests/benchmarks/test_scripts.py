@@ -106,3 +106,19 @@ def test_planner_settings_prints_solved_counts_with_the_catalogue_settings(tmp_p
     assert "range=1.5" in rows["rrtstar"]
     saved = json.loads((tmp_path / "aitstar.json").read_text())
     assert 0 <= saved["solved"] <= saved["queries"] == 2
+
+
+def test_heuristic_benchmark_runs_each_way_of_using_the_field(tmp_path):
+    """Two queries on the small house, 0.3 s each: a row per planner and way, the seeded rows with the time fbnt took
+    inside the planner's time, the estimate row with the estimate's calls; the best-estimate way only for EIT*."""
+    r = run("heuristic.py", "--maps", "small_house", "--planners", "bitstar", "eitstar", "--heuristics", "euclidean",
+            "fbnt-estimate", "fbnt-seed", "--queries", 2, "--budgets", 0.1, 0.3, "--jobs", 1, "--out", tmp_path)
+    rows = [[c.strip() for c in line.split("|")[1:-1]] for line in r.stdout.splitlines()
+            if line.startswith("| small_house")]
+    got = {(row[1], row[2]) for row in rows}
+    assert got == {("bitstar", "euclidean"), ("bitstar", "fbnt-seed"), ("eitstar", "euclidean"),
+                   ("eitstar", "fbnt-estimate"), ("eitstar", "fbnt-seed")}, got
+    seeded = json.loads((tmp_path / "small_house__bitstar__fbnt-seed.json").read_text())
+    assert all(run_["seed_s"] is not None and run_["seed_s"] > 0 for run_ in seeded["runs"])
+    estimate = json.loads((tmp_path / "small_house__eitstar__fbnt-estimate.json").read_text())
+    assert estimate["heuristic_calls"]["estimate"] > 0 and estimate["heuristic_calls"]["per_call_us"] > 0

@@ -30,7 +30,7 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
     """A planner called ``name`` for a :class:`~fbnt_ompl.ompl.scene.Scene`.
 
     OMPL's planners come wrapped in a :class:`WrappedPlanner` (smoothing inside ``solve`` for
-    :data:`SMOOTHED`, roadmap kept across queries, their own objective). ``fmm`` takes the
+    :data:`SMOOTHED`, roadmap kept across queries, their own objective, a seeder). ``fmm`` takes the
     :class:`~fbnt_ompl.ompl.planners.fmm.FMMPlanner` options; ``fbnt`` takes ``model`` and the
     :class:`~fbnt_ompl.ompl.planners.fbnt.FBNTPlanner` options. OMPL planners take ``objective`` (their own
     optimisation objective). :class:`~fbnt_ompl.ompl.scene.PlannerSpec` builds planners with their objective.
@@ -38,6 +38,7 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
     si = scene.si
     if name in SAMPLING:
         objective = options.pop("objective", None)
+        seeder = options.pop("seeder", None)
         if options:
             raise ValueError(f"planner {name!r} takes no options {sorted(options)}")
         planner = SAMPLING[name](si)
@@ -45,7 +46,8 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
             if not planner.params().setParam(key, value):
                 raise ValueError(f"planner {name!r} has no parameter {key!r}")
         keep = isinstance(planner, ROADMAP_TYPES) and objective is None
-        return WrappedPlanner(si, planner, keep_roadmap=keep, smooth=name in SMOOTHED, objective=objective)
+        return WrappedPlanner(si, planner, keep_roadmap=keep, smooth=name in SMOOTHED, objective=objective,
+                              seeder=seeder)
     if name == "fmm":
         from fbnt_ompl.ompl.planners.fmm import FMMPlanner
 
@@ -70,13 +72,17 @@ class WrappedPlanner(PythonPlanner):
     heuristics share one ``SimpleSetup`` and one Benchmark); its solution is handed back. Before the inner
     planner runs, an invalid start or goal state is reported as ``INVALID_START`` / ``INVALID_GOAL``, and an
     exception raised inside ``solve`` (by a validity checker, say) is logged and reported as ``CRASH``.
-    Its :meth:`settings` are the inner planner's declared parameters and these three.
+    ``seeder`` (a :class:`~fbnt_ompl.ompl.seeding.FieldSeeder`, with an objective of
+    :class:`~fbnt_ompl.ompl.objectives.SeedableTravelTimeObjective` or its length twin): each solve first asks it
+    for seed states of the query, within the same termination condition, and the inner planner's samplers return
+    them first (:class:`~fbnt_ompl.ompl.seeding.SeedInstaller`).
+    Its :meth:`settings` are the inner planner's declared parameters and these.
     """
 
-    SETTINGS = ("keep_roadmap", "smooth")
+    SETTINGS = ("keep_roadmap", "smooth", "seeded")
 
     def __init__(self, si: ob.SpaceInformation, inner: ob.Planner, keep_roadmap: bool = False, smooth: bool = False,
-                 objective: Optional[ob.OptimizationObjective] = None):
+                 objective: Optional[ob.OptimizationObjective] = None, seeder=None):
         super().__init__(si, inner.getName())
         self.inner = inner
         """The wrapped OMPL planner."""
@@ -86,6 +92,13 @@ class WrappedPlanner(PythonPlanner):
         """Simplify exact solutions inside ``solve``."""
         self.objective = objective
         """This planner's own optimisation objective (e.g. the learned cost-to-go), or None for the problem's."""
+        self.seeder = seeder
+        """The :class:`~fbnt_ompl.ompl.seeding.FieldSeeder` of each query's first samples, or None."""
+        self.seeded = seeder is not None
+        """Whether each solve starts from the seeder's path."""
+        self.last_stats: dict = {}
+        """Facts about the last seeded solve: seconds in the seeder, seeds offered and handed out."""
+        self._installer = None
 
     def setup(self) -> None:  # noqa: D102 (OMPL API)
         super().setup()
@@ -107,9 +120,15 @@ class WrappedPlanner(PythonPlanner):
             return invalid
         target = pdef if self.objective is None else self._own_query(pdef)
         self.inner.setProblemDefinition(target)
-        if target is not pdef or not self.inner.isSetup():
-            self.inner.setup()
-        status = self.inner.solve(ptc)
+        seeds = self._seeds(ptc)
+        try:
+            if target is not pdef or not self.inner.isSetup() or seeds is not None:
+                self.inner.setup()
+            status = self.inner.solve(ptc)
+        finally:
+            if seeds is not None:
+                self._installer.remove()
+                self.last_stats["seeds_used"] = self._installer.used
         code = status.getStatus()
         if self.smooth and code == ob.PlannerStatus.EXACT_SOLUTION:
             og.PathSimplifier(self._si).simplify(target.getSolutionPath(), ptc)
@@ -117,6 +136,21 @@ class WrappedPlanner(PythonPlanner):
             pdef.addSolutionPath(target.getSolutionPath(), code == ob.PlannerStatus.APPROXIMATE_SOLUTION,
                                  target.getSolutionDifference(), self.getName())
         return status
+
+    def _seeds(self, ptc):
+        """With a seeder: its seed states of this query, installed on the state space (None without)."""
+        if self.seeder is None:
+            return None
+        from fbnt_ompl.ompl.seeding import SeedInstaller
+
+        start, goal = self.query()
+        seeds = self.seeder(start, goal, ptc) if start is not None and goal is not None else None
+        self.last_stats = {"seed_s": round(self.seeder.seconds, 6), "seeds": 0 if seeds is None else len(seeds)}
+        if seeds is None or len(seeds) == 0:
+            return None
+        self._installer = self._installer or SeedInstaller(self._si.getStateSpace())
+        self._installer.install(seeds)
+        return seeds
 
     def _own_query(self, pdef: ob.ProblemDefinition) -> ob.ProblemDefinition:
         """A copy of ``pdef``'s starts and goal under :attr:`objective`."""
@@ -135,6 +169,7 @@ class WrappedPlanner(PythonPlanner):
         earlier runs; a new one runs each query the same whatever came before (a benchmark split into shards
         gives the runs of a serial one)."""
         super().clear()
+        self.last_stats = {}
         if self.keep_roadmap:
             self.inner.clearQuery()
         else:
@@ -151,6 +186,8 @@ class WrappedPlanner(PythonPlanner):
             self.inner.getPlannerData(data)
         else:
             super().getPlannerData(data)
+        for k, v in self.last_stats.items():
+            data.properties[f"{k} {'REAL' if isinstance(v, float) else 'INTEGER'}"] = str(v)
 
     def milestoneCount(self) -> int:  # noqa: N802 (OMPL name)
         """Roadmap size of the inner planner (roadmap planners only)."""
