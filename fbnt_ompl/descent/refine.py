@@ -218,7 +218,8 @@ class PathRefiner:
     """Refines paths on one map for one robot and speed model (build with :meth:`from_world`)."""
 
     args: tuple
-    """The compiled kernels' grid and TSDF arguments (:func:`~fbnt_ompl.field.speed.motion_time_args`)."""
+    """The compiled kernels' grid and TSDF arguments (:func:`~fbnt_ompl.field.speed.motion_time_args` of the
+    planning grid)."""
     step: float
     """Travel-time and clearance sampling step along a segment (metres; the validator's resolution)."""
     limit: float
@@ -236,8 +237,11 @@ class PathRefiner:
     def from_world(cls, world, robot_radius: float, speed: SpeedConfig, margin: Optional[float] = DEFAULT_GUARD,
                    **kw) -> "PathRefiner":
         """The refiner of a robot of ``robot_radius`` metres in ``world`` under ``speed``; refined paths keep
-        ``margin`` metres of robot clearance (the descent guard's; None: 0)."""
-        return cls(motion_time_args(world, robot_radius, speed), motion_resolution(world, robot_radius),
+        ``margin`` metres of robot clearance (the descent guard's; None: 0). Clearance and speed come from the
+        world's planning grid (cells at most r/2, as the guard's), which follows the walls the validator checks
+        more closely than a coarse map grid."""
+        grid = world.planning_grid(robot_radius)
+        return cls(motion_time_args(grid, robot_radius, speed), motion_resolution(world, robot_radius),
                    float(robot_radius) + float(margin or 0.0), **kw)
 
     def time(self, path: np.ndarray) -> float:

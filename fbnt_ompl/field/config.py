@@ -238,6 +238,14 @@ class TrainConfig:
     segment the robot can travel (clearance >= 0 at the validator's resolution), ``c`` is that segment's travel
     time under S*, and the optimal time is at most ``c`` (the local constraint of quasimetric RL, Wang et al. 2023;
     no solver). With the Euclidean lower bound it pins T along sight lines and caps over-estimation."""
+    path_bound_weight: float = 0.0
+    """Weight of the path upper bound ``(relu(T(a, b) - c) / (c + 0.1))^2`` (0 = off; needs mining): each mining
+    round refines its converged descents under the travel-time objective (:mod:`fbnt_ompl.descent.refine`), and
+    pairs ``a, b`` along such a path get ``c``, the travel time under S* along the path between them. Any path's
+    time bounds the optimal time from above (H-NTFields' roadmap bounds; no solver), and a refined path's is close
+    to it, so the term caps T's over-estimation at range, where sight lines do not reach."""
+    path_bound_pairs: int = 500
+    """Pairs of the path upper bound per optimiser step."""
     seam_weight: float = 0.0
     """Weight of the seam-agreement penalty ``(alpha beta)^2 sum_i w_i |Phi_i - Phi|^2`` at both ends of each pair
     (0 = off; FB-NTFields only): the subdomains blended at a point are pulled to one embedding, which bounds the
@@ -328,6 +336,10 @@ class TrainConfig:
         _check(0 < self.progressive_fraction <= 1,
                f"progressive_fraction {self.progressive_fraction}: expected in (0, 1]")
         _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
+        _check(self.path_bound_weight >= 0, f"path_bound_weight {self.path_bound_weight}: expected >= 0")
+        _check(self.path_bound_pairs >= 1, f"path_bound_pairs {self.path_bound_pairs}: expected >= 1")
+        _check(self.path_bound_weight == 0 or self.mine_fraction > 0,
+               f"path_bound_weight {self.path_bound_weight}: needs mining (mine_fraction > 0)")
         _check(0 <= self.mine_fraction < 1, f"mine_fraction {self.mine_fraction}: expected a fraction in [0, 1)")
         _check(self.mine_every >= 1, f"mine_every {self.mine_every}: expected >= 1 epoch")
         _check(self.mine_queries >= 1, f"mine_queries {self.mine_queries}: expected >= 1")

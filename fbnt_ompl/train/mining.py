@@ -8,6 +8,10 @@ component) and keeps the pairs ``(qs_t, qg_t)`` met along the way. A stalled des
 sink for many steps, so the pool oversamples exactly those pairs. The loss is unchanged (eq. 8 or
 the configured form); only where it is evaluated changes, like residual-based adaptive sampling in
 PINNs. Switch: ``TrainConfig.mine_fraction`` (0 = off).
+
+With a speed model (``TrainConfig.path_bound_weight`` > 0) a round also refines its converged descents under the
+travel-time objective and keeps, along each refined path, its points and the travel time to each: pairs of them
+with the time between them are upper bounds of the optimal time (:meth:`DescentMiner.draw_bounds`).
 """
 
 from __future__ import annotations
@@ -16,11 +20,19 @@ import logging
 
 import numpy as np
 
+from fbnt_ompl.core.paths import densify
+from fbnt_ompl.core.sdf import motion_time_batch
 from fbnt_ompl.descent.descent import ClearanceGuard, extract_paths
+from fbnt_ompl.descent.refine import PathRefiner
+from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
+
+
+BOUND_SPACING = 0.25
+"""Spacing of the points kept along a refined path for the path bounds (metres)."""
 
 
 class DescentMiner:
@@ -30,7 +42,7 @@ class DescentMiner:
     """
 
     def __init__(self, world: GridWorld, robot_radius: float, queries: int = 256, max_steps: int = 400,
-                 seed: int = 0, jitter: float = 0.02):
+                 seed: int = 0, jitter: float = 0.02, bounds: SpeedConfig | None = None):
         self.world, self.r = world, float(robot_radius)
         self.queries, self.max_steps, self.jitter = int(queries), int(max_steps), float(jitter)
         self.rng = np.random.default_rng(seed)
@@ -46,6 +58,14 @@ class DescentMiner:
         """Goals of the mined pairs ``[m, d]``."""
         self.stalled = 0
         """Descents of the last round whose ends did not meet."""
+        self.refiner = PathRefiner.from_world(world, robot_radius, bounds) if bounds is not None else None
+        """Refines converged descents for the path bounds (None: no bounds)."""
+        self.bound_points = np.empty((0, world.dim))
+        """Points along the refined paths of the last round ``[p, d]``, path after path."""
+        self.bound_times = np.empty(0)
+        """Travel time from its path's start to each point ``[p]`` (seconds)."""
+        self.bound_paths = np.empty((0, 2), np.int64)
+        """First point and point count of each refined path ``[k, 2]``."""
 
     def _queries(self) -> tuple[np.ndarray, np.ndarray]:
         """Query pairs ``[n, d]`` x 2 in one component each (grid cells; the validator is not needed here)."""
@@ -72,8 +92,41 @@ class DescentMiner:
         self.pool_s = np.concatenate([t[0] for t in res.traces])
         self.pool_g = np.concatenate([t[1] for t in res.traces])
         self.stalled = int((~res.converged).sum())
+        if self.refiner is not None:
+            self._bounds([p for p, c in zip(res.paths, res.converged) if c])
         log.debug("mined %d pairs from %d descents (%d did not meet)", len(self.pool_s), len(qs), self.stalled)
         return len(self.pool_s)
+
+    def _bounds(self, paths: list) -> None:
+        """Refine ``paths`` and keep their points every :data:`BOUND_SPACING` metres with the time to each."""
+        pts, times, spans = [], [], []
+        args = self.refiner.args
+        first = 0
+        for p in paths:
+            q = densify(self.refiner.refine(p, lambda c: True), BOUND_SPACING)  # [m, d]
+            if len(q) < 2:
+                continue
+            a, b = np.ascontiguousarray(q[:-1]), np.ascontiguousarray(q[1:])
+            seg = motion_time_batch(a, b, np.full(len(a), np.inf), self.refiner.step, *args)  # [m - 1] seconds
+            pts.append(q)
+            times.append(np.r_[0.0, np.cumsum(seg)])
+            spans.append((first, len(q)))
+            first += len(q)
+        if pts:
+            self.bound_points, self.bound_times = np.concatenate(pts), np.concatenate(times)
+            self.bound_paths = np.array(spans, np.int64)
+
+    def draw_bounds(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``n`` pairs ``a, b [n, d]`` along the last round's refined paths and the travel time ``c [n]`` between
+        them along the path (seconds, an upper bound of the optimal time); empty without paths."""
+        if len(self.bound_paths) == 0 or n <= 0:
+            d = self.world.dim
+            return np.empty((0, d)), np.empty((0, d)), np.empty(0)
+        k = self.rng.integers(len(self.bound_paths), size=n)
+        start, count = self.bound_paths[k, 0], self.bound_paths[k, 1]  # [n]
+        i = start + (self.rng.random(n) * count).astype(np.int64)
+        j = start + (self.rng.random(n) * count).astype(np.int64)
+        return self.bound_points[i], self.bound_points[j], np.abs(self.bound_times[j] - self.bound_times[i])
 
     def draw(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """``n`` pairs ``[n, d]`` x 2 drawn from the pool with Gaussian jitter (metres); empty if no pool."""

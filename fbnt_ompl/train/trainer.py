@@ -126,13 +126,18 @@ class _Schedule:
             group["lr"] = tc.lr * f
 
 
-def _step_loss(model, b, cfg: FieldConfig, rollout, prog: float) -> torch.Tensor:
-    """The loss of one batch: eq. 8 (:func:`pair_loss`) plus, once ``td_from`` is reached, the weighted TD term."""
+def _step_loss(model, b, cfg: FieldConfig, rollout, prog: float, bounds=None) -> torch.Tensor:
+    """The loss of one batch: eq. 8 (:func:`pair_loss`) plus, once ``td_from`` is reached, the weighted TD term,
+    plus with ``bounds`` (pairs ``a, b [n, d]`` and path times ``c [n]``, tensors) the weighted path bound."""
     tc = cfg.train
     loss = pair_loss(model, b, cfg, progress=prog)
     if rollout is not None and prog >= tc.td_from:
         m = min(tc.td_pairs, len(b))
         loss = loss + tc.td_weight * td_loss(model, rollout, b.qs[:m], b.qg[:m], speed_blend(cfg, prog))
+    if bounds is not None and len(bounds[2]):
+        qa, qb, c = bounds
+        t = model.time(qa, qb)  # [n]
+        loss = loss + tc.path_bound_weight * ((torch.relu(t - c) / (c + 0.1)) ** 2).mean()
     return loss
 
 
@@ -184,8 +189,8 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     t0 = time.perf_counter()
     sched = _Schedule(cfg, total, opt, res)
     data = None
-    miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1) \
-        if tc.mine_fraction > 0 else None
+    miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1,
+                         bounds=cfg.speed if tc.path_bound_weight > 0 else None) if tc.mine_fraction > 0 else None
     rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
     bar = tqdm(total=total or None, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
     try:
@@ -216,7 +221,11 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                 b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
                 prog = sched.done()
                 sched.set_lr()
-                loss = _step_loss(model, b, cfg, rollout, prog)
+                bounds = None
+                if miner is not None and miner.refiner is not None:
+                    bounds = tuple(torch.as_tensor(x, dtype=data.qs.dtype, device=dev)
+                                   for x in miner.draw_bounds(tc.path_bound_pairs))
+                loss = _step_loss(model, b, cfg, rollout, prog, bounds)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if tc.grad_clip > 0:

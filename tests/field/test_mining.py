@@ -66,3 +66,48 @@ def test_three_dimensional_training_mines_and_descends_with_the_guard():
     for ends in out.traces[0]:
         assert ends.shape[1] == 3
         assert world.distance(ends).min() >= 0.1 + 0.03 - 0.02
+
+
+def test_path_bounds_are_travel_times_along_refined_descents(empty_field):
+    """With a speed model the miner keeps pairs along its refined, converged descents and the time between them
+    along the path: never below the straight-line time (S* <= 1), never below the segment's own travel time
+    where the segment is the path, and the loss term is zero where T is below them."""
+    from fbnt_ompl.field.speed import motion_time
+    from fbnt_ompl.train.trainer import _step_loss
+
+    world = walls_world()
+    miner = DescentMiner(world, 0.1, queries=64, max_steps=300, seed=3, bounds=empty_field.cfg.speed)
+    miner.mine(empty_field)
+    converged = 64 - miner.stalled
+    assert converged > 0 and len(miner.bound_paths) == converged
+    a, b, c = miner.draw_bounds(400)
+    assert a.shape == b.shape == (400, 2) and c.shape == (400,)
+    assert np.all(c >= np.linalg.norm(b - a, axis=1) - 1e-9)
+    # consecutive points of one path: the bound is that segment's travel time
+    start, count = miner.bound_paths[np.argmax(miner.bound_paths[:, 1])]
+    p, t = miner.bound_points[start:start + count], miner.bound_times[start:start + count]
+    seg = motion_time(world, 0.1, empty_field.cfg.speed, p[0], p[1], miner.refiner.step)
+    assert abs((t[1] - t[0]) - seg) < 1e-6 * max(seg, 1.0)
+    cfg = small_config(path_bound_weight=1.0)
+    pairs = PairSampler(world, empty_field.dec, cfg, seed=0).batch(64, dtype=torch.float32)
+    ta, tb = torch.as_tensor(a, dtype=torch.float32), torch.as_tensor(b, dtype=torch.float32)
+    big = torch.full((400,), 1e6)
+    with_slack = _step_loss(empty_field, pairs, cfg, None, 1.0, (ta, tb, big))
+    without = _step_loss(empty_field, pairs, cfg, None, 1.0, None)
+    assert float(with_slack.detach()) == float(without.detach())  # T far below every bound: no penalty
+    tight = _step_loss(empty_field, pairs, cfg, None, 1.0, (ta, tb, torch.zeros(400)))
+    assert float(tight.detach()) > float(without.detach())
+
+
+def test_training_with_path_bounds_runs_and_needs_mining():
+    import pytest
+
+    from fbnt_ompl.core.errors import InputError
+
+    world = walls_world()
+    cfg = small_config(epochs=3, mine_fraction=0.3, mine_every=1, mine_queries=16, mine_from=0.3,
+                       path_bound_weight=1.0, path_bound_pairs=64)
+    _, res = train(world, cfg, progress=False)
+    assert np.isfinite(res.best_loss) and res.mined_s > 0
+    with pytest.raises((InputError, ValueError)):
+        small_config(path_bound_weight=1.0, mine_fraction=0.0).validate()
