@@ -296,6 +296,35 @@ def test_heuristic_scale_reaches_the_objective(tmp_path, capsys):
         assert code == 0 and len(_records(out)) == 1
 
 
+@pytest.mark.parametrize("planner,heuristic", [("bitstar", "fbnt-seed"), ("eitstar", "fbnt-estimate")])
+def test_field_ways_for_optimising_planners_are_one_flag(tmp_path, capsys, planner, heuristic):
+    out = tmp_path / "w.json"
+    code, _, _ = run(["plan", "small_house", "--planner", planner, "--heuristic", heuristic, "--model", HOUSE_MODEL,
+                      "--objective", "time", "--queries", 1, "--time-limit", 1, "--json", out], capsys)
+    assert code == 0 and all(r["valid"] for r in _records(out))
+    code, _, err = run(["plan", "small_house", "--planner", "rrtconnect", "--heuristic", heuristic, "--model",
+                        HOUSE_MODEL, "--queries", 1], capsys)
+    assert code == 2 and "does not take the learned heuristic" in err
+
+
+def test_no_refine_returns_the_descent_paths(tmp_path, capsys):
+    """The same queries with and without refinement: both valid, the refined paths no slower under the TSDF speed
+    and, over ten queries of the house, faster."""
+    from fbnt_ompl.core.maps import load_map
+    from fbnt_ompl.evaluate.quality import path_time
+    from fbnt_ompl.field.config import SpeedConfig
+
+    world, times = load_map("small_house"), {}
+    for flag in ([], ["--no-refine"]):
+        out = tmp_path / f"r{len(flag)}.json"
+        code, _, _ = run(["plan", "small_house", "--planner", "fbnt", "--model", HOUSE_MODEL, "--queries", 10,
+                          "--json", out] + flag, capsys)
+        recs = _records(out)
+        assert code == 0 and all(r["valid"] for r in recs)
+        times[bool(flag)] = np.array([path_time(world, 0.2, SpeedConfig(), np.array(r["path"])) for r in recs])
+    assert np.all(times[False] <= times[True] * (1 + 1e-6)) and times[False].sum() < times[True].sum()
+
+
 def test_fmm_speed_changes_the_paths(tmp_path, capsys):
     lengths = {}
     for speed in ("tsdf", "unit"):
