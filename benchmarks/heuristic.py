@@ -89,9 +89,13 @@ def run_one(session, start, goal, horizon: float, opt: float) -> dict:
     last = [-1.0]
     t0 = time.perf_counter()
 
+    inner = planner.inner
+
     def stop() -> bool:
         t = time.perf_counter() - t0
-        if t - last[0] >= 0.002:
+        # a seeded planner is set up after the seeder has run (which polls this too): AIT*'s best cost reads 0
+        # until its setup, so the property counts only once the planner is set up
+        if t - last[0] >= 0.002 and inner.isSetup():
             last[0] = t
             try:
                 c = float(best())
