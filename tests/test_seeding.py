@@ -110,3 +110,17 @@ def test_estimate_is_the_field_and_the_bound_is_euclidean(trained_room, objectiv
     rec = session.solve(START, GOAL, 30.0)
     assert rec["valid"] and rec["status"] == "exact", rec
     assert obj.estimates > before  # EIT* asked for the estimate while it planned
+
+
+def test_a_query_in_sight_is_solved_unseeded_under_the_euclidean_objective(trained_room):
+    """Nothing to seed where the straight motion is valid: the planner then runs under the Euclidean objective,
+    whose informed sampler samples directly (the seedable one's rejection sampler finds no sample in the informed
+    set of a straight optimum)."""
+    world, model = trained_room
+    session = _first_solution(PlanSession(world, R, "bitstar", heuristic="fbnt-seed", model=model, objective="time"))
+    session.planner.unseeded_objective.setCostThreshold(ob.Cost(math.inf))
+    a, b = np.array([0.4, 0.4]), np.array([1.2, 0.6])
+    rec = session.solve(a, b, 10.0)
+    assert rec["valid"] and rec["status"] == "exact", rec
+    assert session.planner.last_stats["seeds"] == 0 and session.planner.seeder.path is None
+    assert not isinstance(session.planner.unseeded_objective, SeedableTravelTimeObjective)

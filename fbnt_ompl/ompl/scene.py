@@ -192,6 +192,8 @@ class PlannerSpec:
                 from fbnt_ompl.ompl.seeding import FieldSeeder
 
                 options["seeder"] = FieldSeeder(scene.si, learned, scene.world, scene.robot_radius)
+                options["unseeded_objective"] = make_objective(scene, "euclidean", learned, 1.0, self.name,
+                                                               self.objective)
         if self.name in FIELD_PLANNERS:
             options["model"] = scene.field(self.name)
             options.setdefault("repair", self.heuristic == "repair")

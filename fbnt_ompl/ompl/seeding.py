@@ -110,15 +110,20 @@ class FieldSeeder:
         """The last seed path ``[n, d]`` (None when the learned planner found none)."""
 
     def __call__(self, start: np.ndarray, goal: np.ndarray, ptc) -> Optional[np.ndarray]:
-        """Seed states ``[k, d]`` from ``start`` to ``goal`` (ends excluded), or None without an exact path."""
+        """Seed states ``[k, d]`` from ``start`` to ``goal`` (ends excluded), or None without an exact path or where
+        the straight motion is valid (nothing to seed: the planner's first edge is the path)."""
         t0 = time.perf_counter()
         space = self.si.getStateSpace()
+        a, b = to_state(space, start), to_state(space, goal)
+        self.path = None
+        if self.si.checkMotion(a(), b()):
+            self.seconds = time.perf_counter() - t0
+            return None
         pdef = ob.ProblemDefinition(self.si)
-        pdef.setStartAndGoalStates(to_state(space, start), to_state(space, goal))
+        pdef.setStartAndGoalStates(a, b)
         self.planner.clearQuery()
         self.planner.setProblemDefinition(pdef)
         status = self.planner.solve(ptc)
-        self.path = None
         if status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION:
             self.path = path_to_array(pdef.getSolutionPath(), self.planner.dim)
         self.seconds = time.perf_counter() - t0

@@ -39,6 +39,7 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
     if name in SAMPLING:
         objective = options.pop("objective", None)
         seeder = options.pop("seeder", None)
+        unseeded = options.pop("unseeded_objective", None)
         if options:
             raise ValueError(f"planner {name!r} takes no options {sorted(options)}")
         planner = SAMPLING[name](si)
@@ -47,7 +48,7 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
                 raise ValueError(f"planner {name!r} has no parameter {key!r}")
         keep = isinstance(planner, ROADMAP_TYPES) and objective is None
         return WrappedPlanner(si, planner, keep_roadmap=keep, smooth=name in SMOOTHED, objective=objective,
-                              seeder=seeder)
+                              seeder=seeder, unseeded_objective=unseeded)
     if name == "fmm":
         from fbnt_ompl.ompl.planners.fmm import FMMPlanner
 
@@ -75,14 +76,18 @@ class WrappedPlanner(PythonPlanner):
     ``seeder`` (a :class:`~fbnt_ompl.ompl.seeding.FieldSeeder`, with an objective of
     :class:`~fbnt_ompl.ompl.objectives.SeedableTravelTimeObjective` or its length twin): each solve first asks it
     for seed states of the query, within the same termination condition, and the inner planner's samplers return
-    them first (:class:`~fbnt_ompl.ompl.seeding.SeedInstaller`).
+    them first (:class:`~fbnt_ompl.ompl.seeding.SeedInstaller`); a query it gives no seeds (its straight motion is
+    valid, or the learned planner found no path) is solved under ``unseeded_objective`` (the Euclidean objective,
+    whose informed sampler samples directly, where the seedable one rejects samples: on a straight optimum its
+    informed set has no area and OMPL's rejection sampler would not return).
     Its :meth:`settings` are the inner planner's declared parameters and these.
     """
 
     SETTINGS = ("keep_roadmap", "smooth", "seeded")
 
     def __init__(self, si: ob.SpaceInformation, inner: ob.Planner, keep_roadmap: bool = False, smooth: bool = False,
-                 objective: Optional[ob.OptimizationObjective] = None, seeder=None):
+                 objective: Optional[ob.OptimizationObjective] = None, seeder=None,
+                 unseeded_objective: Optional[ob.OptimizationObjective] = None):
         super().__init__(si, inner.getName())
         self.inner = inner
         """The wrapped OMPL planner."""
@@ -96,6 +101,8 @@ class WrappedPlanner(PythonPlanner):
         """The :class:`~fbnt_ompl.ompl.seeding.FieldSeeder` of each query's first samples, or None."""
         self.seeded = seeder is not None
         """Whether each solve starts from the seeder's path."""
+        self.unseeded_objective = unseeded_objective
+        """The objective of a query without seeds (None: :attr:`objective`)."""
         self.last_stats: dict = {}
         """Facts about the last seeded solve: seconds in the seeder, seeds offered and handed out."""
         self._installer = None
@@ -118,9 +125,11 @@ class WrappedPlanner(PythonPlanner):
         invalid = self.invalid_query()
         if invalid is not None:
             return invalid
-        target = pdef if self.objective is None else self._own_query(pdef)
-        self.inner.setProblemDefinition(target)
         seeds = self._seeds(ptc)
+        objective = self.objective if seeds is not None or self.unseeded_objective is None \
+            else self.unseeded_objective
+        target = pdef if objective is None else self._own_query(pdef, objective)
+        self.inner.setProblemDefinition(target)
         try:
             if target is not pdef or not self.inner.isSetup() or seeds is not None:
                 self.inner.setup()
@@ -152,13 +161,13 @@ class WrappedPlanner(PythonPlanner):
         self._installer.install(seeds)
         return seeds
 
-    def _own_query(self, pdef: ob.ProblemDefinition) -> ob.ProblemDefinition:
-        """A copy of ``pdef``'s starts and goal under :attr:`objective`."""
+    def _own_query(self, pdef: ob.ProblemDefinition, objective: ob.OptimizationObjective) -> ob.ProblemDefinition:
+        """A copy of ``pdef``'s starts and goal under ``objective``."""
         own = ob.ProblemDefinition(self._si)
         for i in range(pdef.getStartStateCount()):
             own.addStartState(pdef.getStartState(i))
         own.setGoal(pdef.getGoal())
-        own.setOptimizationObjective(self.objective)
+        own.setOptimizationObjective(objective)
         self.inner.clear()
         return own
 
