@@ -58,7 +58,7 @@ def test_installer_reaches_the_planners_samplers_and_is_removed(trained_room):
     assert not isinstance(space.allocStateSampler(), SeededStateSampler)
 
 
-@pytest.mark.parametrize("planner", ["bitstar", "eitstar", "aitstar", "rrtstar"])
+@pytest.mark.parametrize("planner", ["bitstar", "eitstar", "rrtstar"])
 @pytest.mark.parametrize("objective", ["time", "length"])
 def test_seeded_planners_use_the_fbnt_path_and_solve(trained_room, planner, objective):
     world, model = trained_room
@@ -69,7 +69,8 @@ def test_seeded_planners_use_the_fbnt_path_and_solve(trained_room, planner, obje
     rec = session.solve(START, GOAL, 30.0)
     assert rec["valid"] and rec["status"] == "exact", rec
     stats = session.planner.last_stats
-    assert stats["seeds"] > 0 and stats["seeds_used"] == stats["seeds"], stats  # every seed reached the planner
+    # the planner drew seeds (it may stop at its first solution before it has drawn them all)
+    assert stats["seeds"] > 0 and 0 < stats["seeds_used"] <= stats["seeds"], stats
     assert stats["seed_s"] > 0
     assert session.planner.settings()["seeded"] == "1"
     assert not isinstance(session.ss.getStateSpace().allocStateSampler(), SeededStateSampler)  # removed again
@@ -124,3 +125,12 @@ def test_a_query_in_sight_is_solved_unseeded_under_the_euclidean_objective(train
     assert rec["valid"] and rec["status"] == "exact", rec
     assert session.planner.last_stats["seeds"] == 0 and session.planner.seeder.path is None
     assert not isinstance(session.planner.unseeded_objective, SeedableTravelTimeObjective)
+
+
+@pytest.mark.parametrize("planner", ["aitstar"])
+def test_planners_that_cannot_take_seeds_are_refused(trained_room, planner):
+    from fbnt_ompl.core.errors import InputError
+
+    world, model = trained_room
+    with pytest.raises(InputError, match="fbnt-seed"):
+        PlanSession(world, R, planner, heuristic="fbnt-seed", model=model)

@@ -115,6 +115,11 @@ class Scene:
         return self.scales[objective]
 
 
+UNSEEDABLE = ("aitstar",)
+"""Planners refused with ``fbnt-seed``: seeded AIT* took 20 s per 5 s query on Willow Garage and Atkinson 1F (the
+base objective's rejection sampler, which AIT* asks for without limit; benchmarks/README.md, issue 25)."""
+
+
 @dataclass(frozen=True)
 class PlannerSpec:
     """A planner to build for a scene: its name, heuristic, objective and options (see :meth:`build`)."""
@@ -168,6 +173,9 @@ class PlannerSpec:
             return
         if self.heuristic not in HEURISTICS:
             raise InputError(f"heuristic {self.heuristic!r}: expected one of {', '.join(HEURISTICS)}")
+        if self.heuristic == "fbnt-seed" and self.name in UNSEEDABLE:
+            raise InputError(f"planner {self.name} with heuristic fbnt-seed overruns its time limit in OMPL 1.7.0 "
+                             f"(its informed sampler rejects samples without limit); use bitstar, eitstar or rrtstar")
         if self.heuristic != "euclidean" and self.name not in LEARNED_HEURISTIC_PLANNERS:
             raise InputError(f"planner {self.name} does not take the learned heuristic; use one of "
                              f"{', '.join(LEARNED_HEURISTIC_PLANNERS)}")
