@@ -102,43 +102,65 @@ def clearance_batch(X, grid, shape, gstrides, origin, res):
 
 
 @njit(cache=True)
+def inverse_speed(c, d_min, d_max, s_const):
+    """``1 / S*`` at robot clearance ``c`` (metres): the TSDF speed of :func:`fbnt_ompl.field.speed.target_speed`."""
+    t = s_const / d_max * min(max(c, d_min), d_max)
+    return 1.0 / (t * t * (2.0 - t) * (2.0 - t))
+
+
+@njit(cache=True)
+def inverse_speed_grad(c, d_min, d_max, s_const):
+    """:func:`inverse_speed` at ``c`` and its derivative ``d(1/S*)/dc`` (0 where the clearance is clipped)."""
+    w = inverse_speed(c, d_min, d_max, s_const)
+    if c <= d_min or c >= d_max:
+        return w, 0.0
+    t = s_const / d_max * c
+    s = t * t * (2.0 - t) * (2.0 - t)
+    return w, -(4.0 * t * (2.0 - t) * (1.0 - t)) / (s * s) * s_const / d_max
+
+
+@njit(cache=True)
+def motion_time(a, b, cap, step, limit, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const, g, p):
+    """Seconds of the straight motion ``a -> b`` (``[d]``): trapezoid rule of :func:`inverse_speed` at pieces of at
+    most ``step`` metres, the clearance interpolated from the signed distance ``grid`` (as :func:`_clearance`);
+    ``cap`` as soon as the integral reaches it, ``inf`` at the first point whose signed distance is below ``limit``
+    (``-inf``: no limit). ``g`` and ``p`` are scratch arrays ``[d]``."""
+    d = a.shape[0]
+    two = d == 2
+    length = 0.0
+    for k in range(d):
+        length += (b[k] - a[k]) ** 2
+    length = math.sqrt(length)
+    m = max(1, int(math.ceil(length / step)))
+    piece = length / m
+    total = 0.0
+    for j in range(m + 1):
+        f = j / m
+        for k in range(d):
+            p[k] = a[k] + f * (b[k] - a[k])
+        sd = _clearance_2d(p, grid, shape, gstrides, origin, res, g) if two else \
+            _clearance(p, grid, shape, gstrides, origin, res, g)
+        if sd < limit:
+            return math.inf
+        inv = inverse_speed(sd - radius, d_min, d_max, s_const)
+        total += 0.5 * inv if j == 0 or j == m else inv
+        if piece * total >= cap:
+            return cap
+    return piece * total
+
+
+@njit(cache=True)
 def motion_time_batch(A, B, cap, step, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
     """Compiled twin of :func:`fbnt_ompl.field.speed.motion_time` for the motions ``A[i] -> B[i]`` (``[n, d]``):
-    trapezoid rule of 1/S* at pieces of at most ``step`` metres, S* from the signed distance ``grid`` (flat, cell
-    centres, interpolated as :func:`_clearance`) with the TSDF constants; returns seconds ``[n]``, or ``cap[i]``
-    as soon as the integral reaches it (``min(time, cap)``: a motion through a wall stops early)."""
+    :func:`motion_time` of each, no clearance limit; returns seconds ``[n]``, or ``cap[i]`` as soon as the integral
+    reaches it (``min(time, cap)``: a motion through a wall stops early)."""
     n, d = A.shape
     out = np.empty(n)
     g = np.empty(d)
     p = np.empty(d)
-    two = d == 2
     for i in range(n):
-        length = 0.0
-        for a in range(d):
-            length += (B[i, a] - A[i, a]) ** 2
-        length = math.sqrt(length)
-        if length == 0.0:
-            out[i] = 0.0
-            continue
-        m = max(1, int(math.ceil(length / step)))
-        piece = length / m
-        total = 0.0
-        out[i] = -1.0
-        for j in range(m + 1):
-            f = j / m
-            for a in range(d):
-                p[a] = A[i, a] + f * (B[i, a] - A[i, a])
-            c = (_clearance_2d(p, grid, shape, gstrides, origin, res, g) if two else
-                 _clearance(p, grid, shape, gstrides, origin, res, g)) - radius
-            c = min(max(c, d_min), d_max)
-            t = s_const / d_max * c
-            inv = 1.0 / (t * t * (2.0 - t) * (2.0 - t))
-            total += 0.5 * inv if j == 0 or j == m else inv
-            if piece * total >= cap[i]:
-                out[i] = cap[i]
-                break
-        if out[i] < 0.0:
-            out[i] = piece * total
+        out[i] = motion_time(A[i], B[i], cap[i], step, -math.inf, grid, shape, gstrides, origin, res, radius, d_min,
+                             d_max, s_const, g, p)
     return out
 
 

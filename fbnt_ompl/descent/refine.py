@@ -29,51 +29,10 @@ from numba import njit
 
 from fbnt_ompl.core.collision import motion_resolution
 from fbnt_ompl.core.paths import rdp, rdp_mask
-from fbnt_ompl.core.sdf import _clearance, _clearance_2d
+from fbnt_ompl.core.sdf import _clearance, _clearance_2d, inverse_speed_grad, motion_time
 from fbnt_ompl.descent.options import DEFAULT_GUARD
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import motion_time_args
-
-
-@njit(cache=True)
-def _inv_speed(c, d_min, d_max, s_const):
-    """``w = 1 / S*`` at robot clearance ``c`` (metres) and ``dw/dc`` (TSDF speed, paper Sec. III-E)."""
-    cc = min(max(c, d_min), d_max)
-    t = s_const / d_max * cc
-    s = t * t * (2.0 - t) * (2.0 - t)
-    ds_dt = 4.0 * t * (2.0 - t) * (1.0 - t)
-    dw = 0.0 if (c <= d_min or c >= d_max) else -ds_dt / (s * s) * s_const / d_max
-    return 1.0 / s, dw
-
-
-@njit(cache=True)
-def _segment(a, b, cap, step, limit, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
-    """Travel time of the straight motion ``a -> b`` (trapezoid rule at pieces of at most ``step`` metres), or
-    ``inf`` once it reaches ``cap`` or a point's signed distance falls below ``limit`` metres."""
-    d = a.shape[0]
-    g = np.empty(d)
-    p = np.empty(d)
-    two = d == 2
-    length = 0.0
-    for k in range(d):
-        length += (b[k] - a[k]) ** 2
-    length = math.sqrt(length)
-    m = max(1, int(math.ceil(length / step)))
-    piece = length / m
-    total = 0.0
-    for j in range(m + 1):
-        f = j / m
-        for k in range(d):
-            p[k] = a[k] + f * (b[k] - a[k])
-        sd = _clearance_2d(p, grid, shape, gstrides, origin, res, g) if two else \
-            _clearance(p, grid, shape, gstrides, origin, res, g)
-        if sd < limit:
-            return math.inf
-        w = _inv_speed(sd - radius, d_min, d_max, s_const)[0]
-        total += 0.5 * w if j == 0 or j == m else w
-        if piece * total >= cap:
-            return math.inf
-    return piece * total
 
 
 @njit(cache=True)
@@ -81,11 +40,12 @@ def _shortcut(P, cand, step, limit, grid, shape, gstrides, origin, res, radius, 
     """Greedy shortcuts of the path ``P [n, d]`` between its vertices ``cand [m]`` (increasing, first and last
     included): from each kept vertex, the farthest candidate joined by a faster free segment. Returns the kept
     indices into ``P``."""
-    n = P.shape[0]
+    n, d = P.shape
+    g, p = np.empty(d), np.empty(d)
     cum = np.zeros(n)  # [n] travel time along P up to each point
     for i in range(n - 1):
-        cum[i + 1] = cum[i] + _segment(P[i], P[i + 1], math.inf, step, -math.inf, grid, shape, gstrides, origin,
-                                       res, radius, d_min, d_max, s_const)
+        cum[i + 1] = cum[i] + motion_time(P[i], P[i + 1], math.inf, step, -math.inf, grid, shape, gstrides, origin,
+                                          res, radius, d_min, d_max, s_const, g, p)
     m = cand.shape[0]
     keep = [cand[0]]
     a = 0
@@ -93,8 +53,9 @@ def _shortcut(P, cand, step, limit, grid, shape, gstrides, origin, res, radius, 
         nxt = a + 1
         for b in range(m - 1, a + 1, -1):
             i, j = cand[a], cand[b]
-            if _segment(P[i], P[j], cum[j] - cum[i], step, limit, grid, shape, gstrides, origin, res, radius,
-                        d_min, d_max, s_const) < math.inf:
+            cap = cum[j] - cum[i]  # a shortcut must be faster than the stretch it replaces, and keep the limit
+            if motion_time(P[i], P[j], cap, step, limit, grid, shape, gstrides, origin, res, radius, d_min, d_max,
+                           s_const, g, p) < cap:
                 nxt = b
                 break
         if nxt == a + 1:
@@ -108,11 +69,14 @@ def _shortcut(P, cand, step, limit, grid, shape, gstrides, origin, res, radius, 
 
 @njit(cache=True)
 def _path_time(P, step, grid, shape, gstrides, origin, res, radius, d_min, d_max, s_const):
-    """Travel time of the polyline ``P [n, d]`` (:func:`_segment` per segment, no clearance limit)."""
+    """Travel time of the polyline ``P [n, d]`` (:func:`~fbnt_ompl.core.sdf.motion_time` per segment, summed in
+    order)."""
+    d = P.shape[1]
+    g, p = np.empty(d), np.empty(d)
     total = 0.0
     for i in range(P.shape[0] - 1):
-        total += _segment(P[i], P[i + 1], math.inf, step, -math.inf, grid, shape, gstrides, origin, res, radius,
-                          d_min, d_max, s_const)
+        total += motion_time(P[i], P[i + 1], math.inf, step, -math.inf, grid, shape, gstrides, origin, res, radius,
+                             d_min, d_max, s_const, g, p)
     return total
 
 
@@ -171,7 +135,7 @@ def _relax(X, iters, rate, limit, grid, shape, gstrides, origin, res, radius, d_
         for k in range(n):
             sd[k] = _clearance_2d(X[k], grid, shape, gstrides, origin, res, g) if two else \
                 _clearance(X[k], grid, shape, gstrides, origin, res, g)
-            wk, dw = _inv_speed(sd[k] - radius, d_min, d_max, s_const)
+            wk, dw = inverse_speed_grad(sd[k] - radius, d_min, d_max, s_const)
             w[k] = wk
             for a in range(d):
                 gw[k, a] = dw * g[a]
@@ -245,7 +209,7 @@ class PathRefiner:
                    float(robot_radius) + float(margin or 0.0), **kw)
 
     def time(self, path: np.ndarray) -> float:
-        """Travel time in seconds of the polyline ``path [n, d]`` (``inf`` where it leaves the margin)."""
+        """Travel time in seconds of the polyline ``path [n, d]`` under S* (no clearance limit)."""
         return float(_path_time(np.ascontiguousarray(path, dtype=float), self.step, *self.args))
 
     def shortcut(self, path: np.ndarray) -> np.ndarray:

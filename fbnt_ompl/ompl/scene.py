@@ -143,9 +143,7 @@ class PlannerSpec:
     @property
     def needs_model(self) -> bool:
         """Whether the planner needs a trained field (``fbnt``, ``ntfields``, ``pntfields``, or a learned heuristic)."""
-        from fbnt_ompl.ompl.registry import FIELD_PLANNERS
-
-        from fbnt_ompl.ompl.registry import LEARNED_HEURISTICS
+        from fbnt_ompl.ompl.registry import FIELD_PLANNERS, LEARNED_HEURISTICS
 
         return self.name in FIELD_PLANNERS or self.heuristic in LEARNED_HEURISTICS
 

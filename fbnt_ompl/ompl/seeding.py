@@ -8,7 +8,8 @@ to ``std::shared_ptr<InformedSampler>`` is registered, for a Python subclass of 
 for OMPL's own. The path-length objective's direct sampler takes the space's *default* sampler, so it never sees
 an installed allocator. OMPL's base objective's informed sampler (``RejectionInfSampler``) draws from
 ``allocStateSampler()``, which does. So seeded informed planners run with the objectives of
-:class:`~fbnt_ompl.ompl.objectives.SeedableObjective`: the same costs on the base class, informed by rejection.
+:class:`~fbnt_ompl.ompl.objectives.SeedableTravelTimeObjective` and
+:class:`~fbnt_ompl.ompl.objectives.SeedableLengthObjective`: the same costs on the base class, informed by rejection.
 
 That rejection sampler is asked for without a limit of tries: on a straight optimum (a query in sight) its informed
 set has no area, so such queries are not seeded (the planner then runs under the Euclidean objective, see

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from fbnt_ompl.core.paths import path_length
-from fbnt_ompl.core.sdf import _clearance, _clearance_2d, world_grid
+from fbnt_ompl.core.sdf import _clearance, _clearance_2d, inverse_speed_grad, world_grid
 from fbnt_ompl.core.validate import Validator
 from fbnt_ompl.core.world import GridWorld
-from fbnt_ompl.descent.refine import PathRefiner, _inv_speed, _resample
+from fbnt_ompl.descent.refine import PathRefiner, _resample
 from fbnt_ompl.evaluate.quality import path_time
 from fbnt_ompl.field.config import SpeedConfig
 
@@ -41,12 +41,12 @@ def test_two_d_interpolation_is_the_general_one(pillar_room):
 def test_inverse_speed_derivative_matches_finite_differences():
     cfg = SpeedConfig()
     for c in (0.03, 0.1, 0.2, 0.29):
-        w, dw = _inv_speed(c, cfg.d_min, cfg.d_max, cfg.s_const)
+        w, dw = inverse_speed_grad(c, cfg.d_min, cfg.d_max, cfg.s_const)
         h = 1e-6
-        fd = (_inv_speed(c + h, cfg.d_min, cfg.d_max, cfg.s_const)[0]
-              - _inv_speed(c - h, cfg.d_min, cfg.d_max, cfg.s_const)[0]) / (2 * h)
+        fd = (inverse_speed_grad(c + h, cfg.d_min, cfg.d_max, cfg.s_const)[0]
+              - inverse_speed_grad(c - h, cfg.d_min, cfg.d_max, cfg.s_const)[0]) / (2 * h)
         assert dw == pytest.approx(fd, rel=1e-4) and dw < 0
-    assert _inv_speed(0.5, cfg.d_min, cfg.d_max, cfg.s_const) == (1.0, 0.0)  # free space: speed 1, flat
+    assert inverse_speed_grad(0.5, cfg.d_min, cfg.d_max, cfg.s_const) == (1.0, 0.0)  # free space: speed 1, flat
 
 
 def test_resample_keeps_the_ends_and_the_spacing():

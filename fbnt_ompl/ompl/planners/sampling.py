@@ -99,13 +99,16 @@ class WrappedPlanner(PythonPlanner):
         """This planner's own optimisation objective (e.g. the learned cost-to-go), or None for the problem's."""
         self.seeder = seeder
         """The :class:`~fbnt_ompl.ompl.seeding.FieldSeeder` of each query's first samples, or None."""
-        self.seeded = seeder is not None
-        """Whether each solve starts from the seeder's path."""
         self.unseeded_objective = unseeded_objective
         """The objective of a query without seeds (None: :attr:`objective`)."""
         self.last_stats: dict = {}
         """Facts about the last seeded solve: seconds in the seeder, seeds offered and handed out."""
         self._installer = None
+
+    @property
+    def seeded(self) -> bool:
+        """Whether each solve starts from the seeder's path."""
+        return self.seeder is not None
 
     def setup(self) -> None:  # noqa: D102 (OMPL API)
         super().setup()
