@@ -34,10 +34,15 @@ class Trained:
 
 
 def train_and_save(world, cfg: FieldConfig, output, report_queries: int = 100, device: str = "cpu",
-                   progress: bool = True, chains: bool = True, quality: bool = False) -> Trained:
+                   progress: bool = True, chains: bool = True, quality: bool = False, workers: int = 1,
+                   address: Optional[str] = None, on_start=None) -> Trained:
     """Train ``cfg`` on ``world`` and save the field to ``output`` with its subgoal graph (``chains``) and, with
     ``report_queries`` > 0, its report (with the paths' quality against FMM's and T / optimum: ``quality``). Ctrl-C saves the best state so far (never over a finished field) and
-    raises KeyboardInterrupt; a checkpoint is written before the graph and the report, so no training is lost."""
+    raises KeyboardInterrupt; a checkpoint is written before the graph and the report, so no training is lost.
+
+    ``workers`` > 1 trains data-parallel on Ray (:func:`~fbnt_ompl.train.parallel.train_parallel`, with ``address``
+    and ``on_start``); a worker that fails raises :class:`~fbnt_ompl.core.errors.WorkerFailed` before anything is
+    written. The checkpoint is written here either way, and records the workers when there were several."""
     from fbnt_ompl.descent.options import DEFAULT_GUARD
     from fbnt_ompl.descent.subgoals import field_graph, graph_to_dict
     from fbnt_ompl.evaluate.report import full_report
@@ -46,9 +51,16 @@ def train_and_save(world, cfg: FieldConfig, output, report_queries: int = 100, d
 
     out = Path(output)
     log.info("training a field for '%s' (robot radius %.3f m) on %s", world.name, cfg.robot_radius, device)
-    model, result = train(world, cfg, device=device, progress=progress)
+    if workers > 1:
+        from fbnt_ompl.train.parallel import train_parallel
+
+        model, result = train_parallel(world, cfg, workers, address=address, progress=progress, on_start=on_start)
+    else:
+        model, result = train(world, cfg, device=device, progress=progress)
     model = model.cpu()
     extra = {"train_s": result.seconds, "cpu_s": result.cpu_s, "epochs": result.epochs, "best_loss": result.best_loss}
+    if workers > 1:
+        extra["workers"] = int(workers)
     if result.interrupted:
         # An interrupted training never replaces a finished one: with no epoch done there is nothing to keep,
         # else the best state so far goes to the output path only if nothing is there yet.

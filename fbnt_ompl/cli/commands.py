@@ -1,6 +1,7 @@
 """The ``fbnt-ompl`` command line. Bad input: one line on stderr and exit code 2, never a traceback.
 
-Exit codes: 0 done; 1 ``validate`` found invalid paths or ``sweep`` tasks failed; 2 bad input (a file, value or option);
+Exit codes: 0 done; 1 ``validate`` found invalid paths, ``sweep`` tasks failed or a worker of a data-parallel
+``train`` failed; 2 bad input (a file, value or option);
 3 an internal error (a bug: rerun with ``--debug`` for the traceback); 130 interrupted (Ctrl-C).
 Output paths are checked before any long work, and every file is written atomically.
 """
@@ -18,13 +19,13 @@ from typing import Optional, Sequence
 from fbnt_ompl.cli.args import (DEFAULT_RADIUS, add_map_arguments, count, heuristic_scale, is_count,
                                 load_map_from_args, number, queries_or_count, robot_radius, seed, time_limit)
 from fbnt_ompl.core.shipped import data_dir
-from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.errors import InputError, WorkerFailed
 
 log = logging.getLogger("fbnt_ompl")
 
 EXIT_SOME_FAILED = 1
-"""The command ran, and some of its results failed: ``validate`` found invalid paths, or ``sweep`` tasks failed
-(those run again on the next run of the spec)."""
+"""The command ran, and some of its results failed: ``validate`` found invalid paths, ``sweep`` tasks failed
+(those run again on the next run of the spec), or a worker of a data-parallel ``train`` failed (nothing written)."""
 EXIT_INPUT = 2
 """Bad input."""
 EXIT_INTERNAL = 3
@@ -456,6 +457,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except InputError as exc:
         print(f"fbnt-ompl: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except WorkerFailed as exc:
+        print(f"fbnt-ompl: error: {exc}", file=sys.stderr)
+        return EXIT_SOME_FAILED
     except KeyboardInterrupt:
         print("fbnt-ompl: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

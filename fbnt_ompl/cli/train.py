@@ -12,6 +12,7 @@ import logging
 from dataclasses import fields
 
 from fbnt_ompl.cli.args import DEFAULT_RADIUS, add_map_arguments, count, load_map_from_args, robot_radius, seed
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.train.options import TrainOptions
 
@@ -30,6 +31,8 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         if "range" in meta:
             meta["type"] = count(kind, *meta.pop("range"))
         parser.add_argument("--" + f.name.replace("_", "-"), default=None, **meta)
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="with --workers: the Ray cluster's address (default RAY_ADDRESS, else a local Ray)")
     parser.add_argument("--seed", type=seed, default=0, help="seed of weights and training pairs (default 0)")
     parser.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     parser.add_argument("--report-queries", type=count("report queries", 0), default=100,
@@ -45,18 +48,24 @@ def config_from_args(args: argparse.Namespace, dim: int) -> FieldConfig:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    """Train, save and report; returns the exit code (0). Bad input raises InputError."""
+    """Train (data-parallel with ``--workers``), save and report; returns the exit code (0). Bad input raises
+    InputError, a failed worker :class:`~fbnt_ompl.core.errors.WorkerFailed`."""
     from fbnt_ompl.train.trainer import resolve_device
     from fbnt_ompl.core.io import check_output_file
 
     check_output_file(args.output, "-o")
+    workers = args.workers or 1
+    if args.address and workers == 1:
+        raise InputError("--address: a training runs on a Ray cluster only with --workers N (N >= 2)")
+    if workers > 1 and args.device != "cpu":
+        raise InputError(f"--workers {workers}: data-parallel training runs on CPUs; leave out --device {args.device}")
     resolve_device(args.device)
     world = load_map_from_args(args)
     cfg = config_from_args(args, world.dim)
     from fbnt_ompl.pipeline import train_and_save
 
     trained = train_and_save(world, cfg, args.output, args.report_queries, device=args.device,
-                             progress=not args.no_progress)
+                             progress=not args.no_progress, workers=workers, address=args.address)
     if trained.report is not None:
         from fbnt_ompl.evaluate.report import format_report
 

@@ -183,6 +183,8 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
                     "steps": train_result.steps, "best_loss": train_result.best_loss,
                     "pairs_per_s": round(train_result.pairs_per_s, 1), "interrupted": train_result.interrupted,
                     "rollbacks": train_result.rollbacks, "mined_s": round(train_result.mined_s, 2)})
+        if getattr(train_result, "workers", 1) > 1:
+            rep["workers"] = train_result.workers
     rep["eikonal_residual"] = eikonal_residual(model, world)
     if fmm_pairs:
         rep["fmm_relative_error"] = fmm_relative_error(model, world, n_pairs=fmm_pairs)
@@ -232,6 +234,7 @@ def format_report(rep: dict) -> str:
         lines.append(f"training {rep['train_s']:.1f} s, {rep['epochs']} epochs, {rep['steps']} steps, "
                      f"{rep['pairs_per_s']:.0f} pairs/s, best loss {rep['best_loss']:.4f}"
                      + (f", {rep['mined_s']:.1f} s of it mining descents" if rep.get("mined_s") else "")
+                     + (f", on {rep['workers']} workers ({rep['cpu_s']:.0f} CPU s)" if rep.get("workers") else "")
                      + (" (interrupted)" if rep.get("interrupted") else ""))
     elif rep.get("train_s") is not None:
         lines.append(f"training {rep['train_s']:.1f} s")

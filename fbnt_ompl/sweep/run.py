@@ -1,7 +1,8 @@
 """Run a sweep's tasks as Ray tasks: local Ray by default (one task per core), a cluster with an address.
 
 The driver (this process) keeps the sweep's records in ``<out>/.sweep/`` and writes every output atomically as
-results arrive. Tasks go to Ray in the spec's order, one per CPU at a time (list the longest first). A rerun
+results arrive. Tasks go to Ray in the spec's order, one per CPU at a time (a data-parallel training takes
+its workers' CPUs; list the longest first). A rerun
 skips finished tasks (by key, :mod:`fbnt_ompl.sweep.tasks`), a failed task is run again on the next run, and
 Ctrl-C keeps everything finished. Workers write nothing of their own: checkpoints and benchmark shards come back
 as data, so a cluster needs no shared file system. A task whose worker dies (killed, out of memory, node lost) is
@@ -27,6 +28,7 @@ from typing import Any, Callable, Optional
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.io import atomic_write, check_output_dir, check_output_file, write_json
+from fbnt_ompl.train.cluster import start_ray
 from fbnt_ompl.sweep.spec import SweepSpec
 from fbnt_ompl.sweep.tasks import MapBench, Task, bench_work, file_digest, merge_map, plan, train_work
 
@@ -145,41 +147,6 @@ def _cause(exc: BaseException) -> str:
     return f"{type(cause).__name__}: {text[-1] if text else ''}"
 
 
-def _start_ray(address: Optional[str], jobs: Optional[int]):
-    try:
-        import ray
-    except ImportError:
-        raise InputError("the sweep runs on Ray, which is not installed: pip install 'fbnt_ompl[ray]'") from None
-    address = address or os.environ.get("RAY_ADDRESS") or None
-    os.environ.setdefault("OMP_NUM_THREADS", "1")  # local workers inherit it: one thread per task
-    if address:
-        _check_reachable(address)
-        try:
-            ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
-        except (ConnectionError, ValueError, RuntimeError) as exc:
-            raise InputError(f"--address {address}: cannot connect to a Ray cluster ({str(exc).splitlines()[0]})") from None
-    else:
-        # "local": a Ray of its own even where `ray start` left a cluster running (plain ray.init() would join it)
-        ray.init(address="local", num_cpus=jobs or os.cpu_count() or 1, include_dashboard=False,
-                 logging_level=logging.WARNING, log_to_driver=False)
-    return ray
-
-
-def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
-    """A ``HOST:PORT`` address that takes no connection is an error now (Ray itself retries for minutes)."""
-    import socket
-
-    if "://" in address or address == "auto" or ":" not in address:
-        return
-    host, _, port = address.rpartition(":")
-    try:
-        with socket.create_connection((host, int(port)), timeout=timeout_s):
-            pass
-    except (OSError, ValueError) as exc:
-        raise InputError(f"--address {address}: no Ray cluster answers there ({exc}); start one with "
-                         "'ray start --head' or leave --address out for a local Ray") from None
-
-
 def run_sweep(spec: SweepSpec, address: Optional[str] = None, jobs: Optional[int] = None,
               retries: int = DEFAULT_RETRIES, progress: bool = True, echo: Optional[Callable[[str], None]] = None,
               plots: bool = True, only: Optional[set[str]] = None) -> SweepReport:
@@ -225,7 +192,7 @@ def run_sweep(spec: SweepSpec, address: Optional[str] = None, jobs: Optional[int
 
 def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, jobs, retries, progress, say,
              report: SweepReport, tqdm) -> None:
-    ray = _start_ray(address, jobs)
+    ray = start_ray(address, jobs)
     from ray import exceptions as rex
 
     died = tuple(getattr(rex, n) for n in ("WorkerCrashedError", "NodeDiedError", "ObjectLostError",
@@ -278,7 +245,9 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
                 elif all(k in finished_keys for k in deps):
                     waiting.remove(t)
                     queue.append(t)
-            while queue and len(pending) < cpus:
+            # a data-parallel training occupies its workers' CPUs; one that needs more than the cluster has
+            # still runs when nothing else does (and fails with its own message if the CPUs never come)
+            while queue and (not pending or sum(t.cpus for t in pending.values()) + queue[0].cpus <= cpus):
                 submit(queue.pop(0))
             bar.set_postfix_str(f"done {len(report.done)}, running {len(pending)}, "
                                 f"queued {len(queue) + len(waiting)}, failed {len(report.failed)}")
@@ -395,7 +364,7 @@ def run_jobs(work: Callable[[Any], Any], jobs: list, n_parallel: int = 2, label:
 
     if not jobs:
         return {}
-    ray = _start_ray(None, n_parallel)
+    ray = start_ray(None, n_parallel)
     remote = ray.remote(_job_entry).options(num_cpus=1, max_retries=0)
     bar = tqdm(total=len(jobs), unit="job", desc="jobs", dynamic_ncols=True)
     say = echo or bar.write

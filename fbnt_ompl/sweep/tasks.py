@@ -43,6 +43,8 @@ class Task:
     """Bench: the checkpoints it needs, each ``("task", train key)`` or ``("file", path)``."""
     group: str = ""
     """Bench: the map whose result folder the shard is merged into."""
+    cpus: int = 1
+    """CPUs the task occupies: a data-parallel training's workers, else 1."""
 
 
 @dataclass
@@ -127,12 +129,15 @@ def plan(spec: SweepSpec, only: Optional[set[str]] = None) -> tuple[list[Task], 
                     cfg = train_config(spec, config_name, map_name, world, seed)
                     if (map_name, config_name, seed) in trained:
                         raise InputError(f"{spec.path}: train.maps: two maps named {map_name!r}")
+                    workers = t.configs[config_name].workers or 1  # several workers draw other pairs: another key
                     key = digest({"kind": "train", "map": world.fingerprint(), "config": cfg.to_dict(),
-                                  "report_queries": t.report_queries})
+                                  "report_queries": t.report_queries, **({"workers": workers} if workers > 1 else {})})
                     out = spec.resolve(t.output, map=map_name, config=config_name, seed=seed)
-                    task = Task(key=key, kind="train", label=f"train {map_name} {config_name} seed {seed}",
-                                payload={"world": world, "config": cfg.to_dict(), "report_queries": t.report_queries},
-                                outputs=[out, out.with_name(out.stem + ".train.txt")])
+                    task = Task(key=key, kind="train", label=f"train {map_name} {config_name} seed {seed}"
+                                + (f" on {workers} workers" if workers > 1 else ""),
+                                payload={"world": world, "config": cfg.to_dict(), "report_queries": t.report_queries,
+                                         "workers": workers},
+                                outputs=[out, out.with_name(out.stem + ".train.txt")], cpus=workers)
                     train_tasks.append(task)
                     trained[(map_name, config_name, seed)] = by_key[key] = task
     bench_tasks: list[Task] = []
@@ -202,7 +207,9 @@ def _one_thread() -> None:
 
 
 def train_work(payload: dict) -> dict:
-    """Train one field: ``{"model": checkpoint bytes, "report": report text, "train_s": seconds}``."""
+    """Train one field: ``{"model": checkpoint bytes, "report": report text, "train_s": seconds}``; with
+    ``workers`` > 1 this task is worker 0 of a data-parallel training on the sweep's Ray
+    (:mod:`fbnt_ompl.train.parallel`)."""
     from fbnt_ompl.field.checkpoint import read_checkpoint
     from fbnt_ompl.evaluate.report import format_report
     from fbnt_ompl.pipeline import train_and_save
@@ -212,7 +219,8 @@ def train_work(payload: dict) -> dict:
     cfg = FieldConfig.from_dict(payload["config"])
     with tempfile.TemporaryDirectory(prefix="fbnt_sweep_") as tmp:
         out = Path(tmp) / "model.pt"
-        trained = train_and_save(payload["world"], cfg, out, payload["report_queries"], progress=False)
+        trained = train_and_save(payload["world"], cfg, out, payload["report_queries"], progress=False,
+                                 workers=payload.get("workers", 1))
         text = format_report(trained.report) if trained.report is not None else ""
         data = out.read_bytes()
         train_s = read_checkpoint(out).get("extra", {}).get("train_s")

@@ -67,12 +67,18 @@ class TrainOptions:
         "metavar": "W,W",
         "help": "hidden sine-layer widths of each subdomain's SIREN, e.g. 32,32 (default 20,20; fbnt only)"})
     """Hidden widths of each subdomain's SIREN such as ``32,32`` (``--hidden``)."""
+    workers: Optional[int] = field(default=None, metadata={
+        "range": (1, 4096), "help": "train data-parallel on this many workers, this process and N - 1 Ray actors of "
+        "one CPU each (default 1: no Ray; --address joins a cluster)"})
+    """Data-parallel workers (``--workers``; :mod:`fbnt_ompl.train.parallel`); not part of the FieldConfig."""
     config: Optional[str] = field(default=None, metadata={
         "metavar": "FIELD.yaml", "help": "a FieldConfig in YAML (the checkpoint's 'config' form); flags above override it"})
     """A FieldConfig YAML file (``--config``); the options above override it."""
 
     def resolve(self, dim: int, robot_radius: float, seed: int) -> FieldConfig:
         """The validated FieldConfig of these options for a ``dim``-D map, robot radius (m) and seed."""
+        if self.workers is not None and not 1 <= self.workers <= 4096:
+            raise InputError(f"workers {self.workers}: expected 1 to 4096 workers")
         method = self.method
         if self.config:
             cfg = read_field_config(self.config)

@@ -9,6 +9,12 @@ gradient clipping (``grad_clip``), a Euclidean lower bound on T (``lower_bound_w
 from a blend with the top speed to S* (``progressive_start``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
 rollback to the best state when an epoch's loss spikes (``rollback``). The best state (by epoch
 loss) is what the loop returns, also when interrupted with Ctrl-C.
+
+With a :class:`Shard` the same loop is one worker of a data-parallel training (:mod:`fbnt_ompl.train.parallel`
+starts the workers and their ``torch.distributed`` process group): each worker draws its share of every epoch's
+pairs, mined pairs, TD pairs and path bounds from its own seeded streams, ``DistributedDataParallel`` averages
+the gradients, and the epoch loss is averaged over the workers, so that every worker keeps, rolls back and steps
+the same weights.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 from tqdm import tqdm
 
@@ -61,7 +68,34 @@ class TrainResult:
     mined_s: float = 0.0
     """Seconds spent mining pairs from descents (part of ``seconds``)."""
     cpu_s: float = 0.0
-    """CPU seconds of the training process (what ``TrainConfig.time_budget_s`` counts)."""
+    """CPU seconds of the training process (what ``TrainConfig.time_budget_s`` counts); of all workers together in
+    a data-parallel training."""
+    workers: int = 1
+    """Data-parallel workers that trained the field (:mod:`fbnt_ompl.train.parallel`)."""
+
+
+@dataclass(frozen=True)
+class Shard:
+    """One worker's part of a data-parallel training: worker ``rank`` of ``size``.
+
+    Worker 0's streams are those of a single-worker training (same seeds); worker ``k > 0`` seeds each stream
+    from ``(seed, k)``. A worker's share of ``n`` items is ``n // size``, one more for the first ``n % size``
+    workers."""
+
+    rank: int = 0
+    """This worker's index, 0 to ``size - 1``."""
+    size: int = 1
+    """Number of workers."""
+
+    def share(self, n: int) -> int:
+        """This worker's part of ``n`` items (the parts of all workers sum to ``n``)."""
+        return n // self.size + (1 if self.rank < n % self.size else 0)
+
+    def seed(self, seed: int) -> int:
+        """The seed of this worker's stream of a training seeded with ``seed``."""
+        if self.rank == 0:
+            return int(seed)
+        return int(np.random.SeedSequence([int(seed), self.rank]).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
 def epoch_pairs(world: GridWorld, cfg: FieldConfig) -> int:
@@ -108,15 +142,24 @@ def build_model(world: GridWorld, cfg: FieldConfig) -> TimeField:
 class _Schedule:
     """How far training is (of its steps, or of its CPU-time budget) and the learning rate that follows."""
 
-    def __init__(self, cfg: FieldConfig, total: int, opt: torch.optim.Optimizer, res: TrainResult):
+    def __init__(self, cfg: FieldConfig, total: int, opt: torch.optim.Optimizer, res: TrainResult,
+                 shared: bool = False):
         self.cfg, self.total, self.opt, self.res = cfg, total, opt, res
         self.budget = float(cfg.train.time_budget_s)
         self.c0 = time.process_time()
+        self.shared = shared and bool(self.budget)
 
     def done(self) -> float:
-        """Fraction of training done: of the steps, or of the time budget (CPU seconds of this process)."""
+        """Fraction of training done: of the steps, or of the time budget (CPU seconds of this process; in a
+        data-parallel training those of worker 0, sent to every worker, so that all stop at the same step: every
+        worker calls this at the same points of the loop)."""
         if self.budget:
-            return min(1.0, (time.process_time() - self.c0) / self.budget)
+            frac = min(1.0, (time.process_time() - self.c0) / self.budget)
+            if self.shared:
+                t = torch.tensor([frac], dtype=torch.float64)
+                torch.distributed.broadcast(t, 0)
+                frac = float(t[0])
+            return frac
         return self.res.steps / max(self.total, 1)
 
     def set_lr(self) -> None:
@@ -126,19 +169,33 @@ class _Schedule:
             group["lr"] = tc.lr * f
 
 
-def _step_loss(model, b, cfg: FieldConfig, rollout, prog: float, bounds=None) -> torch.Tensor:
-    """The loss of one batch: eq. 8 (:func:`pair_loss`) plus, once ``td_from`` is reached, the weighted TD term,
-    plus with ``bounds`` (pairs ``a, b [n, d]`` and path times ``c [n]``, tensors) the weighted path bound."""
+def _step_loss(model, b, cfg: FieldConfig, rollout, prog: float, bounds=None, td_pairs: int | None = None
+               ) -> torch.Tensor:
+    """The loss of one batch: eq. 8 (:func:`pair_loss`) plus, once ``td_from`` is reached, the weighted TD term on
+    the first ``td_pairs`` pairs (default ``TrainConfig.td_pairs``), plus with ``bounds`` (pairs ``a, b [n, d]``
+    and path times ``c [n]``, tensors) the weighted path bound."""
     tc = cfg.train
     loss = pair_loss(model, b, cfg, progress=prog)
     if rollout is not None and prog >= tc.td_from:
-        m = min(tc.td_pairs, len(b))
+        m = min(tc.td_pairs if td_pairs is None else td_pairs, len(b))
         loss = loss + tc.td_weight * td_loss(model, rollout, b.qs[:m], b.qg[:m], speed_blend(cfg, prog))
     if bounds is not None and len(bounds[2]):
         qa, qb, c = bounds
         t = model.time(qa, qb)  # [n]
         loss = loss + tc.path_bound_weight * ((torch.relu(t - c) / (c + 0.1)) ** 2).mean()
     return loss
+
+
+class _BatchLoss(torch.nn.Module):
+    """:func:`_step_loss` as a module around the field, so that ``DistributedDataParallel`` runs it (its forward
+    prepares the gradient averaging of the backward pass)."""
+
+    def __init__(self, model, cfg: FieldConfig, rollout, td_pairs: int):
+        super().__init__()
+        self.model, self.cfg, self.rollout, self.td_pairs = model, cfg, rollout, td_pairs
+
+    def forward(self, b, prog: float, bounds=None) -> torch.Tensor:
+        return _step_loss(self.model, b, self.cfg, self.rollout, prog, bounds, self.td_pairs)
 
 
 def _keep_best(model, opt, cfg: FieldConfig, res: TrainResult, epoch: int, ep_loss: float, best_state: dict,
@@ -164,34 +221,50 @@ def _keep_best(model, opt, cfg: FieldConfig, res: TrainResult, epoch: int, ep_lo
 
 
 def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: bool = True,
-          model: TimeField | None = None) -> tuple[TimeField, TrainResult]:
+          model: TimeField | None = None, shard: Shard | None = None) -> tuple[TimeField, TrainResult]:
     """Train a field for ``world`` per ``cfg``; returns the best state (also after Ctrl-C) and a summary.
 
     ``progress`` shows a progress bar. With ``cfg.train.time_budget_s`` the run lasts that long (see there).
     Each epoch draws its pairs (with mined pairs when mining is on), takes ``steps_per_epoch`` optimiser steps
     of :func:`_step_loss`, then keeps the best state or rolls back (:func:`_keep_best`).
+
+    ``shard``: run as that worker of a data-parallel training whose ``torch.distributed`` process group is
+    initialised (module docstring); every worker takes the same number of steps per epoch, on its share of the
+    epoch's pairs; a time budget is worker 0's CPU seconds.
     """
     dev = resolve_device(device)
     tc = cfg.train
     if tc.threads:
         torch.set_num_threads(tc.threads)
     model = (model or build_model(world, cfg)).to(dev)
-    sampler = PairSampler(world, model.dec, cfg, seed=tc.seed)
-    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
-    n_pairs = epoch_pairs(world, cfg)
-    scale = n_pairs / tc.pairs_per_epoch  # the budget's growth with the map, also applied to mining
-    steps_per_epoch = math.ceil(n_pairs / tc.batch_size)
+    sh = shard or Shard()
     budget = float(tc.time_budget_s)
+    sampler = PairSampler(world, model.dec, cfg, seed=sh.seed(tc.seed))
+    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    n_all = epoch_pairs(world, cfg)
+    scale = n_all / tc.pairs_per_epoch  # the budget's growth with the map, also applied to mining
+    steps_per_epoch = math.ceil(n_all / tc.batch_size)
+    n_pairs = sh.share(n_all)  # this worker's pairs per epoch
+    if n_pairs < steps_per_epoch:
+        raise InputError(f"{n_all} pairs per epoch: too few for {sh.size} workers of {steps_per_epoch} steps each")
     total = tc.epochs * steps_per_epoch if not budget else 0
-    res = TrainResult()
+    res = TrainResult(workers=sh.size)
     best_state = copy.deepcopy(model.state_dict())
-    gen = torch.Generator(device="cpu").manual_seed(tc.seed)
+    gen = torch.Generator(device="cpu").manual_seed(sh.seed(tc.seed))
     t0 = time.perf_counter()
-    sched = _Schedule(cfg, total, opt, res)
+    sched = _Schedule(cfg, total, opt, res, shared=shard is not None)
     data = None
-    miner = DescentMiner(world, cfg.robot_radius, queries=int(round(tc.mine_queries * scale)), seed=tc.seed + 1,
-                         bounds=cfg.speed if tc.path_bound_weight > 0 else None) if tc.mine_fraction > 0 else None
+    miner = DescentMiner(world, cfg.robot_radius, queries=max(1, sh.share(int(round(tc.mine_queries * scale)))),
+                         seed=sh.seed(tc.seed + 1), bounds=cfg.speed if tc.path_bound_weight > 0 else None
+                         ) if tc.mine_fraction > 0 else None
     rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
+    if shard is None:
+        step_loss = lambda b, prog, bounds: _step_loss(model, b, cfg, rollout, prog, bounds)  # noqa: E731
+    else:
+        from torch.nn.parallel import DistributedDataParallel
+
+        step_loss = DistributedDataParallel(_BatchLoss(model, cfg, rollout, sh.share(tc.td_pairs)),
+                                            forward_sync_buffers=False)  # buffers are seeded constants
     bar = tqdm(total=total or None, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
     try:
         if budget:
@@ -218,14 +291,17 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             for s in range(steps_per_epoch):
                 if budget and s > 0 and sched.done() >= 1.0:  # the budget ends inside this epoch
                     break
-                b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
+                if sh.size == 1:
+                    b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
+                else:  # the same number of steps on every worker, none empty
+                    b = data.subset(perm[s * len(data) // steps_per_epoch:(s + 1) * len(data) // steps_per_epoch])
                 prog = sched.done()
                 sched.set_lr()
                 bounds = None
                 if miner is not None and miner.refiner is not None:
                     bounds = tuple(torch.as_tensor(x, dtype=data.qs.dtype, device=dev)
-                                   for x in miner.draw_bounds(tc.path_bound_pairs))
-                loss = _step_loss(model, b, cfg, rollout, prog, bounds)
+                                   for x in miner.draw_bounds(sh.share(tc.path_bound_pairs)))
+                loss = step_loss(b, prog, bounds)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if tc.grad_clip > 0:
@@ -239,6 +315,10 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                 bar.update(1)
                 bar.set_postfix(loss=f"{lv:.4f}", pairs_s=f"{res.steps * tc.batch_size / max(el, 1e-9):.0f}",
                                 epoch=epoch)
+            if shard is not None:  # the epoch loss of all workers' pairs: every worker keeps or rolls back alike
+                both = torch.tensor([tot, float(cnt)], dtype=torch.float64)
+                torch.distributed.all_reduce(both)
+                tot, cnt = float(both[0]), int(both[1])
             ep_loss = tot / max(cnt, 1)
             best_state = _keep_best(model, opt, cfg, res, epoch, ep_loss, best_state, sched.done())
             res.history.append(ep_loss)

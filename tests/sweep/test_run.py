@@ -247,3 +247,17 @@ def test_run_jobs_runs_every_job_and_reports_a_failure_with_its_cause(tmp_path):
     assert out[2] is not None and out[2].startswith("FileNotFoundError"), out[2]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "d"]
     assert len(lines) == 4 and sum("failed" in line for line in lines) == 1
+
+
+def test_a_data_parallel_training_runs_as_a_sweep_task(sweep_dir, tiny_spec):
+    """``workers: 2``: the task is worker 0 and starts the second worker on the sweep's Ray; the two maps' trainings
+    take both CPUs each, so they run one after the other."""
+    spec = tiny_spec(sweep_dir, seeds=(0,), bench=False)
+    data = yaml.safe_load(spec.read_text())
+    data["train"]["configs"]["tiny"]["workers"] = 2
+    spec.write_text(yaml.safe_dump(data))
+    report = run_sweep(load_spec(spec), jobs=2, progress=False)
+    assert not report.failed and len(report.done) == 2, report.lines()
+    for name in ("tinya", "tinyb"):
+        ckpt = torch.load(sweep_dir / "out" / "train" / "tiny" / "seed0" / f"{name}.pt", weights_only=True)
+        assert ckpt["extra"]["workers"] == 2 and ckpt["extra"]["report"]["workers"] == 2

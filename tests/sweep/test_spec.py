@@ -85,3 +85,23 @@ def test_a_missing_spec_and_an_unknown_map_are_one_line_errors(tmp_path, capsys)
     assert main(["sweep", path, "--dry-run"]) == 2
     err = capsys.readouterr().err
     assert "no_such_map" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_data_parallel_config_is_its_own_work_and_takes_its_workers_cpus(sweep_dir, tiny_spec):
+    spec = tiny_spec(sweep_dir, seeds=(0,), bench=False)
+    data = yaml.safe_load(spec.read_text())
+    plain, _, _ = plan(load_spec(spec))
+    data["train"]["configs"]["tiny"]["workers"] = 1
+    spec.write_text(yaml.safe_dump(data))
+    one, _, _ = plan(load_spec(spec))
+    data["train"]["configs"]["tiny"]["workers"] = 2
+    spec.write_text(yaml.safe_dump(data))
+    two, _, _ = plan(load_spec(spec))
+    assert [t.key for t in one] == [t.key for t in plain] and [t.cpus for t in one] == [1, 1]
+    assert not {t.key for t in two} & {t.key for t in plain}  # two workers draw other pairs: new work
+    assert [t.cpus for t in two] == [2, 2] and [t.payload["workers"] for t in two] == [2, 2]
+    assert two[0].label == "train tinya tiny seed 0 on 2 workers"
+    data["train"]["configs"]["tiny"]["workers"] = 0
+    spec.write_text(yaml.safe_dump(data))
+    with pytest.raises(InputError, match="workers 0: expected 1 to 4096"):
+        plan(load_spec(spec))
