@@ -52,7 +52,10 @@ def _run_worker(world: GridWorld, cfg_dict: dict, rank: int, size: int, host: st
         _, res = train(world, cfg, progress=False, shard=Shard(rank, size))
     finally:
         dist.destroy_process_group()
-    return {"rank": rank, "cpu_s": res.cpu_s, "seconds": res.seconds, "steps": res.steps}
+    import ray
+
+    return {"rank": rank, "cpu_s": res.cpu_s, "seconds": res.seconds, "steps": res.steps,
+            "node": ray.get_runtime_context().get_node_id()}
 
 
 class _Worker:
@@ -154,7 +157,9 @@ def train_parallel(world: GridWorld, cfg: FieldConfig, workers: int, address: Op
         except Exception as exc:  # noqa: BLE001 - any failure of a worker after its last step
             raise WorkerFailed(_which_failed(ray, refs, workers, exc)) from None
         res.cpu_s += sum(o["cpu_s"] for o in others)
-        log.info("%d workers: %.1f s wall, %.1f CPU s in all", workers, time.perf_counter() - t0, res.cpu_s)
+        res.nodes = len({ray.get_runtime_context().get_node_id()} | {o["node"] for o in others})
+        log.info("%d workers on %d Ray nodes: %.1f s wall, %.1f CPU s in all", workers, res.nodes,
+                 time.perf_counter() - t0, res.cpu_s)
         return model, res
     finally:
         for a in actors:

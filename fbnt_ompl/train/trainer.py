@@ -72,6 +72,8 @@ class TrainResult:
     a data-parallel training."""
     workers: int = 1
     """Data-parallel workers that trained the field (:mod:`fbnt_ompl.train.parallel`)."""
+    nodes: int = 1
+    """Ray nodes those workers ran on."""
 
 
 @dataclass(frozen=True)
