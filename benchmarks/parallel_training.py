@@ -48,7 +48,8 @@ def run(world, cfg, workers: int, address, report_queries: int, held) -> dict:
     t0 = time.perf_counter()
     model, res = train_parallel(world, cfg, workers, address=address, progress=False)
     wall = time.perf_counter() - t0
-    out = {"workers": workers, "nodes": res.nodes, "wall_s": round(wall, 2), "train_s": round(res.seconds, 2), "cpu_s": round(res.cpu_s, 2),
+    out = {"workers": workers, "nodes": res.nodes, "wall_s": round(wall, 2), "train_s": round(res.seconds, 2),
+           "cpu_s": round(res.cpu_s, 2),
            "epochs": res.epochs, "steps": res.steps, "mined_s": round(res.mined_s, 2),
            "s_per_epoch": res.seconds / max(res.epochs, 1), "cpu_per_epoch": res.cpu_s / max(res.epochs, 1),
            "best_loss": res.best_loss, "history": res.history,

@@ -64,11 +64,6 @@ class _Worker:
     def run(self, *args) -> dict:
         return _run_worker(*args)
 
-    def pid(self) -> int:
-        import os
-
-        return os.getpid()
-
 
 def _cause(exc: BaseException) -> str:
     cause = getattr(exc, "cause", None) or exc
