@@ -5,9 +5,11 @@ worker's, and the field each worker count makes.
     python benchmarks/parallel_training.py --map den520d --epochs 3 --workers 1 2 --report-queries 0
     python benchmarks/parallel_training.py --map small_house --epochs 20 --workers 4 --address 127.0.0.1:6390
 
-For each worker count it trains the map's default field (``--epochs`` overrides the config's, seed 0) and prints
+For each seed (``--seeds``, default 0) and worker count it trains the map's default field (``--epochs`` overrides
+the config's) and prints
 wall and CPU seconds per epoch (CPU of all workers), seconds of mining, the epoch losses against the first row's
-(the largest relative difference over the epochs after the first tenth, and of the final best loss), the loss on
+of the same seed (the largest relative difference over the epochs after the first tenth; with several seeds also
+one worker's gap between seeds, the noise), the loss on
 8,000 held-out pairs, and with ``--report-queries`` the planner's and the field's own descent's success (200
 seeded queries, validator-checked) and T against FMM. Then the scaling on paper: per step, worker 0's compute
 (measured with one worker, divided by N) against a ring all-reduce of the gradients (``2 (N - 1) / N x 4 bytes
@@ -30,6 +32,7 @@ from fbnt_ompl.bench.machine import machine_line
 from fbnt_ompl.core.io import write_json
 from fbnt_ompl.core.maps import load_map
 from fbnt_ompl.field.config import method_config
+from fbnt_ompl.train.options import read_field_config
 from fbnt_ompl.train.trainer import build_model, epoch_pairs
 
 NETWORKS_GBIT = (1.0, 10.0, 25.0, 100.0)
@@ -128,8 +131,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--map", default="small_house")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--epochs", type=int, default=None, help="epochs of each training (default: the config's)")
     ap.add_argument("--full-epochs", type=int, default=None, help="epochs of the projected full training")
+    ap.add_argument("--config", default=None, metavar="FIELD.yaml", help="a FieldConfig YAML (default: the defaults)")
     ap.add_argument("--robot-radius", type=float, default=0.2)
     ap.add_argument("--report-queries", type=int, default=0)
     ap.add_argument("--address", default=None, help="a running Ray cluster's address")
@@ -142,7 +147,7 @@ def main() -> None:
     from fbnt_ompl.train.sampler import PairSampler
 
     world = load_map(args.map)
-    cfg = method_config("fbnt")
+    cfg = read_field_config(args.config) if args.config else method_config("fbnt")
     cfg.robot_radius = args.robot_radius
     full_epochs = args.full_epochs or cfg.train.epochs
     if args.epochs is not None:
@@ -156,17 +161,27 @@ def main() -> None:
     print(f"{world.name}: {params:,} parameters ({model.dec.n_sub} subdomains), {steps} steps of "
           f"{cfg.train.batch_size} pairs per epoch, {cfg.train.epochs} epochs; all-reduce {4 * params / 1e6:.2f} MB "
           f"per step; cluster: {args.address or 'local Ray'}")
-    rows = [run(world, cfg, n, args.address, args.report_queries, held) for n in args.workers]
-    base = rows[0]
-    print("\n| workers (nodes) | s / epoch | CPU s / epoch | mining s | speed-up | best loss | curve gap vs first row | "
-          "held-out loss | planner | field's own descent | eq. 9 alone | T vs FMM median |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    rows = []
+    for seed in args.seeds:
+        cfg.train.seed = cfg.model.seed = seed
+        for n in args.workers:
+            rows.append({"seed": seed, **run(world, cfg, n, args.address, args.report_queries, held)})
+    print("\n| seed | workers (nodes) | s / epoch | CPU s / epoch | mining s | speed-up | best loss | "
+          "curve gap vs the seed's first row | held-out loss | planner | field's own descent | eq. 9 alone | T vs FMM median |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
+        base = next(b for b in rows if b["seed"] == r["seed"])
         fig = (f"{100 * r['planner_success']:.1f} % | {100 * r['field_success']:.1f} % | "
                f"{100 * r['eq9_success']:.1f} % | {r['fmm_error_median']:.3f}") if "planner_success" in r else "- | - | - | -"
-        print(f"| {r['workers']} ({r['nodes']}) | {r['s_per_epoch']:.2f} | {r['cpu_per_epoch']:.2f} | {r['mined_s']:.1f} | "
+        print(f"| {r['seed']} | {r['workers']} ({r['nodes']}) | {r['s_per_epoch']:.2f} | {r['cpu_per_epoch']:.2f} | "
+              f"{r['mined_s']:.1f} | "
               f"{base['s_per_epoch'] / r['s_per_epoch']:.2f}x | {r['best_loss']:.4f} | "
               f"{100 * curve_gap(base['history'], r['history']):.1f} % | {r['held_out_loss']:.4f} | {fig} |")
+    first = [r for r in rows if r["workers"] == args.workers[0]]
+    if len(first) > 1:
+        print(f"noise: {args.workers[0]} worker(s), seeds {args.seeds[1:]} against seed {args.seeds[0]}: curve gap "
+              + ", ".join(f"{100 * curve_gap(first[0]['history'], r['history']):.1f} %" for r in first[1:])
+              + "; held-out loss " + ", ".join(f"{r['held_out_loss']:.4f}" for r in first))
     per_pair, fixed = step_costs(world, cfg)
     b = cfg.train.batch_size
     table = scaling(per_pair, fixed, b, params, steps, full_epochs)

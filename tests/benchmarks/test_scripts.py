@@ -122,3 +122,15 @@ def test_heuristic_benchmark_runs_each_way_of_using_the_field(tmp_path):
     assert all(run_["seed_s"] is not None and run_["seed_s"] > 0 for run_ in seeded["runs"])
     estimate = json.loads((tmp_path / "small_house__eitstar__fbnt-estimate.json").read_text())
     assert estimate["heuristic_calls"]["estimate"] > 0 and estimate["heuristic_calls"]["per_call_us"] > 0
+
+
+def test_parallel_training_compares_worker_counts(tiny_map):
+    pytest.importorskip("ray")
+    out = tiny_map / "parallel.json"
+    r = run("parallel_training.py", "--map", "tiny.yaml", "--config", "field.yaml", "--robot-radius", 0.1,
+            "--workers", 1, 2, "--seeds", 0, 1, "--out", out, cwd=tiny_map)
+    data = json.loads(out.read_text())
+    assert [(row["seed"], row["workers"]) for row in data["rows"]] == [(0, 1), (0, 2), (1, 1), (1, 2)]
+    assert all(row["epochs"] == 2 and np.isfinite(row["held_out_loss"]) for row in data["rows"])
+    assert "| 0 | 2 (1) |" in r.stdout and "noise: 1 worker(s)" in r.stdout and "scaling on paper" in r.stdout
+    assert len(data["scaling"]) == 16 and data["step_per_pair_s"] > 0
