@@ -12,12 +12,13 @@ file system.
 
 A worker that dies (killed, out of memory, node lost) or fails ends the training with :class:`WorkerFailed`
 naming it; Ctrl-C in this process stops every worker and keeps worker 0's best state under the single-worker rule
-(never over a finished checkpoint).
+(never over a finished checkpoint). Every worker must end with worker 0's weights (checked, by a digest).
 """
 
 from __future__ import annotations
 
 import datetime
+import hashlib
 import logging
 import time
 from typing import Callable, Optional
@@ -49,13 +50,22 @@ def _run_worker(world: GridWorld, cfg_dict: dict, rank: int, size: int, host: st
     store.set(f"ready{rank}", "1")  # worker 0 waits for these while it watches the actors
     dist.init_process_group("gloo", store=store, rank=rank, world_size=size, timeout=timeout)
     try:
-        _, res = train(world, cfg, progress=False, shard=Shard(rank, size))
+        model, res = train(world, cfg, progress=False, shard=Shard(rank, size))
     finally:
         dist.destroy_process_group()
     import ray
 
     return {"rank": rank, "cpu_s": res.cpu_s, "seconds": res.seconds, "steps": res.steps,
-            "node": ray.get_runtime_context().get_node_id()}
+            "node": ray.get_runtime_context().get_node_id(), "weights": weights_digest(model)}
+
+
+def weights_digest(model) -> str:
+    """SHA-256 of a model's weights and buffers (the workers of a training must end with the same)."""
+    h = hashlib.sha256()
+    for name, t in sorted(model.state_dict().items()):
+        h.update(name.encode())
+        h.update(t.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
 
 
 class _Worker:
@@ -151,6 +161,11 @@ def train_parallel(world: GridWorld, cfg: FieldConfig, workers: int, address: Op
             others = ray.get(refs, timeout=timeout_s)
         except Exception as exc:  # noqa: BLE001 - any failure of a worker after its last step
             raise WorkerFailed(_which_failed(ray, refs, workers, exc)) from None
+        mine = weights_digest(model)
+        apart = [o["rank"] for o in others if o["weights"] != mine]
+        if apart:  # a checked invariant of data-parallel training: one set of weights
+            raise WorkerFailed(f"workers {apart} of {workers} ended with other weights than worker 0; "
+                               "nothing was written")
         res.cpu_s += sum(o["cpu_s"] for o in others)
         res.nodes = len({ray.get_runtime_context().get_node_id()} | {o["node"] for o in others})
         log.info("%d workers on %d Ray nodes: %.1f s wall, %.1f CPU s in all", workers, res.nodes,

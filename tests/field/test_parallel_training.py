@@ -67,7 +67,7 @@ def test_two_workers_train_as_well_as_one(local_ray):
     cfg = small_field_config()
     held = PairSampler(w, build_model(w, cfg).dec, cfg, seed=99).batch(4000)
     one, r1 = train_parallel(w, cfg, 1, progress=False)
-    two, r2 = train_parallel(w, cfg, 2, progress=False)
+    two, r2 = train_parallel(w, cfg, 2, progress=False)  # raises if the workers' final weights differ
     assert r2.workers == 2 and r2.steps == r1.steps and r2.epochs == r1.epochs
     ratio = float(pair_loss(two, held, cfg).detach()) / float(pair_loss(one, held, cfg).detach())
     # held-out loss of 2 workers / 1 worker: 0.991-1.009 over seeds 0-3 (seed-to-seed spread of 1 worker: 9 %)
