@@ -20,6 +20,7 @@ from __future__ import annotations
 import datetime
 import hashlib
 import logging
+import os
 import time
 from typing import Callable, Optional
 
@@ -120,6 +121,9 @@ def train_parallel(world: GridWorld, cfg: FieldConfig, workers: int, address: Op
     owned = not ray.is_initialized()
     if owned:
         start_ray(address, workers - 1, what="--workers")
+        cores = os.cpu_count() or 1
+        if not (address or os.environ.get("RAY_ADDRESS")) and workers > cores:
+            log.warning("%d workers on a local Ray of this machine's %d cores: they share the cores", workers, cores)
     from ray.util.placement_group import placement_group, remove_placement_group
     from ray.util.scheduling_strategies import PlacementGroupSchedulingStrategy
 

@@ -77,6 +77,7 @@ def test_one_worker_writes_the_checkpoint_of_a_plain_train(tmp_path):
     (["--address", "127.0.0.1:1"], "--address: a training runs on a Ray cluster only with --workers N"),
     (["--workers", "0"], "workers"),
     (["--workers", "2", "--device", "cuda"], "--workers 2: data-parallel training runs on CPUs"),
+    (["--workers", "2", "--address", "127.0.0.1:1"], "--address 127.0.0.1:1: no Ray cluster answers there"),
 ])
 def test_bad_worker_flags_are_one_line_errors(tmp_path, capsys, flags, message):
     from fbnt_ompl.cli.commands import main
