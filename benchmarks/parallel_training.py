@@ -8,7 +8,7 @@ worker's, and the field each worker count makes.
 For each seed (``--seeds``, default 0) and worker count it trains the map's default field (``--epochs`` overrides
 the config's) and prints
 wall and CPU seconds per epoch (CPU of all workers), seconds of mining, the epoch losses against the first row's
-of the same seed (the largest relative difference over the epochs after the first tenth; with several seeds also
+of the same seed (the largest and the mean relative difference over the epochs after the first tenth; with several seeds also
 one worker's gap between seeds, the noise), the loss on
 8,000 held-out pairs, and with ``--report-queries`` the planner's and the field's own descent's success (200
 seeded queries, validator-checked) and T against FMM. Then the scaling on paper: per step, worker 0's compute
@@ -67,12 +67,20 @@ def run(world, cfg, workers: int, address, report_queries: int, held) -> dict:
     return out
 
 
-def curve_gap(a: list, b: list) -> float:
-    """Largest relative difference of two epoch-loss curves after their first tenth (the warm-up)."""
+def curve_gap(a: list, b: list) -> tuple[float, float]:
+    """Largest and mean relative difference of two epoch-loss curves after their first tenth (the warm-up)."""
     n = min(len(a), len(b))
     lo = n // 10
     x, y = np.asarray(a[lo:n]), np.asarray(b[lo:n])
-    return float(np.max(np.abs(y - x) / np.abs(x))) if len(x) else float("nan")
+    if not len(x):
+        return float("nan"), float("nan")
+    rel = np.abs(y - x) / np.abs(x)
+    return float(rel.max()), float(rel.mean())
+
+
+def gap_text(a: list, b: list) -> str:
+    top, mean = curve_gap(a, b)
+    return f"{100 * top:.1f} / {100 * mean:.1f} %"
 
 
 def step_costs(world, cfg, repeats: int = 6) -> tuple[float, float]:
@@ -167,7 +175,7 @@ def main() -> None:
         for n in args.workers:
             rows.append({"seed": seed, **run(world, cfg, n, args.address, args.report_queries, held)})
     print("\n| seed | workers (nodes) | s / epoch | CPU s / epoch | mining s | speed-up | best loss | "
-          "curve gap vs the seed's first row | held-out loss | planner | field's own descent | eq. 9 alone | T vs FMM median |")
+          "curve gap vs the seed's first row (max / mean) | held-out loss | planner | field's own descent | eq. 9 alone | T vs FMM median |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         base = next(b for b in rows if b["seed"] == r["seed"])
@@ -176,11 +184,11 @@ def main() -> None:
         print(f"| {r['seed']} | {r['workers']} ({r['nodes']}) | {r['s_per_epoch']:.2f} | {r['cpu_per_epoch']:.2f} | "
               f"{r['mined_s']:.1f} | "
               f"{base['s_per_epoch'] / r['s_per_epoch']:.2f}x | {r['best_loss']:.4f} | "
-              f"{100 * curve_gap(base['history'], r['history']):.1f} % | {r['held_out_loss']:.4f} | {fig} |")
+              f"{gap_text(base['history'], r['history'])} | {r['held_out_loss']:.4f} | {fig} |")
     first = [r for r in rows if r["workers"] == args.workers[0]]
     if len(first) > 1:
         print(f"noise: {args.workers[0]} worker(s), seeds {args.seeds[1:]} against seed {args.seeds[0]}: curve gap "
-              + ", ".join(f"{100 * curve_gap(first[0]['history'], r['history']):.1f} %" for r in first[1:])
+              + ", ".join(gap_text(first[0]["history"], r["history"]) + " (max / mean)" for r in first[1:])
               + "; held-out loss " + ", ".join(f"{r['held_out_loss']:.4f}" for r in first))
     per_pair, fixed = step_costs(world, cfg)
     b = cfg.train.batch_size
