@@ -5,8 +5,6 @@ The Ray tests share one local Ray of two CPUs (a module fixture), as ``fbnt-ompl
 
 from __future__ import annotations
 
-import os
-import signal
 import threading
 
 import numpy as np
@@ -95,14 +93,24 @@ def test_a_killed_worker_is_reported_and_nothing_is_written(local_ray, tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["field.pt"]
 
 
-def test_ctrl_c_keeps_the_old_checkpoint(local_ray, tmp_path):
+def test_ctrl_c_keeps_the_old_checkpoint(local_ray, tmp_path, monkeypatch):
+    import fbnt_ompl.train.trainer as trainer
+
     out = tmp_path / "field.pt"
     out.write_bytes(b"the old checkpoint")
     w = walls_world()
     cfg = small_config(epochs=400)
-    interrupt = lambda actors: threading.Timer(6.0, os.kill, (os.getpid(), signal.SIGINT)).start()  # noqa: E731
+    real = trainer._keep_best
+
+    def ctrl_c_after_epoch_2(model, opt, cfg, res, epoch, *args):  # Ctrl-C in worker 0 (this process) mid-training
+        best = real(model, opt, cfg, res, epoch, *args)
+        if epoch == 2:
+            raise KeyboardInterrupt
+        return best
+
+    monkeypatch.setattr(trainer, "_keep_best", ctrl_c_after_epoch_2)
     with pytest.raises(KeyboardInterrupt):
-        train_and_save(w, cfg, out, report_queries=0, progress=False, workers=2, on_start=interrupt)
+        train_and_save(w, cfg, out, report_queries=0, progress=False, workers=2)
     assert out.read_bytes() == b"the old checkpoint"
     kept = tmp_path / "field.interrupted.pt"  # the best state so far, beside the finished one (single-worker rule)
     assert kept.is_file() and read_checkpoint(kept)["extra"]["interrupted"]

@@ -92,7 +92,8 @@ def test_run_train_never_overwrites_with_an_interrupted_field(tmp_path, monkeypa
     monkeypatch.setattr(trainer, "train", fake_train)
     monkeypatch.setattr(field_cli, "load_map_from_args", lambda args: world)
     args = argparse.Namespace(output=str(out), device="cpu", config=None, robot_radius=0.1, hidden=None,
-                              subdomains="2x2", epochs=1, seed=0, no_progress=True, report_queries=0, json=False)
+                              subdomains="2x2", epochs=1, seed=0, no_progress=True, report_queries=0, json=False,
+                              workers=None, address=None)
     with pytest.raises(KeyboardInterrupt):
         field_cli.run_train(args)
     assert out.read_bytes() == b"the user's finished model"
