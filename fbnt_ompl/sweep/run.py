@@ -28,7 +28,7 @@ from typing import Any, Callable, Optional
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.io import atomic_write, check_output_dir, check_output_file, write_json
-from fbnt_ompl.train.cluster import start_ray
+from fbnt_ompl.train.cluster import error_cause, start_ray
 from fbnt_ompl.sweep.spec import SweepSpec
 from fbnt_ompl.sweep.tasks import MapBench, Task, bench_work, file_digest, merge_map, plan, train_work
 
@@ -139,12 +139,6 @@ class SweepReport:
         if self.failed:
             out.append("  failed tasks run again on the next run of the same spec (tracebacks in .sweep/tasks/)")
         return out
-
-
-def _cause(exc: BaseException) -> str:
-    cause = getattr(exc, "cause", None) or exc
-    text = str(cause).strip().splitlines()
-    return f"{type(cause).__name__}: {text[-1] if text else ''}"
 
 
 def run_sweep(spec: SweepSpec, address: Optional[str] = None, jobs: Optional[int] = None,
@@ -266,7 +260,7 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
                         continue
                     fail(task, f"its worker died {attempts[task.key]} times ({type(exc).__name__})")
                 except rex.RayTaskError as exc:
-                    fail(task, _cause(exc), str(exc))
+                    fail(task, error_cause(exc), str(exc))
                 else:
                     seconds = time.perf_counter() - started[task.key]
                     _store_result(store, task, result, seconds, attempts[task.key])
@@ -380,7 +374,7 @@ def run_jobs(work: Callable[[Any], Any], jobs: list, n_parallel: int = 2, label:
                     ray.get(ref)
                     out[k] = None
                 except Exception as exc:  # noqa: BLE001 - a failed job is reported, the others go on
-                    out[k] = _cause(exc)
+                    out[k] = error_cause(exc)
                 say(f"{label(jobs[k])}: {'done' if out[k] is None else 'failed: ' + out[k]} "
                     f"({time.perf_counter() - t0:.0f} s)")
                 bar.update(1)

@@ -47,3 +47,10 @@ def check_reachable(address: str, timeout_s: float = 5.0) -> None:
     except (OSError, ValueError) as exc:
         raise InputError(f"--address {address}: no Ray cluster answers there ({exc}); start one with "
                          "'ray start --head' or leave --address out for a local Ray") from None
+
+
+def error_cause(exc: BaseException) -> str:
+    """``Type: last line`` of a Ray task's error (its cause when Ray wraps it), for one-line reports."""
+    cause = getattr(exc, "cause", None) or exc
+    text = str(cause).strip().splitlines()
+    return f"{type(cause).__name__}: {text[-1] if text else ''}"

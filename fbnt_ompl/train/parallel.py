@@ -27,6 +27,7 @@ from typing import Callable, Optional
 from fbnt_ompl.core.errors import InputError, WorkerFailed
 from fbnt_ompl.core.world import GridWorld
 from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.train.cluster import error_cause, start_ray
 
 log = logging.getLogger(__name__)
 
@@ -76,12 +77,6 @@ class _Worker:
         return _run_worker(*args)
 
 
-def _cause(exc: BaseException) -> str:
-    cause = getattr(exc, "cause", None) or exc
-    text = str(cause).strip().splitlines()
-    return f"{type(cause).__name__}: {text[-1] if text else ''}"[:300]
-
-
 def train_parallel(world: GridWorld, cfg: FieldConfig, workers: int, address: Optional[str] = None,
                    progress: bool = True, on_start: Optional[Callable[[list], None]] = None,
                    timeout_s: float = GROUP_TIMEOUT_S):
@@ -110,8 +105,6 @@ def train_parallel(world: GridWorld, cfg: FieldConfig, workers: int, address: Op
     if workers == 1:
         return train(world, cfg, progress=progress)
     import torch.distributed as dist
-
-    from fbnt_ompl.train.cluster import start_ray
 
     try:
         import ray
@@ -195,6 +188,10 @@ def _wait_for_workers(ray, store, refs: list, workers: int) -> None:
             raise WorkerFailed(_which_failed(ray, refs, workers, RuntimeError("ended before the rendezvous")))
         if time.perf_counter() > deadline:
             raise WorkerFailed(f"the other workers did not start within {START_TIMEOUT_S:.0f} s; nothing was written")
+
+
+def _cause(exc: BaseException) -> str:
+    return error_cause(exc)[:300]
 
 
 def _which_failed(ray, refs: list, workers: int, exc: BaseException) -> str:

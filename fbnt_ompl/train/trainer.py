@@ -164,9 +164,10 @@ class _Schedule:
             return frac
         return self.res.steps / max(self.total, 1)
 
-    def set_lr(self) -> None:
+    def set_lr(self, done: float) -> None:
+        """The learning rate of the next step, ``done`` being :meth:`done` at that step."""
         tc = self.cfg.train
-        f = _lr_factor(self.res.steps, self.total, self.cfg, frac=self.done() if self.budget else None)
+        f = _lr_factor(self.res.steps, self.total, self.cfg, frac=done if self.budget else None)
         for group in self.opt.param_groups:
             group["lr"] = tc.lr * f
 
@@ -291,14 +292,14 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             perm = torch.randperm(len(data), generator=gen).to(dev)
             tot, cnt = 0.0, 0
             for s in range(steps_per_epoch):
-                if budget and s > 0 and sched.done() >= 1.0:  # the budget ends inside this epoch
+                prog = sched.done()  # once per step: in a data-parallel budget run it is a broadcast
+                if budget and s > 0 and prog >= 1.0:  # the budget ends inside this epoch
                     break
                 if sh.size == 1:
                     b = data.subset(perm[s * tc.batch_size:(s + 1) * tc.batch_size])
                 else:  # the same number of steps on every worker, none empty
                     b = data.subset(perm[s * len(data) // steps_per_epoch:(s + 1) * len(data) // steps_per_epoch])
-                prog = sched.done()
-                sched.set_lr()
+                sched.set_lr(prog)
                 bounds = None
                 if miner is not None and miner.refiner is not None:
                     bounds = tuple(torch.as_tensor(x, dtype=data.qs.dtype, device=dev)
