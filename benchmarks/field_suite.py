@@ -184,6 +184,61 @@ def quality_table(out: Path, maps: list[str]) -> str:
     return "\n".join(lines)
 
 
+GOAL_AREA_M2 = 1100.0
+"""Issue 24's goal 2: maps up to this free area need every range bin at 97 %, larger ones 90 % beyond 25 m."""
+
+
+def goal_checks(rep: dict) -> dict:
+    """Issue 24's three goals for one map's report: for each, the figures it is judged on and whether it is met
+    (None where the report lacks them). Goal 1: the planner at 100 % validated success, its paths' travel time at
+    most 1.05x FMM path's at the median and 1.25x at p90, length at most 1.10x the geodesic, clearance at least
+    0.8x FMM path's (planning time is measured by ``fbnt_planner.py``, not here). Goal 2: the field's own descent
+    at least 97 % in every bin of at least 10 queries on maps up to ``GOAL_AREA_M2``, else 90 % in the bins beyond
+    25 m. Goal 3: T / the optimal travel time with a median of at least 0.93 and a p95 of at most 1.02."""
+    out: dict = {"goal1": None, "goal2": None, "goal3": None}
+    g = rep.get("success_guarded", {})
+    if "quality" in g:
+        q = g["quality"]
+        figs = (g["success"], q["time_ratio"]["median"], q["time_ratio"]["p90"], q["length_ratio"]["median"],
+                q["clearance"]["ratio"])
+        if None not in figs:
+            out["goal1"] = (figs, figs[0] >= 1.0 and figs[1] <= 1.05 and figs[2] <= 1.25 and figs[3] <= 1.10
+                            and figs[4] >= 0.8)
+    f = rep.get("success_field", {})
+    if "by_range" in f:
+        large = rep.get("free_area_m2", 0.0) > GOAL_AREA_M2
+        need = 0.90 if large else 0.97
+        rows = [r for i, r in enumerate(f["by_range"]) if r["queries"] >= 10 and (not large or i >= 3)]
+        worst = min(rows, key=lambda r: r["success"]) if rows else None
+        out["goal2"] = ((worst["bin"], worst["success"], need), worst["success"] >= need) if worst else None
+    b = rep.get("bound", {})
+    if b.get("median") is not None and b.get("p95") is not None:
+        out["goal3"] = ((b["median"], b["p95"]), b["median"] >= 0.93 and b["p95"] <= 1.02)
+    return out
+
+
+def goals_table(out: Path, maps: list[str]) -> str:
+    """Issue 24's three goals per map (:func:`goal_checks`): the figures and whether each is met."""
+    head = ["map", "free m^2", "goal 1: planner success, time / FMM median, p90, length, clearance ratio", "met",
+            "goal 2: own descent, worst bin (needed)", "met", "goal 3: T / optimum median, p95", "met"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    mark = lambda c: "-" if c is None else ("**yes**" if c[1] else "no")  # noqa: E731
+    for m in maps:
+        p = out / f"{m}.json"
+        if not p.exists():
+            continue
+        rep = json.loads(p.read_text())
+        c = goal_checks(rep)
+        g1 = "-" if c["goal1"] is None else "{:.1f} %, {:.2f}, {:.2f}, {:.2f}, {:.2f}".format(
+            100 * c["goal1"][0][0], *c["goal1"][0][1:])
+        g2 = "-" if c["goal2"] is None else "{} m: {:.1f} % ({:.0f} %)".format(
+            c["goal2"][0][0], 100 * c["goal2"][0][1], 100 * c["goal2"][0][2])
+        g3 = "-" if c["goal3"] is None else "{:.2f}, {:.2f}".format(*c["goal3"][0])
+        lines.append("| " + " | ".join([m, f"{rep.get('free_area_m2', 0):.0f}", g1, mark(c["goal1"]), g2,
+                                        mark(c["goal2"]), g3, mark(c["goal3"])]) + " |")
+    return "\n".join(lines)
+
+
 def kinds_table(out: Path, maps: list[str]) -> str:
     """Failure kinds of the field's own descent per map, and how many queries the subgoal chains added."""
     from fbnt_ompl.evaluate.diagnose import KINDS
@@ -286,7 +341,8 @@ def main(argv=None) -> int:
             + table(out, maps, "success_field") + "\n\nFailure kinds of the field's own descent:\n\n"
             + kinds_table(out, maps) + "\n\nPath quality against FMM's time-optimal path on the same queries "
             + "(queries both solved), and T / the optimal travel time:\n\n" + quality_table(out, maps)
-            + f"\n\n{machine_line()}\n")
+            + "\n\nIssue 24's goals (planning time, part of goal 1, is measured by `benchmarks/fbnt_planner.py`):\n\n"
+            + goals_table(out, maps) + f"\n\n{machine_line()}\n")
     print(text)
     (out / "summary.md").write_text(text)
     plot(out, maps, out / "success_by_range.png")

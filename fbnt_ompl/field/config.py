@@ -41,6 +41,11 @@ class DecompositionConfig:
     """Exponent applied to the per-axis window; 2 makes the window's derivative vanish at the box edge (C^1)."""
     min_free_fraction: float = 0.0
     """Subdomains whose box has at most this fraction of free cells are dropped (0 = drop only boxes with no free cell)."""
+    coarse_width: float = 0.0
+    """Core cell width in metres of a coarse level under the subdomains (FBPINNs' multilevel decomposition,
+    Dolean et al. 2024): a second grid over the same region, with the same overlap and windows and encoders of the
+    same size, whose blended embedding is added to the fine level's, ``Phi = Phi_fine + Phi_coarse``. It is
+    continuous across the fine level's seams. 0 = one level (the paper); else wider than the fine cells."""
 
     def validate(self, dim: Optional[int] = None) -> "DecompositionConfig":
         if self.subdomains is not None:
@@ -57,6 +62,10 @@ class DecompositionConfig:
         _check(self.window_sigma > 0, f"window_sigma {self.window_sigma}: expected > 0")
         _check(self.window_power >= 1, f"window_power {self.window_power}: expected >= 1")
         _check(0 <= self.min_free_fraction < 1, f"min_free_fraction {self.min_free_fraction}: expected in [0, 1)")
+        _check(self.coarse_width == 0 or (math.isfinite(self.coarse_width) and self.coarse_width > 0
+                                          and (self.subdomains is not None or self.coarse_width > self.target_width)),
+               f"coarse_width {self.coarse_width}: expected 0 (one level) or a width in metres larger than "
+               f"target_width {self.target_width}")
         return self
 
 
@@ -250,6 +259,11 @@ class TrainConfig:
     """Weight of the seam-agreement penalty ``(alpha beta)^2 sum_i w_i |Phi_i - Phi|^2`` at both ends of each pair
     (0 = off; FB-NTFields only): the subdomains blended at a point are pulled to one embedding, which bounds the
     window-gradient term of grad Phi that turns grad T without changing its length."""
+    wall_normal_weight: float = 0.0
+    """Weight of the wall-normal term ``(1.001 - S*) |S* grad_q T + n|^2`` at both ends of each pair (0 = off;
+    TD-NTFields, ruiqini/ntrl-demo), ``n`` the unit vector away from the nearest obstacle (the gradient of the
+    signed distance) and ``S*`` the blended target speed: inside the slow band along walls the descent
+    ``-grad T`` is turned away from the wall, towards faster travel; in free space (S* = 1) the term vanishes."""
     progressive_start: float = 0.3
     """Progressive speed (P-NTFields): train against a S* + (1 - a) S*_max with a rising linearly from
     ``progressive_start`` to 1 over the first ``progressive_fraction`` of the steps (1 = off). On small_house
@@ -332,6 +346,7 @@ class TrainConfig:
         _check(self.lower_bound_weight >= 0, f"lower_bound_weight {self.lower_bound_weight}: expected >= 0")
         _check(self.upper_bound_weight >= 0, f"upper_bound_weight {self.upper_bound_weight}: expected >= 0")
         _check(self.seam_weight >= 0, f"seam_weight {self.seam_weight}: expected >= 0")
+        _check(self.wall_normal_weight >= 0, f"wall_normal_weight {self.wall_normal_weight}: expected >= 0")
         _check(0 < self.progressive_start <= 1, f"progressive_start {self.progressive_start}: expected in (0, 1]")
         _check(0 < self.progressive_fraction <= 1,
                f"progressive_fraction {self.progressive_fraction}: expected in (0, 1]")

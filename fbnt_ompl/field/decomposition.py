@@ -47,6 +47,9 @@ class Decomposition:
     """Gaussian window standard deviation in box half-widths."""
     power: float = 2.0
     """Window exponent."""
+    coarse: "Decomposition | None" = None
+    """The coarse level under these subdomains (``DecompositionConfig.coarse_width``; its own ``coarse`` is None),
+    or None for one level."""
 
     def __post_init__(self) -> None:
         self.lo = np.asarray(self.lo, float)
@@ -67,7 +70,8 @@ class Decomposition:
     # --- construction --------------------------------------------------------------------
     @classmethod
     def build(cls, world: GridWorld, cfg: DecompositionConfig) -> "Decomposition":
-        """Grid over ``world``'s bounds per ``cfg``, dropping boxes without free cells; checked by :meth:`check`."""
+        """Grid over ``world``'s bounds per ``cfg``, dropping boxes without free cells, and with ``cfg.coarse_width``
+        the coarse level over the same region; both checked by :meth:`check`."""
         cfg.validate(world.dim)
         lo, hi = world.lo, world.hi
         if cfg.bounds == "free" and (~world.occupied).any():
@@ -78,6 +82,21 @@ class Decomposition:
             counts = np.array(cfg.subdomains, np.int64)
         else:
             counts = np.maximum(np.ceil((hi - lo) / cfg.target_width - 1e-9), 1).astype(np.int64)
+        dec = cls._grid(world, lo, hi, counts, cfg)
+        if cfg.coarse_width > 0:
+            coarse = np.maximum(np.ceil((hi - lo) / cfg.coarse_width - 1e-9), 1).astype(np.int64)
+            if np.prod(coarse) >= np.prod(counts):
+                raise InputError(f"coarse_width {cfg.coarse_width}: gives {'x'.join(map(str, coarse))} coarse "
+                                 f"subdomains, expected fewer than the {'x'.join(map(str, counts))} of the fine level")
+            dec.coarse = cls._grid(world, lo, hi, coarse, cfg)
+            dec.coarse.check(world)
+        dec.check(world)
+        return dec
+
+    @classmethod
+    def _grid(cls, world: GridWorld, lo: np.ndarray, hi: np.ndarray, counts: np.ndarray,
+              cfg: DecompositionConfig) -> "Decomposition":
+        """The ``counts`` grid over ``[lo, hi]``, keeping the boxes that hold free cells (one level, unchecked)."""
         cell = (hi - lo) / counts
         free = ~world.occupied
         shape = np.array(world.occupied.shape)
@@ -92,11 +111,9 @@ class Decomposition:
                 kept.append(g)
         if not kept:
             raise InputError(f"map '{world.name}': no subdomain contains free space")
-        dec = cls(lo, hi, counts, cfg.overlap, np.array(kept), cfg.window, cfg.window_sigma, cfg.window_power)
         log.info("decomposition %s: kept %d of %d subdomains (cell %s m, overlap %.2f)",
                  "x".join(map(str, counts)), len(kept), int(np.prod(counts)), np.round(cell, 3).tolist(), cfg.overlap)
-        dec.check(world)
-        return dec
+        return cls(lo, hi, counts, cfg.overlap, np.array(kept), cfg.window, cfg.window_sigma, cfg.window_power)
 
     @property
     def dim(self) -> int:
@@ -240,14 +257,17 @@ class Decomposition:
         """Plain dict for checkpoints."""
         return {"lo": self.lo.tolist(), "hi": self.hi.tolist(), "counts": self.counts.tolist(),
                 "overlap": float(self.overlap), "kept": self.kept.tolist(), "window": self.window,
-                "sigma": float(self.sigma), "power": float(self.power)}
+                "sigma": float(self.sigma), "power": float(self.power),
+                **({"coarse": self.coarse.to_dict()} if self.coarse is not None else {})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Decomposition":
         """Inverse of :meth:`to_dict`."""
         return cls(np.array(d["lo"]), np.array(d["hi"]), np.array(d["counts"]), float(d["overlap"]),
-                   np.array(d["kept"]), d["window"], float(d["sigma"]), float(d["power"]))
+                   np.array(d["kept"]), d["window"], float(d["sigma"]), float(d["power"]),
+                   cls.from_dict(d["coarse"]) if d.get("coarse") is not None else None)
 
     def __repr__(self) -> str:
+        coarse = f", coarse={self.coarse!r}" if self.coarse is not None else ""
         return (f"Decomposition({'x'.join(map(str, self.counts))}, kept={self.n_sub}, "
-                f"cell={np.round(self.cell, 3).tolist()} m, overlap={self.overlap})")
+                f"cell={np.round(self.cell, 3).tolist()} m, overlap={self.overlap}{coarse})")

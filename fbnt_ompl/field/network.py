@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -26,10 +27,12 @@ from fbnt_ompl.field.config import ModelConfig
 class SubdomainEncoders(nn.Module):
     """``n_sub`` SIRENs over Fourier features of box-normalised coordinates, weights stacked on dim 0."""
 
-    def __init__(self, n_sub: int, dim: int, cfg: ModelConfig):
+    def __init__(self, n_sub: int, dim: int, cfg: ModelConfig, level: int = 0):
         super().__init__()
         self.n_sub, self.dim, self.cfg = n_sub, dim, cfg
-        gen = torch.Generator().manual_seed(cfg.seed)
+        # level 0 (the subdomains) is seeded with cfg.seed; a coarse level (1) with a stream of its own
+        gen = torch.Generator().manual_seed(cfg.seed if level == 0 else
+                                            int(np.random.SeedSequence([cfg.seed, level]).generate_state(1)[0]))
         p = cfg.fourier_features
         # fixed random frequencies c (not trained), cycles per normalised box width
         self.register_buffer("freqs", cfg.fourier_scale * torch.randn(n_sub, dim, p, generator=gen))  # [n_sub, d, p]

@@ -54,8 +54,9 @@ class Field(Protocol):
     def time(self, qs, qg, dense: bool = False):
         """T for torch tensors ``[N, d]`` (eq. 6)."""
 
-    def time_and_speed(self, qs, qg, create_graph: bool = True, dense: bool = False):
-        """T and the predicted speeds at both ends (what the loss of eq. 8 compares with S*)."""
+    def time_and_speed(self, qs, qg, create_graph: bool = True, dense: bool = False, with_grads: bool = False):
+        """T and the predicted speeds at both ends (what the loss of eq. 8 compares with S*); ``with_grads`` adds
+        the gradients of T at both ends."""
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
         """Numpy inference of ``T`` and ``dT/dq``."""

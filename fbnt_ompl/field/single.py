@@ -145,9 +145,10 @@ class SingleNetField(FieldFacts, nn.Module):
         p = self.embed(torch.cat([qs, qg], 0))  # [2N, d + h]
         return self.time_from_embeddings(p[: len(qs)], p[len(qs):])
 
-    def time_and_speed(self, qs: torch.Tensor, qg: torch.Tensor, create_graph: bool = True, dense: bool = False
-                       ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """T ``[N]`` and the speeds at both ends ``[N]`` the loss matches to S*, differentiable in the weights.
+    def time_and_speed(self, qs: torch.Tensor, qg: torch.Tensor, create_graph: bool = True, dense: bool = False,
+                       with_grads: bool = False) -> tuple[torch.Tensor, ...]:
+        """T ``[N]`` and the speeds at both ends ``[N]`` the loss matches to S*, differentiable in the weights;
+        ``with_grads`` adds ``dT/dqs, dT/dqg [N, d]`` (per metre).
 
         ``S = 1 / |grad T|``; with ``single.viscosity`` gamma > 0 and ``create_graph`` (training) the viscous
         speed of P-NTFields ``1 / (1/S + gamma L^2 Laplacian_q tau)`` (the Laplacian in map-normalised
@@ -170,7 +171,7 @@ class SingleNetField(FieldFacts, nn.Module):
             scale = gamma * self.length ** 2
             inv_s = torch.clamp(inv_s + scale * lap_s, min=1e-3)
             inv_g = torch.clamp(inv_g + scale * lap_g, min=1e-3)
-        return t, 1.0 / inv_s, 1.0 / inv_g
+        return (t, 1.0 / inv_s, 1.0 / inv_g, gs, gg) if with_grads else (t, 1.0 / inv_s, 1.0 / inv_g)
 
     def _laplacians(self, tau: torch.Tensor, qs: torch.Tensor, qg: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Laplacians of ``tau`` in the start and in the goal (per square metre), ``[N]`` each, differentiable."""

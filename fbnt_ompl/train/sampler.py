@@ -38,13 +38,30 @@ class PairBatch:
     sight: torch.Tensor | None = None
     """Travel time under S* of the straight segment start -> goal where the robot can travel it, else ``inf``,
     ``[N]`` (:func:`sight_line_times`; None unless ``upper_bound_weight`` > 0)."""
+    ns: torch.Tensor | None = None
+    """Unit vectors away from the nearest obstacle at the starts (gradient of the signed distance), ``[N, d]``
+    (None unless ``wall_normal_weight`` > 0)."""
+    ng: torch.Tensor | None = None
+    """The same at the goals, ``[N, d]``."""
 
     def __len__(self) -> int:
         return len(self.qs)
 
     def subset(self, idx: torch.Tensor) -> "PairBatch":
-        return PairBatch(self.qs[idx], self.qg[idx], self.ss[idx], self.sg[idx],
-                         None if self.sight is None else self.sight[idx])
+        pick = lambda x: None if x is None else x[idx]  # noqa: E731
+        return PairBatch(self.qs[idx], self.qg[idx], self.ss[idx], self.sg[idx], pick(self.sight), pick(self.ns),
+                         pick(self.ng))
+
+
+def wall_normals(world: GridWorld, x: np.ndarray) -> np.ndarray:
+    """Unit vectors ``[n, d]`` away from the nearest obstacle at points ``x [n, d]``: the normalised gradient of
+    the world's interpolated signed distance (compiled: :func:`~fbnt_ompl.core.sdf.clearance_batch`); zero where
+    that gradient vanishes."""
+    from fbnt_ompl.core.sdf import clearance_batch, world_grid
+
+    _, g = clearance_batch(np.ascontiguousarray(x, float), *world_grid(world))  # [n, d]
+    norm = np.linalg.norm(g, axis=1, keepdims=True)
+    return np.where(norm > 1e-9, g / np.maximum(norm, 1e-9), 0.0)
 
 
 def sight_line_times(world: GridWorld, robot_radius: float, cfg: FieldConfig, qs: np.ndarray, qg: np.ndarray
@@ -159,7 +176,9 @@ class PairSampler:
         ss = target_speed(self.world.distance(qs), self.r, sp)
         sg = target_speed(self.world.distance(qg), self.r, sp)
         t = lambda a: torch.as_tensor(a, dtype=dtype, device=device)  # noqa: E731
-        sight = None
+        sight = ns = ng = None
         if self.cfg.train.upper_bound_weight > 0:
             sight = t(sight_line_times(self.world, self.r, self.cfg, qs, qg))
-        return PairBatch(t(qs), t(qg), t(ss), t(sg), sight)
+        if self.cfg.train.wall_normal_weight > 0:
+            ns, ng = t(wall_normals(self.world, qs)), t(wall_normals(self.world, qg))
+        return PairBatch(t(qs), t(qg), t(ss), t(sg), sight, ns, ng)

@@ -134,3 +134,36 @@ def test_parallel_training_compares_worker_counts(tiny_map):
     assert all(row["epochs"] == 2 and np.isfinite(row["held_out_loss"]) for row in data["rows"])
     assert "| 0 | 2 (1) |" in r.stdout and "noise: 1 worker(s)" in r.stdout and "scaling on paper" in r.stdout
     assert len(data["scaling"]) == 16 and data["step_per_pair_s"] > 0
+
+
+def _field_suite_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("field_suite", BENCH / "field_suite.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _goal_report(area, bins, success=1.0, time=(1.0, 1.2), length=1.05, clearance=0.9, bound=(0.95, 1.01)):
+    rows = [{"bin": b, "queries": q, "success": s if q else None} for b, q, s in bins]
+    quality = {"time_ratio": {"median": time[0], "p90": time[1]}, "length_ratio": {"median": length},
+               "clearance": {"ratio": clearance}}
+    return {"free_area_m2": area, "success_guarded": {"success": success, "quality": quality},
+            "success_field": {"by_range": rows}, "bound": {"median": bound[0], "p95": bound[1]}}
+
+
+def test_goal_checks_apply_issue_24s_thresholds():
+    fs = _field_suite_module()
+    small = [("0-6", 20, 1.0), ("6-12", 50, 0.98), ("12-25", 30, 0.97), ("25-50", 5, 0.2), ("50+", 0, None)]
+    c = fs.goal_checks(_goal_report(300.0, small))
+    assert c["goal1"][1] and c["goal2"] == (("12-25", 0.97, 0.97), True) and c["goal3"][1]  # a 5-query bin is left out
+    c = fs.goal_checks(_goal_report(300.0, small, time=(1.0, 1.26), bound=(0.92, 1.0)))
+    assert not c["goal1"][1] and not c["goal3"][1]
+    assert not fs.goal_checks(_goal_report(300.0, small, success=0.995))["goal1"][1]  # 100 % success is part of it
+    assert not fs.goal_checks(_goal_report(300.0, small, clearance=0.79))["goal1"][1]
+    big = [("0-6", 0, None), ("6-12", 10, 0.5), ("12-25", 30, 0.9), ("25-50", 60, 0.91), ("50+", 100, 0.95)]
+    c = fs.goal_checks(_goal_report(3000.0, big))  # beyond 1,100 m^2: 90 % beyond 25 m only
+    assert c["goal2"] == (("25-50", 0.91, 0.90), True)
+    assert fs.goal_checks(_goal_report(1000.0, big))["goal2"] == (("6-12", 0.5, 0.97), False)
+    assert fs.goal_checks({})["goal1"] is None and fs.goal_checks({})["goal3"] is None

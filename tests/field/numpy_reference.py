@@ -41,14 +41,21 @@ def encode_np_with_tangent(params: dict, xhat: np.ndarray, jac: np.ndarray,
 
 
 def embed_np(model, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Embedding ``[N, k]`` and its Jacobian ``[N, d, k]`` (per metre) of ``model`` at points ``x [N, d]``."""
+    """Embedding ``[N, k]`` and its Jacobian ``[N, d, k]`` (per metre) of ``model`` at points ``x [N, d]`` (the sum
+    over its levels)."""
+    parts = [_level_np(dec, enc, x) for dec, enc in model.levels()]
+    return sum(p[0] for p in parts), sum(p[1] for p in parts)
+
+
+def _level_np(dec, enc, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One level's blended embedding ``[N, k]`` and Jacobian ``[N, d, k]``."""
     x = np.asarray(x, float)
-    params = model.encoders.numpy_params()
-    idx, w, dw = model.dec.weights_np(x)  # [N, K], [N, K], [N, K, d]
+    params = enc.numpy_params()
+    idx, w, dw = dec.weights_np(x)  # [N, K], [N, K], [N, K, d]
     wsum = w.sum(1)  # [N]
     bad = wsum <= 0
     if bad.any():
-        idx[bad, 0] = model.dec.nearest(x[bad])
+        idx[bad, 0] = dec.nearest(x[bad])
         w[bad] = 0.0
         w[bad, 0] = 1.0
         dw[bad] = 0.0
@@ -56,12 +63,12 @@ def embed_np(model, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n, kk = idx.shape
     sub = idx.reshape(-1)  # [P = N K]
     xp = np.repeat(x, kk, axis=0)  # [P, d]
-    width = model.dec.box_hi[sub] - model.dec.box_lo[sub]  # [P, d]
-    xhat = (xp - model.dec.box_lo[sub]) / width - 0.5
+    width = dec.box_hi[sub] - dec.box_lo[sub]  # [P, d]
+    xhat = (xp - dec.box_lo[sub]) / width - 0.5
     phi, dphi = encode_np_with_tangent(params, xhat, 1.0 / width, sub)  # [P, k], [P, d, k]
     k = phi.shape[-1]
     phi = phi.reshape(n, kk, k)
-    dphi = dphi.reshape(n, kk, model.dim, k)
+    dphi = dphi.reshape(n, kk, dec.dim, k)
     wn = w / wsum[:, None]  # [N, K]
     dwn = (dw - wn[..., None] * dw.sum(1, keepdims=True)) / wsum[:, None, None]  # [N, K, d]
     emb = (wn[..., None] * phi).sum(1)  # [N, k]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from fbnt_ompl.train.sampler import PairSampler
+from fbnt_ompl.train.sampler import PairSampler, wall_normals
 from fbnt_ompl.train.losses.eikonal import pair_loss
 from fbnt_ompl.train.trainer import build_model, train
 
@@ -120,3 +120,29 @@ def test_seam_spread_is_zero_inside_one_subdomain_and_enters_the_loss(world):
     m = cfg.model
     extra = 0.5 * (m.alpha * m.beta) ** 2 * (spread[:len(b)] + spread[len(b):]).mean().item()
     assert pair_loss(model, b, cfg).item() - pair_loss(model, b, small_config()).item() == pytest.approx(extra, rel=1e-3)
+
+
+def test_wall_normals_point_away_from_the_nearest_obstacle(world):
+    # the wall of the test world fills 1.9 <= x <= 2.1 below y = 2.8; the map's edge counts as an obstacle
+    n = wall_normals(world, np.array([[1.7, 1.0], [2.3, 1.0], [3.0, 0.3]]))
+    np.testing.assert_allclose(n, [[-1, 0], [1, 0], [0, 1]], atol=1e-6)
+
+
+def test_wall_normal_term_turns_the_descent_away_from_walls(world):
+    """Trained with the term, -grad T at points of the slow band points away from the nearest wall far more often
+    than without it (the same seed and steps); measured margin of the mean cosine 0.49."""
+    rng = np.random.default_rng(5)
+    free = world.cell_centres()[~world.occupied]
+    d = world.distance(free)
+    band = free[(d > 0.15) & (d < 0.35)]  # clearance of the robot (0.1 m) below d_max: S* < 1
+    q, g = band[rng.choice(len(band), 300)], free[rng.choice(len(free), 300)]
+    n = wall_normals(world, q)
+    cos = {}
+    for weight in (0.0, 1.0):
+        model, _ = train(world, small_config(epochs=15, wall_normal_weight=weight, mine_fraction=0.0), progress=False)
+        _, grad = model.time_and_grad(q, g)
+        cos[weight] = float(((-grad * n).sum(1) / np.linalg.norm(grad, axis=1)).mean())
+    assert cos[1.0] > cos[0.0] + 0.2
+    cfg = small_config(wall_normal_weight=1.0)
+    b = PairSampler(world, build_model(world, cfg).dec, cfg, seed=3).batch(10)
+    assert b.ns.shape == (10, 2) and PairSampler(world, model.dec, small_config(), seed=3).batch(10).ns is None

@@ -2,8 +2,9 @@
 
 :class:`FastField` evaluates exactly what :meth:`TimeField.embed_np` / :meth:`TimeField.both_grads`
 evaluate - separable windows over the candidate boxes (at most 2^d per point), Fourier features,
-sine layers with forward-mode tangents, window-weighted average (paper Sec. III-B/C), eq. 6 - in one
-compiled loop, so a descent step for two points costs microseconds instead of ~60 numpy calls.
+sine layers with forward-mode tangents, window-weighted average (paper Sec. III-B/C), the coarse level's blend
+added when the field has one, eq. 6 - in one compiled loop, so a descent step for two points costs microseconds
+instead of ~60 numpy calls.
 """
 
 from __future__ import annotations
@@ -163,6 +164,17 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
 
 
 @njit(cache=True)
+def _embed_levels(X, fine, coarse, two):
+    """:func:`_embed` of the subdomains (arguments ``fine``), plus the coarse level's (``coarse``) when ``two``."""
+    emb, demb = _embed(X, *fine)
+    if two:
+        e2, de2 = _embed(X, *coarse)
+        emb += e2
+        demb += de2
+    return emb, demb
+
+
+@njit(cache=True)
 def _time_grads(es, des, eg, deg, alpha, beta):
     """Eq. 6 and its gradients at both ends from embeddings ``[N, k]`` and Jacobians ``[N, d, k]``."""
     n, k = es.shape
@@ -205,21 +217,16 @@ def time_pair(ea, eb, alpha, beta):
 
 
 @njit(cache=True)
-def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
-          freqs, Ws, bs, omega, k, alpha, beta):
+def _both(qs, qg, fine, coarse, two, alpha, beta):
     """Embeddings of both ends and eq. 6 with its gradients, in one compiled call."""
-    es, des = _embed(qs, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
-                     freqs, Ws, bs, omega, k)
-    eg, deg = _embed(qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
-                     freqs, Ws, bs, omega, k)
+    es, des = _embed_levels(qs, fine, coarse, two)
+    eg, deg = _embed_levels(qg, fine, coarse, two)
     return _time_grads(es, des, eg, deg, alpha, beta)
 
 
 @njit(cache=True)
 def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
-             guard, cgrid, cshape, cstrides, corigin, cres, lo, cell,
-             counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k,
-             alpha, beta):
+             guard, cgrid, cshape, cstrides, corigin, cres, fine, coarse, two, alpha, beta):
     """Up to ``n_steps`` of :func:`step_update` for the ``active`` queries, gradients from this field, in place;
     returns how many points each query recorded in ``trace_* [n, n_steps, d]``."""
     n, d = qs.shape
@@ -228,8 +235,7 @@ def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step,
         idx = np.nonzero(active)[0]
         if len(idx) == 0:
             break
-        _, gs, gg = _both(qs[idx], qg[idx], lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
-                          centres, box_lo, box_hi, freqs, Ws, bs, omega, k, alpha, beta)
+        _, gs, gg = _both(qs[idx], qg[idx], fine, coarse, two, alpha, beta)
         step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
                     trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres)
     return rec
@@ -242,26 +248,33 @@ class FastField:
     """
 
     def __init__(self, model):
-        dec, enc, cfg = model.dec, model.encoders, model.cfg
-        params = enc.numpy_params()
+        cfg = model.cfg
         self.model = model
         self.dim = model.dim
         self.k = int(cfg.model.embedding)
         self.alpha, self.beta = float(cfg.model.alpha), float(cfg.model.beta)
+        levels = [self._level_args(dec, enc) for dec, enc in model.levels()]
+        # one compiled signature for one or two levels: a field of one level passes its own arguments as the
+        # (unused) coarse ones
+        self._args = (levels[0], levels[-1], len(levels) == 2)
+
+    def _level_args(self, dec, enc) -> tuple:
+        """The compiled arguments of one level: its decomposition and its encoders' weights."""
+        params = enc.numpy_params()
         Ws, bs = List(), List()
         for w in params["W"]:
             Ws.append(np.ascontiguousarray(w))
         for b in params["b"]:
             bs.append(np.ascontiguousarray(b))
-        self._args = (np.asarray(dec.lo, float), np.asarray(dec.cell, float), np.asarray(dec.counts, np.int64),
-                      float(0.5 + dec.overlap), _KINDS[dec.window], float(dec.sigma), float(dec.power),
-                      np.asarray(dec.grid_to_kept, np.int64), np.asarray(dec._strides, np.int64),
-                      np.asarray(dec.centres, float), np.asarray(dec.box_lo, float), np.asarray(dec.box_hi, float),
-                      np.ascontiguousarray(params["freqs"]), Ws, bs, float(params["omega"]), self.k)
+        return (np.asarray(dec.lo, float), np.asarray(dec.cell, float), np.asarray(dec.counts, np.int64),
+                float(0.5 + dec.overlap), _KINDS[dec.window], float(dec.sigma), float(dec.power),
+                np.asarray(dec.grid_to_kept, np.int64), np.asarray(dec._strides, np.int64),
+                np.asarray(dec.centres, float), np.asarray(dec.box_lo, float), np.asarray(dec.box_hi, float),
+                np.ascontiguousarray(params["freqs"]), Ws, bs, float(params["omega"]), self.k)
 
     def embed_np(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Embedding ``[N, k]`` and Jacobian ``[N, d, k]`` (per metre) at points ``x [N, d]`` in metres."""
-        return _embed(np.ascontiguousarray(np.atleast_2d(x), dtype=float), *self._args)
+        return _embed_levels(np.ascontiguousarray(np.atleast_2d(x), dtype=float), *self._args)
 
     def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` (as :meth:`TimeField.both_grads`)."""

@@ -2,7 +2,8 @@
 
 The field's speed at both ends of a pair, ``S = 1 / |grad T|``, is compared with the (progressively blended)
 target speed S* of the TSDF model; the terms and their switches are in :class:`~fbnt_ompl.field.config.TrainConfig`
-(``loss``, ``paper_weight``, ``lower_bound_weight``, ``upper_bound_weight``, ``seam_weight``, ``time_weight``, ``progressive_*``).
+(``loss``, ``paper_weight``, ``lower_bound_weight``, ``upper_bound_weight``, ``seam_weight``, ``wall_normal_weight``,
+``time_weight``, ``progressive_*``).
 """
 
 from __future__ import annotations
@@ -29,10 +30,13 @@ def pair_loss(model: Field, b: PairBatch, cfg: FieldConfig, dense: bool = False,
 
     ``progress`` in [0, 1] is the fraction of training done (for the progressive speed).
     """
-    t, ss, sg = model.time_and_speed(b.qs, b.qg, create_graph=True, dense=dense)
+    wall = cfg.train.wall_normal_weight > 0 and b.ns is not None
+    out = model.time_and_speed(b.qs, b.qg, create_graph=True, dense=dense, with_grads=wall)
+    t, ss, sg = out[:3]
     a = speed_blend(cfg, progress)
     top = max_speed(cfg.speed)
-    rs, rg = ss / (a * b.ss + (1 - a) * top), sg / (a * b.sg + (1 - a) * top)  # S / S*
+    ts, tg = a * b.ss + (1 - a) * top, a * b.sg + (1 - a) * top  # [N] blended targets S*
+    rs, rg = ss / ts, sg / tg  # S / S*
     paper = (torch.sqrt(rs) - 1) ** 2 + (torch.sqrt(rg) - 1) ** 2  # [N], eq. 8
     inverse = (torch.rsqrt(rs) - 1) ** 2 + (torch.rsqrt(rg) - 1) ** 2  # [N]
     if cfg.train.loss == "log":  # (log sqrt(S/S*))^2: eq. 8 near S = S*, unbounded when too fast or too slow
@@ -52,6 +56,11 @@ def pair_loss(model: Field, b: PairBatch, cfg: FieldConfig, dense: bool = False,
         m = cfg.model
         spread = model.seam_spread(torch.cat([b.qs, b.qg], 0))  # [2N]
         loss = loss + cfg.train.seam_weight * (m.alpha * m.beta) ** 2 * (spread[:len(b)] + spread[len(b):])
+    if wall:  # (1.001 - S*) |S* grad T + n|^2 at both ends: -grad T turned away from the wall in the slow band
+        gs, gg = out[3], out[4]  # [N, d]
+        ws = (1.001 - ts).clamp_min(0) * ((ts[:, None] * gs + b.ns) ** 2).sum(-1)
+        wg = (1.001 - tg).clamp_min(0) * ((tg[:, None] * gg + b.ng) ** 2).sum(-1)
+        loss = loss + cfg.train.wall_normal_weight * (ws + wg)
     if cfg.train.time_weight > 0:
         wt = torch.exp(-cfg.train.time_weight * t.detach())
         return (wt * loss).sum() / wt.sum()

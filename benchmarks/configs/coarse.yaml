@@ -1,0 +1,5 @@
+# Issue 24 lead: a coarse level under the 3 m subdomains (DecompositionConfig.coarse_width; FBPINNs' multilevel
+# decomposition): 12 m subdomains with encoders of the same size, their blended embedding added to the fine one.
+#   python benchmarks/field_suite.py --name coarse --config benchmarks/configs/coarse.yaml
+decomposition:
+  coarse_width: 12.0
