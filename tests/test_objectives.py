@@ -88,7 +88,7 @@ def test_compiled_eq6_matches_the_model(trained_room):
     rng = np.random.default_rng(5)
     m = model.cfg.model
     for ea, eb in rng.normal(size=(20, 2, m.embedding)):
-        assert time_pair(ea, eb, m.alpha, m.beta) == pytest.approx(float(model.time_from_embeddings_np(ea, eb)))
+        assert time_pair(ea, eb, m.alpha, m.beta, m.groups) == pytest.approx(float(model.time_from_embeddings_np(ea, eb)))
     session = PlanSession(world, 0.1, "aitstar", heuristic="fbnt", model=model, objective="time", heuristic_scale=0.7)
     for a, b in rng.uniform(world.lo, world.hi, size=(10, 2, 2)):
         t, _ = model.time_and_grad(a[None], b[None])

@@ -93,6 +93,11 @@ class ModelConfig:
     alpha = beta = 3 gave 2.5% median error of T on a constant-speed test map where alpha = 1, beta = 10 gave 8%."""
     beta: float = 3.0
     """Sharpness beta of the LogSumExp (smooth L-infinity) of the time generator."""
+    groups: int = 1
+    """Groups G of the embedding's k coordinates in the time generator: ``T = alpha / G sum_g (logsumexp(beta
+    |Phi_g(qs) - Phi_g(qg)|) - log(k / G))``, a sum of smooth L-infinity distances over consecutive groups of k / G
+    coordinates (an l1 of l-infinity, which keeps the triangle inequality of a metric; TD-NTFields sums 16 groups).
+    1 = the paper's single smooth maximum; k must be a multiple of G."""
     seed: int = 0
     """Seed of the random frequencies and the initial weights."""
 
@@ -105,6 +110,8 @@ class ModelConfig:
         _check(self.omega > 0, f"omega {self.omega}: expected > 0")
         _check(self.alpha > 0, f"alpha {self.alpha}: expected > 0")
         _check(self.beta > 0, f"beta {self.beta}: expected > 0")
+        _check(self.groups >= 1 and self.embedding % self.groups == 0,
+               f"groups {self.groups}: expected a divisor of embedding {self.embedding}")
         return self
 
 

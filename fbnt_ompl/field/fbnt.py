@@ -3,7 +3,8 @@
 ``Phi(q) = sum_i w_i(q) Phi_i(q) / sum_i w_i(q)`` over the kept subdomains whose box contains ``q``
 (weighted average; with a coarse level, ``DecompositionConfig.coarse_width``, plus the same blend over the coarse
 level's subdomains), ``T(qs, qg) = alpha (logsumexp(beta |Phi(qs) - Phi(qg)|) - log k)`` (time generator, shifted by the
-constant ``alpha log k`` so that ``T(q, q) = 0``; the shift changes no gradient), and
+constant ``alpha log k`` so that ``T(q, q) = 0``; the shift changes no gradient; with ``ModelConfig.groups`` the
+sum over groups of coordinates of the same, scaled by 1 / G), and
 ``S(q) = 1 / |grad_q T|`` (Eikonal equation). T is symmetric by construction.
 
 Training uses :meth:`TimeField.time_and_speed` (autograd, differentiable in the weights).
@@ -111,16 +112,21 @@ class TimeField(FieldFacts, nn.Module):
 
     # --- time and speed -----------------------------------------------------------------------------
     def time_from_embeddings(self, ps: torch.Tensor, pg: torch.Tensor) -> torch.Tensor:
-        """Eq. 6 on embeddings ``[N, k]`` -> ``T [N]`` (metres of free-space travel)."""
-        a, b = self.cfg.model.alpha, self.cfg.model.beta
-        return a * (torch.logsumexp(b * (ps - pg).abs(), dim=-1) - math.log(ps.shape[-1]))
+        """Eq. 6 on embeddings ``[N, k]`` -> ``T [N]`` (metres of free-space travel); with ``ModelConfig.groups``
+        G > 1 the mean over G groups of coordinates, times G (a sum of smooth maxima)."""
+        m = self.cfg.model
+        z = m.beta * (ps - pg).abs()  # [N, k]
+        z = z.reshape(*z.shape[:-1], m.groups, z.shape[-1] // m.groups)  # [N, G, k / G]
+        return m.alpha / m.groups * (torch.logsumexp(z, dim=-1) - math.log(z.shape[-1])).sum(-1)
 
     def time_from_embeddings_np(self, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
         """Numpy twin of :meth:`time_from_embeddings` for embeddings ``[..., k]`` (no autograd); returns ``[...]``."""
-        z = self.cfg.model.beta * np.abs(np.asarray(ea) - np.asarray(eb))  # [..., k]
+        m = self.cfg.model
+        z = m.beta * np.abs(np.asarray(ea) - np.asarray(eb))  # [..., k]
+        z = z.reshape(*z.shape[:-1], m.groups, z.shape[-1] // m.groups)  # [..., G, k / G]
         zmax = z.max(-1, keepdims=True)
-        lse = np.log(np.exp(z - zmax).sum(-1)) + zmax[..., 0]
-        return self.cfg.model.alpha * (lse - math.log(z.shape[-1]))
+        lse = np.log(np.exp(z - zmax).sum(-1)) + zmax[..., 0]  # [..., G]
+        return m.alpha / m.groups * (lse - math.log(z.shape[-1])).sum(-1)
 
     def time(self, qs: torch.Tensor, qg: torch.Tensor, dense: bool = False) -> torch.Tensor:
         """Arrival time ``T(qs, qg)`` for pairs ``[N, d]`` -> ``[N]``."""

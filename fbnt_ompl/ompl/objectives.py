@@ -71,9 +71,12 @@ class EmbeddingCache:
 
 def metric_form(model: TimeField, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
     """``alpha beta max_i |Phi_i(a) - Phi_i(b)|`` for embeddings ``[..., k]`` -> ``[...]``: the hard maximum that
-    eq. 6's logsumexp smooths (at least T, at most ``alpha log k`` above it; a true metric)."""
+    eq. 6's logsumexp smooths (at least T, at most ``alpha log k`` above it; a true metric); with
+    ``ModelConfig.groups`` G the mean over the groups' maxima."""
     m = model.cfg.model
-    return m.alpha * m.beta * np.abs(np.asarray(ea) - np.asarray(eb)).max(-1)
+    diff = np.abs(np.asarray(ea) - np.asarray(eb))  # [..., k]
+    diff = diff.reshape(*diff.shape[:-1], m.groups, diff.shape[-1] // m.groups)  # [..., G, k / G]
+    return m.alpha * m.beta * diff.max(-1).mean(-1)
 
 
 class _HeuristicObjective(ob.PathLengthOptimizationObjective):
@@ -217,7 +220,7 @@ class LearnedTravelTimeObjective(_TravelTime, _HeuristicObjective):
     def learned(self, a: np.ndarray, b: np.ndarray) -> float:
         """``scale * T(a, b)`` (eq. 6) with cached embeddings."""
         m = self.model.cfg.model
-        return self.scale * time_pair(self._embed(a), self._embed(b), m.alpha, m.beta)
+        return self.scale * time_pair(self._embed(a), self._embed(b), m.alpha, m.beta, m.groups)
 
     def motion_heuristic(self, a: np.ndarray, b: np.ndarray) -> float:
         """A lower bound on the time of ``a -> b``: ``max(|b - a| / S_max, min(scale T, motion cost))``, never above
@@ -249,7 +252,7 @@ class _LearnedEstimate:
     def estimate(self, a: np.ndarray, b: np.ndarray) -> float:
         """The learned ``T(a, b)`` in seconds (metres at the free-space speed of 1)."""
         m = self.model.cfg.model
-        return float(time_pair(self._embed(a), self._embed(b), m.alpha, m.beta))
+        return float(time_pair(self._embed(a), self._embed(b), m.alpha, m.beta, m.groups))
 
     def motionCostBestEstimate(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
         self.estimates += 1

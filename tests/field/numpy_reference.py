@@ -83,11 +83,12 @@ def both_grads(model, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.nd
     n = len(qs)
     emb, demb = embed_np(model, np.concatenate([qs, qg], 0))
     delta = emb[:n] - emb[n:]
-    a, b = model.cfg.model.alpha, model.cfg.model.beta
-    z = b * np.abs(delta)
-    zmax = z.max(1, keepdims=True)
+    a, b, groups = model.cfg.model.alpha, model.cfg.model.beta, model.cfg.model.groups
+    k = delta.shape[1]
+    z = b * np.abs(delta).reshape(n, groups, k // groups)  # [N, G, k / G]
+    zmax = z.max(2, keepdims=True)
     e = np.exp(z - zmax)
-    se = e.sum(1, keepdims=True)
-    t = a * (np.log(se[:, 0]) + zmax[:, 0] - math.log(delta.shape[1]))
-    coef = a * b * (e / se) * np.sign(delta)  # [N, k]
+    se = e.sum(2, keepdims=True)
+    t = a / groups * (np.log(se[..., 0]) + zmax[..., 0] - math.log(k // groups)).sum(1)
+    coef = (a / groups * b * (e / se)).reshape(n, k) * np.sign(delta)  # [N, k]
     return t, np.einsum("nk,ndk->nd", coef, demb[:n]), -np.einsum("nk,ndk->nd", coef, demb[n:])

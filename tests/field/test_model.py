@@ -1,9 +1,13 @@
+import math
+
 import numpy as np
+import pytest
 import torch
 
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.fbnt import TimeField
+from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.world import GridWorld
 
 from fieldtest_helpers import small_config
@@ -99,3 +103,35 @@ def test_parameter_count(world):
     widths = [2 * cfg.fourier_features, *cfg.hidden, cfg.embedding]
     per = sum(a * b + b for a, b in zip(widths[:-1], widths[1:]))
     assert m.n_params() == per * m.dec.n_sub
+
+
+def test_grouped_time_generator_sums_smooth_maxima_of_groups(world):
+    """``ModelConfig.groups``: T is alpha / G times the sum over groups of coordinates of eq. 6's smooth maximum;
+    the compiled twin and its gradients agree with autograd; one group is eq. 6."""
+    import numpy_reference as ref
+
+    cfg = small_config()
+    cfg.model.groups = 4  # 8 coordinates: 4 groups of 2
+    m = _model(world, cfg)
+    with torch.no_grad():
+        m.encoders.weights[-1].mul_(10.0)  # embeddings far enough apart that the groups' maxima differ
+    a, b = _points(100, seed=5), _points(100, seed=6)
+    with torch.no_grad():
+        ea, eb = m.embed(a), m.embed(b)
+    z = 3.0 * (ea - eb).abs().reshape(100, 4, 2)
+    want = 3.0 / 4 * (torch.logsumexp(z, -1) - math.log(2)).sum(-1)
+    torch.testing.assert_close(m.time(a, b), want, rtol=0, atol=1e-12)
+    one = float(m.time_from_embeddings(ea[:1], eb[:1])[0])
+    m.cfg.model.groups = 1
+    assert float(m.time_from_embeddings(ea[:1], eb[:1])[0]) != pytest.approx(one)  # the grouping changes T
+    m.cfg.model.groups = 4
+    m._fast_cache = None
+    x, y = a.numpy(), b.numpy()
+    for got, exp in zip(m.both_grads(x, y), ref.both_grads(m, x, y)):
+        np.testing.assert_allclose(got, exp, atol=1e-10)
+    np.testing.assert_allclose(m.time_from_embeddings_np(ea.detach().numpy(), eb.detach().numpy()),
+                               want.detach().numpy(), atol=1e-12)
+    t, ss, _, gs, _ = m.time_and_speed(a, b, create_graph=False, with_grads=True)
+    np.testing.assert_allclose(m.both_grads(x, y)[1], gs.numpy(), atol=1e-9)
+    with pytest.raises(InputError, match="groups 3: expected a divisor of embedding 8"):
+        small_config().model.__class__(embedding=8, groups=3).validate()

@@ -50,7 +50,7 @@ def test_eq6_on_hand_set_embeddings(head, ps, pg, expected):
     ps, pg = np.array([ps]), np.array([pg])
     t_torch = head.time_from_embeddings(torch.tensor(ps), torch.tensor(pg)).item()
     t_np = head.time_from_embeddings_np(ps, pg)[0]
-    t_nb, _, _ = _time_grads(ps, np.zeros((1, 2, 3)), pg, np.zeros((1, 2, 3)), ALPHA, BETA)
+    t_nb, _, _ = _time_grads(ps, np.zeros((1, 2, 3)), pg, np.zeros((1, 2, 3)), ALPHA, BETA, 1)
     for t in (t_torch, t_np, t_nb[0]):
         assert t == pytest.approx(expected, rel=1e-12, abs=1e-12)
     # symmetric by construction
@@ -61,7 +61,7 @@ def test_eq6_gradient_by_hand():
     """dT/dPhi(qs)_j = alpha beta softmax_j(z) sign(Delta_j): with identity Jacobians these are the gradients."""
     ps, pg = np.array([[2 * LN3, 0.0, -2 * LN2]]), np.zeros((1, 3))  # z = (ln 3, 0, ln 2): weights 3, 1, 2 of 6
     eye = np.eye(3)[None]  # [1, d = 3, k = 3]
-    t, gs, gg = _time_grads(ps, eye, pg, eye, ALPHA, BETA)
+    t, gs, gg = _time_grads(ps, eye, pg, eye, ALPHA, BETA, 1)
     assert t[0] == pytest.approx(ALPHA * (math.log(6.0) - LN3))
     np.testing.assert_allclose(gs[0], [ALPHA * BETA * 3 / 6, 0.0, -ALPHA * BETA * 2 / 6], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(gg[0], -gs[0], rtol=1e-12)

@@ -175,58 +175,68 @@ def _embed_levels(X, fine, coarse, two):
 
 
 @njit(cache=True)
-def _time_grads(es, des, eg, deg, alpha, beta):
-    """Eq. 6 and its gradients at both ends from embeddings ``[N, k]`` and Jacobians ``[N, d, k]``."""
+def _time_grads(es, des, eg, deg, alpha, beta, groups):
+    """Eq. 6 (summed over ``groups`` of coordinates, scaled by 1 / groups) and its gradients at both ends from
+    embeddings ``[N, k]`` and Jacobians ``[N, d, k]``."""
     n, k = es.shape
     d = des.shape[1]
-    t = np.empty(n)
+    m = k // groups
+    t = np.zeros(n)
     gs = np.zeros((n, d))
     gg = np.zeros((n, d))
-    e = np.empty(k)
+    e = np.empty(m)
+    scale = alpha / groups
     for i in range(n):
-        zmax = -1e300
-        for o in range(k):
-            e[o] = beta * abs(es[i, o] - eg[i, o])
-            zmax = max(zmax, e[o])
-        tot = 0.0
-        for o in range(k):
-            e[o] = math.exp(e[o] - zmax)
-            tot += e[o]
-        t[i] = alpha * (math.log(tot) + zmax - math.log(k))
-        for o in range(k):
-            diff = es[i, o] - eg[i, o]
-            sgn = 1.0 if diff > 0 else (-1.0 if diff < 0 else 0.0)
-            coef = alpha * beta * e[o] / tot * sgn
-            for a in range(d):
-                gs[i, a] += coef * des[i, a, o]
-                gg[i, a] -= coef * deg[i, a, o]
+        for g in range(groups):
+            zmax = -1e300
+            for j in range(m):
+                o = g * m + j
+                e[j] = beta * abs(es[i, o] - eg[i, o])
+                zmax = max(zmax, e[j])
+            tot = 0.0
+            for j in range(m):
+                e[j] = math.exp(e[j] - zmax)
+                tot += e[j]
+            t[i] += scale * (math.log(tot) + zmax - math.log(m))
+            for j in range(m):
+                o = g * m + j
+                diff = es[i, o] - eg[i, o]
+                sgn = 1.0 if diff > 0 else (-1.0 if diff < 0 else 0.0)
+                coef = scale * beta * e[j] / tot * sgn
+                for a in range(d):
+                    gs[i, a] += coef * des[i, a, o]
+                    gg[i, a] -= coef * deg[i, a, o]
     return t, gs, gg
 
 
 @njit(cache=True)
-def time_pair(ea, eb, alpha, beta):
+def time_pair(ea, eb, alpha, beta, groups):
     """Eq. 6 for one pair of embeddings ``[k]`` (compiled twin of ``TimeField.time_from_embeddings_np``)."""
     k = ea.shape[0]
-    zmax = -1e300
-    for o in range(k):
-        zmax = max(zmax, beta * abs(ea[o] - eb[o]))
-    tot = 0.0
-    for o in range(k):
-        tot += math.exp(beta * abs(ea[o] - eb[o]) - zmax)
-    return alpha * (math.log(tot) + zmax - math.log(k))
+    m = k // groups
+    t = 0.0
+    for g in range(groups):
+        zmax = -1e300
+        for j in range(m):
+            zmax = max(zmax, beta * abs(ea[g * m + j] - eb[g * m + j]))
+        tot = 0.0
+        for j in range(m):
+            tot += math.exp(beta * abs(ea[g * m + j] - eb[g * m + j]) - zmax)
+        t += math.log(tot) + zmax - math.log(m)
+    return alpha / groups * t
 
 
 @njit(cache=True)
-def _both(qs, qg, fine, coarse, two, alpha, beta):
+def _both(qs, qg, fine, coarse, two, alpha, beta, groups):
     """Embeddings of both ends and eq. 6 with its gradients, in one compiled call."""
     es, des = _embed_levels(qs, fine, coarse, two)
     eg, deg = _embed_levels(qg, fine, coarse, two)
-    return _time_grads(es, des, eg, deg, alpha, beta)
+    return _time_grads(es, des, eg, deg, alpha, beta, groups)
 
 
 @njit(cache=True)
 def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
-             guard, cgrid, cshape, cstrides, corigin, cres, fine, coarse, two, alpha, beta):
+             guard, cgrid, cshape, cstrides, corigin, cres, fine, coarse, two, alpha, beta, groups):
     """Up to ``n_steps`` of :func:`step_update` for the ``active`` queries, gradients from this field, in place;
     returns how many points each query recorded in ``trace_* [n, n_steps, d]``."""
     n, d = qs.shape
@@ -235,7 +245,7 @@ def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step,
         idx = np.nonzero(active)[0]
         if len(idx) == 0:
             break
-        _, gs, gg = _both(qs[idx], qg[idx], fine, coarse, two, alpha, beta)
+        _, gs, gg = _both(qs[idx], qg[idx], fine, coarse, two, alpha, beta, groups)
         step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
                     trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres)
     return rec
@@ -253,6 +263,7 @@ class FastField:
         self.dim = model.dim
         self.k = int(cfg.model.embedding)
         self.alpha, self.beta = float(cfg.model.alpha), float(cfg.model.beta)
+        self.groups = int(cfg.model.groups)
         levels = [self._level_args(dec, enc) for dec, enc in model.levels()]
         # one compiled signature for one or two levels: a field of one level passes its own arguments as the
         # (unused) coarse ones
@@ -280,7 +291,7 @@ class FastField:
         """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` (as :meth:`TimeField.both_grads`)."""
         qs = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
         qg = np.ascontiguousarray(np.atleast_2d(qg), dtype=float)
-        return _both(qs, qg, *self._args, self.alpha, self.beta)
+        return _both(qs, qg, *self._args, self.alpha, self.beta, self.groups)
 
     def descend(self, qs: np.ndarray, qg: np.ndarray, active: np.ndarray, steps: np.ndarray, best: np.ndarray,
                 since: np.ndarray, patience: int, n_steps: int, step: float, tol: float,
@@ -292,7 +303,7 @@ class FastField:
         optional :class:`~fbnt_ompl.descent.descent.ClearanceGuard`; ``moves [n]`` which ends move (0 both,
         1 the start, 2 the goal; default both).
         """
-        return run_descent(_descend, (*self._args, self.alpha, self.beta), qs, qg, active, steps, best, since,
+        return run_descent(_descend, (*self._args, self.alpha, self.beta, self.groups), qs, qg, active, steps, best, since,
                            patience, n_steps, step, tol, max_move, guard, moves)
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
