@@ -4,7 +4,6 @@ embedding by the training path and by the compiled twin alike, stored in checkpo
 from __future__ import annotations
 
 import numpy as np
-import numpy_reference as ref
 import pytest
 import torch
 from fieldtest_helpers import small_config
@@ -83,19 +82,14 @@ def _fine_only(model, q):
     return q.new_zeros(len(q), model.cfg.model.embedding).index_add(0, point, wn[:, None] * phi)
 
 
-def test_compiled_twin_matches_the_reference_and_autograd(world):
+def test_compiled_twin_matches_autograd(world):
+    """The compiled twin's time gradients of a two-level field are autograd's (its embedding is checked against the
+    numpy reference in test_fast.py)."""
     model = build_model(world, _two_level_config()).double()
     _randomise_last_layers(model, seed=1)
-    fast = FastField(model)
     rng = np.random.default_rng(2)
-    x = rng.uniform(world.lo - 0.5, world.hi + 0.5, size=(200, 2))  # inside, between and outside boxes
-    y = rng.uniform(world.lo, world.hi, size=(200, 2))
-    e_ref, de_ref = ref.embed_np(model, x)
-    e, de = fast.embed_np(x)
-    np.testing.assert_allclose(e, e_ref, atol=1e-12)
-    np.testing.assert_allclose(de, de_ref, atol=1e-10)
-    np.testing.assert_allclose(e, model.embed(torch.tensor(x)).detach().numpy(), atol=1e-12)
-    t, gs, gg = fast.both_grads(x, y)
+    x, y = rng.uniform(world.lo, world.hi, size=(200, 2)), rng.uniform(world.lo, world.hi, size=(200, 2))
+    t, gs, gg = FastField(model).both_grads(x, y)
     qs, qg = torch.tensor(x, requires_grad=True), torch.tensor(y, requires_grad=True)
     tt = model.time(qs, qg)
     ags, agg = torch.autograd.grad(tt.sum(), [qs, qg])
