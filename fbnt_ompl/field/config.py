@@ -262,6 +262,16 @@ class TrainConfig:
     to it, so the term caps T's over-estimation at range, where sight lines do not reach."""
     path_bound_pairs: int = 500
     """Pairs of the path upper bound per optimiser step."""
+    path_bound_chains: int = 0
+    """With the path bound: up to this many mining queries per round that the descent did not solve are planned
+    by the planner's aids instead (subgoal chains through the current field's subgoal graph, rebuilt every fourth
+    round, then fallback and boundary following), and their refined paths join the bounds (0 = converged descents
+    only). These are the long queries where the field is wrong; the paths come from the field and its aids, not
+    from a solver."""
+    path_bound_lower: float = 0.0
+    """With the path bound: also ``(relu(lambda c - T(a, b)) / (c + 0.1))^2``, T at least ``lambda`` times the
+    path's time (0 = off). A refined path takes a few per cent more than the optimum, so ``lambda`` = 0.9 bounds
+    the optimal time from below on pairs of all but poor paths; it lifts T where it under-estimates."""
     seam_weight: float = 0.0
     """Weight of the seam-agreement penalty ``(alpha beta)^2 sum_i w_i |Phi_i - Phi|^2`` at both ends of each pair
     (0 = off; FB-NTFields only): the subdomains blended at a point are pulled to one embedding, which bounds the
@@ -360,6 +370,8 @@ class TrainConfig:
         _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
         _check(self.path_bound_weight >= 0, f"path_bound_weight {self.path_bound_weight}: expected >= 0")
         _check(self.path_bound_pairs >= 1, f"path_bound_pairs {self.path_bound_pairs}: expected >= 1")
+        _check(self.path_bound_chains >= 0, f"path_bound_chains {self.path_bound_chains}: expected >= 0")
+        _check(0 <= self.path_bound_lower < 1, f"path_bound_lower {self.path_bound_lower}: expected in [0, 1)")
         _check(self.path_bound_weight == 0 or self.mine_fraction > 0,
                f"path_bound_weight {self.path_bound_weight}: needs mining (mine_fraction > 0)")
         _check(0 <= self.mine_fraction < 1, f"mine_fraction {self.mine_fraction}: expected a fraction in [0, 1)")

@@ -11,7 +11,9 @@ PINNs. Switch: ``TrainConfig.mine_fraction`` (0 = off).
 
 With a speed model (``TrainConfig.path_bound_weight`` > 0) a round also refines its converged descents under the
 travel-time objective and keeps, along each refined path, its points and the travel time to each: pairs of them
-with the time between them are upper bounds of the optimal time (:meth:`DescentMiner.draw_bounds`).
+with the time between them are upper bounds of the optimal time (:meth:`DescentMiner.draw_bounds`). With
+``chains``, queries whose descent stalled are planned with the planner's aids (subgoal chains through the current
+field's graph, fallback, boundary following) and their refined paths join the bounds too.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ class DescentMiner:
     """
 
     def __init__(self, world: GridWorld, robot_radius: float, queries: int = 256, max_steps: int = 400,
-                 seed: int = 0, jitter: float = 0.02, bounds: SpeedConfig | None = None):
+                 seed: int = 0, jitter: float = 0.02, bounds: SpeedConfig | None = None, chains: int = 0):
         self.world, self.r = world, float(robot_radius)
         self.queries, self.max_steps, self.jitter = int(queries), int(max_steps), float(jitter)
         self.rng = np.random.default_rng(seed)
@@ -66,6 +68,12 @@ class DescentMiner:
         """Travel time from its path's start to each point ``[p]`` (seconds)."""
         self.bound_paths = np.empty((0, 2), np.int64)
         """First point and point count of each refined path ``[k, 2]``."""
+        self.chains = int(chains) if bounds is not None else 0
+        """Stalled queries per round planned with the aids for the bounds (0: converged descents only)."""
+        self.chained = 0
+        """Paths of the last round that the aids found for stalled queries."""
+        self._graph = None
+        self._rounds = 0
 
     def _queries(self) -> tuple[np.ndarray, np.ndarray]:
         """Query pairs ``[n, d]`` x 2 in one component each (grid cells; the validator is not needed here)."""
@@ -93,9 +101,30 @@ class DescentMiner:
         self.pool_g = np.concatenate([t[1] for t in res.traces])
         self.stalled = int((~res.converged).sum())
         if self.refiner is not None:
-            self._bounds([p for p, c in zip(res.paths, res.converged) if c])
+            paths = [p for p, c in zip(res.paths, res.converged) if c]
+            if self.chains:
+                paths += self._planned(model, qs[~res.converged][: self.chains], qg[~res.converged][: self.chains])
+            self._bounds(paths)
+        self._rounds += 1
         log.debug("mined %d pairs from %d descents (%d did not meet)", len(self.pool_s), len(qs), self.stalled)
         return len(self.pool_s)
+
+    def _planned(self, model: TimeField, qs: np.ndarray, qg: np.ndarray) -> list:
+        """Paths the planner's aids find for queries ``qs, qg [m, d]`` on ``model``'s current weights (subgoal chains
+        through its graph, rebuilt every fourth round, then fallback and following), clear on the distance grid."""
+        from fbnt_ompl.descent.options import DescentOptions
+        from fbnt_ompl.descent.subgoals import build_graph, descend_or_chain
+
+        self.chained = 0
+        if len(qs) == 0:
+            return []
+        if self._graph is None or self._rounds % 4 == 0:
+            self._graph = build_graph(model.fast, self.world, self.r, self.guard)
+        res = descend_or_chain(model.fast, self.world, self.r, self.guard, self._graph, qs, qg,
+                               DescentOptions(refine=False))
+        found = [p for p, c in zip(res.paths, res.converged) if c]
+        self.chained = len(found)
+        return found
 
     def _bounds(self, paths: list) -> None:
         """Refine ``paths`` and keep their points every :data:`BOUND_SPACING` metres with the time to each."""

@@ -185,7 +185,10 @@ def _step_loss(model, b, cfg: FieldConfig, rollout, prog: float, bounds=None, td
     if bounds is not None and len(bounds[2]):
         qa, qb, c = bounds
         t = model.time(qa, qb)  # [n]
-        loss = loss + tc.path_bound_weight * ((torch.relu(t - c) / (c + 0.1)) ** 2).mean()
+        bound = torch.relu(t - c)
+        if tc.path_bound_lower > 0:
+            bound = bound + torch.relu(tc.path_bound_lower * c - t)
+        loss = loss + tc.path_bound_weight * ((bound / (c + 0.1)) ** 2).mean()
     return loss
 
 
@@ -258,7 +261,8 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     sched = _Schedule(cfg, total, opt, res, shared=shard is not None)
     data = None
     miner = DescentMiner(world, cfg.robot_radius, queries=max(1, sh.share(int(round(tc.mine_queries * scale)))),
-                         seed=sh.seed(tc.seed + 1), bounds=cfg.speed if tc.path_bound_weight > 0 else None
+                         seed=sh.seed(tc.seed + 1), bounds=cfg.speed if tc.path_bound_weight > 0 else None,
+                         chains=sh.share(tc.path_bound_chains) if tc.path_bound_weight > 0 else 0
                          ) if tc.mine_fraction > 0 else None
     rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
     if shard is None:

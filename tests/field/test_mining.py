@@ -111,3 +111,34 @@ def test_training_with_path_bounds_runs_and_needs_mining():
     assert np.isfinite(res.best_loss) and res.mined_s > 0
     with pytest.raises((InputError, ValueError)):
         small_config(path_bound_weight=1.0, mine_fraction=0.0).validate()
+
+
+def test_stalled_mining_queries_get_planner_paths_for_the_bounds(empty_field):
+    """With ``chains`` the queries the descent did not solve are planned with the aids (a field of the empty map
+    on the walled map stalls at the wall): their clear paths join the bounds."""
+    from fbnt_ompl.descent.subgoals import path_clear
+
+    world = walls_world()
+    plain = DescentMiner(world, 0.1, queries=64, max_steps=300, seed=3, bounds=empty_field.cfg.speed)
+    plain.mine(empty_field)
+    miner = DescentMiner(world, 0.1, queries=64, max_steps=300, seed=3, bounds=empty_field.cfg.speed, chains=64)
+    miner.mine(empty_field)
+    assert miner.stalled == plain.stalled > 0 and miner.chained > 0
+    assert len(miner.bound_paths) == len(plain.bound_paths) + miner.chained
+    for start, count in miner.bound_paths[len(plain.bound_paths):]:
+        assert path_clear(world, 0.1, miner.bound_points[start:start + count])
+
+
+def test_lower_path_bound_lifts_a_time_below_the_fraction_of_the_path(empty_field):
+    from fbnt_ompl.train.trainer import _step_loss
+
+    world = walls_world()
+    cfg, low = small_config(path_bound_weight=1.0), small_config(path_bound_weight=1.0, path_bound_lower=0.9)
+    pairs = PairSampler(world, empty_field.dec, cfg, seed=0).batch(64, dtype=torch.float32)
+    a = torch.tensor([[0.5, 3.5], [3.5, 3.5]])
+    b = torch.tensor([[0.5, 3.0], [3.5, 1.0]])
+    t = empty_field.time(a, b).detach()  # [2]
+    for c, penalised in ((t / 0.95, False), (t / 0.8, True)):  # T at 0.95 and at 0.8 of the path's time
+        plain = float(_step_loss(empty_field, pairs, cfg, None, 1.0, (a, b, c)).detach())
+        lifted = float(_step_loss(empty_field, pairs, low, None, 1.0, (a, b, c)).detach())
+        assert (lifted > plain) == penalised

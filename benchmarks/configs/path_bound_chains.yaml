@@ -1,0 +1,6 @@
+# Issue 24 lead: the path upper bound, also along the planner's paths of the mining queries the descent did not
+# solve (TrainConfig.path_bound_chains: subgoal chains through the current field's graph, fallback, following).
+#   python benchmarks/field_suite.py --name path_bound_chains --config benchmarks/configs/path_bound_chains.yaml
+train:
+  path_bound_weight: 1.0
+  path_bound_chains: 128
