@@ -94,6 +94,17 @@ def test_fbnt_planner_benchmark_prints_its_timing():
     assert "planning time: median" in r.stdout and "solved by: direct" in r.stdout
 
 
+def test_field_directions_prints_a_row_per_bin_and_writes_json(tmp_path):
+    r = run("field_directions.py", "--maps", "small_house", "--goals", 2, "--points", 40, "--out", tmp_path / "d.json")
+    rows = [line for line in r.stdout.splitlines() if line.startswith("| small_house |")]
+    assert rows and all(row.count("%") >= 5 for row in rows), r.stdout
+    rep = json.loads((tmp_path / "d.json").read_text())["maps"]["small_house"]
+    assert rep["goals"] == 2 and len(rep["bins"]) == 5
+    bad = subprocess.run([sys.executable, str(BENCH / "field_directions.py"), "--maps", "no_such_map"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "no_such_map" in bad.stderr and "Traceback" not in bad.stderr
+
+
 def test_planner_settings_prints_solved_counts_with_the_catalogue_settings(tmp_path):
     from fbnt_ompl.ompl.registry import PLANNER_SETTINGS
 
