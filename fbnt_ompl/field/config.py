@@ -281,6 +281,10 @@ class TrainConfig:
     TD-NTFields, ruiqini/ntrl-demo), ``n`` the unit vector away from the nearest obstacle (the gradient of the
     signed distance) and ``S*`` the blended target speed: inside the slow band along walls the descent
     ``-grad T`` is turned away from the wall, towards faster travel; in free space (S* = 1) the term vanishes."""
+    wall_normal_inward: bool = False
+    """One-sided wall-normal term: ``(1.001 - S*) relu(S* grad_q T . n)^2`` penalises only a descent heading into
+    the nearest wall and leaves its component along the wall free (the full term also pulls ``-grad T`` onto
+    ``n`` in corridors whose whole width is the slow band, where the optimal direction runs along the walls)."""
     progressive_start: float = 0.3
     """Progressive speed (P-NTFields): train against a S* + (1 - a) S*_max with a rising linearly from
     ``progressive_start`` to 1 over the first ``progressive_fraction`` of the steps (1 = off). On small_house

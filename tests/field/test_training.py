@@ -130,7 +130,9 @@ def test_wall_normals_point_away_from_the_nearest_obstacle(world):
 
 def test_wall_normal_term_turns_the_descent_away_from_walls(world):
     """Trained with the term, -grad T at points of the slow band points away from the nearest wall far more often
-    than without it (the same seed and steps); measured margin of the mean cosine 0.49."""
+    than without it (the same seed and steps); measured margin of the mean cosine 0.49. The one-sided term
+    (``wall_normal_inward``) turns it less (it only penalises heading into the wall): measured margin 0.12 (seeds 0-2:
+    0.10-0.14)."""
     rng = np.random.default_rng(5)
     free = world.cell_centres()[~world.occupied]
     d = world.distance(free)
@@ -138,11 +140,13 @@ def test_wall_normal_term_turns_the_descent_away_from_walls(world):
     q, g = band[rng.choice(len(band), 300)], free[rng.choice(len(free), 300)]
     n = wall_normals(world, q)
     cos = {}
-    for weight in (0.0, 1.0):
-        model, _ = train(world, small_config(epochs=15, wall_normal_weight=weight, mine_fraction=0.0), progress=False)
+    for weight, inward in ((0.0, False), (1.0, False), (1.0, True)):
+        cfg = small_config(epochs=15, wall_normal_weight=weight, wall_normal_inward=inward, mine_fraction=0.0)
+        model, _ = train(world, cfg, progress=False)
         _, grad = model.time_and_grad(q, g)
-        cos[weight] = float(((-grad * n).sum(1) / np.linalg.norm(grad, axis=1)).mean())
-    assert cos[1.0] > cos[0.0] + 0.2
+        cos[weight, inward] = float(((-grad * n).sum(1) / np.linalg.norm(grad, axis=1)).mean())
+    assert cos[1.0, False] > cos[0.0, False] + 0.2
+    assert cos[0.0, False] + 0.05 < cos[1.0, True] < cos[1.0, False]
     cfg = small_config(wall_normal_weight=1.0)
     b = PairSampler(world, build_model(world, cfg).dec, cfg, seed=3).batch(10)
     assert b.ns.shape == (10, 2) and PairSampler(world, model.dec, small_config(), seed=3).batch(10).ns is None

@@ -58,8 +58,13 @@ def pair_loss(model: Field, b: PairBatch, cfg: FieldConfig, dense: bool = False,
         loss = loss + cfg.train.seam_weight * (m.alpha * m.beta) ** 2 * (spread[:len(b)] + spread[len(b):])
     if wall:  # (1.001 - S*) |S* grad T + n|^2 at both ends: -grad T turned away from the wall in the slow band
         gs, gg = out[3], out[4]  # [N, d]
-        ws = (1.001 - ts).clamp_min(0) * ((ts[:, None] * gs + b.ns) ** 2).sum(-1)
-        wg = (1.001 - tg).clamp_min(0) * ((tg[:, None] * gg + b.ng) ** 2).sum(-1)
+        if cfg.train.wall_normal_inward:  # only the part of -grad T that heads into the wall
+            es = torch.relu(ts * (gs * b.ns).sum(-1)) ** 2
+            eg = torch.relu(tg * (gg * b.ng).sum(-1)) ** 2
+        else:
+            es = ((ts[:, None] * gs + b.ns) ** 2).sum(-1)
+            eg = ((tg[:, None] * gg + b.ng) ** 2).sum(-1)
+        ws, wg = (1.001 - ts).clamp_min(0) * es, (1.001 - tg).clamp_min(0) * eg
         loss = loss + cfg.train.wall_normal_weight * (ws + wg)
     if cfg.train.time_weight > 0:
         wt = torch.exp(-cfg.train.time_weight * t.detach())
