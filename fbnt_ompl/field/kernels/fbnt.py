@@ -227,8 +227,26 @@ def time_pair(ea, eb, alpha, beta, groups):
 
 
 @njit(cache=True)
-def _both(qs, qg, fine, coarse, two, alpha, beta, groups):
-    """Embeddings of both ends and eq. 6 with its gradients, in one compiled call."""
+def _embed_two(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs,
+               Ws, bs, omega, k, c_lo, c_cell, c_counts, c_half, c_kind, c_sigma, c_power, c_grid_to_kept, c_strides,
+               c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws, c_bs, c_omega, c_k, two):
+    """:func:`_embed_levels` called from Python: the levels' arguments one by one (the ``c_`` ones the coarse
+    level's), since the dispatcher types nested tuples of arrays slowly on every call."""
+    return _embed_levels(X, (lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo,
+                             box_hi, freqs, Ws, bs, omega, k),
+                         (c_lo, c_cell, c_counts, c_half, c_kind, c_sigma, c_power, c_grid_to_kept, c_strides,
+                          c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws, c_bs, c_omega, c_k), two)
+
+
+@njit(cache=True)
+def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs,
+          Ws, bs, omega, k, c_lo, c_cell, c_counts, c_half, c_kind, c_sigma, c_power, c_grid_to_kept, c_strides,
+          c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws, c_bs, c_omega, c_k, two, alpha, beta, groups):
+    """Embeddings of both ends and eq. 6 with its gradients, in one compiled call (arguments as :func:`_embed_two`)."""
+    fine = (lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs,
+            omega, k)
+    coarse = (c_lo, c_cell, c_counts, c_half, c_kind, c_sigma, c_power, c_grid_to_kept, c_strides, c_centres,
+              c_box_lo, c_box_hi, c_freqs, c_Ws, c_bs, c_omega, c_k)
     es, des = _embed_levels(qs, fine, coarse, two)
     eg, deg = _embed_levels(qg, fine, coarse, two)
     return _time_grads(es, des, eg, deg, alpha, beta, groups)
@@ -236,7 +254,10 @@ def _both(qs, qg, fine, coarse, two, alpha, beta, groups):
 
 @njit(cache=True)
 def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
-             guard, cgrid, cshape, cstrides, corigin, cres, fine, coarse, two, alpha, beta, groups):
+             guard, cgrid, cshape, cstrides, corigin, cres, lo, cell, counts, half, kind, sigma, power, grid_to_kept,
+             strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k, c_lo, c_cell, c_counts, c_half, c_kind,
+             c_sigma, c_power, c_grid_to_kept, c_strides, c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws, c_bs, c_omega,
+             c_k, two, alpha, beta, groups):
     """Up to ``n_steps`` of :func:`step_update` for the ``active`` queries, gradients from this field, in place;
     returns how many points each query recorded in ``trace_* [n, n_steps, d]``."""
     n, d = qs.shape
@@ -245,7 +266,10 @@ def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step,
         idx = np.nonzero(active)[0]
         if len(idx) == 0:
             break
-        _, gs, gg = _both(qs[idx], qg[idx], fine, coarse, two, alpha, beta, groups)
+        _, gs, gg = _both(qs[idx], qg[idx], lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
+                          centres, box_lo, box_hi, freqs, Ws, bs, omega, k, c_lo, c_cell, c_counts, c_half, c_kind,
+                          c_sigma, c_power, c_grid_to_kept, c_strides, c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws,
+                          c_bs, c_omega, c_k, two, alpha, beta, groups)
         step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
                     trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres)
     return rec
@@ -266,8 +290,8 @@ class FastField:
         self.groups = int(cfg.model.groups)
         levels = [self._level_args(dec, enc) for dec, enc in model.levels()]
         # one compiled signature for one or two levels: a field of one level passes its own arguments as the
-        # (unused) coarse ones
-        self._args = (levels[0], levels[-1], len(levels) == 2)
+        # (unused) coarse ones; flat, as the compiled calls take them
+        self._args = (*levels[0], *levels[-1], len(levels) == 2)
 
     def _level_args(self, dec, enc) -> tuple:
         """The compiled arguments of one level: its decomposition and its encoders' weights."""
@@ -285,7 +309,7 @@ class FastField:
 
     def embed_np(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Embedding ``[N, k]`` and Jacobian ``[N, d, k]`` (per metre) at points ``x [N, d]`` in metres."""
-        return _embed_levels(np.ascontiguousarray(np.atleast_2d(x), dtype=float), *self._args)
+        return _embed_two(np.ascontiguousarray(np.atleast_2d(x), dtype=float), *self._args)
 
     def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` (as :meth:`TimeField.both_grads`)."""
@@ -303,8 +327,8 @@ class FastField:
         optional :class:`~fbnt_ompl.descent.descent.ClearanceGuard`; ``moves [n]`` which ends move (0 both,
         1 the start, 2 the goal; default both).
         """
-        return run_descent(_descend, (*self._args, self.alpha, self.beta, self.groups), qs, qg, active, steps, best, since,
-                           patience, n_steps, step, tol, max_move, guard, moves)
+        return run_descent(_descend, (*self._args, self.alpha, self.beta, self.groups), qs, qg, active, steps, best,
+                           since, patience, n_steps, step, tol, max_move, guard, moves)
 
     def time_and_grad(self, q: np.ndarray, q_other: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``T(q, q_other) [N]`` and ``dT/dq [N, d]``."""
