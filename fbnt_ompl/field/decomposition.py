@@ -78,13 +78,11 @@ class Decomposition:
             cells = np.argwhere(~world.occupied)  # [M, d]
             lo = np.maximum(world.origin + (cells.min(0) - 1) * world.resolution, world.lo)
             hi = np.minimum(world.origin + (cells.max(0) + 2) * world.resolution, world.hi)
-        if cfg.subdomains is not None:
-            counts = np.array(cfg.subdomains, np.int64)
-        else:
-            counts = np.maximum(np.ceil((hi - lo) / cfg.target_width - 1e-9), 1).astype(np.int64)
+        cells = lambda width: np.maximum(np.ceil((hi - lo) / width - 1e-9), 1).astype(np.int64)  # noqa: E731
+        counts = np.array(cfg.subdomains, np.int64) if cfg.subdomains is not None else cells(cfg.target_width)
         dec = cls._grid(world, lo, hi, counts, cfg)
         if cfg.coarse_width > 0:
-            coarse = np.maximum(np.ceil((hi - lo) / cfg.coarse_width - 1e-9), 1).astype(np.int64)
+            coarse = cells(cfg.coarse_width)
             if np.prod(coarse) >= np.prod(counts):
                 raise InputError(f"coarse_width {cfg.coarse_width}: gives {'x'.join(map(str, coarse))} coarse "
                                  f"subdomains, expected fewer than the {'x'.join(map(str, counts))} of the fine level")

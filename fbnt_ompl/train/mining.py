@@ -103,7 +103,8 @@ class DescentMiner:
         if self.refiner is not None:
             paths = [p for p, c in zip(res.paths, res.converged) if c]
             if self.chains:
-                paths += self._planned(model, qs[~res.converged][: self.chains], qg[~res.converged][: self.chains])
+                todo = np.flatnonzero(~res.converged)[: self.chains]
+                paths += self._planned(model, qs[todo], qg[todo])
             self._bounds(paths)
         self._rounds += 1
         log.debug("mined %d pairs from %d descents (%d did not meet)", len(self.pool_s), len(qs), self.stalled)
