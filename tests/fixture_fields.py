@@ -108,12 +108,22 @@ def rooms_config() -> FieldConfig:
     return cfg
 
 
+def without_wall_normal(make: Callable[[], FieldConfig]) -> Callable[[], FieldConfig]:
+    """Recipe ``make`` without the wall-normal term: the committed fixtures were trained before it became a default,
+    and the thresholds of the tests that load them were measured on those fields."""
+    def made() -> FieldConfig:
+        cfg = make()
+        cfg.train.wall_normal_weight = 0.0
+        return cfg
+    return made
+
+
 RECIPES: dict[str, tuple[Callable[[], GridWorld], Callable[[], FieldConfig]]] = {
-    "open_room_fbnt": (open_room, small_field_config),
-    "open_room_ntfields": (open_room, lambda: small_baseline_config("ntfields")),
-    "open_room_pntfields": (open_room, lambda: small_baseline_config("pntfields")),
-    "empty_field": (empty_world, empty_field_config),
-    "rooms_default": (rooms_world, rooms_config),
+    "open_room_fbnt": (open_room, without_wall_normal(small_field_config)),
+    "open_room_ntfields": (open_room, without_wall_normal(lambda: small_baseline_config("ntfields"))),
+    "open_room_pntfields": (open_room, without_wall_normal(lambda: small_baseline_config("pntfields"))),
+    "empty_field": (empty_world, without_wall_normal(empty_field_config)),
+    "rooms_default": (rooms_world, without_wall_normal(rooms_config)),
 }
 """Fixture name -> (world, config) it was trained with (``torch.manual_seed(0)``, one torch thread)."""
 

@@ -32,6 +32,9 @@ FORMAT = "fbnt_ompl.field"
 """Marker stored in every checkpoint."""
 VERSION = 1
 """Checkpoint layout version."""
+EARLIER_DEFAULTS = {"train": {"wall_normal_weight": 0.0}}
+"""Settings whose default changed after they were added: a checkpoint stores every setting its code knew, so a
+stored config that lacks one predates the setting and was trained with the value here, not today's default."""
 
 
 def save_field(path: str | os.PathLike, model: TimeField, world: GridWorld, extra: dict | None = None) -> None:
@@ -86,6 +89,16 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     return data
 
 
+def stored_config(config: dict) -> dict:
+    """A checkpoint's stored config with the settings it predates (:data:`EARLIER_DEFAULTS`) filled in."""
+    out = dict(config)
+    for section, earlier in EARLIER_DEFAULTS.items():
+        stored = out.get(section, {})
+        if isinstance(stored, dict):
+            out[section] = {**earlier, **stored}
+    return out
+
+
 def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_radius: float | None = None,
                force: bool = False, device: str = "cpu", method: str | None = None) -> TimeField:
     """Load a field; with ``world`` (and ``robot_radius``) check it was trained for them unless ``force``.
@@ -118,7 +131,7 @@ def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_ra
             raise InputError(msg + "; use it anyway with --force (force=True in Python)")
         log.warning(msg)
     try:
-        cfg = FieldConfig.from_dict(data["config"])
+        cfg = FieldConfig.from_dict(stored_config(data["config"]))
         dec = Decomposition.from_dict(data["decomposition"])
         model = field_class(cfg.method)(dec, cfg)
         model.load_state_dict(data["state_dict"])

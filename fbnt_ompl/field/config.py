@@ -276,11 +276,12 @@ class TrainConfig:
     """Weight of the seam-agreement penalty ``(alpha beta)^2 sum_i w_i |Phi_i - Phi|^2`` at both ends of each pair
     (0 = off; FB-NTFields only): the subdomains blended at a point are pulled to one embedding, which bounds the
     window-gradient term of grad Phi that turns grad T without changing its length."""
-    wall_normal_weight: float = 0.0
-    """Weight of the wall-normal term ``(1.001 - S*) |S* grad_q T + n|^2`` at both ends of each pair (0 = off;
-    TD-NTFields, ruiqini/ntrl-demo), ``n`` the unit vector away from the nearest obstacle (the gradient of the
-    signed distance) and ``S*`` the blended target speed: inside the slow band along walls the descent
-    ``-grad T`` is turned away from the wall, towards faster travel; in free space (S* = 1) the term vanishes."""
+    wall_normal_weight: float = 0.1
+    """Weight of the wall-normal term ``(1.001 - S*) |S* grad_q T + n|^2`` at both ends of each pair (0 = off, as
+    in the paper; TD-NTFields, ruiqini/ntrl-demo, whose ratio to the Eikonal loss 0.1 is), ``n`` the unit vector
+    away from the nearest obstacle (the gradient of the signed distance) and ``S*`` the blended target speed:
+    inside the slow band along walls the descent ``-grad T`` is turned away from the wall, towards faster travel;
+    in free space (S* = 1) the term vanishes. Its effect on every suite map: ``benchmarks/README.md``."""
     wall_normal_inward: bool = False
     """One-sided wall-normal term: ``(1.001 - S*) relu(S* grad_q T . n)^2`` penalises only a descent heading into
     the nearest wall and leaves its component along the wall free (the full term also pulls ``-grad T`` onto

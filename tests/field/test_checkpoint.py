@@ -34,6 +34,20 @@ def test_round_trip_gives_identical_field(saved, world):
     assert back.meta["map"]["fingerprint"] == world.fingerprint()
 
 
+def test_a_setting_the_checkpoint_predates_reads_as_it_was_trained(saved, world):
+    """A checkpoint written before ``wall_normal_weight`` existed was trained without the term, whatever today's
+    default is; one that stores the setting keeps its value."""
+    model, path = saved
+    data = torch.load(path, weights_only=True)
+    assert data["config"]["train"]["wall_normal_weight"] == model.cfg.train.wall_normal_weight
+    del data["config"]["train"]["wall_normal_weight"]
+    torch.save(data, path)
+    assert load_field(path, world).cfg.train.wall_normal_weight == 0.0
+    data["config"]["train"]["wall_normal_weight"] = 0.25
+    torch.save(data, path)
+    assert load_field(path, world).cfg.train.wall_normal_weight == 0.25
+
+
 def test_other_map_is_an_error_unless_forced(saved):
     _, path = saved
     other = empty_world(40)

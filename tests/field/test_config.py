@@ -80,3 +80,17 @@ def test_train_arguments_build_a_config():
     args.robot_radius = -1.0  # ... and so does the config, for callers that skip the parser
     with pytest.raises(InputError, match="robot radius"):
         config_from_args(args, 2)
+
+
+def test_the_paper_config_switches_off_every_training_addition():
+    """``configs/paper.yaml`` trains eq. 8 alone: each addition the defaults make to the paper's training is off."""
+    from pathlib import Path
+
+    from fbnt_ompl.train.options import read_field_config
+
+    paper = read_field_config(str(Path(__file__).resolve().parents[2] / "configs" / "paper.yaml")).train
+    default = TrainConfig()
+    assert (paper.loss, default.loss) == ("paper", "inverse")
+    for name, off in (("lower_bound_weight", 0.0), ("progressive_start", 1.0), ("mine_fraction", 0.0),
+                      ("td_weight", 0.0), ("pairs_per_m2", 0.0), ("wall_normal_weight", 0.0)):
+        assert getattr(paper, name) == off and getattr(default, name) != off, name
