@@ -1,6 +1,7 @@
-# The shipped defaults with another seed (initial weights, frequencies, pairs, mining): the seed spread that any
-# lead's change on one training per map is read against.
+# The defaults without the wall-normal term, with another seed (initial weights, frequencies, pairs, mining): the
+# seed spread that a lead's change on one training per map is read against.
 model:
   seed: 1
 train:
   seed: 1
+  wall_normal_weight: 0.0
