@@ -89,14 +89,15 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     return data
 
 
-def stored_config(config: dict) -> dict:
-    """A checkpoint's stored config with the settings it predates (:data:`EARLIER_DEFAULTS`) filled in."""
+def stored_config(config: dict) -> FieldConfig:
+    """The FieldConfig a checkpoint stores, the settings it predates (:data:`EARLIER_DEFAULTS`) at their earlier
+    values."""
     out = dict(config)
     for section, earlier in EARLIER_DEFAULTS.items():
         stored = out.get(section, {})
         if isinstance(stored, dict):
             out[section] = {**earlier, **stored}
-    return out
+    return FieldConfig.from_dict(out)
 
 
 def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_radius: float | None = None,
@@ -131,7 +132,7 @@ def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_ra
             raise InputError(msg + "; use it anyway with --force (force=True in Python)")
         log.warning(msg)
     try:
-        cfg = FieldConfig.from_dict(stored_config(data["config"]))
+        cfg = stored_config(data["config"])
         dec = Decomposition.from_dict(data["decomposition"])
         model = field_class(cfg.method)(dec, cfg)
         model.load_state_dict(data["state_dict"])

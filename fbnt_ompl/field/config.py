@@ -278,7 +278,7 @@ class TrainConfig:
     window-gradient term of grad Phi that turns grad T without changing its length."""
     wall_normal_weight: float = 0.1
     """Weight of the wall-normal term ``(1.001 - S*) |S* grad_q T + n|^2`` at both ends of each pair (0 = off, as
-    in the paper; TD-NTFields, ruiqini/ntrl-demo, whose ratio to the Eikonal loss 0.1 is), ``n`` the unit vector
+    in the paper; TD-NTFields, ruiqini/ntrl-demo, 0.1 its ratio to the Eikonal loss there), ``n`` the unit vector
     away from the nearest obstacle (the gradient of the signed distance) and ``S*`` the blended target speed:
     inside the slow band along walls the descent ``-grad T`` is turned away from the wall, towards faster travel;
     in free space (S* = 1) the term vanishes. Its effect on every suite map: ``benchmarks/README.md``."""

@@ -149,4 +149,5 @@ def test_wall_normal_term_turns_the_descent_away_from_walls(world):
     assert cos[0.0, False] + 0.05 < cos[1.0, True] < cos[1.0, False]
     cfg = small_config(wall_normal_weight=1.0)
     b = PairSampler(world, build_model(world, cfg).dec, cfg, seed=3).batch(10)
-    assert b.ns.shape == (10, 2) and PairSampler(world, model.dec, small_config(wall_normal_weight=0.0), seed=3).batch(10).ns is None
+    off = small_config(wall_normal_weight=0.0)
+    assert b.ns.shape == (10, 2) and PairSampler(world, model.dec, off, seed=3).batch(10).ns is None
