@@ -160,10 +160,11 @@ def worker(args) -> int:
     world = load_map(map_name)
     opt_data = json.loads((out / f"{map_name}.optimum.json").read_text())
     queries, opt = np.array(opt_data["queries"]), np.array(opt_data["optimum"])
+    seed_options = {"seed_spacing": args.seed_spacing} if heuristic == "fbnt-seed" and args.seed_spacing else {}
     session = PlanSession(world, args.robot_radius, planner, seed=args.seed,
                           heuristic="euclidean" if heuristic == CONTROL else heuristic,
                           model=str(data_dir("models") / f"{map_name}.pt"), heuristic_scale=args.scale,
-                          objective=args.objective)
+                          objective=args.objective, **seed_options)
     if heuristic == CONTROL:
         session.planner.inner.setPruning(False)
     d = world.dim
@@ -279,6 +280,8 @@ def main() -> int:
     ap.add_argument("--robot-radius", type=float, default=0.2)
     ap.add_argument("--scale", default="1.0", help="factor on the learned heuristic, or 'auto' (calibrated)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed-spacing", type=float, default=None,
+                    help="fbnt-seed: metres between seed states along the field's path (default: FieldSeeder's)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=None, help="results folder (default results/heuristic/OBJECTIVE)")
     ap.add_argument("--table-only", action="store_true")

@@ -134,3 +134,19 @@ def test_planners_that_cannot_take_seeds_are_refused(trained_room, planner):
     world, model = trained_room
     with pytest.raises(InputError, match="fbnt-seed"):
         PlanSession(world, R, planner, heuristic="fbnt-seed", model=model)
+
+
+def test_seed_spacing_reaches_the_seeder_and_thins_the_seeds(trained_room):
+    """``seed_spacing`` (metres) sets the seeder's spacing, is logged as a setting, and a wider one hands out fewer
+    seeds on the same query."""
+    world, model = trained_room
+    seeds = {}
+    for spacing in (0.25, 1.0):
+        session = _first_solution(PlanSession(world, R, "rrtstar", heuristic="fbnt-seed", model=model,
+                                              objective="time", seed_spacing=spacing))
+        assert session.planner.seeder.spacing == spacing
+        assert session.planner.settings()["seed_spacing"] == f"{spacing:g}"
+        rec = session.solve(START, GOAL, 30.0)
+        assert rec["valid"], rec
+        seeds[spacing] = session.planner.last_stats["seeds"]
+    assert 0 < seeds[1.0] < seeds[0.25], seeds

@@ -133,7 +133,8 @@ class PlannerSpec:
     objective: str = "length"
     """What the optimising planners minimise: ``length`` or ``time`` (:data:`fbnt_ompl.ompl.registry.OBJECTIVES`)."""
     options: dict = field(default_factory=dict)
-    """Keyword options of the planner's constructor."""
+    """Keyword options of the planner's constructor; with ``fbnt-seed``, ``seed_spacing`` (metres between seed
+    states) goes to the :class:`~fbnt_ompl.ompl.seeding.FieldSeeder` instead."""
 
     @property
     def key(self) -> str:
@@ -197,7 +198,8 @@ class PlannerSpec:
             if self.heuristic == "fbnt-seed":
                 from fbnt_ompl.ompl.seeding import FieldSeeder
 
-                options["seeder"] = FieldSeeder(scene.si, learned, scene.world, scene.robot_radius)
+                options["seeder"] = FieldSeeder(scene.si, learned, scene.world, scene.robot_radius,
+                                                spacing=options.pop("seed_spacing", None))
                 options["unseeded_objective"] = make_objective(scene, "euclidean", learned, 1.0, self.name,
                                                                self.objective)
         if self.name in FIELD_PLANNERS:

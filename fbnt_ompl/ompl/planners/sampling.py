@@ -118,9 +118,12 @@ class WrappedPlanner(PythonPlanner):
                 self.inner.setup()
 
     def settings(self) -> dict[str, str]:
-        """The inner planner's declared parameters, ``keep_roadmap``, ``smooth`` and the objective's class."""
+        """The inner planner's declared parameters, ``keep_roadmap``, ``smooth``, the objective's class and, when
+        seeded, the seeds' spacing (metres)."""
         out = {**ompl_settings(self.inner), **super().settings()}
         out["objective"] = type(self.objective).__name__ if self.objective is not None else "problem's"
+        if self.seeder is not None:
+            out["seed_spacing"] = f"{self.seeder.spacing:g}"
         return out
 
     def _solve(self, ptc) -> ob.PlannerStatus:
