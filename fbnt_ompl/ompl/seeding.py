@@ -18,7 +18,9 @@ set has no area, so such queries are not seeded (the planner then runs under the
 
 :class:`FieldSeeder` solves the query with :class:`~fbnt_ompl.ompl.planners.fbnt.FBNTPlanner` under the planner's
 own termination condition, so its time is part of the planner's time. It returns the path's states about
-:attr:`FieldSeeder.spacing` apart, close enough for the planners' nearest-neighbour graphs to join them.
+:attr:`FieldSeeder.spacing` apart: close enough for the planners' nearest-neighbour graphs to join them, and few
+enough that a long path leaves room in BIT*'s first batch of samples (100 by default) for samples off the path and
+adds few edges to check among the seeds.
 """
 
 from __future__ import annotations
@@ -31,6 +33,10 @@ import numpy as np
 from fbnt_ompl.core.paths import densify
 from fbnt_ompl.ompl import ob
 from fbnt_ompl.ompl.setup import path_to_array, to_state
+
+
+DEFAULT_SPACING = 2.0
+"""Metres between seed states along the field's path, unless the robot is larger (see :class:`FieldSeeder`)."""
 
 
 class SeededStateSampler(ob.StateSampler):
@@ -108,8 +114,9 @@ class FieldSeeder:
         self.planner = FBNTPlanner(si, model, world=world, robot_radius=robot_radius)
         """The learned planner (its defaults) that finds the seed path."""
         self.planner.setup()
-        self.spacing = float(spacing) if spacing is not None else max(0.5, 2.5 * robot_radius)
-        """Distance between seed states along the path (metres)."""
+        self.spacing = float(spacing) if spacing is not None else max(DEFAULT_SPACING, 2.5 * robot_radius)
+        """Distance between seed states along the path (metres): :data:`DEFAULT_SPACING`, or 2.5 robot radii where
+        that is more."""
         self.seconds = 0.0
         """Seconds the last call took (inside the calling planner's time)."""
         self.path: Optional[np.ndarray] = None
