@@ -9,7 +9,6 @@ Output paths are checked before any long work, and every file is written atomica
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import logging
 import sys
@@ -20,6 +19,7 @@ from fbnt_ompl.cli.args import (DEFAULT_RADIUS, add_map_arguments, count, heuris
                                 load_map_from_args, number, queries_or_count, robot_radius, seed, time_limit)
 from fbnt_ompl.core.shipped import data_dir
 from fbnt_ompl.core.errors import InputError, WorkerFailed
+from fbnt_ompl.core.interrupt import ctrl_c_deferred
 
 log = logging.getLogger("fbnt_ompl")
 
@@ -420,32 +420,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-@contextlib.contextmanager
-def _ctrl_c_deferred():
-    """Hold Ctrl-C back until the block ends, then raise it: ``import torch`` runs C++ that calls into Python, and
-    a KeyboardInterrupt raised there ends the process with std::terminate (SIGABRT) instead of unwinding."""
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread() \
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        yield  # not ours to change (a thread, an ignored SIGINT, a caller's own handler)
-        return
-    caught: list[int] = []
-    signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    if caught:
-        raise KeyboardInterrupt
-
-
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run one sub-command; returns the exit code (see the module docstring)."""
     args = None
     try:
-        with _ctrl_c_deferred():  # the parser imports the planners, and with them torch and OMPL
+        with ctrl_c_deferred():  # the parser imports the planners, and with them torch and OMPL
             parser = build_parser()
         args = parser.parse_args(argv)
         logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],

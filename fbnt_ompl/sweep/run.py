@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional
 
 from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.interrupt import ctrl_c_deferred
 from fbnt_ompl.core.io import atomic_write, check_output_dir, check_output_file, write_json
 from fbnt_ompl.train.cluster import error_cause, start_ray
 from fbnt_ompl.sweep.spec import SweepSpec
@@ -186,6 +187,15 @@ def run_sweep(spec: SweepSpec, address: Optional[str] = None, jobs: Optional[int
 
 def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, jobs, retries, progress, say,
              report: SweepReport, tqdm) -> None:
+    """Run ``todo`` on Ray, storing each result as it arrives. Ctrl-C is held back (:func:`ctrl_c_deferred`) and
+    polled: the loop stops, the running tasks are cancelled and their ends awaited, Ray is shut down, and only then
+    KeyboardInterrupt is raised. So Ray never sees the interrupt inside its own calls, and nothing races."""
+    with ctrl_c_deferred() as interrupted:
+        _run_tasks(spec, store, todo, train, address, jobs, retries, progress, say, report, tqdm, interrupted)
+
+
+def _run_tasks(spec, store: Store, todo: list[Task], train: list[Task], address, jobs, retries, progress, say,
+               report: SweepReport, tqdm, interrupted: Callable[[], bool]) -> None:
     ray = start_ray(address, jobs)
     from ray import exceptions as rex
 
@@ -229,7 +239,7 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
     bar = tqdm(total=len(todo), desc=f"sweep {spec.name}", unit="task", disable=not progress, dynamic_ncols=True)
     queue = [t for t in todo if t.kind == "train"]  # submitted in the spec's order, one per CPU at a time
     try:
-        while pending or waiting or queue:
+        while (pending or waiting or queue) and not interrupted():
             for t in list(waiting):  # a shard is ready when the trainings it needs are finished
                 deps = [key for kind, key in t.models if kind == "task"]
                 if any(k in failed_keys for k in deps):
@@ -270,12 +280,10 @@ def _execute(spec, store: Store, todo: list[Task], train: list[Task], address, j
                         report.retried.append((task.label, attempts[task.key]))
                     say(f"[{len(report.done) + len(report.failed)}/{len(todo)}] {task.label}: done in {seconds:.1f} s")
                 bar.update(1)
-    except KeyboardInterrupt:
-        for ref in pending:
-            ray.cancel(ref, force=True)
-        say(f"interrupted: {len(report.done)} finished tasks kept, {len(pending) + len(queue) + len(waiting)} "
-            "not finished")
-        raise
+        if interrupted():
+            _cancel(ray, list(pending))
+            say(f"interrupted: {len(report.done)} finished tasks kept, {len(pending) + len(queue) + len(waiting)} "
+                "not finished")
     finally:
         bar.close()
         ray.shutdown()
@@ -358,7 +366,15 @@ def run_jobs(work: Callable[[Any], Any], jobs: list, n_parallel: int = 2, label:
 
     if not jobs:
         return {}
-    ray = start_ray(None, n_parallel)
+    with ctrl_c_deferred() as interrupted:  # as in _execute: Ray is stopped in order, then Ctrl-C is raised
+        ray = start_ray(None, n_parallel)
+        try:
+            return _run_job_refs(ray, work, jobs, label, echo, interrupted, tqdm)
+        finally:
+            ray.shutdown()
+
+
+def _run_job_refs(ray, work, jobs, label, echo, interrupted, tqdm) -> dict[int, Optional[str]]:
     remote = ray.remote(_job_entry).options(num_cpus=1, max_retries=0)
     bar = tqdm(total=len(jobs), unit="job", desc="jobs", dynamic_ncols=True)
     say = echo or bar.write
@@ -366,7 +382,7 @@ def run_jobs(work: Callable[[Any], Any], jobs: list, n_parallel: int = 2, label:
     out: dict[int, Optional[str]] = {}
     t0 = time.perf_counter()
     try:
-        while pending:
+        while pending and not interrupted():
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
             for ref in ready:
                 k = pending.pop(ref)
@@ -378,14 +394,26 @@ def run_jobs(work: Callable[[Any], Any], jobs: list, n_parallel: int = 2, label:
                 say(f"{label(jobs[k])}: {'done' if out[k] is None else 'failed: ' + out[k]} "
                     f"({time.perf_counter() - t0:.0f} s)")
                 bar.update(1)
-    except KeyboardInterrupt:
-        for ref in pending:
-            ray.cancel(ref, force=True)
-        raise
+        if interrupted():
+            _cancel(ray, list(pending))
     finally:
         bar.close()
-        ray.shutdown()
     return out
+
+
+def _cancel(ray, refs: list, timeout_s: float = 30.0) -> None:
+    """Cancel the running tasks ``refs`` (their workers are killed) and wait until Ray has settled each (up to
+    ``timeout_s``), so that ``ray.shutdown()`` does not tear the driver's core worker down under pending work."""
+    for ref in refs:
+        try:
+            ray.cancel(ref, force=True)
+        except Exception as exc:  # noqa: BLE001 - a task that ended meanwhile; the others are still cancelled
+            log.debug("cancel: %s", exc)
+    if refs:
+        try:
+            ray.wait(refs, num_returns=len(refs), timeout=timeout_s)
+        except Exception as exc:  # noqa: BLE001 - nothing left to save: the driver shuts Ray down next
+            log.debug("waiting for cancelled tasks: %s", exc)
 
 
 def _job_entry(work, job):

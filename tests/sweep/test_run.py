@@ -171,10 +171,68 @@ def test_a_failing_task_is_reported_and_run_again_next_time(sweep_dir, tiny_spec
     assert "3 tasks: 0 run now, 0 finished before, 3 failed" in capsys.readouterr().out
 
 
-@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
-def test_ctrl_c_keeps_finished_tasks(sweep_dir, tiny_spec):
-    spec = tiny_spec(sweep_dir, epochs=3, seeds=(0, 1, 2), bench=False)
-    proc = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "sweep", str(spec), "--jobs", "1"],
+NATIVE_TRACE = ("*** SIGABRT", "*** Aborted at", "*** SIGSEGV", "PC: @", "std::terminate", "core dumped")
+"""What a native crash of Ray's core worker prints (absl's failure handler, glog, the C++ runtime)."""
+
+
+def test_ctrl_c_after_the_first_task_keeps_it_and_stops_ray_in_order(sweep_dir, tiny_spec):
+    """Ctrl-C (a real SIGINT to this process) at a point the test controls: right after the first task's result is
+    stored. The sweep stops, exactly that task is kept, KeyboardInterrupt comes out, and a rerun does the rest."""
+    spec = load_spec(tiny_spec(sweep_dir, epochs=3, seeds=(0, 1, 2), bench=False))
+
+    def ctrl_c_after_first(line: str) -> None:
+        if ": done in " in line:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)  # a runner in a background shell ignores it
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_sweep(spec, jobs=1, progress=False, echo=ctrl_c_after_first)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the sweep's handler is gone
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert len(list((sweep_dir / "out" / ".sweep" / "tasks").glob("*.json"))) == 1
+    assert not list((sweep_dir / "out").rglob("*.tmp"))
+    report = run_sweep(spec, jobs=2, progress=False)
+    assert (len(report.done), report.skipped, report.failed) == (5, 1, [])
+
+
+@pytest.fixture
+def ray_cluster(tmp_path):
+    """A one-CPU Ray cluster of its own (``ray start --head --block``, token authentication as Ray requires);
+    yields its address. Stopping the ``ray start`` process stops the cluster's processes and no others."""
+    import secrets
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = dict(os.environ, RAY_AUTH_TOKEN=secrets.token_hex(32))
+    head = subprocess.Popen([str(Path(sys.executable).with_name("ray")), "start", "--head", "--block",
+                             f"--port={port}", "--num-cpus=1", "--include-dashboard=false",
+                             "--disable-usage-stats"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.time() + 60
+        while time.time() < deadline:
+            try:
+                with socket.create_connection(("127.0.0.1", port), timeout=1):
+                    break
+            except OSError:
+                assert head.poll() is None, "ray start --head failed"
+                time.sleep(0.5)
+        yield f"127.0.0.1:{port}", env
+    finally:
+        head.terminate()
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+
+
+def _interrupted_sweep(spec: Path, argv: list[str], env=None) -> tuple[int, str]:
+    """``fbnt-ompl sweep`` in a process of its own, sent SIGINT once its first task has finished."""
+    proc = subprocess.Popen([sys.executable, "-m", "fbnt_ompl.cli", "sweep", str(spec), *argv], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     try:
         line = ""
@@ -186,12 +244,26 @@ def test_ctrl_c_keeps_finished_tasks(sweep_dir, tiny_spec):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode in (130, -signal.SIGINT), err[-2000:]
-    assert "interrupted" in err and "Traceback" not in err
+    return proc.returncode, err
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("where", ["local", "cluster"])
+def test_ctrl_c_exits_130_and_keeps_finished_tasks(sweep_dir, tiny_spec, request, where):
+    spec = tiny_spec(sweep_dir, epochs=3, seeds=(0, 1, 2), bench=False)
+    env, argv = None, ["--jobs", "1"]
+    if where == "cluster":
+        address, env = request.getfixturevalue("ray_cluster")
+        argv = ["--address", address]
+    code, err = _interrupted_sweep(spec, argv, env)
+    assert code == 130, err[-2000:]
+    assert "interrupted" in err and "Traceback" not in err, err[-2000:]
+    assert not [m for m in NATIVE_TRACE if m in err], err[-2000:]
     finished = sorted((sweep_dir / "out" / ".sweep" / "tasks").glob("*.json"))
     assert 1 <= len(finished) < 6
     assert not list((sweep_dir / "out").rglob("*.tmp"))
-    r = cli("sweep", spec, "--jobs", "2")
+    r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", "sweep", str(spec), *argv], env=env,
+                       capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr[-2000:]
     assert f"6 tasks: {6 - len(finished)} run now, {len(finished)} finished before, 0 failed" in r.stdout
 
