@@ -17,7 +17,9 @@ log). Figures per map: parameters, subdomains kept, training time,
 T against FMM (median relative error), Eikonal residual, and validator-judged success of the
 planner's descent (eq. 9 + clearance guard + one-sided fallback) on ``--queries`` seeded queries,
 per geodesic-length bin (unit-speed FMM from the start) and overall. The table goes to stdout and
-``OUT/summary.md`` with the machine and commit.
+``OUT/summary.md`` with the machine and commit; the summary and ``success_by_range.png`` cover every map with a report
+in ``OUT``, so a run over some maps adds or replaces their rows and keeps the others'. ``--table-only`` prints the
+tables of what exists and writes nothing, unless ``--out`` names where to write them.
 """
 
 from __future__ import annotations
@@ -308,22 +310,31 @@ def main(argv=None) -> int:
                     help="leave out the planner's figure with subgoal chains (and the graph): a cheaper report")
     ap.add_argument("--no-quality", action="store_true",
                     help="leave out path quality against FMM's path and T / optimum (one FMM solve per query)")
-    ap.add_argument("--maps", nargs="+", default=list(SUITE))
+    ap.add_argument("--maps", nargs="+", default=None,
+                    help="maps to run (default: the suite); with --table-only, the maps to print")
     ap.add_argument("--jobs", type=int, default=2, help="maps at a time (one process and torch thread each)")
     ap.add_argument("--queries", type=int, default=200)
     ap.add_argument("--robot-radius", type=float, default=0.2)
     ap.add_argument("--evaluate", default=None, metavar="MODELS_DIR", help="load MODELS_DIR/MAP.pt, do not train")
-    ap.add_argument("--out", default=None, help="results folder (default results/field_suite/NAME)")
+    ap.add_argument("--out", default=None, help="results folder (default results/field_suite/NAME); with "
+                    "--table-only, also where to write the summary and figure (else nothing is written)")
     ap.add_argument("--force", action="store_true", help="redo maps whose results exist")
     ap.add_argument("--table-only", action="store_true",
-                    help="run nothing: write the tables (summary.md) and the figure of what exists")
+                    help="run nothing: print the tables of what exists (written only with --out)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    write = args.out is not None or not args.table_only  # a table-only run writes only where it is told to
     out = (Path(args.out) if args.out else RESULTS / args.name).resolve()
     args.out = str(out)
     args.config = str(Path(args.config).resolve()) if args.config else None
     args.evaluate = str(Path(args.evaluate).resolve()) if args.evaluate else None
-    out.mkdir(parents=True, exist_ok=True)
+    asked = list(args.maps) if args.maps else None
+    args.maps = asked or list(SUITE)
+    if args.table_only and not out.is_dir():
+        print(f"field_suite: error: {out}: no results folder (run the suite first, or give --out)", file=sys.stderr)
+        return 2
+    if not args.table_only:
+        out.mkdir(parents=True, exist_ok=True)
     todo = [] if args.table_only else [m for m in args.maps if args.force or not (out / f"{m}.json").exists()]
     if todo:
         from fbnt_ompl.sweep.run import run_jobs
@@ -333,8 +344,29 @@ def main(argv=None) -> int:
         for k, cause in failed.items():
             if cause is not None:
                 print(f"{todo[k]}: failed: {cause}", file=sys.stderr)
-    maps = list(args.maps)
-    text = (f"Field suite, variant `{args.name}`" + (f" (`{args.config}`)" if args.config else "")
+    # the summary and the figure hold every map with results in the folder: a run over some maps adds its rows
+    merged = tabled_maps(out, [] if args.table_only else args.maps)
+    print(summary_text(args, out, asked if args.table_only and asked else merged))
+    if write:
+        from fbnt_ompl.core.io import atomic_write
+
+        with atomic_write(out / "summary.md") as fh:
+            fh.write(summary_text(args, out, merged))
+        plot(out, merged, out / "success_by_range.png")
+    return 0
+
+
+def tabled_maps(out: Path, ran: list[str]) -> list[str]:
+    """The maps of a summary: every map with a report in ``out`` and those just run, the suite's order first."""
+    names = {p.name[:-len(".json")] for p in out.glob("*.json")} | set(ran)
+    return [m for m in SUITE if m in names] + sorted(names - set(SUITE))
+
+
+def summary_text(args: argparse.Namespace, out: Path, maps: list[str]) -> str:
+    """``summary.md``: the tables of ``maps`` from the reports in ``out``, with the machine and commit."""
+    from fbnt_ompl.core.shipped import portable_path
+
+    return (f"Field suite, variant `{args.name}`" + (f" (`{portable_path(args.config)}`)" if args.config else "")
             + f", {args.queries} seeded queries per map, robot radius {args.robot_radius} m\n\n"
             + "Planner's descent (eq. 9 + guard + one-sided fallback + boundary following + subgoal chains):\n\n"
             + table(out, maps) + "\n\nThe field's own descent (the same without subgoal chains):\n\n"
@@ -343,10 +375,8 @@ def main(argv=None) -> int:
             + "(queries both solved), and T / the optimal travel time:\n\n" + quality_table(out, maps)
             + "\n\nIssue 24's goals (planning time, part of goal 1, is measured by `benchmarks/fbnt_planner.py`):\n\n"
             + goals_table(out, maps) + f"\n\n{machine_line()}\n")
-    print(text)
-    (out / "summary.md").write_text(text)
-    plot(out, maps, out / "success_by_range.png")
-    return 0
+
+
 
 
 if __name__ == "__main__":

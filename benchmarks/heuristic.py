@@ -7,7 +7,7 @@ same objective.
     python benchmarks/heuristic.py --objective length --queries 10 --scale auto
     python benchmarks/heuristic.py --maps willow_garage atkinson_1f --planners bitstar aitstar eitstar rrtstar \
         --heuristics euclidean fbnt-estimate fbnt-seed --out benchmarks/results/heuristic/ways_time
-    python benchmarks/heuristic.py --objective time --table-only            # the table of what exists
+    python benchmarks/heuristic.py --objective time --table-only            # print the table of what exists
 
 ``fbnt-estimate`` runs for EIT* only (no other planner reads ``motionCostBestEstimate``).
 
@@ -20,7 +20,8 @@ budget and the time to reach within 5 % of the optimum. The optimum of each quer
 marching on the planning grid at the objective's speed (unit for length, the field's TSDF speed for time,
 the cells where the robot does not fit masked) and the best validated cost any run reached (the grid's
 optimum over-estimates the continuous one by a few per cent). A run counts as solved only if the
-validator accepts its final path.
+validator accepts its final path. ``OUT/summary.md`` covers every map and planner with results in ``OUT`` (a run
+over some adds their rows); ``--table-only`` prints and writes nothing unless ``--out`` names where.
 """
 
 from __future__ import annotations
@@ -270,8 +271,9 @@ def table(out: Path, maps, planners, budgets) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--maps", nargs="+", default=list(MAPS))
-    ap.add_argument("--planners", nargs="+", default=list(PLANNERS))
+    ap.add_argument("--maps", nargs="+", default=None, help=f"default: {' '.join(MAPS)}; with --table-only: those "
+                    "to print (default: every map with results)")
+    ap.add_argument("--planners", nargs="+", default=None, help=f"default: {' '.join(PLANNERS)}")
     ap.add_argument("--heuristics", nargs="+", default=["euclidean", "fbnt"], choices=HEURISTICS,
                     help="the ways to use the field to run (default: euclidean fbnt)")
     ap.add_argument("--objective", choices=("time", "length"), default="time")
@@ -283,15 +285,22 @@ def main() -> int:
     ap.add_argument("--seed-spacing", type=float, default=None,
                     help="fbnt-seed: metres between seed states along the field's path (default: FieldSeeder's)")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default=None, help="results folder (default results/heuristic/OBJECTIVE)")
-    ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--out", default=None, help="results folder (default results/heuristic/OBJECTIVE); with "
+                    "--table-only, also where to write summary.md (else nothing is written)")
+    ap.add_argument("--table-only", action="store_true", help="run nothing: print the table of what exists")
     ap.add_argument("--control", action="store_true", help=f"also run BIT* as '{CONTROL}' (see CONTROL)")
     args = ap.parse_args()
     args.scale = args.scale if args.scale == "auto" else float(args.scale)
+    write = args.out is not None or not args.table_only  # a table-only run writes only where it is told to
     out = Path(args.out or RESULTS / args.objective).resolve()
     args.out = str(out)
-    out.mkdir(parents=True, exist_ok=True)
+    asked_maps, asked_planners = args.maps, args.planners
+    args.maps, args.planners = list(args.maps or MAPS), list(args.planners or PLANNERS)
+    if args.table_only and not out.is_dir():
+        print(f"heuristic: error: {out}: no results folder (run the benchmark first, or give --out)", file=sys.stderr)
+        return 2
     if not args.table_only:
+        out.mkdir(parents=True, exist_ok=True)
         from fbnt_ompl.field.checkpoint import load_field
         from fbnt_ompl.core.io import write_json
         from fbnt_ompl.core.maps import load_map
@@ -314,18 +323,38 @@ def main() -> int:
         for k, cause in failed.items():
             if cause is not None:
                 print(f"{'/'.join(todo[k])}: failed: {cause}", file=sys.stderr)
-    text = (f"# Learned heuristic, objective {args.objective}\n\n"
+    # summary.md holds every map and planner with results in the folder: a run over some adds its rows
+    maps, planners = tabled(out, [] if args.table_only else args.maps, [] if args.table_only else args.planners)
+    if args.table_only:
+        print(summary_text(args, out, asked_maps or maps, asked_planners or planners))
+    if write:
+        from fbnt_ompl.core.io import atomic_write
+
+        text = summary_text(args, out, maps, planners)
+        with atomic_write(out / "summary.md") as fh:
+            fh.write(text)
+        if not args.table_only:
+            print(text)
+    return 0
+
+
+def tabled(out: Path, maps: list[str], planners: list[str]) -> tuple[list[str], list[str]]:
+    """The maps and planners of a summary: those with results in ``out`` and those just run, defaults' order first."""
+    have = [p.name[:-len(".json")].split("__") for p in out.glob("*__*__*.json")]
+    names = {h[0] for h in have} | {p.name[:-len(".optimum.json")] for p in out.glob("*.optimum.json")} | set(maps)
+    kinds = {h[1] for h in have if len(h) == 3} | set(planners)
+    return ([m for m in MAPS if m in names] + sorted(names - set(MAPS)),
+            [p for p in PLANNERS if p in kinds] + sorted(kinds - set(PLANNERS)))
+
+
+def summary_text(args: argparse.Namespace, out: Path, maps: list[str], planners: list[str]) -> str:
+    """``summary.md``: the table of ``maps`` x ``planners`` from the results in ``out``, with the machine and commit."""
+    return (f"# Learned heuristic, objective {args.objective}\n\n"
             f"`python benchmarks/heuristic.py --objective {args.objective} --queries {args.queries}"
             f" --scale {args.scale}`; {args.queries} seeded queries per map, one run each for "
             f"{max(args.budgets):g} s; cost / optimum is the mean over queries solved by then (count in brackets); "
             "the optimum is the smaller of FMM's on the grid and the best cost any run reached.\n\n"
-            + table(out, args.maps, args.planners, args.budgets) + f"\n\n{machine_line()}\n")
-    from fbnt_ompl.core.io import atomic_write
-
-    with atomic_write(out / "summary.md") as fh:
-        fh.write(text)
-    print(text)
-    return 0
+            + table(out, maps, planners, args.budgets) + f"\n\n{machine_line()}\n")
 
 
 if __name__ == "__main__":

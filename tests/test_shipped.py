@@ -72,3 +72,25 @@ def test_a_shipped_checkpoint_is_found_by_its_map_name(monkeypatch, tmp_path):
     assert data.model_path("models/small_house.pt") == Path("models/small_house.pt")
     with pytest.raises(InputError, match="nor a shipped model; shipped: .*small_house"):
         read_checkpoint("no_such_map")
+
+
+def test_results_name_paths_in_the_checkout_relative_to_it(tmp_path):
+    assert data.portable_path(ROOT / "benchmarks" / "configs" / "x.yaml") == "benchmarks/configs/x.yaml"
+    assert data.portable_path(tmp_path / "a.yaml") == str(tmp_path / "a.yaml")  # outside the checkout: absolute
+
+
+def test_committed_results_name_no_machine_folder():
+    """Every committed benchmark summary names its map, files and config relative to the repository root."""
+    import json
+    import os
+
+    results = ROOT / "benchmarks" / "results"
+    absolute = []
+    for p in results.rglob("summary.json"):
+        s = json.loads(p.read_text())
+        named = list(s.get("files", {}).values()) + [s.get("config", {}).get("map_source") or ""]
+        absolute += [f"{p}: {v}" for v in named if os.path.isabs(v)]
+    for p in results.rglob("summary.md"):
+        first = p.read_text().splitlines()[0] if p.read_text() else ""
+        absolute += [f"{p}: {first}" for part in first.split("`")[1::2] if os.path.isabs(part)]
+    assert not absolute, absolute[:5]

@@ -51,6 +51,7 @@ from fbnt_ompl.bench.figures import plot_distributions, plot_query
 from fbnt_ompl.ompl.records import (STATUS_CRASH, RunRecord, common_queries, over_time_threshold,
                                      bench_statistics, summary_markdown)
 from fbnt_ompl.core.io import atomic_write, write_json
+from fbnt_ompl.core.shipped import portable_path
 from fbnt_ompl.ompl.setup import path_to_array, to_state
 from fbnt_ompl.ompl.planners.base import PythonPlanner
 from fbnt_ompl.ompl.session import reseed_ompl, seed_ompl
@@ -484,7 +485,7 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
     quality = quality_by_planner(world, robot_radius, queries, records, names, np.asarray(ranges["geodesic_m"]),
                                  validator)
     summary = {
-        "config": {"map": world.name, "map_source": world.source, "n_queries": int(len(queries)),
+        "config": {"map": world.name, "map_source": _portable_source(world.source), "n_queries": int(len(queries)),
                    "robot_radius": float(robot_radius), "time_limit": float(time_limit),
                    "memory_limit_mb": float(memory_limit_mb), "seed": int(seed), "planners": names,
                    "over_time_s": over_time_threshold(time_limit),
@@ -510,7 +511,7 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
             errors.append("plotting failed (see log)")
     files["summary_json"] = str(out / "summary.json")
     files["summary_md"] = str(out / "summary.md")
-    summary["files"] = files
+    summary["files"] = {k: portable_path(v) for k, v in files.items()}  # a committed summary names no machine's folders
     write_json(out / "summary.json", summary)
     with atomic_write(out / "summary.md") as fh:
         fh.write(summary_markdown(summary))
@@ -519,3 +520,9 @@ def write_results(world: GridWorld, robot_radius: float, names: Sequence[str], q
         log.info("%s: success %d/%d, median time %s", k, s["n_success"], len(queries),
                  "-" if med is None else f"{med:.4g} s")
     return {"summary": summary, "runs": records, "files": files}
+
+
+def _portable_source(source: Optional[str]) -> Optional[str]:
+    """A map's source as a result names it: a file by :func:`portable_path`, a description (a generated plan's
+    ``fbnt_ompl.core.maps.floorplan seed=...``) as it is."""
+    return portable_path(source) if source and os.path.exists(source) else source

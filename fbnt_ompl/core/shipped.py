@@ -33,6 +33,26 @@ def data_dir(kind: str) -> Path:
     return _PACKAGE.parent / kind
 
 
+def checkout_root() -> Path | None:
+    """The repository checkout the package runs from (the folder with its ``pyproject.toml``), or None for an
+    installed wheel."""
+    root = _PACKAGE.parent
+    return root if (root / "pyproject.toml").is_file() else None
+
+
+def portable_path(path: str | os.PathLike) -> str:
+    """``path`` as a result file names it: relative to the repository root when it lies in the checkout the package
+    runs from (so committed results name no machine's folders), else absolute."""
+    p = Path(path).absolute()
+    root = checkout_root()
+    if root is not None:
+        try:
+            return p.relative_to(root.absolute()).as_posix()
+        except ValueError:
+            pass
+    return str(p)
+
+
 def shipped_models() -> list[str]:
     """Names of the maps that have a shipped checkpoint (``models/NAME.pt``)."""
     folder = data_dir("models")

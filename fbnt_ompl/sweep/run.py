@@ -28,6 +28,7 @@ from typing import Any, Callable, Optional
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.interrupt import ctrl_c_deferred
+from fbnt_ompl.core.shipped import portable_path
 from fbnt_ompl.core.io import atomic_write, check_output_dir, check_output_file, write_json
 from fbnt_ompl.train.cluster import error_cause, start_ray
 from fbnt_ompl.sweep.spec import SweepSpec
@@ -332,10 +333,11 @@ def _merge(store: Store, m: MapBench, plots: bool) -> Optional[Path]:
 
 
 def _fix_paths(tmp: Path, final: Path) -> None:
-    """The summary names its files under the folder they end up in."""
+    """The summary names its files under the folder they end up in (as :func:`portable_path` names both)."""
     p = tmp / "summary.json"
     data = json.loads(p.read_text())
-    data["files"] = {k: v.replace(str(tmp), str(final)) for k, v in data.get("files", {}).items()}
+    data["files"] = {k: v.replace(str(tmp), str(final)).replace(portable_path(tmp), portable_path(final))
+                     for k, v in data.get("files", {}).items()}
     write_json(p, data)
 
 

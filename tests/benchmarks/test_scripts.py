@@ -47,6 +47,9 @@ def tiny_map(tmp_path_factory) -> Path:
 
 def test_field_suite_trains_through_the_pipeline_and_tabulates(tiny_map):
     out = tiny_map / "suite"
+    out.mkdir()
+    for m in ("small_house", "depot"):  # reports of an earlier run in the folder: their rows stay in the summary
+        shutil.copy(BENCH / "results" / "field_suite" / "default" / f"{m}.json", out)
     r = run("field_suite.py", "--maps", "tiny.yaml", "--config", "field.yaml", "--queries", 4, "--jobs", 1,
             "--robot-radius", 0.1, "--out", out, cwd=tiny_map)
     rep = json.loads((out / "tiny.yaml.json").read_text())
@@ -59,6 +62,9 @@ def test_field_suite_trains_through_the_pipeline_and_tabulates(tiny_map):
     assert "tiny.yaml" in r.stdout and (out / "summary.md").exists()
     assert rep["bound"]["pairs"] == 4 and "quality" in rep["success_field"]  # issue 24's figures, on the same queries
     assert "| tiny.yaml | field's own descent |" in r.stdout
+    summary = (out / "summary.md").read_text()
+    assert all(f"| {m} |" in summary for m in ("small_house", "depot", "tiny.yaml")), summary
+    assert f"(`{tiny_map / 'field.yaml'}`)" in summary.splitlines()[0]  # outside the checkout: named absolute
 
 
 @pytest.mark.parametrize("table", ["gibson", "realworld"])
@@ -79,6 +85,34 @@ def test_field_suite_table_of_the_committed_results(tmp_path):
     for m in ("small_house", "willow_garage", "den520d"):
         assert m in r.stdout
     assert (out / "success_by_range.png").exists()
+
+
+def _digests(folder: Path) -> dict[str, str]:
+    import hashlib
+
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_table_only_over_a_subset_leaves_every_committed_result_as_it_is():
+    results = BENCH / "results"
+    before = _digests(results)
+    r = run("field_suite.py", "--table-only", "--name", "wall_normal", "--config", "benchmarks/configs/wall_normal.yaml",
+            "--maps", "small_house", "depot")
+    assert "| small_house |" in r.stdout and "| depot |" in r.stdout and "| den520d |" not in r.stdout
+    assert "(`benchmarks/configs/wall_normal.yaml`)" in r.stdout.splitlines()[0]
+    r = run("heuristic.py", "--objective", "length", "--table-only", "--maps", "small_house")
+    assert "| small_house | bitstar |" in r.stdout and "| depot |" not in r.stdout
+    assert _digests(results) == before
+
+
+def test_a_subset_heuristic_table_keeps_the_other_maps_rows(tmp_path):
+    out = tmp_path / "length"
+    shutil.copytree(BENCH / "results" / "heuristic" / "length", out)
+    (out / "summary.md").unlink()
+    run("heuristic.py", "--objective", "length", "--table-only", "--maps", "small_house", "--out", out)
+    summary = (out / "summary.md").read_text()
+    assert "| small_house | bitstar |" in summary and "| depot | bitstar |" in summary
 
 
 def test_baselines_print_a_row_per_planner():
