@@ -7,7 +7,7 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
     "$PY" -m venv .venv
 fi
-if ! .venv/bin/python -c "import fbnt_ompl, pytest, ray" >/dev/null 2>&1; then
+if ! .venv/bin/python -c "import fbnt_ompl, pytest, ray, tcod" >/dev/null 2>&1; then
     .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
     .venv/bin/python -m pip install -q -c constraints.txt -e ".[test,ray]"
 fi

@@ -2,7 +2,10 @@
 
 A planner spec is a name from :data:`fbnt_ompl.ompl.planners.PLANNERS`, optionally with a heuristic for
 the asymptotically optimal ones: ``aitstar+fbnt``, ``bitstar+euclidean``, ``lazyprmstar+fbnt``;
-``fbnt+repair`` is the learned planner with RRTConnect repair of invalid stretches.
+``fbnt+repair`` is the learned planner with RRTConnect repair of invalid stretches. ``+refine`` refines any
+planner's exact solutions inside its solve (``rrtconnect+refine``, ``gridastar+refine``); ``fbnt+raw`` is the
+field planner without its own refinement. A planner that builds a grid or roadmap once per map reports its build
+time beside the planning times (LazyPRM's roadmap, ``gridastar``'s costmap).
 """
 
 from __future__ import annotations
@@ -20,13 +23,22 @@ from fbnt_ompl.core.world import GridWorld
 log = logging.getLogger(__name__)
 
 
-def parse_specs(text: str, objective: str = "length") -> list[PlannerSpec]:
-    """``"fbnt,aitstar+fbnt"`` -> ``[PlannerSpec("fbnt"), PlannerSpec("aitstar", "fbnt")]`` (heuristic or
-    ``repair`` after the ``+``), each with ``objective``."""
+def parse_specs(text: str, objective: str = "length", refine: Optional[bool] = None) -> list[PlannerSpec]:
+    """``"fbnt,aitstar+fbnt,rrtconnect+refine"`` -> ``[PlannerSpec("fbnt"), PlannerSpec("aitstar", "fbnt"),
+    PlannerSpec("rrtconnect", refine=True)]``: after the name, a heuristic or ``repair``, and ``refine`` (or ``raw``
+    for a field planner); each with ``objective``; ``refine`` (``bench --refine``): every planner without its own
+    ``+refine`` / ``+raw`` gets it."""
+    from fbnt_ompl.ompl.registry import RAW, REFINE
+
     out = []
     for item in [t.strip() for t in text.split(",") if t.strip()]:
-        name, _, heuristic = item.partition("+")
-        spec = PlannerSpec(name, heuristic or "euclidean", objective)
+        name, *parts = item.split("+")
+        own = [p for p in parts if p in (REFINE, RAW)]
+        rest = [p for p in parts if p not in (REFINE, RAW)]
+        if len(own) > 1 or len(rest) > 1:
+            raise InputError(f"'{item}' in --planners: expected NAME[+HEURISTIC][+{REFINE}]")
+        refined = (own[0] == REFINE) if own else refine
+        spec = PlannerSpec(name, rest[0] if rest else "euclidean", objective, refine=refined)
         try:
             spec.check()
         except InputError as exc:
@@ -104,6 +116,8 @@ def prepare_suite(world: GridWorld, robot_radius: float, specs: Sequence[Planner
         if t > 0:
             extra[f"{spec.key} roadmap build [s]"] = round(t, 3)
             extra[f"{spec.key} roadmap milestones"] = int(planner.milestoneCount())
+        if hasattr(planner, "costmap"):  # built once per map, like a roadmap, outside the planning times
+            extra[f"{spec.key} costmap build [s]"] = round(planner.build_s, 3)
         instances[spec.key] = planner
     for objective, scale in scene.scales.items():
         extra[f"learned heuristic scale (calibrated, {objective})"] = round(scale, 3)

@@ -86,7 +86,7 @@ def _queries_from_args(args, world, collision=None):
 
 def cmd_plan(args) -> int:
     from fbnt_ompl.core.io import check_output_file, write_json
-    from fbnt_ompl.ompl.registry import FIELD_PLANNERS
+    from fbnt_ompl.ompl.registry import FIELD_PLANNERS, GRID_PLANNERS
     from fbnt_ompl.ompl.session import PlanSession, plan_summary
 
     if args.json:
@@ -103,21 +103,24 @@ def cmd_plan(args) -> int:
     collision = CollisionModel(world, args.robot_radius)  # one FCL model for the queries and the scene
     queries = _queries_from_args(args, world, collision)
     options = {}
-    if args.planner == "fmm":
+    if args.planner in GRID_PLANNERS:
         options["speed_model"] = args.fmm_speed
+    if args.refine and args.no_refine:
+        raise InputError("give --refine or --no-refine, not both")
+    if args.no_refine and args.planner not in FIELD_PLANNERS:
+        raise InputError(f"--no-refine: {args.planner} does not refine its paths unless --refine is given")
     if args.planner in FIELD_PLANNERS:
         options.update(repair=args.repair, fallback=not args.no_fallback)
         if args.no_follow:
             options["follow"] = 0
         if args.no_subgoals:
             options["subgoals"] = False
-        if args.no_refine:
-            options["refine"] = False
         if args.guard is not None:
             options["guard"] = args.guard or None  # 0 switches the guard off
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
                           model=args.model, heuristic_scale=args.heuristic_scale, force=args.force,
-                          objective=args.objective, collision=collision, **options)
+                          objective=args.objective, collision=collision,
+                          refine=True if args.refine else (False if args.no_refine else None), **options)
     d = world.dim
     session.scene.check_queries(queries, source=args.queries if args.queries and not is_count(args.queries) else "")
     if args.roadmap_warmup > 0:
@@ -247,12 +250,18 @@ def _bench(world, args, specs, queries, collision=None) -> int:
 def cmd_bench(args) -> int:
     from fbnt_ompl.bench.suite import parse_specs
 
-    specs = parse_specs(args.planners, args.objective)
+    specs = parse_specs(args.planners, args.objective, refine=True if args.refine else None)
     world = load_map_from_args(args)
     from fbnt_ompl.core.collision import CollisionModel
 
     collision = CollisionModel(world, args.robot_radius)  # one FCL model for the queries and the scene
     return _bench(world, args, specs, _queries_from_args(args, world, collision), collision)
+
+
+DEMO_PLANNERS = ("fbnt+raw,fbnt,fbnt+repair,rrtconnect,rrtconnect+refine,lazyprm,lazyprm+refine,fmm,fmm+refine,"
+                 "gridastar,gridastar+refine")
+"""The demo's planners, each raw and refined: the learned planner's descent as found and refined (its default),
+OMPL's samplers with their simplifier and with the refiner too, and the grid baselines."""
 
 
 def cmd_demo(args) -> int:
@@ -265,7 +274,7 @@ def cmd_demo(args) -> int:
     world = load_map(args.map)
     if args.model is None:
         args.model = str(MODELS_DIR / f"{world.name}.pt")
-    specs = parse_specs("fbnt,fbnt+repair,rrtconnect,lazyprm,fmm")
+    specs = parse_specs(DEMO_PLANNERS)
     if not Path(args.model).exists():
         raise InputError(f"{args.model}: no trained model; make one with "
                          f"'fbnt-ompl train {world.name} -o {args.model}'")
@@ -346,7 +355,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="draw the paths over the map into this figure (.png, .pdf, .svg, ...)")
     p.add_argument("--roadmap-warmup", type=count("roadmap warm-up", 0, 1000), default=5,
                    help="warm-up queries that grow a LazyPRM/PRM roadmap before timing (default 5)")
-    p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf", help="FMM speed model (default tsdf)")
+    p.add_argument("--fmm-speed", choices=("tsdf", "unit"), default="tsdf",
+                   help="fmm, gridastar: speed model, tsdf (travel time under the TSDF speed, default) or unit (length)")
+    p.add_argument("--refine", action="store_true",
+                   help="refine each path under the travel-time objective (shortcuts, then an elastic band on the TSDF "
+                        "speed), inside the planner's time; the field planners do so by default")
     p.add_argument("--heuristic", choices=HEURISTICS, default="euclidean",
                    help="how bitstar/aitstar/eitstar/lazyprmstar/rrtstar use the field: euclidean (the Euclidean "
                         "bound alone, default), fbnt (the learned T as heuristic), fbnt-estimate (T as EIT*'s best "
@@ -381,14 +394,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planners", default="fbnt,rrtconnect,lazyprm,fmm",
                    help="comma-separated planners; bitstar/aitstar/eitstar/lazyprmstar/rrtstar take +fbnt (learned "
                         "heuristic), +fbnt-estimate or +fbnt-seed (see plan --heuristic); "
-                        "fbnt+repair repairs invalid stretches with RRTConnect")
+                        "fbnt+repair repairs invalid stretches with RRTConnect; NAME+refine refines a planner's "
+                        "paths (rrtconnect+refine, gridastar+refine), fbnt+raw leaves the field's path unrefined")
+    p.add_argument("--refine", action="store_true",
+                   help="refine every planner's paths (as NAME+refine for each planner without +refine / +raw)")
     p.add_argument("--queries", type=queries_or_count, default="50", help="a number N of seeded queries, or a JSON/.scen file")
     p.add_argument("--start", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
     p.add_argument("--goal", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
     p.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("demo", help="the main job: fbnt (also with repair), rrtconnect, lazyprm and fmm on the small house",
+    p = sub.add_parser("demo", help="the main job: fbnt, rrtconnect, lazyprm, fmm and gridastar, raw and refined, "
+                                    "on the small house",
                        parents=[par["robot"], par["seed"], par["time"]])
     p.add_argument("--map", default="small_house")
     p.add_argument("--model", default=None, help="checkpoint (default: the shipped one of the map)")

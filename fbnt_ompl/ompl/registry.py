@@ -31,8 +31,22 @@ written into the benchmark logs.
 FIELD_PLANNERS = METHODS
 """Descent planners of a trained field, one per representation (``fbnt-ompl train --method``)."""
 
-PLANNERS = tuple(SAMPLING_PLANNERS) + ("fmm",) + FIELD_PLANNERS
+GRID_PLANNERS = ("fmm", "gridastar")
+"""Baselines on the planning grid that need no training: fast marching on the travel time
+(:mod:`~fbnt_ompl.ompl.planners.fmm`) and A* on a costmap (:mod:`~fbnt_ompl.ompl.planners.gridastar`), both
+under the TSDF speed by default (``--fmm-speed unit``: length)."""
+
+PLANNERS = tuple(SAMPLING_PLANNERS) + GRID_PLANNERS + FIELD_PLANNERS
 """Every planner name the CLI accepts."""
+
+REFINE = "refine"
+"""The suffix that refines a planner's exact solutions (``rrtconnect+refine``, ``plan --refine``): the fbnt
+planner's refiner (:mod:`fbnt_ompl.descent.refine`: shortcuts, then an elastic band on the TSDF speed) inside the
+planner's solve. The field planners refine by default; ``+raw`` (``plan --no-refine``) returns their descent's
+path as found."""
+
+RAW = "raw"
+"""The suffix of a field planner without its refinement (``fbnt+raw``)."""
 
 SMOOTHED = ("rrtconnect", "lazyprm", "prm")
 """Planners whose paths are simplified after the solve (the paper's "with smoothing")."""

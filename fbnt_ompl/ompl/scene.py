@@ -43,6 +43,8 @@ class Scene:
     """The trained fields by representation (``fbnt``, ``ntfields``, ``pntfields``; see :meth:`field`)."""
     scales: dict = field(default_factory=dict)
     """Calibrated learned-heuristic scales by objective (see :meth:`heuristic_scale`)."""
+    path_refiner: Optional[object] = None
+    """The refiner of ``+refine`` (see :meth:`refiner`), once built."""
 
     @classmethod
     def build(cls, world: GridWorld, robot_radius: float, model=None, force: bool = False,
@@ -99,6 +101,16 @@ class Scene:
         """:meth:`check_query` for every row of ``queries [n, 2d]``."""
         check_queries(self.world, self.collision, np.asarray(queries, float), source)
 
+    def refiner(self):
+        """The :class:`~fbnt_ompl.descent.refine.PathRefiner` of ``+refine`` on this scene (built once): the fbnt
+        planner's, under the package's default TSDF speed, keeping the descent guard's clearance margin."""
+        if self.path_refiner is None:
+            from fbnt_ompl.descent.refine import PathRefiner
+            from fbnt_ompl.field.config import SpeedConfig
+
+            self.path_refiner = PathRefiner.from_world(self.world, self.robot_radius, SpeedConfig())
+        return self.path_refiner
+
     def heuristic_scale(self, scale, objective: str = "length", seed: int = 0) -> float:
         """``scale`` as a number: ``"auto"`` calibrates the learned T on held-out pairs of this scene (once per
         objective, :func:`~fbnt_ompl.ompl.objectives.calibrate_scale`); without a model it is 1."""
@@ -135,11 +147,19 @@ class PlannerSpec:
     options: dict = field(default_factory=dict)
     """Keyword options of the planner's constructor; with ``fbnt-seed``, ``seed_spacing`` (metres between seed
     states) goes to the :class:`~fbnt_ompl.ompl.seeding.FieldSeeder` instead."""
+    refine: Optional[bool] = None
+    """Refine the exact solutions (:data:`~fbnt_ompl.ompl.registry.REFINE`): True refines, False leaves a field
+    planner's path as its descent found it, None is the planner's default (the field planners refine, the others
+    do not)."""
 
     @property
     def key(self) -> str:
-        """The planner's name in benchmarks: ``name``, or ``name+heuristic`` when the heuristic is not Euclidean."""
-        return self.name if self.heuristic == "euclidean" else f"{self.name}+{self.heuristic}"
+        """The planner's name in benchmarks: ``name``, ``+heuristic`` when the heuristic is not Euclidean, then
+        ``+refine`` or ``+raw`` when :attr:`refine` is set."""
+        from fbnt_ompl.ompl.registry import RAW, REFINE
+
+        key = self.name if self.heuristic == "euclidean" else f"{self.name}+{self.heuristic}"
+        return key if self.refine is None else f"{key}+{REFINE if self.refine else RAW}"
 
     @property
     def needs_model(self) -> bool:
@@ -168,6 +188,9 @@ class PlannerSpec:
             raise InputError(f"objective {self.objective!r}: expected one of {', '.join(OBJECTIVES)}")
         from fbnt_ompl.ompl.registry import FIELD_PLANNERS
 
+        if self.refine is False and self.name not in FIELD_PLANNERS:
+            raise InputError(f"planner {self.name} does not refine its paths unless asked (+refine); +raw is for "
+                             f"the field planners ({', '.join(FIELD_PLANNERS)}), which refine by default")
         if self.name in FIELD_PLANNERS and self.heuristic == "repair":
             return
         if self.heuristic not in HEURISTICS:
@@ -205,9 +228,13 @@ class PlannerSpec:
         if self.name in FIELD_PLANNERS:
             options["model"] = scene.field(self.name)
             options.setdefault("repair", self.heuristic == "repair")
+            if self.refine is not None:  # the field planners' descent refines with the same refiner
+                options["refine"] = self.refine
         try:
             planner = make_planner(self.name, scene, **options)
         except ValueError as exc:
             raise InputError(str(exc)) from None
         apply_heuristic_rules(planner, self.name, self.heuristic)
+        if self.refine and self.name not in FIELD_PLANNERS:
+            planner.refine_with(scene.refiner())
         return planner

@@ -88,8 +88,8 @@ class PlanSession:
 
     def __init__(self, world: GridWorld, robot_radius: float, planner: str, seed: int = 0,
                  heuristic: str = "euclidean", model=None, heuristic_scale: float = 1.0, force: bool = False,
-                 objective: str = "length", collision=None, **planner_options):
-        spec = PlannerSpec(planner, heuristic, objective, planner_options)
+                 objective: str = "length", collision=None, refine: Optional[bool] = None, **planner_options):
+        spec = PlannerSpec(planner, heuristic, objective, planner_options, refine=refine)
         spec.check()
         if spec.needs_model and model is None:
             raise InputError(f"planner '{planner}' with heuristic '{heuristic}' needs --model MODEL.pt")

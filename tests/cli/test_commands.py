@@ -205,7 +205,10 @@ def test_demo_end_to_end(tmp_path):
     r = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", "demo", "--queries", "2", "--time-limit", "2",
                         "--out", out], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
-    assert "fbnt" in r.stdout and "rrtconnect" in r.stdout and "fmm" in r.stdout
+    rows = {line.split("|")[1].strip() for line in r.stdout.splitlines() if line.startswith("| ") and "/2 |" in line}
+    assert rows == {"fbnt+raw", "fbnt", "fbnt+repair", "rrtconnect", "rrtconnect+refine", "lazyprm",
+                    "lazyprm+refine", "fmm", "fmm+refine", "gridastar", "gridastar+refine"}, r.stdout
+    assert "| gridastar costmap build [s] |" in r.stdout
     assert (out / "summary.md").exists() and list(out.glob("*.db"))
 
 
@@ -336,6 +339,30 @@ def test_fmm_speed_changes_the_paths(tmp_path, capsys):
         assert all(r["valid"] for r in recs)
         lengths[speed] = sum(r["length"] for r in recs)
     assert lengths["unit"] < lengths["tsdf"]  # unit speed takes the shortest way, TSDF keeps off the walls
+
+
+def test_refine_makes_any_planners_paths_no_slower(tmp_path, capsys):
+    """plan --refine on RRTConnect and grid A*: the same queries' paths refined are valid and, under the TSDF speed,
+    each no slower than the raw one (grid A*, deterministic) and faster over five queries."""
+    from fbnt_ompl.core.maps import load_map
+    from fbnt_ompl.evaluate.quality import path_time
+    from fbnt_ompl.field.config import SpeedConfig
+
+    world = load_map("small_house")
+    for planner in ("gridastar", "rrtconnect"):
+        times = {}
+        for flag in ([], ["--refine"]):
+            out = tmp_path / f"{planner}{len(flag)}.json"
+            code, stdout, _ = run(["plan", "small_house", "--planner", planner, "--queries", 5, "--json", out] + flag,
+                                  capsys)
+            recs = _records(out)
+            assert code == 0 and all(r["valid"] for r in recs), stdout
+            times[bool(flag)] = np.array([path_time(world, 0.2, SpeedConfig(), np.array(r["path"])) for r in recs])
+        if planner == "gridastar":
+            assert np.all(times[True] <= times[False] * (1 + 1e-6))
+        assert times[True].sum() < times[False].sum(), (planner, times)
+    code, _, err = run(["plan", "small_house", "--planner", "gridastar", "--no-refine", "--queries", 1], capsys)
+    assert code == 2 and "does not refine its paths unless --refine is given" in err
 
 
 def test_scen_queries(tmp_path, capsys):

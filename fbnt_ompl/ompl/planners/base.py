@@ -11,12 +11,13 @@ write the declared parameters (the Planner Arena database's ``plannerConfigs``).
 from __future__ import annotations
 
 import logging
+import time
 from typing import Optional
 
 import numpy as np
 
 from fbnt_ompl.ompl import ob, ou
-from fbnt_ompl.ompl.setup import state_to_array
+from fbnt_ompl.ompl.setup import array_to_path, own_motion_validator, path_to_array, state_to_array
 
 log = logging.getLogger(__name__)
 
@@ -53,25 +54,77 @@ class PythonPlanner(ob.Planner):
         self._si = si
         self.dim = si.getStateDimension()
         """Dimension of the state space (2 or 3)."""
+        self.path_refiner = None
+        """The :class:`~fbnt_ompl.descent.refine.PathRefiner` applied to each exact solution (``+refine``), or None."""
+        self.refine_stats: dict = {}
+        """The last refinement: seconds it took and whether it replaced the path (written into the run's
+        properties as ``refine_s`` and ``refined``)."""
+
+    def refine_with(self, refiner) -> "PythonPlanner":
+        """Refine every exact solution with ``refiner`` (a :class:`~fbnt_ompl.descent.refine.PathRefiner`) inside
+        ``solve``; returns the planner."""
+        self.path_refiner = refiner
+        return self
 
     def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102 (OMPL API)
+        self.refine_stats = {}
         try:
-            return self._solve(ptc)
+            status = self._solve(ptc)
+            if self.path_refiner is not None and status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION:
+                self._refine_solution()
+            return status
         except Exception as exc:  # OMPL convention: log and return a status, never throw
             log.exception("%s planner crashed: %s", self.getName(), exc)
             return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+
+    def _refine_solution(self) -> None:
+        """Replace the problem's solution path by :attr:`path_refiner`'s refinement of it where that is faster and
+        passes the motion checks (:meth:`~fbnt_ompl.descent.refine.PathRefiner.refine` never makes it slower)."""
+        t0 = time.perf_counter()
+        pdef = self.getProblemDefinition()
+        found = path_to_array(pdef.getSolutionPath(), self.dim)
+        motion = own_motion_validator(self._si)
+
+        def valid(points: np.ndarray) -> bool:
+            return motion.check_polyline(points) if motion is not None else array_to_path(self._si, points).check()
+
+        refined = self.path_refiner.refine(found, valid)
+        if refined is not found:
+            pdef.clearSolutionPaths()
+            pdef.addSolutionPath(array_to_path(self._si, refined))
+        self.refine_stats = {"refine_s": round(time.perf_counter() - t0, 6), "refined": int(refined is not found)}
 
     def _solve(self, ptc) -> ob.PlannerStatus:
         raise NotImplementedError
 
     def settings(self) -> dict[str, str]:
-        """``{name: value}`` of :data:`SETTINGS` (what the benchmark logs record for this planner)."""
+        """``{name: value}`` of :data:`SETTINGS` (what the benchmark logs record for this planner), and with
+        ``+refine`` the refiner's settings (``refine_spacing``, ``refine_iterations``, ``refine_limit``: metres,
+        iterations, the clearance it keeps in metres)."""
         out = {}
         for name in self.SETTINGS:
             v = getattr(self, name)
             v = getattr(v, "margin", v)  # a guard object is logged as its margin
             out[name] = str(int(v) if isinstance(v, bool) else v)
+        if self.path_refiner is not None:
+            r = self.path_refiner
+            out.update(refine_spacing=f"{r.spacing:g}", refine_iterations=str(r.iterations),
+                       refine_limit=f"{r.limit:g}")
         return out
+
+    def clear(self) -> None:  # noqa: D102 (OMPL API)
+        super().clear()
+        self.refine_stats = {}
+
+    def getPlannerData(self, data) -> None:  # noqa: N802, D102 (OMPL API)
+        super().getPlannerData(data)
+        self.add_properties(data, self.refine_stats)
+
+    @staticmethod
+    def add_properties(data, stats: dict) -> None:
+        """Write ``stats`` (ints and floats) into ``data.properties`` with OMPL's type suffixes."""
+        for k, v in stats.items():
+            data.properties[f"{k} {'REAL' if isinstance(v, float) else 'INTEGER'}"] = str(v)
 
     def query(self) -> tuple[Optional[np.ndarray], Optional[np.ndarray]]:
         """The query's start and goal ``[d]`` in metres: the next start of the planner's input states and the

@@ -219,9 +219,7 @@ class FBNTPlanner(PythonPlanner):
     def getPlannerData(self, data) -> None:  # noqa: N802, D102
         super().getPlannerData(data)
         data.properties["repaired BOOLEAN"] = "1" if self.repaired else "0"
-        for k, v in self.last_stats.items():
-            kind = "REAL" if isinstance(v, float) else "INTEGER"
-            data.properties[f"{k} {kind}"] = str(v)
+        self.add_properties(data, self.last_stats)
 
     # --- work ----------------------------------------------------------------------------------------
     def _simplified(self, path: np.ndarray) -> np.ndarray:

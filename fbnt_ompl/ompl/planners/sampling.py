@@ -30,8 +30,9 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
     """A planner called ``name`` for a :class:`~fbnt_ompl.ompl.scene.Scene`.
 
     OMPL's planners come wrapped in a :class:`WrappedPlanner` (smoothing inside ``solve`` for
-    :data:`SMOOTHED`, roadmap kept across queries, their own objective, a seeder). ``fmm`` takes the
-    :class:`~fbnt_ompl.ompl.planners.fmm.FMMPlanner` options; ``fbnt`` takes ``model`` and the
+    :data:`SMOOTHED`, roadmap kept across queries, their own objective, a seeder). ``fmm`` and ``gridastar`` take
+    the :class:`~fbnt_ompl.ompl.planners.fmm.FMMPlanner` and
+    :class:`~fbnt_ompl.ompl.planners.gridastar.GridAStarPlanner` options; ``fbnt`` takes ``model`` and the
     :class:`~fbnt_ompl.ompl.planners.fbnt.FBNTPlanner` options. OMPL planners take ``objective`` (their own
     optimisation objective). :class:`~fbnt_ompl.ompl.scene.PlannerSpec` builds planners with their objective.
     """
@@ -53,6 +54,10 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
         from fbnt_ompl.ompl.planners.fmm import FMMPlanner
 
         return FMMPlanner(si, scene.world, scene.robot_radius, **options)
+    if name == "gridastar":
+        from fbnt_ompl.ompl.planners.gridastar import GridAStarPlanner
+
+        return GridAStarPlanner(si, scene.world, scene.robot_radius, **options)
     if name in FIELD_PLANNERS:
         from fbnt_ompl.ompl.planners.fbnt import FBNTPlanner
 
@@ -201,8 +206,7 @@ class WrappedPlanner(PythonPlanner):
             self.inner.getPlannerData(data)
         else:
             super().getPlannerData(data)
-        for k, v in self.last_stats.items():
-            data.properties[f"{k} {'REAL' if isinstance(v, float) else 'INTEGER'}"] = str(v)
+        self.add_properties(data, {**self.last_stats, **self.refine_stats})
 
     def milestoneCount(self) -> int:  # noqa: N802 (OMPL name)
         """Roadmap size of the inner planner (roadmap planners only)."""
