@@ -54,6 +54,7 @@ from fbnt_ompl.core.io import atomic_write, write_json
 from fbnt_ompl.core.shipped import portable_path
 from fbnt_ompl.ompl.setup import path_to_array, to_state
 from fbnt_ompl.ompl.planners.base import PythonPlanner
+from fbnt_ompl.ompl.registry import sampling_key
 from fbnt_ompl.ompl.session import reseed_ompl, seed_ompl
 from fbnt_ompl.ompl.scene import Scene
 from fbnt_ompl.core.world import GridWorld
@@ -97,7 +98,8 @@ class _Session:
     def pre_run(self, planner) -> None:
         try:
             key = self.key_of(planner)
-            reseed_ompl(self.seed, self.query, key)  # the run samples the same in a shard as in a serial run
+            # the run samples the same in a shard as in a serial run, and as its raw or refined variant
+            reseed_ompl(self.seed, self.query, sampling_key(key))
             self.run_started[key] = time.perf_counter()
         except Exception:  # noqa: BLE001
             log.exception("pre-run event failed")

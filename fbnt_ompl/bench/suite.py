@@ -16,6 +16,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.ompl.registry import sampling_key
 from fbnt_ompl.ompl.session import reseed_ompl, seed_ompl, warm_up_roadmap
 from fbnt_ompl.ompl.scene import PlannerSpec, Scene
 from fbnt_ompl.core.world import GridWorld
@@ -110,7 +111,7 @@ def prepare_suite(world: GridWorld, robot_radius: float, specs: Sequence[Planner
         extra[f"{name} parameters"] = model.n_params()
     instances = {}
     for spec in specs:
-        reseed_ompl(seed, "build", spec.key)
+        reseed_ompl(seed, "build", sampling_key(spec.key))
         planner = spec.build(scene, heuristic_scale, seed)
         t = warm_up_roadmap(scene, planner, roadmap_warmup, time_limit, seed)
         if t > 0:

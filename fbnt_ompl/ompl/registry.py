@@ -48,6 +48,15 @@ path as found."""
 RAW = "raw"
 """The suffix of a field planner without its refinement (``fbnt+raw``)."""
 
+
+def sampling_key(key: str) -> str:
+    """The name OMPL's random seeds are drawn under for the benchmark key ``key``: the key without ``+refine`` or
+    ``+raw``, so a planner and its refined variant sample the same roadmap and paths and differ only by the
+    refinement."""
+    for suffix in (REFINE, RAW):
+        key = key.removesuffix(f"+{suffix}")
+    return key
+
 SMOOTHED = ("rrtconnect", "lazyprm", "prm")
 """Planners whose paths are simplified after the solve (the paper's "with smoothing")."""
 

@@ -45,6 +45,8 @@ class Scene:
     """Calibrated learned-heuristic scales by objective (see :meth:`heuristic_scale`)."""
     path_refiner: Optional[object] = None
     """The refiner of ``+refine`` (see :meth:`refiner`), once built."""
+    costmaps: dict = field(default_factory=dict)
+    """gridastar's costmaps by speed model (see :meth:`costmap`), once built."""
 
     @classmethod
     def build(cls, world: GridWorld, robot_radius: float, model=None, force: bool = False,
@@ -110,6 +112,15 @@ class Scene:
 
             self.path_refiner = PathRefiner.from_world(self.world, self.robot_radius, SpeedConfig())
         return self.path_refiner
+
+    def costmap(self, speed_model: str = "tsdf"):
+        """gridastar's :class:`~fbnt_ompl.core.gridastar.CostMap` of this scene under ``speed_model`` (built once per
+        map, shared by ``gridastar`` and ``gridastar+refine``)."""
+        if speed_model not in self.costmaps:
+            from fbnt_ompl.ompl.planners.gridastar import build_costmap
+
+            self.costmaps[speed_model] = build_costmap(self.world, self.robot_radius, speed_model)
+        return self.costmaps[speed_model]
 
     def heuristic_scale(self, scale, objective: str = "length", seed: int = 0) -> float:
         """``scale`` as a number: ``"auto"`` calibrates the learned T on held-out pairs of this scene (once per

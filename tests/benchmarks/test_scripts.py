@@ -103,6 +103,8 @@ def test_table_only_over_a_subset_leaves_every_committed_result_as_it_is():
     assert "(`benchmarks/configs/wall_normal.yaml`)" in r.stdout.splitlines()[0]
     r = run("heuristic.py", "--objective", "length", "--table-only", "--maps", "small_house")
     assert "| small_house | bitstar |" in r.stdout and "| depot |" not in r.stdout
+    r = run("planners.py", "--table-only", "--maps", "small_house")
+    assert "| small_house | gridastar |" in r.stdout and "| depot |" not in r.stdout
     assert _digests(results) == before
 
 
@@ -113,6 +115,43 @@ def test_a_subset_heuristic_table_keeps_the_other_maps_rows(tmp_path):
     run("heuristic.py", "--objective", "length", "--table-only", "--maps", "small_house", "--out", out)
     summary = (out / "summary.md").read_text()
     assert "| small_house | bitstar |" in summary and "| depot | bitstar |" in summary
+
+
+def test_planners_runs_each_planner_raw_and_refined_and_keeps_other_maps_rows(tmp_path):
+    """Two queries on the small house with three planners into a folder that holds another map's result: a row per
+    planner, the once-per-map costs, and the other map's rows kept in the summary."""
+    out = tmp_path / "planners"
+    out.mkdir()
+    other = json.loads((BENCH / "results" / "planners" / "depot.json").read_text())
+    (out / "depot.json").write_text(json.dumps(other))
+    r = run("planners.py", "--maps", "small_house", "--planners", "fbnt", "gridastar", "gridastar+refine",
+            "--queries", 2, "--time-limit", 2, "--jobs", 1, "--out", out)
+    rows = [[c.strip() for c in line.split("|")[1:-1]] for line in r.stdout.splitlines()
+            if line.startswith("| small_house |") and "%" in line]
+    assert [row[1] for row in rows] == ["fbnt", "gridastar", "gridastar+refine"], r.stdout
+    by = {row[1]: row for row in rows}
+    assert float(by["gridastar"][-1]) == float(by["gridastar+refine"][-1]) > 0  # one costmap for both
+    assert float(by["fbnt"][-1]) > 0  # the shipped field's training time
+    saved = json.loads((out / "small_house.json").read_text())
+    assert "files" not in saved and saved["config"]["n_queries"] == 2
+    summary = (out / "summary.md").read_text()
+    assert "| depot | gridastar |" in summary and "| small_house | gridastar |" in summary
+    assert (out / "planners.png").exists()
+
+
+def test_grid_astar_compares_tcod_with_scikit_image_or_says_what_is_missing():
+    r = subprocess.run([sys.executable, str(BENCH / "grid_astar.py"), "--maps", "small_house", "--queries", 2],
+                       capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert "Traceback" not in r.stderr
+    try:
+        import skimage  # noqa: F401
+    except ImportError:
+        assert r.returncode == 2 and "scikit-image" in r.stderr
+        return
+    assert r.returncode == 0, r.stderr[-2000:]
+    row = next(line for line in r.stdout.splitlines() if line.startswith("| small_house |"))
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert float(cells[2]) > 0 and float(cells[3]) > 0 and 0.9 < float(cells[5]) < 1.1, row
 
 
 def test_baselines_print_a_row_per_planner():

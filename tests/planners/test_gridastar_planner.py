@@ -73,7 +73,8 @@ def test_bench_reports_the_costmap_build(small_house, tmp_path):
     q = sample_queries(small_house, R, 3, seed=5)
     res = run_suite(small_house, R, parse_specs("gridastar,gridastar+refine"), q, 5.0, str(tmp_path), progress=False)
     extra = res["summary"]["extra"]
-    assert extra["gridastar costmap build [s]"] > 0 and "gridastar+refine costmap build [s]" in extra
+    # one costmap per map: the refined variant searches the same one and reports the same build
+    assert extra["gridastar costmap build [s]"] == extra["gridastar+refine costmap build [s]"] > 0
     for key in ("gridastar", "gridastar+refine"):
         s = res["summary"]["planners"][key]
         assert s["n_success"] == 3 and s["n_invalid"] == 0

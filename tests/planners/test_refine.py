@@ -74,3 +74,12 @@ def test_raw_is_for_the_field_planners_only_and_plan_refine_reaches_every_planne
                                                                 ("fbnt", "euclidean", False)]
     with pytest.raises(InputError, match="expected NAME"):
         parse_specs("rrtconnect+refine+raw")
+
+
+def test_a_planner_and_its_refined_variant_draw_the_same_seeds():
+    from fbnt_ompl.ompl.registry import sampling_key
+
+    assert sampling_key("rrtconnect+refine") == sampling_key("rrtconnect") == "rrtconnect"
+    assert sampling_key("fbnt+raw") == sampling_key("fbnt") == "fbnt"
+    assert sampling_key("bitstar+fbnt+refine") == "bitstar+fbnt"
+    assert sampling_key("fbnt+repair") == "fbnt+repair"  # repair is another planner, not a refinement

@@ -27,6 +27,17 @@ from fbnt_ompl.ompl.setup import array_to_path, own_motion_validator
 log = logging.getLogger(__name__)
 
 
+def build_costmap(world: GridWorld, robot_radius: float, speed_model: str = "tsdf",
+                  speed_cfg: Optional[SpeedConfig] = None) -> CostMap:
+    """The costmap of :class:`GridAStarPlanner`: cells cost ``1 / S*`` under the TSDF speed of ``speed_cfg`` (default
+    :class:`~fbnt_ompl.field.config.SpeedConfig`) for ``speed_model="tsdf"``, 1 for ``"unit"``."""
+    if speed_model not in ("tsdf", "unit"):
+        raise ValueError(f"gridastar speed model {speed_model!r}: expected 'tsdf' or 'unit'")
+    cfg = speed_cfg or SpeedConfig()
+    speed = None if speed_model == "unit" else (lambda sd: target_speed(sd, float(robot_radius), cfg))
+    return CostMap.build(world, robot_radius, speed, speed_model)
+
+
 class GridAStarPlanner(PythonPlanner):
     """A* on the planning grid (8-connected in 2D, 26 in 3D) under the TSDF speed's cost or unit cost.
 
@@ -37,21 +48,19 @@ class GridAStarPlanner(PythonPlanner):
     SETTINGS = ("speed_model", "robot_radius", "resolution", "build_s")
 
     def __init__(self, si: ob.SpaceInformation, world: GridWorld, robot_radius: float, speed_model: str = "tsdf",
-                 speed_cfg: Optional[SpeedConfig] = None):
+                 speed_cfg: Optional[SpeedConfig] = None, costmap: Optional[CostMap] = None):
         super().__init__(si, "GridAStar")
-        if speed_model not in ("tsdf", "unit"):
-            raise ValueError(f"gridastar speed model {speed_model!r}: expected 'tsdf' or 'unit'")
         self.robot_radius = float(robot_radius)
         self.speed_model = speed_model
         """"tsdf" (cells cost 1 / S*, the learned field's target speed) or "unit" (path length)."""
-        cfg = speed_cfg or SpeedConfig()
-        speed = None if speed_model == "unit" else (lambda sd: target_speed(sd, self.robot_radius, cfg))
-        self.costmap = CostMap.build(world, robot_radius, speed, speed_model)
-        """The costmap, built once and kept across queries."""
+        if costmap is not None and costmap.speed_model != speed_model:
+            raise ValueError(f"gridastar: a {costmap.speed_model!r} costmap given for speed model {speed_model!r}")
+        self.costmap = costmap or build_costmap(world, robot_radius, speed_model, speed_cfg)
+        """The costmap, built once per map and kept across queries (one costmap may serve several planners)."""
         self.resolution = self.costmap.grid.resolution
         """Cell size of the planning grid in metres."""
         self.build_s = round(self.costmap.build_s, 4)
-        """Seconds the costmap took to build (not in any planning time)."""
+        """Seconds the costmap took to build (not in any planning time; of the build it shares, when given one)."""
         log.info("gridastar costmap of %s: %s cells of %g m in %.3f s", world.name, self.costmap.cost.shape,
                  self.resolution, self.build_s)
         self._motion = own_motion_validator(si)

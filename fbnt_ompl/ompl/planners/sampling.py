@@ -57,6 +57,8 @@ def make_planner(name: str, scene, **options) -> ob.Planner:
     if name == "gridastar":
         from fbnt_ompl.ompl.planners.gridastar import GridAStarPlanner
 
+        if "costmap" not in options and "speed_cfg" not in options:  # the scene's costmap, built once per map
+            options["costmap"] = scene.costmap(options.get("speed_model", "tsdf"))
         return GridAStarPlanner(si, scene.world, scene.robot_radius, **options)
     if name in FIELD_PLANNERS:
         from fbnt_ompl.ompl.planners.fbnt import FBNTPlanner
