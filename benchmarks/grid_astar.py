@@ -7,7 +7,8 @@ costmap and queries.
 Both search the planning grid of :class:`fbnt_ompl.core.gridastar.CostMap` (cells cost ``1 / S*`` under the TSDF
 speed, 8-connected): tcod by A* from the start's cell to the goal's (:meth:`CostMap.search`, path extraction
 included), MCP by Dijkstra from the start until the goal's cell is settled, then its traceback. The costmap and
-MCP's graph are built once per map, outside the timings; each query is timed alone, the two back to back. The
+MCP's graph are built once per map, outside the timings (the costmap's build is printed: the planning grid, its
+signed distance and speed, the moves); each query is timed alone, the two back to back. The
 script prints the median per query of each, their ratio and the travel-time ratio of the two paths' costs.
 """
 
@@ -41,11 +42,11 @@ def main() -> int:
 
     print(machine_line())
     print(f"{args.queries} seeded queries per map (seed {args.seed}), robot radius {args.robot_radius} m")
-    print("| map | planning cells | tcod A* median [ms] | MCP_Geometric median [ms] | MCP / tcod | "
+    print("| map | planning cells | costmap build [s] | tcod A* median [ms] | MCP_Geometric median [ms] | MCP / tcod | "
           "path cost tcod / MCP (median) |")
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for name in args.maps:
-        world = load_map(name)
+        world = load_map(name)  # fresh: the build includes the planning grid and its signed distance
         costmap = build_costmap(world, args.robot_radius)
         cost = np.where(costmap.cost > 0, costmap.cost / COST_UNITS, np.inf)  # [*shape] s/m, inf where blocked
         mcp = MCP_Geometric(cost, fully_connected=True)
@@ -64,7 +65,7 @@ def main() -> int:
             if path is not None and trace:
                 ratio.append(_cost(costmap, path) / (dist[b] * costmap.grid.resolution))
         tt, tm = np.median(t_tcod) * 1e3, np.median(t_mcp) * 1e3
-        print(f"| {name} | {costmap.cost.size:,} | {tt:.1f} | {tm:.1f} | {tm / tt:.1f} | "
+        print(f"| {name} | {costmap.cost.size:,} | {costmap.build_s:.2f} | {tt:.1f} | {tm:.1f} | {tm / tt:.1f} | "
               f"{np.median(ratio) if ratio else float('nan'):.3f} |", flush=True)
     return 0
 

@@ -203,7 +203,8 @@ def summary_text(args: argparse.Namespace, results: dict[str, dict]) -> str:
             "Success counts validator-accepted paths; by range, the geodesic length of the query (queries in "
             "brackets). Quality is against FMM's time-optimal path on the queries both solved (travel time under the "
             "TSDF speed). 'Once per map' is the field's training, LazyPRM's roadmap (its warm-up queries) or "
-            "gridastar's costmap.\n\n" + planner_table(results)
+            "gridastar's costmap (without the planning grid's signed distance where fmm's set-up made it first; "
+            "`benchmarks/grid_astar.py` times the whole build).\n\n" + planner_table(results)
             + f"\n\nThe best time to a near-optimal path (travel time / FMM's at most {NEAR_MEDIAN:g} at the median and "
             f"{NEAR_P90:g} at p90, validated success at least {MIN_SUCCESS:.0%}), maps by "
             "free area:\n\n" + best_table(results) + f"\n\n{machine_line()}\n")

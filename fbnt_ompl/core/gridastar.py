@@ -1,10 +1,11 @@
 """A* on the planning grid: the grid search a ROS / Nav2 user compares a learned planner with.
 
 The search is libtcod's compiled A* (python-tcod's ``tcod.path``), chosen over scikit-image's ``MCP_Geometric``
-by measured speed (``benchmarks/grid_astar.py``, 20 seeded queries per map, the same costmap): a median 7.7 / 12.6 /
-60.5 ms on small_house / willow_garage / building_31 against MCP's 17.1 / 22.6 / 147.2 ms (MCP is Dijkstra, without
-a heuristic), with paths of the same cost. On the 2.5 M-cell grid of atkinson_1f it took 66.7 ms against MCP's 43.2:
-there a search spends about 40 ms setting up its per-cell arrays (benchmarks/README.md, "Grid A*").
+by measured speed (``benchmarks/grid_astar.py``, 20 seeded queries per map, the same costmap): a median 4.7 / 10.1 /
+38.4 ms on small_house / willow_garage / building_31 against MCP's 13.6 / 18.0 / 101.0 ms (MCP is Dijkstra, without
+a heuristic), with paths of the same cost. On the 2.5 M-cell grid of atkinson_1f it took 38.4 ms against MCP's 26.2:
+there a search spends about 40 ms (on a loaded machine) setting up its per-cell arrays (benchmarks/README.md,
+"Grid A*").
 
 The costmap is built once per map (:meth:`CostMap.build`): the cells of the planning grid
 (:meth:`~fbnt_ompl.core.world.GridWorld.planning_grid`, as the FMM baseline's) where the robot fits, each costing

@@ -151,7 +151,7 @@ def test_grid_astar_compares_tcod_with_scikit_image_or_says_what_is_missing():
     assert r.returncode == 0, r.stderr[-2000:]
     row = next(line for line in r.stdout.splitlines() if line.startswith("| small_house |"))
     cells = [c.strip() for c in row.split("|")[1:-1]]
-    assert float(cells[2]) > 0 and float(cells[3]) > 0 and 0.9 < float(cells[5]) < 1.1, row
+    assert float(cells[2]) > 0 and float(cells[3]) > 0 and float(cells[4]) > 0 and 0.9 < float(cells[6]) < 1.1, row
 
 
 def test_baselines_print_a_row_per_planner():
