@@ -41,6 +41,8 @@ PLANNERS = ("fbnt+raw", "fbnt", "rrtconnect", "rrtconnect+refine", "lazyprm", "l
 BINS = ("0-6", "6-12", "12-25", "25-50", "50+")
 NEAR_MEDIAN, NEAR_P90 = 1.05, 1.10
 """'Near-optimal': travel time within 5 % of FMM's path at the median and 10 % at p90 (queries both solved)."""
+Y_TOP = 1.6
+"""The figure's travel-time ratios end here."""
 MIN_SUCCESS = 0.98
 """A planner counts for 'the best time to a near-optimal path' only at this validated success or more."""
 
@@ -145,11 +147,13 @@ def best_table(results: dict[str, dict]) -> str:
 
 
 def figure(results: dict[str, dict], path: Path) -> None:
-    """Median planning time (log) against travel time / FMM's (median, bar to p90) per planner, one panel a map."""
+    """Median planning time (log) against travel time / FMM's (median, bar to p90, cut at :data:`Y_TOP`; a median
+    above it is a triangle on the top edge) per planner, one panel a map."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from fbnt_ompl.core.io import atomic_write
 
@@ -167,17 +171,24 @@ def figure(results: dict[str, dict], path: Path) -> None:
             c = colours(bases.index(p.split("+")[0]) % 10)
             refined = p.endswith("+refine") or p == "fbnt"
             x, y = st["time"]["median"] * 1e3, q["median"]
-            ax.errorbar([x], [y], yerr=[[0.0], [max(q.get("p90", y) - y, 0.0)]], fmt="o" if refined else "s",
+            if y > Y_TOP:  # off the scale: a triangle on the top edge
+                ax.plot([x], [Y_TOP], "^", mfc=c if refined else "none", mec=c, ms=6, clip_on=False)
+                continue
+            top = min(q.get("p90", y), Y_TOP)
+            ax.errorbar([x], [y], yerr=[[0.0], [max(top - y, 0.0)]], fmt="o" if refined else "s",
                         mfc=c if refined else "none", mec=c, ecolor=c, ms=5, capsize=2)
         ax.axhline(NEAR_MEDIAN, ls=":", c="0.5", lw=0.8)
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_ylim(0.97, Y_TOP)
         ax.set_title(f"{m} ({s.get('free_area_m2', 0):.0f} m$^2$)", fontsize=9)
         ax.tick_params(labelsize=7)
     for ax in axes.flat[n:]:
         ax.axis("off")
     handles = [plt.Line2D([], [], marker="o", ls="", c=colours(k % 10), label=b) for k, b in enumerate(bases)]
     handles += [plt.Line2D([], [], marker="s", ls="", mfc="none", c="0.3", label="raw (open)"),
-                plt.Line2D([], [], marker="o", ls="", c="0.3", label="refined (filled)")]
+                plt.Line2D([], [], marker="o", ls="", c="0.3", label="refined (filled)"),
+                plt.Line2D([], [], marker="^", ls="", mfc="none", c="0.3", label=f"median > {Y_TOP:g}")]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
     fig.supxlabel("median planning time [ms]", fontsize=9, y=0.06)
     fig.supylabel("travel time / FMM's path (median, bar to p90)", fontsize=9)

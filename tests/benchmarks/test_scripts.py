@@ -140,7 +140,7 @@ def test_planners_runs_each_planner_raw_and_refined_and_keeps_other_maps_rows(tm
 
 
 def test_grid_astar_compares_tcod_with_scikit_image_or_says_what_is_missing():
-    r = subprocess.run([sys.executable, str(BENCH / "grid_astar.py"), "--maps", "small_house", "--queries", 2],
+    r = subprocess.run([sys.executable, str(BENCH / "grid_astar.py"), "--maps", "small_house", "--queries", "2"],
                        capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert "Traceback" not in r.stderr
     try:
