@@ -111,6 +111,12 @@ class Scene:
             from fbnt_ompl.field.config import SpeedConfig
 
             self.path_refiner = PathRefiner.from_world(self.world, self.robot_radius, SpeedConfig())
+            lo, hi = self.world.lo, self.world.hi
+            try:  # load (on a fresh install: compile, seconds) its compiled code here, not in a timed solve
+                self.path_refiner.refine(np.array([lo + 0.4 * (hi - lo), lo + 0.5 * (hi - lo), lo + 0.6 * (hi - lo)]),
+                                         lambda p: False)
+            except Exception as exc:  # noqa: BLE001 (a real fault shows again in solve)
+                log.debug("refiner warm-up failed: %s", exc)
         return self.path_refiner
 
     def costmap(self, speed_model: str = "tsdf"):
