@@ -76,7 +76,7 @@ CASES = {
 
 def test_every_planner_is_covered():
     assert set(PLANNERS) == {"rrtconnect", "lazyprm", "lazyprmstar", "bitstar", "aitstar", "eitstar", "prm",
-                             "rrtstar", "fmm", "fbnt", "ntfields", "pntfields"}
+                             "rrtstar", "fmm", "gridastar", "fbnt", "ntfields", "pntfields"}
 
 
 @pytest.mark.parametrize("case", list(CASES))
