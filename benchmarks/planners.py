@@ -28,13 +28,12 @@ import sys
 import tempfile
 from pathlib import Path
 
+from field_suite import SUITE  # the development suite, declared once (benchmarks/field_suite.py)
+
 from fbnt_ompl.bench.machine import machine_line
 from fbnt_ompl.core.shipped import data_dir
 
 RESULTS = Path(__file__).resolve().parent / "results" / "planners"
-SUITE = ("small_house", "depot", "willow_garage", "building_31", "atkinson_1f", "smoothers_world", "den520d",
-         "room-64-64-8", "cabin", "auburn")
-"""The development suite (as ``benchmarks/field_suite.py``): every real map of the shared maps, two generated plans."""
 PLANNERS = ("fbnt+raw", "fbnt", "rrtconnect", "rrtconnect+refine", "lazyprm", "lazyprm+refine", "fmm", "fmm+refine",
             "gridastar", "gridastar+refine")
 """Each planner raw and refined (the demo's planners less fbnt+repair)."""

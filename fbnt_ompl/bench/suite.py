@@ -16,7 +16,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from fbnt_ompl.core.errors import InputError
-from fbnt_ompl.ompl.registry import sampling_key
+from fbnt_ompl.ompl.registry import RAW, REFINE, sampling_key
 from fbnt_ompl.ompl.session import reseed_ompl, seed_ompl, warm_up_roadmap
 from fbnt_ompl.ompl.scene import PlannerSpec, Scene
 from fbnt_ompl.core.world import GridWorld
@@ -29,8 +29,6 @@ def parse_specs(text: str, objective: str = "length", refine: Optional[bool] = N
     PlannerSpec("rrtconnect", refine=True)]``: after the name, a heuristic or ``repair``, and ``refine`` (or ``raw``
     for a field planner); each with ``objective``; ``refine`` (``bench --refine``): every planner without its own
     ``+refine`` / ``+raw`` gets it."""
-    from fbnt_ompl.ompl.registry import RAW, REFINE
-
     out = []
     for item in [t.strip() for t in text.split(",") if t.strip()]:
         name, *parts = item.split("+")

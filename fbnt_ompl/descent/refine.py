@@ -226,6 +226,12 @@ class PathRefiner:
                   self.limit, *self.args)
         return rdp(x, self.simplify)
 
+    def warm_up(self, a: np.ndarray, b: np.ndarray) -> None:
+        """Refine a three-point path from ``a [d]`` to ``b [d]`` (metres; accepting nothing), so that the compiled
+        kernels are loaded (on a fresh install: compiled, seconds) before a timed solve needs them."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        self.refine(np.array([a, 0.5 * (a + b), b]), lambda p: False)
+
     def refine(self, path: np.ndarray, is_valid: Callable[[np.ndarray], bool]) -> np.ndarray:
         """The fastest of ``path``, its shortcut and its relaxed shortcut that ``is_valid`` accepts (``path`` itself
         is not checked again: the caller found it valid)."""

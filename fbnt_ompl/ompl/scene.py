@@ -21,7 +21,7 @@ from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.queries import check_queries, check_query
 from fbnt_ompl.core.validate import Validator
 from fbnt_ompl.core.world import GridWorld
-from fbnt_ompl.ompl.registry import HEURISTICS
+from fbnt_ompl.ompl.registry import HEURISTICS, RAW, REFINE
 
 log = logging.getLogger(__name__)
 
@@ -112,9 +112,8 @@ class Scene:
 
             self.path_refiner = PathRefiner.from_world(self.world, self.robot_radius, SpeedConfig())
             lo, hi = self.world.lo, self.world.hi
-            try:  # load (on a fresh install: compile, seconds) its compiled code here, not in a timed solve
-                self.path_refiner.refine(np.array([lo + 0.4 * (hi - lo), lo + 0.5 * (hi - lo), lo + 0.6 * (hi - lo)]),
-                                         lambda p: False)
+            try:  # its compiled code loaded here, not in a timed solve
+                self.path_refiner.warm_up(lo + 0.4 * (hi - lo), lo + 0.6 * (hi - lo))
             except Exception as exc:  # noqa: BLE001 (a real fault shows again in solve)
                 log.debug("refiner warm-up failed: %s", exc)
         return self.path_refiner
@@ -173,8 +172,6 @@ class PlannerSpec:
     def key(self) -> str:
         """The planner's name in benchmarks: ``name``, ``+heuristic`` when the heuristic is not Euclidean, then
         ``+refine`` or ``+raw`` when :attr:`refine` is set."""
-        from fbnt_ompl.ompl.registry import RAW, REFINE
-
         key = self.name if self.heuristic == "euclidean" else f"{self.name}+{self.heuristic}"
         return key if self.refine is None else f"{key}+{REFINE if self.refine else RAW}"
 

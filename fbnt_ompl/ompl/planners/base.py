@@ -54,6 +54,9 @@ class PythonPlanner(ob.Planner):
         self._si = si
         self.dim = si.getStateDimension()
         """Dimension of the state space (2 or 3)."""
+        self._motion = own_motion_validator(si)
+        """``si``'s :class:`~fbnt_ompl.ompl.setup.DiscMotionValidator` when it is the project's (one vectorised check
+        of a whole path), else None (OMPL's check, motion by motion); found again in :meth:`setup`."""
         self.path_refiner = None
         """The :class:`~fbnt_ompl.descent.refine.PathRefiner` applied to each exact solution (``+refine``), or None."""
         self.refine_stats: dict = {}
@@ -65,6 +68,16 @@ class PythonPlanner(ob.Planner):
         ``solve``; returns the planner."""
         self.path_refiner = refiner
         return self
+
+    def setup(self) -> None:  # noqa: D102 (OMPL API)
+        super().setup()
+        self._motion = own_motion_validator(self._si)  # again here: the motion validator may have been replaced
+
+    def path_is_valid(self, points: np.ndarray) -> bool:
+        """Whether every motion of the polyline ``points [n, d]`` (metres) passes ``si``'s checks."""
+        if self._motion is not None:
+            return self._motion.check_polyline(points)
+        return array_to_path(self._si, points).check()
 
     def solve(self, ptc) -> ob.PlannerStatus:  # noqa: D102 (OMPL API)
         self.refine_stats = {}
@@ -83,12 +96,7 @@ class PythonPlanner(ob.Planner):
         t0 = time.perf_counter()
         pdef = self.getProblemDefinition()
         found = path_to_array(pdef.getSolutionPath(), self.dim)
-        motion = own_motion_validator(self._si)
-
-        def valid(points: np.ndarray) -> bool:
-            return motion.check_polyline(points) if motion is not None else array_to_path(self._si, points).check()
-
-        refined = self.path_refiner.refine(found, valid)
+        refined = self.path_refiner.refine(found, self.path_is_valid)
         if refined is not found:
             pdef.clearSolutionPaths()
             pdef.addSolutionPath(array_to_path(self._si, refined))

@@ -25,7 +25,7 @@ from fbnt_ompl.descent.options import DEFAULT_FOLLOW, DEFAULT_GUARD, DescentOpti
 from fbnt_ompl.descent.refine import PathRefiner
 from fbnt_ompl.descent.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
 from fbnt_ompl.field.fbnt import TimeField
-from fbnt_ompl.ompl.setup import array_to_path, own_motion_validator, path_to_array, to_state
+from fbnt_ompl.ompl.setup import array_to_path, path_to_array, to_state
 from fbnt_ompl.core.paths import rdp
 from fbnt_ompl.ompl.planners.base import PythonPlanner
 
@@ -158,8 +158,6 @@ class FBNTPlanner(PythonPlanner):
         edges that fail this planner's motion checks are dropped from it as queries use them, until ``clear``."""
         self._graph_built: Optional[SubgoalGraph] = None
         self._warmed = False
-        self._motion = own_motion_validator(si)
-        """``si``'s :class:`~fbnt_ompl.ompl.setup.DiscMotionValidator` when it is the project's (vectorised checks)."""
         self._checked: Optional[tuple] = None
         self.repair_smoothing_s = 0.05
         """Seconds of OMPL path simplification applied to a repaired path."""
@@ -178,7 +176,6 @@ class FBNTPlanner(PythonPlanner):
     # --- OMPL API ------------------------------------------------------------------------------------
     def setup(self) -> None:  # noqa: D102
         super().setup()
-        self._motion = own_motion_validator(self._si)  # again here: the motion validator may have been replaced
         self._ensure_graph()
         self._warm_up()
 
@@ -194,7 +191,7 @@ class FBNTPlanner(PythonPlanner):
             descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard, None, a[None], b[None],
                              dataclasses.replace(self.options, max_steps=3))
             if self.refiner is not None:
-                self.refiner.refine(np.array([a, 0.5 * (a + b), b]), lambda p: False)
+                self.refiner.warm_up(a, b)
         except Exception as exc:  # noqa: BLE001 (setup must not throw; a real fault shows again in solve, as CRASH)
             log.debug("FBNT warm-up failed: %s", exc)
 

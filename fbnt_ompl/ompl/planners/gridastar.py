@@ -22,7 +22,7 @@ from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.speed import target_speed
 from fbnt_ompl.ompl import ob
 from fbnt_ompl.ompl.planners.base import PythonPlanner
-from fbnt_ompl.ompl.setup import array_to_path, own_motion_validator
+from fbnt_ompl.ompl.setup import array_to_path
 
 log = logging.getLogger(__name__)
 
@@ -63,13 +63,6 @@ class GridAStarPlanner(PythonPlanner):
         """Seconds the costmap took to build (not in any planning time; of the build it shares, when given one)."""
         log.info("gridastar costmap of %s: %s cells of %g m in %.3f s", world.name, self.costmap.cost.shape,
                  self.resolution, self.build_s)
-        self._motion = own_motion_validator(si)
-        """``si``'s :class:`~fbnt_ompl.ompl.setup.DiscMotionValidator` when it is the project's (one vectorised check
-        of the whole path), else None (OMPL's check, motion by motion)."""
-
-    def setup(self) -> None:  # noqa: D102 (OMPL API)
-        super().setup()
-        self._motion = own_motion_validator(self._si)  # again here: the motion validator may have been replaced
 
     def _solve(self, ptc) -> ob.PlannerStatus:
         invalid, start, goal = self.checked_query()
@@ -85,7 +78,7 @@ class GridAStarPlanner(PythonPlanner):
             return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
         ompl_path = array_to_path(self._si, path)
         pdef = self.getProblemDefinition()
-        if self._motion.check_polyline(path) if self._motion is not None else ompl_path.check():
+        if self.path_is_valid(path):
             pdef.addSolutionPath(ompl_path)
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
         pdef.addSolutionPath(ompl_path, True, float(np.linalg.norm(path[-1] - goal)), self.getName())
