@@ -45,7 +45,7 @@ HOP_LATENCY_S = 50e-6
 def run(world, cfg, workers: int, address, report_queries: int, held) -> dict:
     """Train with ``workers`` workers; the timings, losses and (with ``report_queries``) the field's figures."""
     from fbnt_ompl.evaluate.report import full_report
-    from fbnt_ompl.train.losses.eikonal import pair_loss
+    from fbnt_ompl.train.losses import pair_loss
     from fbnt_ompl.train.parallel import train_parallel
 
     t0 = time.perf_counter()
@@ -89,7 +89,7 @@ def step_costs(world, cfg, repeats: int = 6) -> tuple[float, float]:
     import torch
 
     from fbnt_ompl.train.sampler import PairSampler
-    from fbnt_ompl.train.trainer import _step_loss
+    from fbnt_ompl.train.losses import pair_loss
 
     model = build_model(world, cfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.train.lr)
@@ -100,7 +100,7 @@ def step_costs(world, cfg, repeats: int = 6) -> tuple[float, float]:
         dt = []
         for k in range(repeats + 1):
             t0 = time.perf_counter()
-            loss = _step_loss(model, batch, cfg, None, 0.5)
+            loss = pair_loss(model, batch, cfg, progress=0.5)  # the per-pair terms (no TD, no mining)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()

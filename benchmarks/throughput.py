@@ -21,7 +21,7 @@ import torch
 
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.train.sampler import PairSampler
-from fbnt_ompl.train.losses.eikonal import pair_loss
+from fbnt_ompl.train.losses import pair_loss
 from fbnt_ompl.train.trainer import build_model
 from fbnt_ompl.core.maps import load_map
 

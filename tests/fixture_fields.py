@@ -64,8 +64,12 @@ def tiny_config(robot_radius: float, hidden: tuple = (16, 16), embedding: int = 
     cfg.model.fourier_features = 8
     cfg.model.hidden = tuple(hidden)
     cfg.model.embedding = embedding
-    for k, v in train.items():
-        setattr(cfg.train, k, v)
+    for k, v in train.items():  # a loss term's or mining's settings as a dict: td={"pairs": 200}
+        if isinstance(v, dict):
+            for name, value in v.items():
+                setattr(getattr(cfg.train, k), name, value)
+        else:
+            setattr(cfg.train, k, v)
     return cfg
 
 
@@ -102,9 +106,9 @@ def rooms_config() -> FieldConfig:
     cfg.train.epochs = 60
     cfg.train.pairs_per_epoch = 8000
     cfg.train.batch_size = 2000
-    cfg.train.td_pairs = 750
-    cfg.train.mine_queries = 64
-    cfg.train.mine_every = 5
+    cfg.train.td.pairs = 750
+    cfg.train.mining.queries = 64
+    cfg.train.mining.every = 5
     return cfg
 
 
@@ -113,7 +117,7 @@ def without_wall_normal(make: Callable[[], FieldConfig]) -> Callable[[], FieldCo
     and the thresholds of the tests that load them were measured on those fields."""
     def made() -> FieldConfig:
         cfg = make()
-        cfg.train.wall_normal_weight = 0.0
+        cfg.train.wall_normal.weight = 0.0
         return cfg
     return made
 

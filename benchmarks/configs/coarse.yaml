@@ -5,4 +5,5 @@
 decomposition:
   coarse_width: 12.0
 train:
-  wall_normal_weight: 0.0
+  wall_normal:
+    weight: 0.0

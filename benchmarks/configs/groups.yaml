@@ -5,4 +5,5 @@
 model:
   groups: 8
 train:
-  wall_normal_weight: 0.0
+  wall_normal:
+    weight: 0.0

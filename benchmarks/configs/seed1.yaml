@@ -4,4 +4,5 @@ model:
   seed: 1
 train:
   seed: 1
-  wall_normal_weight: 0.0
+  wall_normal:
+    weight: 0.0

@@ -11,9 +11,8 @@ import math
 import re
 
 from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.world import ROBOT_RADIUS  # noqa: F401 (the flags' default, for the commands)
 
-DEFAULT_RADIUS = 0.2
-"""Default robot radius in metres (a TurtleBot-sized disc)."""
 MAX_TIME_LIMIT = 1e6
 """Longest time limit in seconds (11.6 days); OMPL's timed termination overflows far beyond it."""
 MAX_QUERIES = 1_000_000

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Optional, Sequence
 
-from fbnt_ompl.cli.args import (DEFAULT_RADIUS, add_map_arguments, count, heuristic_scale, is_count,
+from fbnt_ompl.cli.args import (ROBOT_RADIUS, add_map_arguments, count, heuristic_scale, is_count,
                                 load_map_from_args, number, queries_or_count, robot_radius, seed, time_limit)
 from fbnt_ompl.core.shipped import data_dir
 from fbnt_ompl.core.errors import InputError, WorkerFailed
@@ -109,14 +109,11 @@ def cmd_plan(args) -> int:
         raise InputError("give --refine or --no-refine, not both")
     if args.no_refine and args.planner not in FIELD_PLANNERS:
         raise InputError(f"--no-refine: {args.planner} does not refine its paths unless --refine is given")
-    if args.planner in FIELD_PLANNERS:
-        options.update(repair=args.repair, fallback=not args.no_fallback)
-        if args.no_follow:
-            options["follow"] = 0
-        if args.no_subgoals:
-            options["subgoals"] = False
-        if args.guard is not None:
-            options["guard"] = args.guard or None  # 0 switches the guard off
+    if args.planner in FIELD_PLANNERS:  # the descent flags (refine goes through the session: NAME+refine too)
+        from fbnt_ompl.descent.options import flag_overrides
+
+        options.update(repair=args.repair, fallback=True)
+        options.update({k: v for k, v in flag_overrides(vars(args)).items() if k != "refine"})
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
                           model=args.model, heuristic_scale=args.heuristic_scale, force=args.force,
                           objective=args.objective, collision=collision,
@@ -139,6 +136,26 @@ def cmd_plan(args) -> int:
     if args.plot:
         _plot_records(world, records, args.plot, session.model)
     return 0
+
+
+def _add_descent_arguments(p: argparse.ArgumentParser) -> None:
+    """The field planners' descent flags, one per :class:`~fbnt_ompl.descent.options.DescentOptions` field whose
+    metadata names a flag (stored under :func:`~fbnt_ompl.descent.options.flag_dest`, read back by
+    :func:`~fbnt_ompl.descent.options.flag_overrides`)."""
+    from dataclasses import fields
+
+    from fbnt_ompl.descent.options import DescentOptions, flag_dest
+
+    for f in fields(DescentOptions):
+        meta = f.metadata
+        if "flag" not in meta:
+            continue
+        text = f"fbnt, ntfields, pntfields: {meta['help']}"
+        if meta["flag"].startswith("--no-"):
+            p.add_argument(meta["flag"], dest=flag_dest(meta["flag"]), action="store_true", help=text)
+        else:
+            p.add_argument(meta["flag"], dest=flag_dest(meta["flag"]), default=None, metavar=meta["metavar"],
+                           help=text, type=number(f.name, allow_zero=True, at_most=meta["at_most"]))
 
 
 def _progress(items, desc: str):
@@ -309,8 +326,8 @@ def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
 
     out = {k: parent() for k in ("map", "robot", "seed", "time", "model", "optimising")}
     add_map_arguments(out["map"])
-    out["robot"].add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS,
-                              help=f"robot disc/sphere radius in metres (default {DEFAULT_RADIUS})")
+    out["robot"].add_argument("--robot-radius", type=robot_radius, default=ROBOT_RADIUS,
+                              help=f"robot disc/sphere radius in metres (default {ROBOT_RADIUS:g})")
     out["seed"].add_argument("--seed", type=seed, default=0, help="seed of the random queries and of OMPL (default 0)")
     out["time"].add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per query (default 10)")
     out["model"].add_argument("--model", nargs="+", default=None, metavar="MODEL.pt",
@@ -365,16 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "bound alone, default), fbnt (the learned T as heuristic), fbnt-estimate (T as EIT*'s best "
                         "estimate), fbnt-seed (the fbnt planner's path as the first samples)")
     p.add_argument("--repair", action="store_true", help="fbnt, ntfields, pntfields: replan invalid stretches with RRTConnect")
-    p.add_argument("--guard", type=number("guard", allow_zero=True, at_most=10.0), default=None, metavar="M",
-                   help="fbnt, ntfields, pntfields: robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, 0.03)")
-    p.add_argument("--no-subgoals", action="store_true",
-                   help="fbnt, ntfields, pntfields: do not chain descents through the field's subgoal graph when the direct descent fails")
-    p.add_argument("--no-follow", action="store_true",
-                   help="fbnt, ntfields, pntfields: do not follow an obstacle's boundary from a stalled descent (2D)")
-    p.add_argument("--no-refine", action="store_true",
-                   help="fbnt, ntfields, pntfields: return the descent's path as found, not refined under the travel-time objective")
-    p.add_argument("--no-fallback", action="store_true",
-                   help="fbnt, ntfields, pntfields: do not retry a stalled descent one-sided (start only, then goal only)")
+    _add_descent_arguments(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("validate", help="validate paths (exit 0: all valid, 1: some invalid, 2: bad input)",

@@ -11,7 +11,7 @@ import json
 import logging
 from dataclasses import fields
 
-from fbnt_ompl.cli.args import DEFAULT_RADIUS, add_map_arguments, count, load_map_from_args, robot_radius, seed
+from fbnt_ompl.cli.args import ROBOT_RADIUS, add_map_arguments, count, load_map_from_args, robot_radius, seed
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.train.options import TrainOptions
@@ -23,8 +23,8 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``train``: MAP, -o MODEL, robot radius, subdomains, epochs, seed, device, report size."""
     add_map_arguments(parser)
     parser.add_argument("-o", "--output", required=True, metavar="MODEL.pt", help="where to write the trained field")
-    parser.add_argument("--robot-radius", type=robot_radius, default=DEFAULT_RADIUS,
-                        help="robot radius in metres (default 0.2)")
+    parser.add_argument("--robot-radius", type=robot_radius, default=ROBOT_RADIUS,
+                        help=f"robot radius in metres (default {ROBOT_RADIUS:g})")
     for f in fields(TrainOptions):  # the training options, declared once (train.options.TrainOptions)
         meta = dict(f.metadata)
         kind = f.name.replace("_", " ")

@@ -1,8 +1,13 @@
-"""How a path is descended from a field: the eq. 9 step, the aids and the refinement switched on, as one value."""
+"""How a path is descended from a field: the eq. 9 step, the aids and the refinement switched on, as one value.
+
+:class:`DescentOptions` is declared once: the fbnt planner takes its fields as settings (and logs them), and
+``fbnt-ompl plan`` makes its descent flags from the fields whose metadata names a ``flag`` (:func:`flag_overrides`
+turns the parsed flags into settings).
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from typing import Optional
 
 DEFAULT_GUARD = 0.03
@@ -23,15 +28,23 @@ class DescentOptions:
     """The two ends have met when closer than this (metres); None: two steps."""
     max_steps: int = 1500
     """Descent step budget per query."""
-    guard: Optional[float] = DEFAULT_GUARD
+    guard: Optional[float] = field(default=DEFAULT_GUARD, metadata={
+        "flag": "--guard", "metavar": "M", "at_most": 10.0,
+        "help": f"robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, {DEFAULT_GUARD:g})"})
     """Clearance margin of the guard that keeps descent points out of the wall band (metres); None: off."""
-    fallback: bool = True
+    fallback: bool = field(default=True, metadata={
+        "flag": "--no-fallback", "help": "do not retry a stalled descent one-sided (start only, then goal only)"})
     """Retry a stalled descent one-sided (only the start, then only the goal moves)."""
-    follow: int = DEFAULT_FOLLOW
+    follow: int = field(default=DEFAULT_FOLLOW, metadata={
+        "flag": "--no-follow", "help": "do not follow an obstacle's boundary from a stalled descent (2D)"})
     """Rounds of boundary following for ends still stalled against an obstacle (2D, with the guard; 0: off)."""
-    subgoals: bool = True
+    subgoals: bool = field(default=True, metadata={
+        "flag": "--no-subgoals",
+        "help": "do not chain descents through the field's subgoal graph when the direct descent fails"})
     """Chain short descents through the field's subgoal graph where the direct descent fails."""
-    refine: bool = True
+    refine: bool = field(default=True, metadata={
+        "flag": "--no-refine",
+        "help": "return the descent's path as found, not refined under the travel-time objective"})
     """Refine each found path under the travel-time objective (:mod:`fbnt_ompl.descent.refine`: shortcuts and an
     elastic band on the map's TSDF speed; a path is only replaced by a faster one that passes the same check)."""
 
@@ -50,3 +63,30 @@ class DescentOptions:
         """The planner's descent without subgoal chains or refinement (the field's own descent: guard, fallback,
         following)."""
         return cls(subgoals=False, refine=False)
+
+
+DESCENT_SETTINGS = tuple(f.name for f in fields(DescentOptions))
+"""The names of the descent settings, in their declared order (the fbnt planner's settings after its own)."""
+
+
+def flag_dest(flag: str) -> str:
+    """The attribute argparse stores ``flag``'s value under (``--no-follow`` -> ``no_follow``)."""
+    return flag.lstrip("-").replace("-", "_")
+
+
+def flag_overrides(parsed: dict) -> dict:
+    """The settings of :class:`DescentOptions` that the command-line flags ask for: ``parsed`` maps a flag's
+    :func:`flag_dest` to its parsed value (argparse's ``vars(args)``); a flag not given (None, or False for an
+    off-switch) sets nothing. An off-switch ``--no-X`` turns its setting off (False, or 0 rounds); ``--guard 0``
+    switches the guard off (None)."""
+    out = {}
+    for f in fields(DescentOptions):
+        flag = f.metadata.get("flag")
+        value = parsed.get(flag_dest(flag)) if flag else None
+        if flag is None or value is None or value is False:
+            continue
+        if flag.startswith("--no-"):
+            out[f.name] = 0 if type(f.default) is int else False
+        else:
+            out[f.name] = (value or None) if f.name == "guard" else value
+    return out

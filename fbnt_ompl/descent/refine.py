@@ -27,12 +27,11 @@ from typing import Callable, Optional
 import numpy as np
 from numba import njit
 
-from fbnt_ompl.core.collision import motion_resolution
 from fbnt_ompl.core.paths import rdp, rdp_mask
 from fbnt_ompl.core.sdf import _clearance, _clearance_2d, inverse_speed_grad, motion_time
 from fbnt_ompl.descent.options import DEFAULT_GUARD
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.field.speed import motion_time_args
+from fbnt_ompl.field.speed import TravelTime
 
 
 @njit(cache=True)
@@ -182,7 +181,7 @@ class PathRefiner:
     """Refines paths on one map for one robot and speed model (build with :meth:`from_world`)."""
 
     args: tuple
-    """The compiled kernels' grid and TSDF arguments (:func:`~fbnt_ompl.field.speed.motion_time_args` of the
+    """The compiled kernels' grid and TSDF arguments (those of :class:`~fbnt_ompl.field.speed.TravelTime` on the
     planning grid)."""
     step: float
     """Travel-time and clearance sampling step along a segment (metres; the validator's resolution)."""
@@ -204,9 +203,8 @@ class PathRefiner:
         ``margin`` metres of robot clearance (the descent guard's; None: 0). Clearance and speed come from the
         world's planning grid (cells at most r/2, as the guard's), which follows the walls the validator checks
         more closely than a coarse map grid."""
-        grid = world.planning_grid(robot_radius)
-        return cls(motion_time_args(grid, robot_radius, speed), motion_resolution(world, robot_radius),
-                   float(robot_radius) + float(margin or 0.0), **kw)
+        travel = TravelTime.of(world, robot_radius, speed, grid=world.planning_grid(robot_radius))
+        return cls(travel.args, travel.step, float(robot_radius) + float(margin or 0.0), **kw)
 
     def time(self, path: np.ndarray) -> float:
         """Travel time in seconds of the polyline ``path [n, d]`` under S* (no clearance limit)."""

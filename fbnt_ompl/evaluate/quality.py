@@ -17,32 +17,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fbnt_ompl.core.collision import motion_resolution
 from fbnt_ompl.core.geodesic import (descend, descent_settings, geodesic_lengths, planning_problem, read_times,
                                      travel_time)
 from fbnt_ompl.core.paths import path_length
-from fbnt_ompl.core.sdf import motion_time_batch
 from fbnt_ompl.core.validate import Validator
 from fbnt_ompl.core.world import GridWorld
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.field.speed import motion_time_args, target_speed
+from fbnt_ompl.field.speed import TravelTime, target_speed
 
 
 def path_time(world: GridWorld, robot_radius: float, speed: SpeedConfig, path: np.ndarray,
-              args: tuple | None = None) -> float:
-    """Seconds to travel the polyline ``path [n, d]`` under S*: each segment by
-    :func:`fbnt_ompl.field.speed.motion_time` (compiled twin :func:`fbnt_ompl.core.sdf.motion_time_batch`), at the
-    validator's resolution; ``inf`` for an empty path. ``args``: :func:`~fbnt_ompl.field.speed.motion_time_args` of
-    the same world, radius and speed, made once for many paths (made here when None)."""
-    path = np.asarray(path, float)
-    if len(path) == 0:
-        return float("inf")
-    if len(path) == 1:
-        return 0.0
-    args = args if args is not None else motion_time_args(world, robot_radius, speed)
-    a, b = np.ascontiguousarray(path[:-1]), np.ascontiguousarray(path[1:])  # [n - 1, d] each
-    caps = np.full(len(a), np.inf)
-    return float(motion_time_batch(a, b, caps, motion_resolution(world, robot_radius), *args).sum())
+              travel: TravelTime | None = None) -> float:
+    """Seconds to travel the polyline ``path [n, d]`` under S* (:class:`~fbnt_ompl.field.speed.TravelTime` of the
+    world, radius and speed; ``travel``: that integral, made once for many paths); ``inf`` for an empty path."""
+    return (travel or TravelTime.of(world, robot_radius, speed)).path(path)
 
 
 @dataclass
@@ -70,7 +58,7 @@ class Reference:
         opt, t, length, clear = (np.full(n, np.nan) for _ in range(4))
         grid, s, blocked = planning_problem(world, robot_radius, lambda sd: target_speed(sd, robot_radius, speed))
         step, budget = descent_settings(grid)  # as the FMM baseline planner descends
-        args = motion_time_args(world, robot_radius, speed)
+        travel = TravelTime.of(world, robot_radius, speed)
         for i, q in enumerate(np.asarray(queries, float)):
             start, goal = q[:d], q[d:]
             times = travel_time(grid, goal, s, blocked)
@@ -78,7 +66,7 @@ class Reference:
             path, reached = descend(grid, times, start, goal, step, budget, lambda: False)
             verdict = v(path, start, goal)
             if reached and verdict.valid:
-                t[i] = path_time(world, robot_radius, speed, path, args)
+                t[i] = path_time(world, robot_radius, speed, path, travel)
                 length[i], clear[i] = verdict.length, verdict.min_clearance
         if geodesic is None:
             geodesic = geodesic_lengths(world, robot_radius, queries[:, :d], queries[:, d:])
@@ -104,10 +92,10 @@ def path_quality(world: GridWorld, robot_radius: float, speed: SpeedConfig, path
     ok = np.asarray(ok, bool)
     n = len(ok)
     t, length, clear = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
-    args = motion_time_args(world, robot_radius, speed)
+    travel = TravelTime.of(world, robot_radius, speed)
     for i in np.flatnonzero(ok & np.isfinite(ref.fmm_time)):
         p = np.asarray(paths[i], float)
-        t[i] = path_time(world, robot_radius, speed, p, args)
+        t[i] = path_time(world, robot_radius, speed, p, travel)
         length[i] = path_length(p)
         clear[i] = v(p).min_clearance
     both = np.isfinite(t)

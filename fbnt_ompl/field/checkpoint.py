@@ -19,6 +19,7 @@ import torch
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.field.train_config import migrate_train
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.methods import field_class
@@ -32,7 +33,7 @@ FORMAT = "fbnt_ompl.field"
 """Marker stored in every checkpoint."""
 VERSION = 1
 """Checkpoint layout version."""
-EARLIER_DEFAULTS = {"train": {"wall_normal_weight": 0.0}}
+EARLIER_DEFAULTS = {"train": {"wall_normal": {"weight": 0.0}}}
 """Settings whose default changed after they were added: a checkpoint stores every setting its code knew, so a
 stored config that lacks one predates the setting and was trained with the value here, not today's default."""
 
@@ -92,12 +93,16 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
 def stored_config(config: dict) -> FieldConfig:
     """The FieldConfig a checkpoint stores, the settings it predates (:data:`EARLIER_DEFAULTS`) at their earlier
     values."""
-    out = dict(config)
-    for section, earlier in EARLIER_DEFAULTS.items():
-        stored = out.get(section, {})
-        if isinstance(stored, dict):
-            out[section] = {**earlier, **stored}
-    return FieldConfig.from_dict(out)
+    def fill(stored, earlier):
+        if not isinstance(stored, dict):
+            return stored
+        out = dict(stored)
+        for k, v in earlier.items():
+            out[k] = fill(out.get(k, {}), v) if isinstance(v, dict) else out.get(k, v)
+        return out
+
+    out = {k: migrate_train(k, v, "checkpoint") if isinstance(v, dict) else v for k, v in config.items()}
+    return FieldConfig.from_dict(fill(out, EARLIER_DEFAULTS), where="checkpoint")
 
 
 def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_radius: float | None = None,

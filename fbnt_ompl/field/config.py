@@ -8,10 +8,12 @@ with a one-line message naming the field. ``FieldConfig.to_dict``/``from_dict`` 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import Optional
 
 from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.world import ROBOT_RADIUS
+from fbnt_ompl.field.train_config import TrainConfig, migrate_train
 
 
 def _check(cond: bool, msg: str) -> None:
@@ -39,8 +41,6 @@ class DecompositionConfig:
     """Gaussian window standard deviation as a fraction of the box half-width."""
     window_power: float = 2.0
     """Exponent applied to the per-axis window; 2 makes the window's derivative vanish at the box edge (C^1)."""
-    min_free_fraction: float = 0.0
-    """Subdomains whose box has at most this fraction of free cells are dropped (0 = drop only boxes with no free cell)."""
     coarse_width: float = 0.0
     """Core cell width in metres of a coarse level under the subdomains (FBPINNs' multilevel decomposition,
     Dolean et al. 2024): a second grid over the same region, with the same overlap and windows and encoders of the
@@ -61,7 +61,6 @@ class DecompositionConfig:
         _check(self.window in ("gaussian", "cosine"), f"window '{self.window}': expected 'gaussian' or 'cosine'")
         _check(self.window_sigma > 0, f"window_sigma {self.window_sigma}: expected > 0")
         _check(self.window_power >= 1, f"window_power {self.window_power}: expected >= 1")
-        _check(0 <= self.min_free_fraction < 1, f"min_free_fraction {self.min_free_fraction}: expected in [0, 1)")
         _check(self.coarse_width == 0 or (math.isfinite(self.coarse_width) and self.coarse_width > 0
                                           and (self.subdomains is not None or self.coarse_width > self.target_width)),
                f"coarse_width {self.coarse_width}: expected 0 (one level) or a width in metres larger than "
@@ -187,217 +186,13 @@ class SpeedConfig:
     """Lower clip of the robot clearance in metres (> 0); see the class docstring for its effect on margins."""
     d_max: float = 0.3
     """Upper clip in metres: beyond this clearance the speed is the free-space speed."""
-    margin: float = 0.0
-    """Extra safety distance in metres added to the robot radius in the speed model (clearance = d_obs - r - margin).
-    Paths then keep away from walls by about the field's own smoothing error; it also slows passages narrower
-    than 2 (r + margin + d_min)."""
     s_const: float = 1.0
     """TSDF scale; with 1 the free-space speed is 1 m per time unit (S* maximal at TSDF = 1)."""
 
     def validate(self) -> "SpeedConfig":
         _check(self.d_min > 0, f"d_min {self.d_min}: expected a positive distance in metres")
         _check(self.d_max > self.d_min, f"d_max {self.d_max}: expected a distance above d_min={self.d_min}")
-        _check(self.margin >= 0, f"margin {self.margin}: expected a distance >= 0 in metres")
         _check(0 < self.s_const <= 2, f"s_const {self.s_const}: expected in (0, 2] (TSDF above 2 reverses the speed)")
-        return self
-
-
-@dataclass
-class TrainConfig:
-    """Training loop (paper eq. 8) and the additions that help it converge; each is switchable."""
-
-    epochs: int = 200
-    """Number of epochs; one epoch = ``pairs_per_epoch`` freshly sampled pairs."""
-    pairs_per_epoch: int = 40000
-    """Start/goal pairs per epoch."""
-    batch_size: int = 4000
-    """Pairs per optimiser step."""
-    lr: float = 3e-3
-    """Peak learning rate (AdamW)."""
-    lr_final: float = 3e-4
-    """Learning rate at the end of the cosine schedule (ignored when ``schedule`` is 'constant')."""
-    schedule: str = "cosine"
-    """Learning-rate schedule over steps: 'cosine' (with ``warmup_steps``) or 'constant'."""
-    warmup_steps: int = 50
-    """Linear warm-up steps of the cosine schedule."""
-    weight_decay: float = 0.0
-    """AdamW weight decay."""
-    grad_clip: float = 1.0
-    """Clip of the gradient norm per step (0 = off)."""
-    resample: bool = True
-    """Draw fresh pairs every epoch (re-pairing); False = reuse the first epoch's pairs."""
-    near_fraction: float = 0.4
-    """Fraction of points drawn from the band of robot clearance in [-0.05, d_max + 0.2] metres (near obstacles)."""
-    inside_fraction: float = 0.05
-    """Fraction of points allowed inside obstacles (negative distance), where the speed is at its floor."""
-    local_fraction: float = 0.6
-    """Fraction of pairs whose goal is start + random direction x U(0, local_extent) (local pairs); rest global."""
-    local_extent: float = 3.0
-    """Largest start-goal distance in metres of local pairs."""
-    loss: str = "inverse"
-    """'paper' = (sqrt(S/S*) - 1)^2 (eq. 8); 'inverse' = (sqrt(S*/S) - 1)^2; 'symmetric' = their sum;
-    'mixed' = inverse + ``paper_weight`` x paper; 'log' = (log sqrt(S/S*))^2 (unbounded both ways).
-    Measured on small_house (robot 0.2 m): eq. 8 is bounded by 1 when the field is too slow and training fell
-    into that trivial minimum (|grad T| S* ~ 14 in free space instead of 1); 'symmetric' still came out ~3x
-    too slow; 'inverse' (the form of the earlier FB-NTFields prototype) gave |grad T| S* within ~0.27 of 1;
-    'log' made the whole field slower (median T error against FMM 0.15 instead of 0.03)."""
-    paper_weight: float = 0.1
-    """Weight of the eq.-8 term in the 'mixed' loss (it penalises a field that is too fast, e.g. leaky walls)."""
-    lower_bound_weight: float = 1.0
-    """Weight of the Euclidean lower-bound penalty ``(relu(|qs - qg| / S*_max - T) / (|qs - qg| / S*_max + 0.1))^2``
-    (0 = off). The speed model caps the speed at S*_max, so the true travel time is at least the straight-line
-    distance over S*_max (NTFields builds the same bound in as T = |qs - qg| / tau with tau < 1). Without it the
-    Eikonal loss alone let the embedding fold: distant points got nearly equal embeddings (T 2.6 m where FMM
-    gives 10 m on small_house) and descents stalled far from each other."""
-    upper_bound_weight: float = 0.0
-    """Weight of the sight-line upper bound ``(relu(T - c) / (c + 0.1))^2`` (0 = off): for a pair whose straight
-    segment the robot can travel (clearance >= 0 at the validator's resolution), ``c`` is that segment's travel
-    time under S*, and the optimal time is at most ``c`` (the local constraint of quasimetric RL, Wang et al. 2023;
-    no solver). With the Euclidean lower bound it pins T along sight lines and caps over-estimation."""
-    path_bound_weight: float = 0.0
-    """Weight of the path upper bound ``(relu(T(a, b) - c) / (c + 0.1))^2`` (0 = off; needs mining): each mining
-    round refines its converged descents under the travel-time objective (:mod:`fbnt_ompl.descent.refine`), and
-    pairs ``a, b`` along such a path get ``c``, the travel time under S* along the path between them. Any path's
-    time bounds the optimal time from above (H-NTFields' roadmap bounds; no solver), and a refined path's is close
-    to it, so the term caps T's over-estimation at range, where sight lines do not reach."""
-    path_bound_pairs: int = 500
-    """Pairs of the path upper bound per optimiser step."""
-    path_bound_chains: int = 0
-    """With the path bound: up to this many mining queries per round that the descent did not solve are planned
-    by the planner's aids instead (subgoal chains through the current field's subgoal graph, rebuilt every fourth
-    round, then fallback and boundary following), and their refined paths join the bounds (0 = converged descents
-    only). These are the long queries where the field is wrong; the paths come from the field and its aids, not
-    from a solver."""
-    path_bound_lower: float = 0.0
-    """With the path bound: also ``(relu(lambda c - T(a, b)) / (c + 0.1))^2``, T at least ``lambda`` times the
-    path's time (0 = off). A refined path takes a few per cent more than the optimum, so ``lambda`` = 0.9 bounds
-    the optimal time from below on pairs of all but poor paths; it lifts T where it under-estimates."""
-    seam_weight: float = 0.0
-    """Weight of the seam-agreement penalty ``(alpha beta)^2 sum_i w_i |Phi_i - Phi|^2`` at both ends of each pair
-    (0 = off; FB-NTFields only): the subdomains blended at a point are pulled to one embedding, which bounds the
-    window-gradient term of grad Phi that turns grad T without changing its length."""
-    wall_normal_weight: float = 0.1
-    """Weight of the wall-normal term ``(1.001 - S*) |S* grad_q T + n|^2`` at both ends of each pair (0 = off, as
-    in the paper; TD-NTFields, ruiqini/ntrl-demo, 0.1 its ratio to the Eikonal loss there), ``n`` the unit vector
-    away from the nearest obstacle (the gradient of the signed distance) and ``S*`` the blended target speed:
-    inside the slow band along walls the descent ``-grad T`` is turned away from the wall, towards faster travel;
-    in free space (S* = 1) the term vanishes. Its effect on every suite map: ``benchmarks/README.md``."""
-    wall_normal_inward: bool = False
-    """One-sided wall-normal term: ``(1.001 - S*) relu(S* grad_q T . n)^2`` penalises only a descent heading into
-    the nearest wall and leaves its component along the wall free (the full term also pulls ``-grad T`` onto
-    ``n`` in corridors whose whole width is the slow band, where the optimal direction runs along the walls)."""
-    progressive_start: float = 0.3
-    """Progressive speed (P-NTFields): train against a S* + (1 - a) S*_max with a rising linearly from
-    ``progressive_start`` to 1 over the first ``progressive_fraction`` of the steps (1 = off). On small_house
-    (120 epochs) it cut unconverged descents from 22 to 8 of 100 queries and raised success from 59 to 69 %."""
-    progressive_fraction: float = 0.5
-    """Fraction of the steps over which the progressive speed reaches the true target."""
-    time_weight: float = 0.0
-    """Per-pair loss weight exp(-time_weight T) (0 = off; >0 de-emphasises far pairs)."""
-    mine_fraction: float = 0.25
-    """Fraction of each epoch's pairs taken from descents of the field being trained
-    (:mod:`fbnt_ompl.train.mining`; 0 = off). They concentrate the loss where descents stall."""
-    mine_every: int = 10
-    """Epochs between mining rounds (each round runs ``mine_queries`` compiled descents)."""
-    mine_queries: int = 256
-    """Descents per mining round."""
-    mine_from: float = 0.2
-    """Fraction of the steps after which mining starts (the field needs a rough shape first)."""
-    td_weight: float = 1.0
-    """Weight of the temporal-difference term (:mod:`fbnt_ompl.train.losses.td`; 0 = off): T at a pair's start must
-    exceed T after ``td_horizon`` guarded descent steps by the travel time of those steps."""
-    td_pairs: int = 1500
-    """Pairs of each batch that get a TD rollout (the first ones of the batch, which is shuffled)."""
-    td_step: float = 0.3
-    """Length in metres of one rollout step (the descent direction -grad T / |grad T|)."""
-    td_horizon: int = 4
-    """Rollout steps per TD target (n-step TD: longer horizons see broader spurious minima)."""
-    td_directions: int = 0
-    """Extra random first-step directions per TD pair (0 = the descent direction only); the target is the
-    smallest over all (Bellman optimality over the first step instead of the descent's own step)."""
-    td_guard: float = 0.03
-    """Clearance margin in metres the rollout's points are pushed back to, as the planner's guard does."""
-    td_cost_points: int = 4
-    """Points per step at which 1/S is averaged for the step's travel time."""
-    td_from: float = 0.1
-    """Fraction of the steps after which the TD term is switched on (the field needs a rough shape first)."""
-    pairs_per_m2: float = 125.0
-    """Training budget that grows with the map: an epoch has ``max(pairs_per_epoch, pairs_per_m2 x free area)``
-    pairs (0 = fixed ``pairs_per_epoch``), at most ``max_pairs_per_epoch``; mining rounds grow in the same
-    proportion. 125 is a compute budget: about 30 min for 1,000 m^2 free on one core of the project's machine
-    (Willow Garage 1,677 s, MIT building 31 1,309 s). Against 180 the planner's success stayed at 100 % in every
-    range bin on the five maps it changes; the field's own descent (without subgoal chains) is lower on some
-    (Atkinson 56 -> 34 %, Auburn 94 -> 80.5 %), the same on others (``benchmarks/README_field.md``)."""
-    max_pairs_per_epoch: int = 400_000
-    """Upper bound on an epoch's pairs: a bound on training time (about 60 us per pair and epoch on one CPU core,
-    so 200 epochs of 400k pairs take about 1.4 h); it reaches only maps above 3,200 m^2 of free space at the
-    default ``pairs_per_m2``. 0 = no bound."""
-    time_budget_s: float = 0.0
-    """Training budget in CPU seconds of the training process (0 = off: ``epochs`` decide; CPU time, so that
-    other jobs sharing the cores do not shrink it; with one torch thread it is the wall time of a quiet machine).
-    When set, training runs epochs until the budget is spent (``epochs`` is ignored) and every schedule (learning
-    rate, progressive speed, when TD and mining start) follows the fraction of the budget spent instead of the
-    fraction of the steps: the same compute for every representation (``benchmarks/paper_tables.py``)."""
-    rollback: float = 3.0
-    """Restore the best state when an epoch's loss exceeds ``rollback`` x the best epoch loss (0 = off)."""
-    seed: int = 0
-    """Seed of the sampled pairs."""
-    threads: int = 1
-    """torch CPU threads (0 = leave torch's default). 1 is fastest for these small batched matmuls on a
-    2-core machine (measured: ~10x faster than 2 threads when another process shares the cores)."""
-
-    def validate(self) -> "TrainConfig":
-        _check(self.epochs >= 0, f"epochs {self.epochs}: expected >= 0")
-        _check(self.pairs_per_epoch >= 1, f"pairs_per_epoch {self.pairs_per_epoch}: expected >= 1")
-        _check(self.batch_size >= 1, f"batch_size {self.batch_size}: expected >= 1")
-        _check(self.lr > 0, f"lr {self.lr}: expected > 0")
-        _check(self.lr_final > 0, f"lr_final {self.lr_final}: expected > 0")
-        _check(self.schedule in ("cosine", "constant"), f"schedule '{self.schedule}': expected 'cosine' or 'constant'")
-        _check(self.warmup_steps >= 0, f"warmup_steps {self.warmup_steps}: expected >= 0")
-        _check(self.weight_decay >= 0, f"weight_decay {self.weight_decay}: expected >= 0")
-        _check(self.grad_clip >= 0, f"grad_clip {self.grad_clip}: expected >= 0")
-        for name in ("near_fraction", "inside_fraction", "local_fraction"):
-            v = getattr(self, name)
-            _check(0 <= v <= 1, f"{name} {v}: expected a fraction in [0, 1]")
-        _check(self.near_fraction + self.inside_fraction <= 1,
-               f"near_fraction + inside_fraction = {self.near_fraction + self.inside_fraction}: expected <= 1")
-        _check(self.local_extent > 0, f"local_extent {self.local_extent}: expected a positive distance in metres")
-        _check(self.loss in ("paper", "inverse", "symmetric", "mixed", "log"),
-               f"loss '{self.loss}': expected 'paper', 'inverse', 'symmetric', 'mixed' or 'log'")
-        _check(self.paper_weight >= 0, f"paper_weight {self.paper_weight}: expected >= 0")
-        _check(self.lower_bound_weight >= 0, f"lower_bound_weight {self.lower_bound_weight}: expected >= 0")
-        _check(self.upper_bound_weight >= 0, f"upper_bound_weight {self.upper_bound_weight}: expected >= 0")
-        _check(self.seam_weight >= 0, f"seam_weight {self.seam_weight}: expected >= 0")
-        _check(self.wall_normal_weight >= 0, f"wall_normal_weight {self.wall_normal_weight}: expected >= 0")
-        _check(0 < self.progressive_start <= 1, f"progressive_start {self.progressive_start}: expected in (0, 1]")
-        _check(0 < self.progressive_fraction <= 1,
-               f"progressive_fraction {self.progressive_fraction}: expected in (0, 1]")
-        _check(self.time_weight >= 0, f"time_weight {self.time_weight}: expected >= 0")
-        _check(self.path_bound_weight >= 0, f"path_bound_weight {self.path_bound_weight}: expected >= 0")
-        _check(self.path_bound_pairs >= 1, f"path_bound_pairs {self.path_bound_pairs}: expected >= 1")
-        _check(self.path_bound_chains >= 0, f"path_bound_chains {self.path_bound_chains}: expected >= 0")
-        _check(0 <= self.path_bound_lower < 1, f"path_bound_lower {self.path_bound_lower}: expected in [0, 1)")
-        _check(self.path_bound_weight == 0 or self.mine_fraction > 0,
-               f"path_bound_weight {self.path_bound_weight}: needs mining (mine_fraction > 0)")
-        _check(0 <= self.mine_fraction < 1, f"mine_fraction {self.mine_fraction}: expected a fraction in [0, 1)")
-        _check(self.mine_every >= 1, f"mine_every {self.mine_every}: expected >= 1 epoch")
-        _check(self.mine_queries >= 1, f"mine_queries {self.mine_queries}: expected >= 1")
-        _check(0 <= self.mine_from <= 1, f"mine_from {self.mine_from}: expected a fraction in [0, 1]")
-        _check(self.td_weight >= 0, f"td_weight {self.td_weight}: expected >= 0")
-        _check(self.td_pairs >= 1, f"td_pairs {self.td_pairs}: expected >= 1")
-        _check(self.td_step > 0, f"td_step {self.td_step}: expected a positive distance in metres")
-        _check(self.td_horizon >= 1, f"td_horizon {self.td_horizon}: expected >= 1 step")
-        _check(self.td_directions >= 0, f"td_directions {self.td_directions}: expected >= 0")
-        _check(self.td_guard >= 0, f"td_guard {self.td_guard}: expected a distance >= 0 in metres")
-        _check(self.td_cost_points >= 1, f"td_cost_points {self.td_cost_points}: expected >= 1")
-        _check(0 <= self.td_from <= 1, f"td_from {self.td_from}: expected a fraction in [0, 1]")
-        _check(self.pairs_per_m2 >= 0 and math.isfinite(self.pairs_per_m2),
-               f"pairs_per_m2 {self.pairs_per_m2}: expected a number >= 0")
-        _check(self.max_pairs_per_epoch >= 0, f"max_pairs_per_epoch {self.max_pairs_per_epoch}: expected >= 0")
-        _check(self.time_budget_s >= 0 and math.isfinite(self.time_budget_s),
-               f"time_budget_s {self.time_budget_s}: expected seconds >= 0 (0 = off)")
-        _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
-        _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")
         return self
 
 
@@ -447,7 +242,7 @@ class FieldConfig:
     method: str = "fbnt"
     """Representation: 'fbnt' (FB-NTFields), 'ntfields' or 'pntfields' (one network over the map, configured by
     ``single``; build their configs with :func:`method_config`). Speed model, sampler and training loop are shared."""
-    robot_radius: float = 0.2
+    robot_radius: float = ROBOT_RADIUS
     """Robot disc/sphere radius in metres; the speed model uses the clearance d_obs - robot_radius."""
     decomposition: DecompositionConfig = field(default_factory=DecompositionConfig)
     """Subdomain layout."""
@@ -482,26 +277,37 @@ class FieldConfig:
         return conv(asdict(self))
 
     @classmethod
-    def from_dict(cls, data: dict) -> "FieldConfig":
-        """Inverse of :meth:`to_dict`; unknown keys are an error."""
-        def build(kls, d):
+    def from_dict(cls, data: dict, where: str = "config") -> "FieldConfig":
+        """Inverse of :meth:`to_dict`; unknown keys are an error. Settings of earlier versions are read by
+        :func:`~fbnt_ompl.field.train_config.migrate_train` (``where`` names the source in its errors)."""
+        def build(kls, d, section):
             if not isinstance(d, dict):
-                raise InputError(f"config section for {kls.__name__}: expected a mapping")
-            names = {f.name for f in fields(kls)}
-            extra = set(d) - names
+                raise InputError(f"config section {section}: expected a mapping")
+            known = {f.name: f for f in fields(kls)}
+            extra = set(d) - set(known)
             if extra:
                 raise InputError(f"{kls.__name__}: unknown settings {sorted(extra)}")
-            defaults = {f.name: f.default for f in fields(kls)}
-            return kls(**{k: _typed(kls.__name__, k, v, defaults[k]) for k, v in d.items()})
+            kw = {}
+            for k, v in d.items():
+                f = known[k]
+                if is_dataclass(f.default_factory):  # a nested section (a loss term's settings)
+                    kw[k] = build(f.default_factory, v, f"{section}.{k}")
+                else:
+                    kw[k] = _typed(kls.__name__, k, v, f.default)
+            return kls(**kw)
 
         data = dict(data)
         sub = {"decomposition": DecompositionConfig, "model": ModelConfig, "speed": SpeedConfig, "train": TrainConfig,
                "single": SingleNetConfig}
-        kw = {k: build(kls, data.pop(k, {})) for k, kls in sub.items()}
+        kw = {}
+        for k, kls in sub.items():
+            d = data.pop(k, {})
+            kw[k] = build(kls, migrate_train(k, d, where) if isinstance(d, dict) else d, k)
         extra = set(data) - {"robot_radius", "method"}
         if extra:
             raise InputError(f"FieldConfig: unknown settings {sorted(extra)}")
-        return cls(robot_radius=_typed("FieldConfig", "robot_radius", data.get("robot_radius", 0.2), 0.2),
+        return cls(robot_radius=_typed("FieldConfig", "robot_radius", data.get("robot_radius", ROBOT_RADIUS),
+                                     ROBOT_RADIUS),
                    method=_typed("FieldConfig", "method", data.get("method", "fbnt"), "fbnt"), **kw)
 
 

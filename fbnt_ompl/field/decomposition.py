@@ -105,7 +105,7 @@ class Decomposition:
             a = np.clip(np.ceil((c - h - world.origin) / world.resolution - 0.5), 0, shape).astype(int)
             b = np.clip(np.floor((c + h - world.origin) / world.resolution - 0.5) + 1, 0, shape).astype(int)
             block = free[tuple(slice(i, j) for i, j in zip(a, b))]
-            if block.size and block.any() and block.mean() > cfg.min_free_fraction:
+            if block.size and block.any():
                 kept.append(g)
         if not kept:
             raise InputError(f"map '{world.name}': no subdomain contains free space")
@@ -228,7 +228,7 @@ class Decomposition:
         if len(cov) and not cov.all():
             bad = free_pts[~cov][0]
             raise InputError(f"decomposition leaves {int((~cov).sum())} free cells uncovered, "
-                             f"e.g. at {np.round(bad, 3).tolist()} m (lower min_free_fraction)")
+                             f"e.g. at {np.round(bad, 3).tolist()} m")
         # overlap graph: kept boxes are neighbours when their grid indices differ by at most 1 per axis
         n = self.n_sub
         adj = np.all(np.abs(self.kept[:, None, :] - self.kept[None, :, :]) <= 1, axis=-1)  # [n, n]

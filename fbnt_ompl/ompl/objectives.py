@@ -38,11 +38,10 @@ from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.ompl import ob, og
 from fbnt_ompl.ompl.registry import LEARNED_HEURISTIC_PLANNERS, LEARNED_HEURISTICS, OBJECTIVES
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.core.sdf import motion_time_batch
 from fbnt_ompl.field.kernels.fbnt import time_pair
 from fbnt_ompl.field.fbnt import TimeField
-from fbnt_ompl.field.speed import max_speed, motion_time_args, target_speed
-from fbnt_ompl.ompl.setup import motion_resolution, state_to_array
+from fbnt_ompl.field.speed import TravelTime, max_speed, target_speed
+from fbnt_ompl.ompl.setup import state_to_array
 
 log = logging.getLogger(__name__)
 
@@ -159,19 +158,19 @@ class _TravelTime:
         self.robot_radius = float(robot_radius)
         self.speed = speed
         """The speed model (the field's own when a model is given)."""
-        self.step = motion_resolution(world, robot_radius)
+        self.travel = TravelTime.of(world, robot_radius, speed)
+        """The travel-time integral (its ``step``: the validator's resolution)."""
+        self.step = self.travel.step
         """Integration step in metres (the validator's resolution)."""
         self.s_max = max_speed(speed)
         """Largest speed (m/s, at most 1): ``|b - a| / s_max`` bounds every motion's time from below."""
-        self._compiled = motion_time_args(world, robot_radius, speed)
         self.motion_cost(world.lo, world.lo)  # loads the compiled kernel now, not inside the first solve
 
     def motion_cost(self, a: np.ndarray, b: np.ndarray, cap: float = math.inf) -> float:
-        """Seconds of the straight motion ``a -> b``, or ``cap`` once it reaches it:
-        :func:`fbnt_ompl.field.speed.motion_time`, compiled (:func:`fbnt_ompl.core.sdf.motion_time_batch`;
-        18 against 76 us per call on random pairs of the tests' 4 x 3 m room, a loaded machine)."""
-        return float(motion_time_batch(np.asarray(a, float)[None], np.asarray(b, float)[None],
-                                       np.array([cap]), self.step, *self._compiled)[0])
+        """Seconds of the straight motion ``a -> b``, or ``cap`` once it reaches it
+        (:class:`~fbnt_ompl.field.speed.TravelTime`, compiled)."""
+        return float(self.travel.segments(np.asarray(a, float)[None], np.asarray(b, float)[None],
+                                          np.array([cap]))[0])
 
     def motionCost(self, s1, s2) -> ob.Cost:  # noqa: N802 (OMPL API)
         return ob.Cost(self.motion_cost(state_to_array(s1, self.dim), state_to_array(s2, self.dim)))

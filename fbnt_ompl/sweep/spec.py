@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.world import ROBOT_RADIUS
 from fbnt_ompl.train.options import TrainOptions
 
 DEFAULT_PLANNERS = "fbnt,rrtconnect,lazyprm,fmm"
@@ -30,7 +31,7 @@ class TrainStage:
     """Training configs by name (default: one config ``default`` with ``fbnt-ompl train``'s defaults)."""
     seeds: list[int] = field(default_factory=lambda: [0])
     """Seeds of weights and training pairs."""
-    robot_radius: float = 0.2
+    robot_radius: float = ROBOT_RADIUS
     """Robot radius in metres."""
     report_queries: int = 100
     """Seeded queries of each field's report (0: no report)."""
@@ -53,7 +54,7 @@ class BenchStage:
     """Seed of the queries and of OMPL."""
     time_limit: float = 10.0
     """Seconds per run."""
-    robot_radius: float = 0.2
+    robot_radius: float = ROBOT_RADIUS
     """Robot radius in metres."""
     objective: str = "length"
     """What the optimising planners minimise: ``length`` or ``time``."""

@@ -7,9 +7,9 @@ the descent of the field being trained (compiled, guarded, on seeded query pairs
 component) and keeps the pairs ``(qs_t, qg_t)`` met along the way. A stalled descent stays at its
 sink for many steps, so the pool oversamples exactly those pairs. The loss is unchanged (eq. 8 or
 the configured form); only where it is evaluated changes, like residual-based adaptive sampling in
-PINNs. Switch: ``TrainConfig.mine_fraction`` (0 = off).
+PINNs. Settings: ``TrainConfig.mining`` (``fraction`` 0 = off).
 
-With a speed model (``TrainConfig.path_bound_weight`` > 0) a round also refines its converged descents under the
+With a speed model (when the path-bound term is on) a round also refines its converged descents under the
 travel-time objective and keeps, along each refined path, its points and the travel time to each: pairs of them
 with the time between them are upper bounds of the optimal time (:meth:`DescentMiner.draw_bounds`). With
 ``chains``, queries whose descent stalled are planned with the planner's aids (subgoal chains through the current
@@ -23,7 +23,7 @@ import logging
 import numpy as np
 
 from fbnt_ompl.core.paths import densify
-from fbnt_ompl.core.sdf import motion_time_batch
+from fbnt_ompl.field.speed import TravelTime
 from fbnt_ompl.descent.descent import ClearanceGuard, extract_paths
 from fbnt_ompl.descent.refine import PathRefiner
 from fbnt_ompl.field.config import SpeedConfig
@@ -130,14 +130,12 @@ class DescentMiner:
     def _bounds(self, paths: list) -> None:
         """Refine ``paths`` and keep their points every :data:`BOUND_SPACING` metres with the time to each."""
         pts, times, spans = [], [], []
-        args = self.refiner.args
         first = 0
         for p in paths:
             q = densify(self.refiner.refine(p, lambda c: True), BOUND_SPACING)  # [m, d]
             if len(q) < 2:
                 continue
-            a, b = np.ascontiguousarray(q[:-1]), np.ascontiguousarray(q[1:])
-            seg = motion_time_batch(a, b, np.full(len(a), np.inf), self.refiner.step, *args)  # [m - 1] seconds
+            seg = TravelTime(self.refiner.args, self.refiner.step).segments(q[:-1], q[1:])  # [m - 1] seconds
             pts.append(q)
             times.append(np.r_[0.0, np.cumsum(seg)])
             spans.append((first, len(q)))

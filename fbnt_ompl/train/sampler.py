@@ -37,10 +37,10 @@ class PairBatch:
     """Target speed S* at the goals, ``[N]``."""
     sight: torch.Tensor | None = None
     """Travel time under S* of the straight segment start -> goal where the robot can travel it, else ``inf``,
-    ``[N]`` (:func:`sight_line_times`; None unless ``upper_bound_weight`` > 0)."""
+    ``[N]`` (:func:`sight_line_times`; only when a term needs ``sight``)."""
     ns: torch.Tensor | None = None
     """Unit vectors away from the nearest obstacle at the starts (gradient of the signed distance), ``[N, d]``
-    (None unless ``wall_normal_weight`` > 0)."""
+    (only when a term needs ``normals``)."""
     ng: torch.Tensor | None = None
     """The same at the goals, ``[N, d]``."""
 
@@ -69,17 +69,15 @@ def sight_line_times(world: GridWorld, robot_radius: float, cfg: FieldConfig, qs
     """Seconds under S* of each straight segment ``qs[i] -> qg[i]`` (``[n, d]``) along which the robot's clearance
     stays >= 0 at the validator's resolution, ``inf`` for the others -> ``[n]`` (compiled:
     :func:`~fbnt_ompl.core.sdf.segment_clear_batch`, :func:`~fbnt_ompl.core.sdf.motion_time_batch`)."""
-    from fbnt_ompl.core.collision import motion_resolution
-    from fbnt_ompl.core.sdf import motion_time_batch, segment_clear_batch, world_grid
-    from fbnt_ompl.field.speed import motion_time_args
+    from fbnt_ompl.core.sdf import segment_clear_batch, world_grid
+    from fbnt_ompl.field.speed import TravelTime
 
     a, b = np.ascontiguousarray(qs, float), np.ascontiguousarray(qg, float)
-    step = motion_resolution(world, robot_radius)
-    free = segment_clear_batch(a, b, step, float(robot_radius), *world_grid(world))  # [n]
+    travel = TravelTime.of(world, robot_radius, cfg.speed)
+    free = segment_clear_batch(a, b, travel.step, float(robot_radius), *world_grid(world))  # [n]
     out = np.full(len(a), np.inf)
     if free.any():
-        out[free] = motion_time_batch(a[free], b[free], np.full(int(free.sum()), np.inf), step,
-                                      *motion_time_args(world, robot_radius, cfg.speed))
+        out[free] = travel.segments(a[free], b[free])
     return out
 
 
@@ -158,8 +156,10 @@ class PairSampler:
         return qs, qg
 
     def batch(self, n: int, device: str | torch.device = "cpu", dtype=torch.float32,
-              extra: tuple[np.ndarray, np.ndarray] | None = None) -> PairBatch:
-        """``n`` pairs with their target speeds as tensors on ``device``.
+              extra: tuple[np.ndarray, np.ndarray] | None = None, needs: frozenset | None = None) -> PairBatch:
+        """``n`` pairs with their target speeds as tensors on ``device``, and what the loss terms ``needs``
+        (``sight``: sight-line times, ``normals``: wall normals; :data:`fbnt_ompl.train.losses.term.NEEDS`;
+        None = what the config's enabled terms need, :func:`fbnt_ompl.train.losses.needs`).
 
         ``extra`` (starts, goals ``[m, d]``, e.g. mined pairs) replaces up to ``m`` of the sampled pairs;
         those with an end outside the covered map are dropped.
@@ -172,13 +172,17 @@ class PairSampler:
             qs, qg = np.concatenate([qs, es]), np.concatenate([qg, eg])
         else:
             qs, qg = self.pairs(n)
+        if needs is None:
+            from fbnt_ompl.train.losses import needs as term_needs
+
+            needs = term_needs(self.cfg)
         sp = self.cfg.speed
         ss = target_speed(self.world.distance(qs), self.r, sp)
         sg = target_speed(self.world.distance(qg), self.r, sp)
         t = lambda a: torch.as_tensor(a, dtype=dtype, device=device)  # noqa: E731
         sight = ns = ng = None
-        if self.cfg.train.upper_bound_weight > 0:
+        if "sight" in needs:
             sight = t(sight_line_times(self.world, self.r, self.cfg, qs, qg))
-        if self.cfg.train.wall_normal_weight > 0:
+        if "normals" in needs:
             ns, ng = t(wall_normals(self.world, qs)), t(wall_normals(self.world, qg))
         return PairBatch(t(qs), t(qg), t(ss), t(sg), sight, ns, ng)

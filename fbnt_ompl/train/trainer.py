@@ -1,14 +1,13 @@
-"""Training loop of a time field (paper eq. 8), with the convergence aids of :class:`TrainConfig`.
+"""Training loop of a time field (paper eq. 8): seeded pairs, the declared loss terms, schedules and rollback.
 
-Each step draws ``batch_size`` pairs, predicts ``T`` and the speeds at both ends by autograd
-(Eikonal equation) and minimises at start and goal eq. 8 ``(sqrt(S/S*) - 1)^2`` (``loss='paper'``), its
-inverse ``(sqrt(S*/S) - 1)^2`` (``'inverse'``, the default: see ``TrainConfig.loss`` for the measurements)
-their sum (``'symmetric'``), ``inverse + paper_weight x paper`` (``'mixed'``) or ``(log sqrt(S/S*))^2`` (``'log'``). Switchable aids, all in :class:`~fbnt_ompl.field.config.TrainConfig`:
-fresh pairs every epoch (``resample``), cosine learning-rate schedule with warm-up (``schedule``),
-gradient clipping (``grad_clip``), a Euclidean lower bound on T (``lower_bound_weight``), a progressive speed rising
-from a blend with the top speed to S* (``progressive_start``), per-pair weights ``exp(-time_weight T)`` (``time_weight``) and
-rollback to the best state when an epoch's loss spikes (``rollback``). The best state (by epoch
-loss) is what the loop returns, also when interrupted with Ctrl-C.
+Each step draws ``batch_size`` pairs and minimises :class:`~fbnt_ompl.train.losses.StepLoss`, the weighted sum of
+the terms that are on (the Eikonal residual of eq. 8, the bounds, the wall-normal and TD terms, each configured by
+its section of :class:`~fbnt_ompl.field.train_config.TrainConfig`); the sampler and the miner provide what those
+terms need. The loop's own aids: fresh pairs every epoch (``resample``), pairs mined from the field's descents
+(``mining``), cosine learning-rate schedule with warm-up (``schedule``), gradient clipping (``grad_clip``), a
+progressive speed rising from a blend with the top speed to S* (``progressive_start``) and rollback to the best
+state when an epoch's loss spikes (``rollback``). The best state (by epoch loss) is what the loop returns, also
+when interrupted with Ctrl-C.
 
 With a :class:`Shard` the same loop is one worker of a data-parallel training (:mod:`fbnt_ompl.train.parallel`
 starts the workers and their ``torch.distributed`` process group): each worker draws its share of every epoch's
@@ -36,8 +35,7 @@ from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.train.mining import DescentMiner
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.methods import field_class
-from fbnt_ompl.train.losses.eikonal import pair_loss, speed_blend
-from fbnt_ompl.train.losses.td import TDRollout, td_loss
+from fbnt_ompl.train.losses import StepLoss
 from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -172,38 +170,6 @@ class _Schedule:
             group["lr"] = tc.lr * f
 
 
-def _step_loss(model, b, cfg: FieldConfig, rollout, prog: float, bounds=None, td_pairs: int | None = None
-               ) -> torch.Tensor:
-    """The loss of one batch: eq. 8 (:func:`pair_loss`) plus, once ``td_from`` is reached, the weighted TD term on
-    the first ``td_pairs`` pairs (default ``TrainConfig.td_pairs``), plus with ``bounds`` (pairs ``a, b [n, d]``
-    and path times ``c [n]``, tensors) the weighted path bound."""
-    tc = cfg.train
-    loss = pair_loss(model, b, cfg, progress=prog)
-    if rollout is not None and prog >= tc.td_from:
-        m = min(tc.td_pairs if td_pairs is None else td_pairs, len(b))
-        loss = loss + tc.td_weight * td_loss(model, rollout, b.qs[:m], b.qg[:m], speed_blend(cfg, prog))
-    if bounds is not None and len(bounds[2]):
-        qa, qb, c = bounds
-        t = model.time(qa, qb)  # [n]
-        bound = torch.relu(t - c)
-        if tc.path_bound_lower > 0:
-            bound = bound + torch.relu(tc.path_bound_lower * c - t)
-        loss = loss + tc.path_bound_weight * ((bound / (c + 0.1)) ** 2).mean()
-    return loss
-
-
-class _BatchLoss(torch.nn.Module):
-    """:func:`_step_loss` as a module around the field, so that ``DistributedDataParallel`` runs it (its forward
-    prepares the gradient averaging of the backward pass)."""
-
-    def __init__(self, model, cfg: FieldConfig, rollout, td_pairs: int):
-        super().__init__()
-        self.model, self.cfg, self.rollout, self.td_pairs = model, cfg, rollout, td_pairs
-
-    def forward(self, b, prog: float, bounds=None) -> torch.Tensor:
-        return _step_loss(self.model, b, self.cfg, self.rollout, prog, bounds, self.td_pairs)
-
-
 def _keep_best(model, opt, cfg: FieldConfig, res: TrainResult, epoch: int, ep_loss: float, best_state: dict,
                done: float) -> dict:
     """After an epoch: keep its state when it is the best so far (always while the progressive speed still ramps:
@@ -232,7 +198,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
 
     ``progress`` shows a progress bar. With ``cfg.train.time_budget_s`` the run lasts that long (see there).
     Each epoch draws its pairs (with mined pairs when mining is on), takes ``steps_per_epoch`` optimiser steps
-    of :func:`_step_loss`, then keeps the best state or rolls back (:func:`_keep_best`).
+    of :class:`~fbnt_ompl.train.losses.StepLoss`, then keeps the best state or rolls back (:func:`_keep_best`).
 
     ``shard``: run as that worker of a data-parallel training whose ``torch.distributed`` process group is
     initialised (module docstring); every worker takes the same number of steps per epoch, on its share of the
@@ -246,7 +212,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     sh = shard or Shard()
     budget = float(tc.time_budget_s)
     sampler = PairSampler(world, model.dec, cfg, seed=sh.seed(tc.seed))
-    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=0.0)
     n_all = epoch_pairs(world, cfg)
     scale = n_all / tc.pairs_per_epoch  # the budget's growth with the map, also applied to mining
     steps_per_epoch = math.ceil(n_all / tc.batch_size)
@@ -260,18 +226,18 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
     t0 = time.perf_counter()
     sched = _Schedule(cfg, total, opt, res, shared=shard is not None)
     data = None
-    miner = DescentMiner(world, cfg.robot_radius, queries=max(1, sh.share(int(round(tc.mine_queries * scale)))),
-                         seed=sh.seed(tc.seed + 1), bounds=cfg.speed if tc.path_bound_weight > 0 else None,
-                         chains=sh.share(tc.path_bound_chains) if tc.path_bound_weight > 0 else 0
-                         ) if tc.mine_fraction > 0 else None
-    rollout = TDRollout(world, cfg, dev) if tc.td_weight > 0 else None
-    if shard is None:
-        step_loss = lambda b, prog, bounds: _step_loss(model, b, cfg, rollout, prog, bounds)  # noqa: E731
-    else:
+    step_loss = StepLoss(model, world, cfg, dev, share=sh.share)
+    path_bounds = "path_bounds" in step_loss.needs
+    mc = tc.mining
+    miner = DescentMiner(world, cfg.robot_radius, queries=max(1, sh.share(int(round(mc.queries * scale)))),
+                         seed=sh.seed(tc.seed + 1), bounds=cfg.speed if path_bounds else None,
+                         chains=sh.share(tc.path_bound.chains) if path_bounds else 0
+                         ) if mc.fraction > 0 else None
+    needs = step_loss.needs
+    if shard is not None:
         from torch.nn.parallel import DistributedDataParallel
 
-        step_loss = DistributedDataParallel(_BatchLoss(model, cfg, rollout, sh.share(tc.td_pairs)),
-                                            forward_sync_buffers=False)  # buffers are seeded constants
+        step_loss = DistributedDataParallel(step_loss, forward_sync_buffers=False)  # buffers are seeded constants
     bar = tqdm(total=total or None, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
     try:
         if budget:
@@ -283,16 +249,16 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
         while (epoch + 1 < tc.epochs) if not budget else (epoch < 0 or sched.done() < 1.0):
             epoch += 1
             extra = None
-            if miner is not None and sched.done() >= tc.mine_from:
+            if miner is not None and sched.done() >= mc.start:
                 mine_epoch = epoch if mine_epoch is None else mine_epoch
-                if (epoch - mine_epoch) % tc.mine_every == 0 or len(miner.pool_s) == 0:
+                if (epoch - mine_epoch) % mc.every == 0 or len(miner.pool_s) == 0:
                     tm = time.perf_counter()
                     miner.mine(model)
                     res.mined_s += time.perf_counter() - tm
                     bar.set_description(f"train (mined, {miner.stalled}/{miner.queries} stalled)")
-                extra = miner.draw(int(round(tc.mine_fraction * n_pairs)))
+                extra = miner.draw(int(round(mc.fraction * n_pairs)))
             if data is None or tc.resample or extra is not None:
-                data = sampler.batch(n_pairs, device=dev, extra=extra)
+                data = sampler.batch(n_pairs, device=dev, extra=extra, needs=needs)
             perm = torch.randperm(len(data), generator=gen).to(dev)
             tot, cnt = 0.0, 0
             for s in range(steps_per_epoch):
@@ -307,7 +273,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                 bounds = None
                 if miner is not None and miner.refiner is not None:
                     bounds = tuple(torch.as_tensor(x, dtype=data.qs.dtype, device=dev)
-                                   for x in miner.draw_bounds(sh.share(tc.path_bound_pairs)))
+                                   for x in miner.draw_bounds(sh.share(tc.path_bound.pairs)))
                 loss = step_loss(b, prog, bounds)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()

@@ -23,7 +23,7 @@ BENCH = ROOT / "benchmarks"
 TINY_FIELD = {"decomposition": {"subdomains": [2, 2], "bounds": "map"},
               "model": {"fourier_features": 8, "hidden": [16, 16], "embedding": 8},
               "train": {"epochs": 2, "pairs_per_epoch": 1000, "pairs_per_m2": 0.0, "batch_size": 500,
-                        "local_extent": 1.5, "td_pairs": 100, "mine_queries": 10}}
+                        "local_extent": 1.5, "td": {"pairs": 100}, "mining": {"queries": 10}}}
 
 
 def run(script: str, *args, cwd: Path = ROOT, timeout: int = 600) -> subprocess.CompletedProcess:

@@ -46,7 +46,7 @@ def tiny_field_config(path: Path, pairs: int = 2000, epochs: int = 3) -> Path:
     cfg = {"decomposition": {"subdomains": [2, 2], "bounds": "map"},
            "model": {"fourier_features": 8, "hidden": [16, 16], "embedding": 8},
            "train": {"epochs": epochs, "pairs_per_epoch": pairs, "pairs_per_m2": 0.0, "batch_size": 1000,
-                     "local_extent": 1.5, "td_pairs": 200, "mine_queries": 20}}
+                     "local_extent": 1.5, "td": {"pairs": 200}, "mining": {"queries": 20}}}
     path.write_text(yaml.safe_dump(cfg))
     return path
 

@@ -35,17 +35,38 @@ def test_round_trip_gives_identical_field(saved, world):
 
 
 def test_a_setting_the_checkpoint_predates_reads_as_it_was_trained(saved, world):
-    """A checkpoint written before ``wall_normal_weight`` existed was trained without the term, whatever today's
-    default is; one that stores the setting keeps its value."""
+    """A checkpoint written before the wall-normal term existed was trained without it, whatever today's default
+    is; one that stores the setting keeps its value."""
     model, path = saved
     data = torch.load(path, weights_only=True)
-    assert data["config"]["train"]["wall_normal_weight"] == model.cfg.train.wall_normal_weight
-    del data["config"]["train"]["wall_normal_weight"]
+    assert data["config"]["train"]["wall_normal"]["weight"] == model.cfg.train.wall_normal.weight
+    del data["config"]["train"]["wall_normal"]
     torch.save(data, path)
-    assert load_field(path, world).cfg.train.wall_normal_weight == 0.0
-    data["config"]["train"]["wall_normal_weight"] = 0.25
+    assert load_field(path, world).cfg.train.wall_normal.weight == 0.0
+    data["config"]["train"]["wall_normal"] = {"weight": 0.25}
     torch.save(data, path)
-    assert load_field(path, world).cfg.train.wall_normal_weight == 0.25
+    assert load_field(path, world).cfg.train.wall_normal.weight == 0.25
+
+
+def test_a_checkpoint_with_flat_training_settings_loads_them_into_the_terms(saved, world):
+    """Checkpoints written before the loss terms were declared store flat names (``td_weight``, ``mine_every``) and
+    settings removed since at the value that behaves as today's code: they load to the config they were trained
+    with; a removed setting at another value is refused in one line."""
+    model, path = saved
+    data = torch.load(path, weights_only=True)
+    flat = {k: v for k, v in data["config"]["train"].items() if not isinstance(v, dict)}
+    flat.update(loss="inverse", paper_weight=0.1, lower_bound_weight=1.0, td_weight=0.5, td_pairs=321,
+                td_from=0.2, td_directions=0, time_weight=0.0, weight_decay=0.0, mine_every=7,
+                wall_normal_weight=0.0, path_bound_lower=0.0)
+    data["config"]["train"] = flat
+    data["config"]["speed"]["margin"] = 0.0
+    torch.save(data, path)
+    cfg = load_field(path, world).cfg.train
+    assert (cfg.td.weight, cfg.td.pairs, cfg.td.start, cfg.mining.every, cfg.wall_normal.weight) == (0.5, 321, 0.2, 7, 0.0)
+    data["config"]["train"]["time_weight"] = 0.5
+    torch.save(data, path)
+    with pytest.raises(InputError, match="time_weight 0.5 was removed"):
+        load_field(path, world)
 
 
 def test_other_map_is_an_error_unless_forced(saved):

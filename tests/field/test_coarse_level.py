@@ -99,7 +99,7 @@ def test_compiled_twin_matches_autograd(world):
 
 
 def test_two_level_checkpoint_round_trip_and_training(world, tmp_path):
-    model, res = train(world, _two_level_config(epochs=2, mine_fraction=0.0), progress=False)
+    model, res = train(world, _two_level_config(epochs=2, mining={"fraction": 0.0}), progress=False)
     fresh = build_model(world, _two_level_config())
     moved = [not torch.equal(a, b) for a, b in zip(model.coarse.parameters(), fresh.coarse.parameters())]
     assert res.steps > 0 and all(moved)  # the coarse level is trained

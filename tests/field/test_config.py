@@ -19,10 +19,13 @@ from fbnt_ompl.field.config import DecompositionConfig, FieldConfig, SpeedConfig
     (lambda c: setattr(c.model, "embedding", 0), "embedding"),
     (lambda c: setattr(c.train, "lr", 0.0), "lr"),
     (lambda c: setattr(c.train, "near_fraction", 1.5), "near_fraction"),
-    (lambda c: setattr(c.train, "loss", "l2"), "loss"),
+    (lambda c: setattr(c.train.eikonal, "form", "l2"), "eikonal.form"),
     (lambda c: setattr(c.train, "rollback", 0.5), "rollback"),
-    (lambda c: setattr(c.train, "mine_fraction", 1.0), "mine_fraction"),
-    (lambda c: setattr(c.train, "mine_every", 0), "mine_every"),
+    (lambda c: setattr(c.train.mining, "fraction", 1.0), "mining.fraction"),
+    (lambda c: setattr(c.train.mining, "every", 0), "mining.every"),
+    (lambda c: setattr(c.train.td, "horizon", 0), "td.horizon"),
+    (lambda c: setattr(c.train.path_bound, "weight", 1.0) or setattr(c.train.mining, "fraction", 0.0),
+     "needs mining"),
 ])
 def test_bad_values_give_one_line_errors(mutate, word):
     cfg = FieldConfig()
@@ -90,7 +93,8 @@ def test_the_paper_config_switches_off_every_training_addition():
 
     paper = read_field_config(str(Path(__file__).resolve().parents[2] / "configs" / "paper.yaml")).train
     default = TrainConfig()
-    assert (paper.loss, default.loss) == ("paper", "inverse")
-    for name, off in (("lower_bound_weight", 0.0), ("progressive_start", 1.0), ("mine_fraction", 0.0),
-                      ("td_weight", 0.0), ("pairs_per_m2", 0.0), ("wall_normal_weight", 0.0)):
-        assert getattr(paper, name) == off and getattr(default, name) != off, name
+    assert (paper.eikonal.form, default.eikonal.form) == ("paper", "inverse")
+    for name, off in (("lower_bound.weight", 0.0), ("progressive_start", 1.0), ("mining.fraction", 0.0),
+                      ("td.weight", 0.0), ("pairs_per_m2", 0.0), ("wall_normal.weight", 0.0)):
+        get = lambda c: getattr(getattr(c, name.split(".")[0]), name.split(".")[1]) if "." in name else getattr(c, name)  # noqa: E731
+        assert get(paper) == off and get(default) != off, name

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -76,8 +77,11 @@ def test_target_width_and_free_bounds(world):
 
 
 def test_uncovered_free_space_is_an_error(world):
+    dec = Decomposition.build(world, DecompositionConfig(subdomains=(4, 4), bounds="map"))
+    inner = np.all(dec.kept == [1, 1], axis=1)  # an inner box, free in its core cell
+    lost = dataclasses.replace(dec, kept=dec.kept[~inner])  # lost: the invariant check names the uncovered cells
     with pytest.raises(InputError, match="uncovered"):
-        Decomposition.build(world, DecompositionConfig(subdomains=(4, 4), bounds="map", min_free_fraction=0.9))
+        lost.check(world)
 
 
 def test_all_obstacle_map_is_an_error():

@@ -41,10 +41,10 @@ def test_batch_takes_extra_pairs_and_drops_uncovered_ones():
 
 def test_training_with_mining_records_its_time():
     world = walls_world()
-    cfg = small_config(epochs=4, mine_fraction=0.3, mine_every=2, mine_queries=16, mine_from=0.25)
+    cfg = small_config(epochs=4, mining={"fraction": 0.3, "every": 2, "queries": 16, "start": 0.25})
     _, res = train(world, cfg, progress=False)
     assert res.mined_s > 0 and np.isfinite(res.best_loss)
-    cfg.train.mine_fraction = 0.0
+    cfg.train.mining.fraction = 0.0
     _, res0 = train(world, cfg, progress=False)
     assert res0.mined_s == 0.0
 
@@ -73,7 +73,7 @@ def test_path_bounds_are_travel_times_along_refined_descents(empty_field):
     along the path: never below the straight-line time (S* <= 1), never below the segment's own travel time
     where the segment is the path, and the loss term is zero where T is below them."""
     from fbnt_ompl.field.speed import motion_time
-    from fbnt_ompl.train.trainer import _step_loss
+    from fbnt_ompl.train.losses import StepLoss
 
     world = walls_world()
     miner = DescentMiner(world, 0.1, queries=64, max_steps=300, seed=3, bounds=empty_field.cfg.speed)
@@ -88,14 +88,16 @@ def test_path_bounds_are_travel_times_along_refined_descents(empty_field):
     p, t = miner.bound_points[start:start + count], miner.bound_times[start:start + count]
     seg = motion_time(world, 0.1, empty_field.cfg.speed, p[0], p[1], miner.refiner.step)
     assert abs((t[1] - t[0]) - seg) < 1e-6 * max(seg, 1.0)
-    cfg = small_config(path_bound_weight=1.0)
+    cfg = small_config(path_bound={"weight": 1.0}, td={"weight": 0.0})
+    step_loss = StepLoss(empty_field, world, cfg)
+    assert "path_bounds" in step_loss.needs
     pairs = PairSampler(world, empty_field.dec, cfg, seed=0).batch(64, dtype=torch.float32)
     ta, tb = torch.as_tensor(a, dtype=torch.float32), torch.as_tensor(b, dtype=torch.float32)
     big = torch.full((400,), 1e6)
-    with_slack = _step_loss(empty_field, pairs, cfg, None, 1.0, (ta, tb, big))
-    without = _step_loss(empty_field, pairs, cfg, None, 1.0, None)
+    with_slack = step_loss(pairs, 1.0, (ta, tb, big))
+    without = step_loss(pairs, 1.0, None)
     assert float(with_slack.detach()) == float(without.detach())  # T far below every bound: no penalty
-    tight = _step_loss(empty_field, pairs, cfg, None, 1.0, (ta, tb, torch.zeros(400)))
+    tight = step_loss(pairs, 1.0, (ta, tb, torch.zeros(400)))
     assert float(tight.detach()) > float(without.detach())
 
 
@@ -105,12 +107,12 @@ def test_training_with_path_bounds_runs_and_needs_mining():
     from fbnt_ompl.core.errors import InputError
 
     world = walls_world()
-    cfg = small_config(epochs=3, mine_fraction=0.3, mine_every=1, mine_queries=16, mine_from=0.3,
-                       path_bound_weight=1.0, path_bound_pairs=64)
+    cfg = small_config(epochs=3, mining={"fraction": 0.3, "every": 1, "queries": 16, "start": 0.3},
+                       path_bound={"weight": 1.0, "pairs": 64})
     _, res = train(world, cfg, progress=False)
     assert np.isfinite(res.best_loss) and res.mined_s > 0
     with pytest.raises((InputError, ValueError)):
-        small_config(path_bound_weight=1.0, mine_fraction=0.0).validate()
+        small_config(path_bound={"weight": 1.0}, mining={"fraction": 0.0}).validate()
 
 
 def test_stalled_mining_queries_get_planner_paths_for_the_bounds(empty_field):
@@ -130,15 +132,16 @@ def test_stalled_mining_queries_get_planner_paths_for_the_bounds(empty_field):
 
 
 def test_lower_path_bound_lifts_a_time_below_the_fraction_of_the_path(empty_field):
-    from fbnt_ompl.train.trainer import _step_loss
+    from fbnt_ompl.train.losses import StepLoss
 
     world = walls_world()
-    cfg, low = small_config(path_bound_weight=1.0), small_config(path_bound_weight=1.0, path_bound_lower=0.9)
+    cfg = small_config(path_bound={"weight": 1.0}, td={"weight": 0.0})
+    low = small_config(path_bound={"weight": 1.0, "lower": 0.9}, td={"weight": 0.0})
     pairs = PairSampler(world, empty_field.dec, cfg, seed=0).batch(64, dtype=torch.float32)
     a = torch.tensor([[0.5, 3.5], [3.5, 3.5]])
     b = torch.tensor([[0.5, 3.0], [3.5, 1.0]])
     t = empty_field.time(a, b).detach()  # [2]
     for c, penalised in ((t / 0.95, False), (t / 0.8, True)):  # T at 0.95 and at 0.8 of the path's time
-        plain = float(_step_loss(empty_field, pairs, cfg, None, 1.0, (a, b, c)).detach())
-        lifted = float(_step_loss(empty_field, pairs, low, None, 1.0, (a, b, c)).detach())
+        plain = float(StepLoss(empty_field, world, cfg)(pairs, 1.0, (a, b, c)).detach())
+        lifted = float(StepLoss(empty_field, world, low)(pairs, 1.0, (a, b, c)).detach())
         assert (lifted > plain) == penalised

@@ -14,7 +14,7 @@ import torch
 from fbnt_ompl.core.errors import WorkerFailed
 from fbnt_ompl.field.checkpoint import read_checkpoint
 from fbnt_ompl.pipeline import train_and_save
-from fbnt_ompl.train.losses.eikonal import pair_loss
+from fbnt_ompl.train.losses import pair_loss
 from fbnt_ompl.train.parallel import train_parallel
 from fbnt_ompl.train.sampler import PairSampler
 from fbnt_ompl.train.trainer import Shard, build_model, train
@@ -41,7 +41,7 @@ def test_a_group_of_one_is_the_single_worker_training(tmp_path):
     import torch.distributed as dist
 
     w = walls_world()
-    cfg = small_config(epochs=3, mine_fraction=0.2, mine_from=0.3, mine_every=1, path_bound_weight=1.0)
+    cfg = small_config(epochs=3, mining={"fraction": 0.2, "start": 0.3, "every": 1}, path_bound={"weight": 1.0})
     single_model, single = train(w, cfg, progress=False)
     dist.init_process_group("gloo", init_method=f"file://{tmp_path / 'group'}", rank=0, world_size=1)
     try:

@@ -81,7 +81,7 @@ FLOOR = (1 / 15) ** 2 * (29 / 15) ** 2  # TSDF at the d_min = 0.02 m clip: 0.02 
 ])
 def test_target_speed_at_known_clearance(d_obs, expected):
     cfg = SpeedConfig()
-    assert (cfg.d_min, cfg.d_max, cfg.margin, cfg.s_const) == (0.02, 0.3, 0.0, 1.0)
+    assert (cfg.d_min, cfg.d_max, cfg.s_const) == (0.02, 0.3, 1.0)
     assert float(target_speed(np.array([d_obs]), R, cfg)[0]) == pytest.approx(expected, rel=1e-12)
     t = target_speed(torch.tensor([d_obs], dtype=torch.float64), R, cfg)
     assert isinstance(t, torch.Tensor) and float(t[0]) == pytest.approx(expected, rel=1e-12)
@@ -91,8 +91,6 @@ def test_speed_margin_scale_and_limits():
     cfg = SpeedConfig()
     assert speed_floor(cfg) == pytest.approx(FLOOR, rel=1e-12)
     assert free_speed(cfg) == 1.0 and max_speed(cfg) == 1.0
-    margin = SpeedConfig(margin=0.05)  # clearance = d - r - 0.05: d = 0.3 is clearance 0.15 again
-    assert float(target_speed(np.array([0.3]), R, margin)[0]) == pytest.approx(0.5625, rel=1e-12)
     half = SpeedConfig(s_const=0.5)  # TSDF = 0.5 / 0.3 * clearance: at most 0.5, free speed 0.5625
     assert float(tsdf(np.array([1.0]), R, half)[0]) == pytest.approx(0.5)
     assert free_speed(half) == pytest.approx(0.5625) and max_speed(half) == pytest.approx(0.5625)

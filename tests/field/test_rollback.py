@@ -8,11 +8,12 @@ import pytest
 import torch
 
 import fbnt_ompl.train.trainer as trainer
+from fbnt_ompl.train.losses import StepLoss
 from fieldtest_helpers import small_config, walls_world
 
 
 def _config():
-    cfg = small_config(epochs=4, td_weight=0.0, mine_fraction=0.0, progressive_start=1.0, rollback=3.0)
+    cfg = small_config(epochs=4, td={"weight": 0.0}, mining={"fraction": 0.0}, progressive_start=1.0, rollback=3.0)
     cfg.train.pairs_per_m2 = 0.0
     return cfg
 
@@ -24,7 +25,7 @@ def _steps_per_epoch(world, cfg) -> int:
 def test_a_loss_spike_rolls_back(monkeypatch):
     world, cfg = walls_world(), _config()
     per_epoch = _steps_per_epoch(world, cfg)
-    real = trainer.pair_loss
+    real = StepLoss.forward
     calls = {"n": 0}
 
     def spiking(*args, **kw):
@@ -32,7 +33,7 @@ def test_a_loss_spike_rolls_back(monkeypatch):
         loss = real(*args, **kw)
         return loss * 1e4 if 2 * per_epoch < calls["n"] <= 3 * per_epoch else loss  # epoch 2 spikes
 
-    monkeypatch.setattr(trainer, "pair_loss", spiking)
+    monkeypatch.setattr(StepLoss, "forward", spiking)
     model, res = trainer.train(world, cfg, progress=False)
     assert res.rollbacks == 1
     assert res.history[2] > 3 * min(res.history[:2])
@@ -43,18 +44,18 @@ def test_a_loss_spike_rolls_back(monkeypatch):
 def test_ctrl_c_returns_the_best_state(monkeypatch):
     world, cfg = walls_world(), _config()
     per_epoch = _steps_per_epoch(world, cfg)
-    real = trainer.pair_loss
+    real = StepLoss.forward
     seen = {"n": 0, "state": None}
 
-    def interrupted(model, *args, **kw):
+    def interrupted(self, *args, **kw):
         seen["n"] += 1
         if seen["n"] == 2 * per_epoch + 1:  # first step of epoch 2: the weights are those after epoch 1
-            seen["state"] = copy.deepcopy(model.state_dict())
+            seen["state"] = copy.deepcopy(self.model.state_dict())
         if seen["n"] == 2 * per_epoch + 2:
             raise KeyboardInterrupt
-        return real(model, *args, **kw)
+        return real(self, *args, **kw)
 
-    monkeypatch.setattr(trainer, "pair_loss", interrupted)
+    monkeypatch.setattr(StepLoss, "forward", interrupted)
     model, res = trainer.train(world, cfg, progress=False)
     assert res.interrupted and res.epochs == 2
     assert res.best_epoch == 1  # the loss fell in epoch 1: its state is the best
@@ -68,7 +69,7 @@ def test_ctrl_c_before_any_epoch_reports_no_epoch(monkeypatch):
     def at_once(*args, **kw):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(trainer, "pair_loss", at_once)
+    monkeypatch.setattr(StepLoss, "forward", at_once)
     _, res = trainer.train(world, cfg, progress=False)
     assert res.interrupted and res.epochs == 0  # what run_train needs to keep an existing checkpoint
 

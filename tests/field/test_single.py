@@ -17,7 +17,7 @@ from fbnt_ompl.train.trainer import build_model, train
 
 def _baseline(method: str, parameters: int = 3000, fourier: int = 16) -> FieldConfig:
     cfg = method_config(method, parameters=parameters)
-    small = small_config(epochs=4, pairs_per_epoch=2000, batch_size=500, td_pairs=100, mine_queries=16)
+    small = small_config(epochs=4, pairs_per_epoch=2000, batch_size=500, td={"pairs": 100}, mining={"queries": 16})
     cfg.robot_radius, cfg.decomposition, cfg.train = small.robot_radius, small.decomposition, small.train
     if method == "pntfields":
         cfg.single.fourier_features = fourier
@@ -109,7 +109,7 @@ def test_training_lowers_the_loss_and_the_checkpoint_records_the_method(method, 
     from fbnt_ompl.field.checkpoint import load_field, read_checkpoint, save_field
 
     from fbnt_ompl.train.sampler import PairSampler
-    from fbnt_ompl.train.losses.eikonal import pair_loss
+    from fbnt_ompl.train.losses import pair_loss
 
     world = walls_world()
     cfg = _baseline(method)

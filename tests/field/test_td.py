@@ -59,7 +59,7 @@ def test_td_loss_sees_a_spurious_minimum_the_eikonal_loss_does_not():
     w = empty_world(60)
     cfg = FieldConfig(robot_radius=0.0)
     cfg.speed.d_min, cfg.speed.d_max = 0.005, 0.02
-    cfg.train.td_step = 0.3
+    cfg.train.td.step = 0.3
 
     class Ring(torch.nn.Module):
         cfg = None
@@ -99,7 +99,7 @@ def test_budget_grows_with_the_free_area():
 def test_training_with_td_runs_and_reports_finite_loss(world):
     from fbnt_ompl.train.trainer import train
 
-    cfg = small_config(epochs=3, td_weight=1.0, td_pairs=200, td_horizon=2, td_from=0.0)
+    cfg = small_config(epochs=3, td={"weight": 1.0, "pairs": 200, "horizon": 2, "start": 0.0})
     model, res = train(world, cfg, progress=False)
     steps_per_epoch = -(-epoch_pairs(world, cfg) // cfg.train.batch_size)
     assert np.isfinite(res.best_loss) and res.steps == 3 * steps_per_epoch

@@ -53,7 +53,7 @@ def _tiny_map_and_config(tmp_path):
     occ = np.zeros((40, 30), bool)
     occ[18:22, :20] = True
     save_ros_map(GridWorld(occ, 0.1, np.zeros(2), name="tiny"), tmp_path / "tiny.yaml")
-    cfg = tiny_config(0.1, epochs=2, pairs_per_epoch=1000, pairs_per_m2=0.0, batch_size=500, mine_queries=20)
+    cfg = tiny_config(0.1, epochs=2, pairs_per_epoch=1000, pairs_per_m2=0.0, batch_size=500, mining={"queries": 20})
     (tmp_path / "field.yaml").write_text(yaml.safe_dump(cfg.to_dict()))
     return str(tmp_path / "tiny.yaml"), str(tmp_path / "field.yaml")
 

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from fbnt_ompl.train.sampler import PairSampler, wall_normals
-from fbnt_ompl.train.losses.eikonal import pair_loss
+from fbnt_ompl.train.losses import pair_loss
 from fbnt_ompl.train.trainer import build_model, train
 
 from fieldtest_helpers import small_config
@@ -21,9 +21,9 @@ def trained_empty_field():
     return train(make_world(), make_config(), progress=False)[0]
 
 
-@pytest.mark.parametrize("loss", ["inverse", "log"])
-def test_a_few_dozen_steps_lower_the_loss(world, loss):
-    cfg = small_config(epochs=1, pairs_per_epoch=20000, batch_size=500, warmup_steps=5, loss=loss)
+@pytest.mark.parametrize("form", ["inverse", "paper"])
+def test_a_few_dozen_steps_lower_the_loss(world, form):
+    cfg = small_config(epochs=1, pairs_per_epoch=20000, batch_size=500, warmup_steps=5, eikonal={"form": form})
     model = build_model(world, cfg)
     held = PairSampler(world, model.dec, cfg, seed=99).batch(2000)
     before = float(pair_loss(model, held, cfg).detach())
@@ -90,12 +90,12 @@ def test_sight_line_times_are_the_free_segments_travel_times():
 
 def test_upper_bound_penalises_only_a_time_above_the_sight_line(world):
     torch.manual_seed(0)
-    cfg = small_config(upper_bound_weight=1.0)
+    cfg = small_config(upper_bound={"weight": 1.0})
     model = build_model(world, cfg)
     sampler = PairSampler(world, model.dec, cfg, seed=3)
     b = sampler.batch(400, dtype=torch.float32)
     assert b.sight is not None and torch.isfinite(b.sight).any() and torch.isinf(b.sight).any()
-    off = small_config(upper_bound_weight=0.0)
+    off = small_config(upper_bound={"weight": 0.0})
     with_ub = pair_loss(model, b, cfg).item()
     without = pair_loss(model, b, off).item()
     t = model.time_and_speed(b.qs, b.qg)[0].detach()
@@ -107,7 +107,7 @@ def test_upper_bound_penalises_only_a_time_above_the_sight_line(world):
 
 def test_seam_spread_is_zero_inside_one_subdomain_and_enters_the_loss(world):
     torch.manual_seed(0)
-    cfg = small_config(seam_weight=0.5)
+    cfg = small_config(seam={"weight": 0.5})
     model = build_model(world, cfg)
     sampler = PairSampler(world, model.dec, cfg, seed=4)
     b = sampler.batch(300, dtype=torch.float32)
@@ -131,7 +131,7 @@ def test_wall_normals_point_away_from_the_nearest_obstacle(world):
 def test_wall_normal_term_turns_the_descent_away_from_walls(world):
     """Trained with the term, -grad T at points of the slow band points away from the nearest wall far more often
     than without it (the same seed and steps); measured margin of the mean cosine 0.49. The one-sided term
-    (``wall_normal_inward``) turns it less (it only penalises heading into the wall): measured margin 0.12 (seeds 0-2:
+    (``wall_normal.inward``) turns it less (it only penalises heading into the wall): measured margin 0.12 (seeds 0-2:
     0.10-0.14)."""
     rng = np.random.default_rng(5)
     free = world.cell_centres()[~world.occupied]
@@ -141,13 +141,13 @@ def test_wall_normal_term_turns_the_descent_away_from_walls(world):
     n = wall_normals(world, q)
     cos = {}
     for weight, inward in ((0.0, False), (1.0, False), (1.0, True)):
-        cfg = small_config(epochs=15, wall_normal_weight=weight, wall_normal_inward=inward, mine_fraction=0.0)
+        cfg = small_config(epochs=15, wall_normal={"weight": weight, "inward": inward}, mining={"fraction": 0.0})
         model, _ = train(world, cfg, progress=False)
         _, grad = model.time_and_grad(q, g)
         cos[weight, inward] = float(((-grad * n).sum(1) / np.linalg.norm(grad, axis=1)).mean())
     assert cos[1.0, False] > cos[0.0, False] + 0.2
     assert cos[0.0, False] + 0.05 < cos[1.0, True] < cos[1.0, False]
-    cfg = small_config(wall_normal_weight=1.0)
+    cfg = small_config(wall_normal={"weight": 1.0})
     b = PairSampler(world, build_model(world, cfg).dec, cfg, seed=3).batch(10)
-    off = small_config(wall_normal_weight=0.0)
+    off = small_config(wall_normal={"weight": 0.0})
     assert b.ns.shape == (10, 2) and PairSampler(world, model.dec, off, seed=3).batch(10).ns is None

@@ -14,7 +14,7 @@ from fbnt_ompl.core.world import GridWorld
 TINY_FIELD = {"decomposition": {"subdomains": [2, 2], "bounds": "map"},
               "model": {"fourier_features": 8, "hidden": [16, 16], "embedding": 8},
               "train": {"epochs": 3, "pairs_per_epoch": 2000, "pairs_per_m2": 0.0, "batch_size": 1000,
-                        "local_extent": 1.5, "td_pairs": 200, "mine_queries": 20}}
+                        "local_extent": 1.5, "td": {"pairs": 200}, "mining": {"queries": 20}}}
 
 
 @pytest.fixture(scope="session")

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from fbnt_ompl.core.world import GridWorld
+from fbnt_ompl.core.world import ROBOT_RADIUS, GridWorld
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +56,7 @@ class FloorPlanConfig:
     """Cell size of the occupancy grid in metres."""
     seed: int = 0
     """Random seed; the same config gives the same map."""
-    check_radius: float = 0.2
+    check_radius: float = ROBOT_RADIUS
     """Robot radius in metres for the connectivity check of the free space."""
     area_tolerance: float = 0.01
     """Relative tolerance of the free-area match the scale iteration aims for."""

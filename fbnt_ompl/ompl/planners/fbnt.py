@@ -21,7 +21,7 @@ import numpy as np
 
 from fbnt_ompl.ompl import ob, og
 from fbnt_ompl.descent.descent import ClearanceGuard
-from fbnt_ompl.descent.options import DEFAULT_FOLLOW, DEFAULT_GUARD, DescentOptions
+from fbnt_ompl.descent.options import DESCENT_SETTINGS, DescentOptions
 from fbnt_ompl.descent.refine import PathRefiner
 from fbnt_ompl.descent.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
 from fbnt_ompl.field.fbnt import TimeField
@@ -94,27 +94,25 @@ def invalid_stretches(si: ob.SpaceInformation, points: np.ndarray, motion=None) 
 class FBNTPlanner(PythonPlanner):
     """Learned FB-NTFields planner for a ``SpaceInformation`` over a real vector space in metres.
 
-    Settings (documented attributes): ``step`` (gamma, metres per descent step at unit speed),
-    ``tolerance`` (start and goal halves join when closer, metres), ``max_steps`` (descent step
-    budget), ``repair`` (replan invalid stretches with RRTConnect), ``simplify_tolerance`` (metres:
-    waypoints within it of the line through their neighbours are dropped before the checks; 0 keeps all),
-    ``guard`` (metres of robot clearance the descent keeps, using ``world``'s distance grid; None = off,
-    and off when no ``world`` is given), ``fallback`` (a stalled bidirectional descent is retried moving only
-    the start, then only the goal), ``follow`` (rounds of boundary following for ends still stalled against an
-    obstacle, 2D with the guard; 0 = off), ``subgoals`` (chain short descents through the field's subgoal graph
-    when the direct descent fails; needs ``world``; the graph comes from the checkpoint or is built in ``setup``),
-    ``refine`` (replace the found path by a faster one under the travel-time objective, shortcuts and an elastic band
-    on ``world``'s TSDF speed, where it passes the same checks: :mod:`fbnt_ompl.descent.refine`; needs ``world``).
+    Settings: its own, ``repair`` (replan invalid stretches with RRTConnect) and ``simplify_tolerance`` (metres:
+    waypoints within it of the line through their neighbours are dropped before the checks; 0 keeps all), and the
+    descent's, the fields of :class:`~fbnt_ompl.descent.options.DescentOptions` (``options``, or each by name as a
+    keyword: ``step``, ``tolerance``, ``max_steps``, ``guard``, ``fallback``, ``follow``, ``subgoals``, ``refine``).
+    The guard, the subgoal chains and the refinement need ``world`` (its distance grid and TSDF speed) and are off
+    without it; the subgoal graph comes from the checkpoint or is built in ``setup``.
     """
 
-    SETTINGS = ("method", "step", "tolerance", "max_steps", "repair", "simplify_tolerance", "guard", "fallback",
-                "follow", "subgoals", "refine")
+    SETTINGS = ("method", "repair", "simplify_tolerance") + DESCENT_SETTINGS
 
     def __init__(self, si: ob.SpaceInformation, model: Union[TimeField, str, os.PathLike], world=None,
-                 robot_radius: Optional[float] = None, force: bool = False, step: float = 0.03,
-                 tolerance: Optional[float] = None, max_steps: int = 1500, repair: bool = False,
-                 simplify_tolerance: float = 0.01, guard: Optional[float] = DEFAULT_GUARD, fallback: bool = True,
-                 follow: int = DEFAULT_FOLLOW, subgoals: bool = True, method: str = "fbnt", refine: bool = True):
+                 robot_radius: Optional[float] = None, force: bool = False, repair: bool = False,
+                 simplify_tolerance: float = 0.01, method: str = "fbnt", options: Optional[DescentOptions] = None,
+                 **descent):
+        unknown = sorted(set(descent) - set(DESCENT_SETTINGS))
+        if unknown:
+            raise TypeError(f"FBNTPlanner: unknown settings {unknown}")
+        opts = dataclasses.replace(options or DescentOptions(), **descent)
+        step, tolerance, max_steps, guard = opts.step, opts.tolerance, opts.max_steps, opts.guard
         if method not in PLANNER_NAMES:
             raise ValueError(f"method {method!r}: expected one of {', '.join(PLANNER_NAMES)}")
         super().__init__(si, PLANNER_NAMES[method])
@@ -140,14 +138,14 @@ class FBNTPlanner(PythonPlanner):
         self.guard = ClearanceGuard.from_world(world, self.model.cfg.robot_radius, guard) \
             if world is not None and guard is not None else None
         """The :class:`~fbnt_ompl.descent.descent.ClearanceGuard` of the descent, or None."""
-        self.fallback = bool(fallback)
+        self.fallback = bool(opts.fallback)
         """Retry a stalled descent one-sided (start only, then goal only) before giving up."""
-        self.follow = int(follow)
+        self.follow = int(opts.follow)
         """Rounds of boundary following (Bug-style) for descents still stalled against an obstacle (0 = off)."""
         self.world = world
-        self.subgoals = bool(subgoals) and world is not None
+        self.subgoals = bool(opts.subgoals) and world is not None
         """Chain descents through the subgoal graph when the direct descent fails (needs ``world``)."""
-        self.refine = bool(refine) and world is not None
+        self.refine = bool(opts.refine) and world is not None
         """Refine found paths under the travel-time objective (needs ``world``)."""
         self.refiner = PathRefiner.from_world(world, self.model.cfg.robot_radius, self.model.cfg.speed,
                                               guard) \

@@ -4,7 +4,7 @@ The Eikonal loss of eq. 8 holds ``|grad T| = 1/S*`` point by point. A spurious m
 ``T(., g)`` (where a descent stalls) satisfies it too: the gradient flips across the minimum but its
 norm stays right. What it breaks is consistency over a finite step: along a descent the arrival time
 must fall by the travel time of each step. This module rolls out ``horizon`` steps of the same
-one-sided descent the planner runs (eq. 9 with the clearance guard, steps of ``td_step`` metres,
+one-sided descent the planner runs (eq. 9 with the clearance guard, steps of ``step`` metres,
 the goal fixed), starting at a training pair's start, and targets
 
     T(q_0, g)  ~  T(q_n, g) + sum_k  integral_{q_k}^{q_{k+1}} ds / S*(q)        (Bellman / TD target)
@@ -17,7 +17,7 @@ the target cannot be met without removing the minimum; in free space the target 
 condition over the step. Half of the TD pairs roll out from the goal end (T is symmetric).
 
 The map enters only through its signed distance grid (the speed model and the guard), as in eq. 8:
-no travel-time labels. Switch: ``TrainConfig.td_weight`` (0 = off).
+no travel-time labels. Settings: :class:`~fbnt_ompl.field.train_config.TDConfig` (``train.td``).
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.speed import max_speed, target_speed
 from fbnt_ompl.core.world import GridWorld
+from fbnt_ompl.train.losses.term import Evaluation, Term
 
 
 class GridSampler:
@@ -108,41 +109,32 @@ class TDRollout:
 
     def targets(self, model: TimeField, q0: torch.Tensor, goal: torch.Tensor, blend: float
                 ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Rollouts from ``q0`` towards fixed ``goal`` (``[N, d]``); returns the TD targets ``[N]`` and a mask ``[N]``.
-
-        With ``td_directions`` = K > 0 the first step is also taken in K random directions and each
-        candidate continues greedily; the target is the smallest (Bellman optimality over the first step).
-        The mask keeps pairs whose rollout took at least one step (ends farther apart than a step).
-        """
-        tc = self.cfg.train
-        h = tc.td_step
-        n, d = q0.shape
-        c = 1 + tc.td_directions  # candidates per pair
-        goal_c = goal.detach().repeat(c, 1)  # [c N, d]
+        """Rollouts from ``q0`` towards fixed ``goal`` (``[N, d]``); returns the TD targets ``[N]`` and a mask ``[N]``
+        that keeps pairs whose rollout took at least one step (ends farther apart than a step)."""
+        td = self.cfg.train.td
+        h = td.step
+        goal = goal.detach()
         with torch.no_grad():
-            pg = model.embed(goal.detach()).repeat(c, 1)  # [c N, k] the goal's embedding, fixed for the rollout
-        q = q0.detach().repeat(c, 1)  # [c N, d]
+            pg = model.embed(goal)  # [N, k] the goal's embedding, fixed for the rollout
+        q = q0.detach().clone()  # [N, d]
         cost = torch.zeros(len(q), device=q.device, dtype=q.dtype)
         moved = torch.zeros(len(q), dtype=torch.bool, device=q.device)
-        for k in range(tc.td_horizon):
-            live = torch.linalg.vector_norm(q - goal_c, dim=-1) > h  # [c N]
+        for _ in range(td.horizon):
+            live = torch.linalg.vector_norm(q - goal, dim=-1) > h  # [N]
             if not bool(live.any()):
                 break
             qv = q.clone().requires_grad_(True)
             t = model.time_from_embeddings(model.embed(qv), pg)
-            (g,) = torch.autograd.grad(t.sum(), [qv])  # [c N, d]
+            (g,) = torch.autograd.grad(t.sum(), [qv])  # [N, d]
             u = -g / torch.linalg.vector_norm(g, dim=-1, keepdim=True).clamp(min=1e-9)
-            if k == 0 and c > 1:  # candidates 1.. take a random first direction
-                r = torch.randn(len(q) - n, d, device=q.device, dtype=q.dtype)
-                u = torch.cat([u[:n], r / torch.linalg.vector_norm(r, dim=-1, keepdim=True).clamp(min=1e-9)])
-            nxt = self.guard(q + h * u, tc.td_guard)
+            nxt = self.guard(q + h * u, td.guard)
             nxt = torch.where(live[:, None], nxt, q)
-            cost = cost + torch.where(live, self.step_cost(q, nxt, blend, tc.td_cost_points), torch.zeros_like(cost))
+            cost = cost + torch.where(live, self.step_cost(q, nxt, blend, td.cost_points), torch.zeros_like(cost))
             moved |= live
             q = nxt
         with torch.no_grad():
-            target = model.time_from_embeddings(model.embed(q), pg) + cost  # [c N]
-        return target.reshape(c, n).min(0).values, moved.reshape(c, n).any(0)
+            target = model.time_from_embeddings(model.embed(q), pg) + cost  # [N]
+        return target, moved
 
 
 def td_loss(model: TimeField, rollout: TDRollout, qs: torch.Tensor, qg: torch.Tensor, blend: float) -> torch.Tensor:
@@ -154,3 +146,24 @@ def td_loss(model: TimeField, rollout: TDRollout, qs: torch.Tensor, qg: torch.Te
     t = model.time(q0, goal)  # [N], differentiable in the weights
     err = ((t - target) / (target + 0.1)) ** 2
     return (err * keep).sum() / keep.sum().clamp(min=1)
+
+
+class TemporalDifference(Term):
+    """:func:`td_loss` on the first ``pairs`` pairs of each batch, once ``start`` of training is reached."""
+
+    key = "td"
+    per_pair = False
+
+    def __init__(self, cfg: FieldConfig, world: GridWorld | None = None, device: torch.device | str = "cpu",
+                 share=None):
+        super().__init__(cfg, world, device)
+        self.rollout = TDRollout(world, cfg, device) if self.enabled() and world is not None else None
+        self.pairs = (share or (lambda n: n))(self.settings.pairs)
+        """Rollout pairs per step (this worker's share in a data-parallel training)."""
+
+    def applies(self, model, ev: Evaluation, b, bounds) -> bool:
+        return ev.progress >= self.settings.start
+
+    def loss(self, model, ev: Evaluation, b, bounds) -> torch.Tensor:
+        m = min(self.pairs, len(b))
+        return td_loss(model, self.rollout, b.qs[:m], b.qg[:m], ev.blend)
