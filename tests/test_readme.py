@@ -5,6 +5,9 @@ earlier ones wrote: ``q.json``, ``paths.json``, ``ntf.pt``), each made fast by t
 large map's example runs on the small house, numbers of queries shrink (time limits stay: a plan must solve within the limit shown), trainings get a CPU budget
 of seconds, and the sweeps run copies of their specs with the same stages at that size. ``models/`` there holds
 copies of the shipped checkpoints; trainings write to ``trained/``, so no command replaces a shipped model.
+
+The README's layout table is checked against the tree: every path it names exists, and every subpackage of
+``fbnt_ompl`` (and module at its top) has a row.
 """
 
 from __future__ import annotations
@@ -139,3 +142,49 @@ def test_readme_commands_run(tmp_path):
     for copy in (cwd / "models").glob("*.pt"):  # no command wrote over a checkpoint it was given
         assert copy.read_bytes() == (ROOT / "models" / copy.name).read_bytes(), copy.name
     assert sorted(p.name for p in (cwd / "trained").glob("*.pt")) == [f"{SMALL}.pt"]
+
+
+def layout_rows(text: str) -> list[tuple[str, str]]:
+    """``(path cell, description cell)`` of each row of the README's "## Layout" table."""
+    section = text.split("\n## Layout\n", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        if line.startswith("| `"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            rows.append((cells[0], cells[1] if len(cells) > 1 else ""))
+    return rows
+
+
+PATH_NAME = re.compile(r"`([\w.-]+(?:/[\w.-]+)*(?:\.(?:py|yaml|md)|/))`")
+"""A backticked name that is a path: a file of the repository's kinds, or a folder (ending in ``/``)."""
+
+
+def test_layout_names_only_paths_that_exist():
+    """Every path of the layout table exists: the first column from the repository's root, and the files its
+    description names inside a folder row (``geodesic.py`` of ``fbnt_ompl/core/``; ``tests/fixtures/`` from the
+    root)."""
+    rows = layout_rows(README.read_text())
+    assert rows, "README.md has no layout table"
+    missing = []
+    for first, what in rows:
+        paths = re.findall(r"`([^`]+)`", first)
+        assert paths, f"layout row without a path: {first!r}"
+        for path in paths:
+            if not (ROOT / path).exists():
+                missing.append(path)
+            if path.endswith("/"):
+                for name in PATH_NAME.findall(what):
+                    target = ROOT / name if "/" in name.rstrip("/") else ROOT / path / name
+                    if not target.exists():
+                        missing.append(f"{name} (in the row of {path})")
+    assert not missing, f"the README's layout names paths that do not exist: {missing}"
+
+
+def test_layout_lists_every_subpackage():
+    """Every subpackage of fbnt_ompl (a folder with ``__init__.py``) and every module at its top has a row."""
+    listed = {p.rstrip("/") for first, _ in layout_rows(README.read_text()) for p in re.findall(r"`([^`]+)`", first)}
+    package = ROOT / "fbnt_ompl"
+    layers = [p.parent for p in package.rglob("__init__.py") if p.parent != package]
+    layers += [p for p in package.glob("*.py") if p.name != "__init__.py"]
+    missing = sorted(p.relative_to(ROOT).as_posix() for p in layers if p.relative_to(ROOT).as_posix() not in listed)
+    assert not missing, f"the README's layout table has no row for {missing}"

@@ -1,5 +1,5 @@
 # Issue 24 lead: the default field plus the seam-agreement penalty (train.seam); the choice of the
-# weight is in benchmarks/README.md (issue 24).
+# weight is in benchmarks/README.md ("Loss terms", "Seam agreement").
 #   python benchmarks/field_suite.py --name seam --config benchmarks/configs/seam.yaml
 # Measured against the defaults without the wall-normal term (its results were made so): the term stays off here.
 train:

@@ -5,7 +5,7 @@ by measured speed (``benchmarks/grid_astar.py``, 20 seeded queries per map, the 
 38.4 ms on small_house / willow_garage / building_31 against MCP's 13.6 / 18.0 / 101.0 ms (MCP is Dijkstra, without
 a heuristic), with paths of the same cost. On the 2.5 M-cell grid of atkinson_1f it took 38.4 ms against MCP's 26.2:
 there a search spends about 40 ms (on a loaded machine) setting up its per-cell arrays (benchmarks/README.md,
-"Grid A*").
+"Baselines").
 
 The costmap is built once per map (:meth:`CostMap.build`): the cells of the planning grid
 (:meth:`~fbnt_ompl.core.world.GridWorld.planning_grid`, as the FMM baseline's) where the robot fits, each costing

@@ -75,21 +75,19 @@ class ModelConfig:
     fourier_features: int = 12
     """Number p of random frequencies c per subdomain; the encoder input has 2p features (cos, sin)."""
     fourier_scale: float = 0.5
-    """Standard deviation of the frequencies c (cycles per normalised subdomain width). 0.5 learnt a constant-speed
-    field ~3x more accurately than 1.0 in the same steps; the sine layers still make higher frequencies."""
+    """Standard deviation of the frequencies c (cycles per normalised subdomain width); the sine layers make higher
+    frequencies from them."""
     hidden: tuple[int, ...] = (20, 20)
     """Widths of the sine layers of each subdomain SIREN."""
     embedding: int = 32
     """Dimension k of the latent embedding Phi(q) (output of a linear last layer). T is a smooth L-infinity
-    distance between embeddings, and a geodesic metric with many walls needs many coordinates to be embedded
-    without leaks; on the cabin plan (TD on) k = 32 with sine layers of 20 solved the descent alone on 61 %
-    of 200 queries where k = 16 with layers of 24 (the same parameter count) solved 35 %."""
+    distance between embeddings: a geodesic metric with many walls needs many coordinates to be embedded without
+    leaks."""
     omega: float = 1.0
     """Sine frequency factor omega in sin(omega (W x + b)) of the hidden layers."""
     alpha: float = 3.0
     """Scale alpha of the LogSumExp time generator in metres of free-space travel (T is reported in these units).
-    The smooth max averages the k dims while beta |Delta_j| << 1 and picks the largest when beta |Delta_j| >> log k;
-    alpha = beta = 3 gave 2.5% median error of T on a constant-speed test map where alpha = 1, beta = 10 gave 8%."""
+    The smooth max averages the k dims while beta |Delta_j| << 1 and picks the largest when beta |Delta_j| >> log k."""
     beta: float = 3.0
     """Sharpness beta of the LogSumExp (smooth L-infinity) of the time generator."""
     groups: int = 1

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 from fbnt_ompl.core.errors import InputError
 
@@ -41,39 +42,46 @@ class EikonalConfig:
 
 
 @dataclass
-class LowerBoundConfig:
+class WeightedTerm:
+    """Settings every weighted loss term has; the term is on when its weight is above 0."""
+
+    section: ClassVar[str] = ""
+    """The term's section of :class:`TrainConfig` (error messages name it)."""
+    weight: float = 0.0
+    """Weight of the term in the step's loss (0 = off)."""
+
+    def validate(self):
+        _check(self.weight >= 0 and math.isfinite(self.weight),
+               f"{self.section}.weight {self.weight}: expected a number >= 0")
+        return self
+
+
+@dataclass
+class LowerBoundConfig(WeightedTerm):
     """The Euclidean lower bound ``(relu(L - T) / (L + 0.1))^2`` with ``L = |qs - qg| / S*_max``: no path is faster
     than the straight line at the top speed (:class:`fbnt_ompl.train.losses.bounds.LowerBound`)."""
 
+    section: ClassVar[str] = "lower_bound"
     weight: float = 1.0
-    """Weight of the term (0 = off)."""
-
-    def validate(self) -> "LowerBoundConfig":
-        _check(self.weight >= 0, f"lower_bound.weight {self.weight}: expected >= 0")
-        return self
 
 
 @dataclass
-class UpperBoundConfig:
+class UpperBoundConfig(WeightedTerm):
     """Experimental. The sight-line upper bound ``(relu(T - c) / (c + 0.1))^2``, ``c`` the travel time under S* of
     a pair's straight segment where the robot can travel it (:class:`fbnt_ompl.train.losses.bounds.UpperBound`)."""
 
+    section: ClassVar[str] = "upper_bound"
     weight: float = 0.0
-    """Weight of the term (0 = off)."""
-
-    def validate(self) -> "UpperBoundConfig":
-        _check(self.weight >= 0, f"upper_bound.weight {self.weight}: expected >= 0")
-        return self
 
 
 @dataclass
-class PathBoundConfig:
+class PathBoundConfig(WeightedTerm):
     """Experimental. The path upper bound ``(relu(T(a, b) - c) / (c + 0.1))^2`` on pairs along the mining rounds'
     refined paths, ``c`` the travel time along the path between them
     (:class:`fbnt_ompl.train.losses.bounds.PathBound`; needs mining)."""
 
+    section: ClassVar[str] = "path_bound"
     weight: float = 0.0
-    """Weight of the term (0 = off)."""
     pairs: int = 500
     """Pairs of the bound per optimiser step."""
     chains: int = 0
@@ -84,7 +92,7 @@ class PathBoundConfig:
     """Factor ``lambda`` of the lower path bound ``(relu(lambda c - T(a, b)) / (c + 0.1))^2`` (0 = off)."""
 
     def validate(self) -> "PathBoundConfig":
-        _check(self.weight >= 0, f"path_bound.weight {self.weight}: expected >= 0")
+        super().validate()
         _check(self.pairs >= 1, f"path_bound.pairs {self.pairs}: expected >= 1")
         _check(self.chains >= 0, f"path_bound.chains {self.chains}: expected >= 0")
         _check(0 <= self.lower < 1, f"path_bound.lower {self.lower}: expected in [0, 1)")
@@ -92,43 +100,35 @@ class PathBoundConfig:
 
 
 @dataclass
-class SeamConfig:
+class SeamConfig(WeightedTerm):
     """Experimental, FB-NTFields only. Seam agreement ``(alpha beta)^2 sum_i w_i |Phi_i - Phi|^2`` at both ends of
     a pair: the subdomains blended at a point are pulled to one embedding
     (:class:`fbnt_ompl.train.losses.seam.Seam`)."""
 
+    section: ClassVar[str] = "seam"
     weight: float = 0.0
-    """Weight of the term (0 = off)."""
-
-    def validate(self) -> "SeamConfig":
-        _check(self.weight >= 0, f"seam.weight {self.weight}: expected >= 0")
-        return self
 
 
 @dataclass
-class WallNormalConfig:
+class WallNormalConfig(WeightedTerm):
     """The wall-normal term ``(1.001 - S*) |S* grad_q T + n|^2`` at both ends of a pair, ``n`` the unit vector away
     from the nearest obstacle (TD-NTFields): in the slow band along walls the descent is turned away from the wall;
     in free space (S* = 1) the term vanishes (:class:`fbnt_ompl.train.losses.wall_normal.WallNormal`)."""
 
+    section: ClassVar[str] = "wall_normal"
     weight: float = 0.1
-    """Weight of the term (0 = off, as in the paper)."""
     inward: bool = False
     """Experimental. One-sided form ``(1.001 - S*) relu(S* grad_q T . n)^2``: only a descent heading into the
     nearest wall is penalised, its component along the wall is free."""
 
-    def validate(self) -> "WallNormalConfig":
-        _check(self.weight >= 0, f"wall_normal.weight {self.weight}: expected >= 0")
-        return self
-
 
 @dataclass
-class TDConfig:
+class TDConfig(WeightedTerm):
     """Temporal-difference consistency of T along ``horizon`` guarded descent steps from a pair's start
     (:class:`fbnt_ompl.train.losses.td.TemporalDifference`)."""
 
+    section: ClassVar[str] = "td"
     weight: float = 1.0
-    """Weight of the term (0 = off)."""
     pairs: int = 1500
     """Pairs of each batch that get a rollout (the first ones of the batch, which is shuffled)."""
     step: float = 0.3
@@ -143,7 +143,7 @@ class TDConfig:
     """Fraction of training after which the term is on (the field needs a rough shape first)."""
 
     def validate(self) -> "TDConfig":
-        _check(self.weight >= 0, f"td.weight {self.weight}: expected >= 0")
+        super().validate()
         _check(self.pairs >= 1, f"td.pairs {self.pairs}: expected >= 1")
         _check(self.step > 0, f"td.step {self.step}: expected a positive distance in metres")
         _check(self.horizon >= 1, f"td.horizon {self.horizon}: expected >= 1 step")
