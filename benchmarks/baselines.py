@@ -10,37 +10,36 @@ from __future__ import annotations
 import argparse
 
 from fbnt_ompl.bench.machine import machine_line
-from fbnt_ompl.ompl import set_log_level
+from fbnt_ompl.bench.tables import md_head, md_row
+from fbnt_ompl.cli.commands import add_settings_arguments
 from fbnt_ompl.core.maps import load_map
-from fbnt_ompl.ompl.session import PlanSession, plan_summary
 from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.ompl import set_log_level
+from fbnt_ompl.ompl.registry import BASELINE_PLANNERS, PLANNERS
+from fbnt_ompl.ompl.session import PlanSession, plan_summary
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", nargs="+", default=["small_house", "willow_garage"])
-    ap.add_argument("--planners", nargs="+", default=["rrtconnect", "lazyprm", "fmm"])
-    ap.add_argument("--queries", type=int, default=50)
-    ap.add_argument("--robot-radius", type=float, default=0.2)
-    ap.add_argument("--time-limit", type=float, default=10.0)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--planners", nargs="+", default=list(BASELINE_PLANNERS), choices=PLANNERS)
+    add_settings_arguments(ap, "queries", "robot_radius", "time_limit", "seed")
     args = ap.parse_args()
     set_log_level("error")
     print(machine_line())
     print(f"{args.queries} seeded queries (seed {args.seed}), robot radius {args.robot_radius} m, "
           f"time limit {args.time_limit} s")
-    print("| map | planner | success | median time [ms] | mean length [m] | roadmap build [s] |")
-    print("|---|---|---|---|---|---|")
+    print(md_head(["map", "planner", "success", "median time [ms]", "mean length [m]", "roadmap build [s]"]))
     for name in args.maps:
         world = load_map(name)
+        d = world.dim
         queries = sample_queries(world, args.robot_radius, args.queries, seed=args.seed)
         for planner in args.planners:
             session = PlanSession(world, args.robot_radius, planner, seed=args.seed)
             session.build_roadmap()
-            recs = [session.solve(q[:2], q[2:], args.time_limit) for q in queries]
-            s = plan_summary(recs)
-            print(f"| {name} | {planner} | {s['success']:.0%} | {s['median_time_s'] * 1e3:.1f} | "
-                  f"{s['mean_length']:.2f} | {session.roadmap_time_s:.2f} |", flush=True)
+            s = plan_summary([session.solve(q[:d], q[d:], args.time_limit) for q in queries])
+            print(md_row([name, planner, f"{s['success']:.0%}", f"{s['median_time_s'] * 1e3:.1f}",
+                          f"{s['mean_length']:.2f}", f"{session.roadmap_time_s:.2f}"]), flush=True)
 
 
 if __name__ == "__main__":

@@ -18,23 +18,20 @@ import time
 
 import numpy as np
 
-
 from fbnt_ompl.bench.machine import machine_line
-from fbnt_ompl.ompl import set_log_level
-from fbnt_ompl.descent.subgoals import descend_or_chain
+from fbnt_ompl.cli.commands import add_settings_arguments
 from fbnt_ompl.core.maps import load_map
-from fbnt_ompl.ompl.session import PlanSession
 from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.descent.subgoals import descend_or_chain
+from fbnt_ompl.ompl import set_log_level
+from fbnt_ompl.ompl.session import PlanSession
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--map", default="small_house")
     ap.add_argument("--model", required=True)
-    ap.add_argument("--queries", type=int, default=100)
-    ap.add_argument("--robot-radius", type=float, default=0.2)
-    ap.add_argument("--time-limit", type=float, default=10.0)
-    ap.add_argument("--seed", type=int, default=0)
+    add_settings_arguments(ap, "queries", "robot_radius", "time_limit", "seed", queries=100)
     ap.add_argument("--repair", action="store_true")
     ap.add_argument("--no-refine", action="store_true", help="return the descent's paths unrefined")
     args = ap.parse_args()

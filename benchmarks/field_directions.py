@@ -19,6 +19,8 @@ from pathlib import Path
 import torch
 
 from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.tables import md_head, md_row
+from fbnt_ompl.cli.args import count, seed
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.io import write_json
 from fbnt_ompl.core.maps import load_map
@@ -30,26 +32,26 @@ def _pct(x) -> str:
     return "-" if x is None else f"{100 * x:.0f} %"
 
 
-def table(name: str, rep: dict) -> str:
+HEAD = ["map", "optimal time", "points", "cos median", "wrong (> 60 deg)", "reversed", "wrong in cores",
+        "wrong at seams (points)", "wrong in free space", "wrong in the slow band (points)", "T / optimum median"]
+
+
+def rows(name: str, rep: dict) -> str:
     """Markdown rows of one map's :func:`direction_agreement` (bins with at least 20 points)."""
-    lines = []
-    for b in rep["bins"]:
-        if b["points"] < 20:
-            continue
-        lines.append(f"| {name} | {b['bin']} s | {b['points']} | {b['cos_median']:.2f} | {_pct(b['wrong'])} | "
-                     f"{_pct(b['reversed'])} | {_pct(b['interior']['wrong'])} | {_pct(b['seam']['wrong'])} "
-                     f"({b['seam']['points']}) | {_pct(b['free']['wrong'])} | {_pct(b['slow']['wrong'])} "
-                     f"({b['slow']['points']}) | {b['time_ratio']:.2f} |")
-    return "\n".join(lines)
+    return "\n".join(md_row([name, f"{b['bin']} s", b["points"], f"{b['cos_median']:.2f}", _pct(b["wrong"]),
+                              _pct(b["reversed"]), _pct(b["interior"]["wrong"]),
+                              f"{_pct(b['seam']['wrong'])} ({b['seam']['points']})", _pct(b["free"]["wrong"]),
+                              f"{_pct(b['slow']['wrong'])} ({b['slow']['points']})", f"{b['time_ratio']:.2f}"])
+                      for b in rep["bins"] if b["points"] >= 20)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", default="models", help="folder of MAP.pt checkpoints")
     ap.add_argument("--maps", nargs="+", required=True)
-    ap.add_argument("--goals", type=int, default=12)
-    ap.add_argument("--points", type=int, default=300, help="points per goal")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--goals", type=count("goals"), default=12, help="seeded goals per map (default 12)")
+    ap.add_argument("--points", type=count("points"), default=300, help="seeded points per goal (default 300)")
+    ap.add_argument("--seed", type=seed, default=0, help="seed of the goals and points (default 0)")
     ap.add_argument("--out", default=None, help="write the figures to this JSON file")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -62,12 +64,10 @@ def main(argv=None) -> int:
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print("| map | optimal time | points | cos median | wrong (> 60 deg) | reversed | wrong in cores | wrong at "
-          "seams (points) | wrong in free space | wrong in the slow band (points) | T / optimum median |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print(md_head(HEAD))
     for m, world, model in loaded:
         out[m] = direction_agreement(model, world, args.goals, args.points, args.seed)
-        print(table(m, out[m]), flush=True)
+        print(rows(m, out[m]), flush=True)
     print(f"\nmodels: {args.models}; {args.goals} goals x {args.points} points, seed {args.seed}\n{machine_line()}")
     if args.out:
         write_json(args.out, {"models": str(args.models), "maps": out, "machine": machine_line()})

@@ -5,7 +5,8 @@
                                      [--method fbnt|ntfields|pntfields] [--parameters N] [--time-budget S]
 
 ``--method`` trains that representation with its default config (``method_config``), ``--parameters`` sets its
-size (for fbnt: two sine layers of the width that gives N parameters on the map), ``--time-budget`` trains each
+size (``fbnt-ompl train --parameters`` for ntfields/pntfields; for fbnt, which the package sizes by ``--hidden``,
+two sine layers of the width whose field has the parameter count nearest N on the map), ``--time-budget`` trains each
 map for S CPU seconds instead of the epochs (``benchmarks/paper_tables.py`` compares the methods that way).
 
 Each map is a task on a local Ray (:func:`fbnt_ompl.sweep.run.run_jobs`: ``--jobs`` at a time, one torch thread
@@ -33,7 +34,10 @@ import sys
 import time
 from pathlib import Path
 
-from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.tables import (add_results_arguments, in_order, md_head, md_row, report_failures,
+                                    results_folder, with_machine, write_text)
+from fbnt_ompl.cli.commands import add_settings_arguments
+from fbnt_ompl.field.config import METHODS
 
 SUITE = ("small_house", "depot", "willow_garage", "building_31", "atkinson_1f", "smoothers_world", "den520d",
          "room-64-64-8", "cabin", "auburn")
@@ -77,10 +81,9 @@ def worker(args: argparse.Namespace) -> int:
         options = TrainOptions(method=None if args.config else args.method, config=args.config,
                                parameters=args.parameters if args.method != "fbnt" and not args.config else None,
                                time_budget=args.time_budget)
-        cfg = options.resolve(world.dim, robot_radius=args.robot_radius, seed=0)
         if args.method == "fbnt" and args.parameters:
-            cfg.model.hidden = fbnt_hidden(world, cfg, args.parameters)
-            cfg.validate(world.dim)
+            options.hidden = fbnt_hidden(world, options, args.robot_radius, args.parameters)
+        cfg = options.resolve(world.dim, robot_radius=args.robot_radius, seed=0)
         trained = train_and_save(world, cfg, out / f"{args.worker}.pt", report_queries=args.queries, progress=False,
                                  chains=not args.no_chains, quality=not args.no_quality)
         model, rep, train_s, report_s = trained.model, trained.report, trained.result.seconds, trained.report_s
@@ -104,16 +107,29 @@ def _map_job(args: argparse.Namespace, files: dict, m: str) -> int:
     return worker(job)
 
 
-def fbnt_hidden(world, cfg, target: int) -> tuple[int, int]:
-    """Two sine layers of the width whose FB-NTFields parameter count on ``world`` comes closest to ``target``
-    (the subdomains kept on this map times the per-subdomain count)."""
+def fbnt_hidden(world, options, robot_radius: float, target: int) -> str | None:
+    """``--hidden`` of an FB-NTFields field of ``options`` on ``world`` (``TrainOptions.hidden``, the package's
+    sizing of fbnt): two sine layers of the width, 2 to 511, whose field has the parameter count nearest ``target``
+    (``TimeField.n_params`` on the map's subdomains, a coarse level included). None when the options train
+    another method (a ``--config`` of ntfields or pntfields)."""
     from fbnt_ompl.field.decomposition import Decomposition
+    from fbnt_ompl.field.fbnt import TimeField
 
-    n_sub = Decomposition.build(world, cfg.decomposition).n_sub
-    m = cfg.model
-    per = lambda h: n_sub * (h * h + (2 * m.fourier_features + 2 + m.embedding) * h + m.embedding)  # noqa: E731
-    h = min(range(2, 512), key=lambda w: abs(per(w) - target))
-    return (h, h)
+    cfg = options.resolve(world.dim, robot_radius=robot_radius, seed=0)
+    if cfg.method != "fbnt":
+        return None
+    dec = Decomposition.build(world, cfg.decomposition)
+
+    def count(width: int) -> int:
+        cfg.model.hidden = (width, width)
+        return TimeField(dec, cfg).n_params()
+
+    lo, hi = 2, 511  # the count grows with the width: the first width at or above the target, and the one below
+    while lo < hi:
+        mid = (lo + hi) // 2
+        lo, hi = (mid + 1, hi) if count(mid) < target else (lo, mid)
+    h = min((w for w in (lo - 1, lo) if w >= 2), key=lambda w: abs(count(w) - target))
+    return f"{h},{h}"
 
 
 def _cell(rows: list, i: int) -> str:
@@ -121,7 +137,7 @@ def _cell(rows: list, i: int) -> str:
     return f"{100 * r['success']:.0f} % ({r['queries']})" if r["queries"] else "-"
 
 
-def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
+def success_table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
     """Markdown table of the reports in ``out`` for ``maps`` (missing maps say so); ``key`` picks the descent:
     ``success_guarded`` the planner's (with subgoal chains), ``success_field`` the field's own (no chains)."""
     from fbnt_ompl.evaluate.report import RANGE_BINS, bin_label
@@ -129,12 +145,12 @@ def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
     bins = [bin_label(lo, hi) for lo, hi in zip(RANGE_BINS[:-1], RANGE_BINS[1:])]
     head = ["map", "free m^2", "parameters (subdomains)", "training [s]", "T vs FMM median", "Eikonal mean"]
     head += [f"{b} m" for b in bins] + ["overall", "bins >= 97 %"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [md_head(head)]
     for m in maps:
         p = out / f"{m}.json"
         rep = json.loads(p.read_text()) if p.exists() else {}
         if key not in rep:
-            lines.append(f"| {m} | " + " | ".join(["not run"] + [""] * (len(head) - 2)) + " |")
+            lines.append(md_row([m, "not run"] + [""] * (len(head) - 2)))
             continue
         s = rep[key]
         rows = s["by_range"]
@@ -147,7 +163,7 @@ def table(out: Path, maps: list[str], key: str = "success_guarded") -> str:
                  f"{rep['eikonal_residual']['mean']:.3f}"]
         cells += [_cell(rows, i) for i in range(len(rows))]
         cells += [f"**{100 * s['success']:.1f} %** ({s['solved']}/{s['queries']})", f"{met} of {len(counted)}"]
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append(md_row(cells))
     return "\n".join(lines)
 
 
@@ -166,7 +182,7 @@ def quality_table(out: Path, maps: list[str]) -> str:
     optimal travel time (median, p95) of the field on the same queries."""
     head = ["map", "descent", "success", "compared", "time / FMM median", "p90", "length / geodesic",
             "clearance [m] (FMM's)", "clearance ratio", "T / optimum median", "p95"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [md_head(head)]
     for m in maps:
         p = out / f"{m}.json"
         rep = json.loads(p.read_text()) if p.exists() else {}
@@ -178,11 +194,11 @@ def quality_table(out: Path, maps: list[str]) -> str:
                 continue
             s, qd = rep[key], rep[key]["quality"]
             c = qd["clearance"]
-            lines.append("| " + " | ".join([
+            lines.append(md_row([
                 m, name, f"{100 * s['success']:.1f} %", str(qd["queries"]), _q(qd["time_ratio"]["median"]),
                 _q(qd["time_ratio"]["p90"]), _q(qd["length_ratio"]["median"]),
                 f"{_q(c['median_m'], '{:.3f}')} ({_q(c['fmm_median_m'], '{:.3f}')})", _q(c["ratio"]),
-                _q(b["median"]), _q(b["p95"])]) + " |")
+                _q(b["median"]), _q(b["p95"])]))
     return "\n".join(lines)
 
 
@@ -223,7 +239,7 @@ def goals_table(out: Path, maps: list[str]) -> str:
     """Issue 24's three goals per map (:func:`goal_checks`): the figures and whether each is met."""
     head = ["map", "free m^2", "goal 1: planner success, time / FMM median, p90, length, clearance ratio", "met",
             "goal 2: own descent, worst bin (needed)", "met", "goal 3: T / optimum median, p95", "met"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [md_head(head)]
     mark = lambda c: "-" if c is None else ("**yes**" if c[1] else "no")  # noqa: E731
     for m in maps:
         p = out / f"{m}.json"
@@ -236,8 +252,8 @@ def goals_table(out: Path, maps: list[str]) -> str:
         g2 = "-" if c["goal2"] is None else "{} m: {:.1f} % ({:.0f} %)".format(
             c["goal2"][0][0], 100 * c["goal2"][0][1], 100 * c["goal2"][0][2])
         g3 = "-" if c["goal3"] is None else "{:.2f}, {:.2f}".format(*c["goal3"][0])
-        lines.append("| " + " | ".join([m, f"{rep.get('free_area_m2', 0):.0f}", g1, mark(c["goal1"]), g2,
-                                        mark(c["goal2"]), g3, mark(c["goal3"])]) + " |")
+        lines.append(md_row([m, f"{rep.get('free_area_m2', 0):.0f}", g1, mark(c["goal1"]), g2, mark(c["goal2"]), g3,
+                             mark(c["goal3"])]))
     return "\n".join(lines)
 
 
@@ -245,8 +261,7 @@ def kinds_table(out: Path, maps: list[str]) -> str:
     """Failure kinds of the field's own descent per map, and how many queries the subgoal chains added."""
     from fbnt_ompl.evaluate.diagnose import KINDS
 
-    lines = ["| map | " + " | ".join(KINDS) + " | chained by subgoals | subgoal graph (nodes, edges, build s) |",
-             "|" + "---|" * (len(KINDS) + 3)]
+    lines = [md_head(["map", *KINDS, "chained by subgoals", "subgoal graph (nodes, edges, build s)"])]
     for m in maps:
         p = out / f"{m}.json"
         rep = json.loads(p.read_text()) if p.exists() else {}
@@ -254,9 +269,8 @@ def kinds_table(out: Path, maps: list[str]) -> str:
             continue
         k = rep["success_field"]["failure_kinds"]
         g = rep.get("subgoal_graph", {})
-        lines.append(f"| {m} | " + " | ".join(str(k.get(x, 0)) for x in KINDS)
-                     + f" | {rep.get('success_guarded', {}).get('chained', '-')} | {g.get('nodes')}, {g.get('edges')}, "
-                       f"{g.get('build_s')} |")
+        lines.append(md_row([m, *(k.get(x, 0) for x in KINDS), rep.get("success_guarded", {}).get("chained", "-"),
+                             f"{g.get('nodes')}, {g.get('edges')}, {g.get('build_s')}"]))
     return "\n".join(lines)
 
 
@@ -301,9 +315,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--name", default="default", help="variant name (results go to results/field_suite/NAME)")
     ap.add_argument("--config", default=None, help="FieldConfig YAML of the variant (default: the defaults)")
-    ap.add_argument("--method", default="fbnt", choices=("fbnt", "ntfields", "pntfields"),
+    ap.add_argument("--method", default="fbnt", choices=METHODS,
                     help="representation to train (its default config; ignored with --config)")
-    ap.add_argument("--parameters", type=int, default=None, help="ntfields/pntfields: target parameter count")
+    ap.add_argument("--parameters", type=int, default=None,
+                    help="target parameter count (fbnt: the width of its two sine layers that comes nearest)")
     ap.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
                     help="train each map for this many seconds (TrainConfig.time_budget_s) instead of the epochs")
     ap.add_argument("--no-chains", action="store_true",
@@ -312,27 +327,16 @@ def main(argv=None) -> int:
                     help="leave out path quality against FMM's path and T / optimum (one FMM solve per query)")
     ap.add_argument("--maps", nargs="+", default=None,
                     help="maps to run (default: the suite); with --table-only, the maps to print")
-    ap.add_argument("--jobs", type=int, default=2, help="maps at a time (one process and torch thread each)")
-    ap.add_argument("--queries", type=int, default=200)
-    ap.add_argument("--robot-radius", type=float, default=0.2)
+    add_settings_arguments(ap, "queries", "robot_radius", queries=200)
     ap.add_argument("--evaluate", default=None, metavar="MODELS_DIR", help="load MODELS_DIR/MAP.pt, do not train")
-    ap.add_argument("--out", default=None, help="results folder (default results/field_suite/NAME); with "
-                    "--table-only, also where to write the summary and figure (else nothing is written)")
-    ap.add_argument("--force", action="store_true", help="redo maps whose results exist")
-    ap.add_argument("--table-only", action="store_true",
-                    help="run nothing: print the tables of what exists (written only with --out)")
+    add_results_arguments(ap, "results/field_suite/NAME", writes="the summary and figure")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    write = args.out is not None or not args.table_only  # a table-only run writes only where it is told to
-    out = (Path(args.out) if args.out else RESULTS / args.name).resolve()
-    args.out = str(out)
+    out, write = results_folder(args, RESULTS / args.name, "field_suite", "the suite")
     args.config = str(Path(args.config).resolve()) if args.config else None
     args.evaluate = str(Path(args.evaluate).resolve()) if args.evaluate else None
     asked = list(args.maps) if args.maps else None
     args.maps = asked or list(SUITE)
-    if args.table_only and not out.is_dir():
-        print(f"field_suite: error: {out}: no results folder (run the suite first, or give --out)", file=sys.stderr)
-        return 2
     if not args.table_only:
         out.mkdir(parents=True, exist_ok=True)
     todo = [] if args.table_only else [m for m in args.maps if args.force or not (out / f"{m}.json").exists()]
@@ -340,43 +344,35 @@ def main(argv=None) -> int:
         from fbnt_ompl.sweep.run import run_jobs
 
         files = {m: str(Path(m).resolve()) for m in todo if Path(m).is_file()}  # map files, as the driver finds them
-        failed = run_jobs(functools.partial(_map_job, args, files), todo, args.jobs)
-        for k, cause in failed.items():
-            if cause is not None:
-                print(f"{todo[k]}: failed: {cause}", file=sys.stderr)
+        report_failures(run_jobs(functools.partial(_map_job, args, files), todo, args.jobs), todo)
     # the summary and the figure hold every map with results in the folder: a run over some maps adds its rows
     merged = tabled_maps(out, [] if args.table_only else args.maps)
     print(summary_text(args, out, asked if args.table_only and asked else merged))
     if write:
-        from fbnt_ompl.core.io import atomic_write
-
-        with atomic_write(out / "summary.md") as fh:
-            fh.write(summary_text(args, out, merged))
+        write_text(out / "summary.md", summary_text(args, out, merged))
         plot(out, merged, out / "success_by_range.png")
     return 0
 
 
 def tabled_maps(out: Path, ran: list[str]) -> list[str]:
     """The maps of a summary: every map with a report in ``out`` and those just run, the suite's order first."""
-    names = {p.name[:-len(".json")] for p in out.glob("*.json")} | set(ran)
-    return [m for m in SUITE if m in names] + sorted(names - set(SUITE))
+    return in_order({p.name[:-len(".json")] for p in out.glob("*.json")} | set(ran), SUITE)
 
 
 def summary_text(args: argparse.Namespace, out: Path, maps: list[str]) -> str:
     """``summary.md``: the tables of ``maps`` from the reports in ``out``, with the machine and commit."""
     from fbnt_ompl.core.shipped import portable_path
 
-    return (f"Field suite, variant `{args.name}`" + (f" (`{portable_path(args.config)}`)" if args.config else "")
-            + f", {args.queries} seeded queries per map, robot radius {args.robot_radius} m\n\n"
-            + "Planner's descent (eq. 9 + guard + one-sided fallback + boundary following + subgoal chains):\n\n"
-            + table(out, maps) + "\n\nThe field's own descent (the same without subgoal chains):\n\n"
-            + table(out, maps, "success_field") + "\n\nFailure kinds of the field's own descent:\n\n"
-            + kinds_table(out, maps) + "\n\nPath quality against FMM's time-optimal path on the same queries "
-            + "(queries both solved), and T / the optimal travel time:\n\n" + quality_table(out, maps)
-            + "\n\nIssue 24's goals (planning time, part of goal 1, is measured by `benchmarks/fbnt_planner.py`):\n\n"
-            + goals_table(out, maps) + f"\n\n{machine_line()}\n")
-
-
+    return with_machine(
+        f"Field suite, variant `{args.name}`" + (f" (`{portable_path(args.config)}`)" if args.config else "")
+        + f", {args.queries} seeded queries per map, robot radius {args.robot_radius} m\n\n"
+        + "Planner's descent (eq. 9 + guard + one-sided fallback + boundary following + subgoal chains):\n\n"
+        + success_table(out, maps) + "\n\nThe field's own descent (the same without subgoal chains):\n\n"
+        + success_table(out, maps, "success_field") + "\n\nFailure kinds of the field's own descent:\n\n"
+        + kinds_table(out, maps) + "\n\nPath quality against FMM's time-optimal path on the same queries "
+        + "(queries both solved), and T / the optimal travel time:\n\n" + quality_table(out, maps)
+        + "\n\nIssue 24's goals (planning time, part of goal 1, is measured by `benchmarks/fbnt_planner.py`):\n\n"
+        + goals_table(out, maps))
 
 
 if __name__ == "__main__":

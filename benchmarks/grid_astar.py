@@ -21,14 +21,14 @@ import time
 import numpy as np
 
 from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.tables import md_head, md_row
+from fbnt_ompl.cli.commands import add_settings_arguments
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", nargs="+", default=["small_house", "willow_garage", "building_31", "atkinson_1f"])
-    ap.add_argument("--queries", type=int, default=20)
-    ap.add_argument("--robot-radius", type=float, default=0.2)
-    ap.add_argument("--seed", type=int, default=0)
+    add_settings_arguments(ap, "queries", "robot_radius", "seed", queries=20)
     args = ap.parse_args()
     try:
         from skimage.graph import MCP_Geometric
@@ -42,9 +42,8 @@ def main() -> int:
 
     print(machine_line())
     print(f"{args.queries} seeded queries per map (seed {args.seed}), robot radius {args.robot_radius} m")
-    print("| map | planning cells | costmap build [s] | tcod A* median [ms] | MCP_Geometric median [ms] | MCP / tcod | "
-          "path cost tcod / MCP (median) |")
-    print("|---|---|---|---|---|---|---|")
+    print(md_head(["map", "planning cells", "costmap build [s]", "tcod A* median [ms]", "MCP_Geometric median [ms]",
+                   "MCP / tcod", "path cost tcod / MCP (median)"]))
     for name in args.maps:
         world = load_map(name)  # fresh: the build includes the planning grid and its signed distance
         costmap = build_costmap(world, args.robot_radius)
@@ -65,8 +64,8 @@ def main() -> int:
             if path is not None and trace:
                 ratio.append(_cost(costmap, path) / (dist[b] * costmap.grid.resolution))
         tt, tm = np.median(t_tcod) * 1e3, np.median(t_mcp) * 1e3
-        print(f"| {name} | {costmap.cost.size:,} | {costmap.build_s:.2f} | {tt:.1f} | {tm:.1f} | {tm / tt:.1f} | "
-              f"{np.median(ratio) if ratio else float('nan'):.3f} |", flush=True)
+        print(md_row([name, f"{costmap.cost.size:,}", f"{costmap.build_s:.2f}", f"{tt:.1f}", f"{tm:.1f}",
+                      f"{tm / tt:.1f}", f"{np.median(ratio) if ratio else float('nan'):.3f}"]), flush=True)
     return 0
 
 

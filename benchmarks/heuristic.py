@@ -36,16 +36,17 @@ from pathlib import Path
 
 import numpy as np
 
-from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.tables import (add_results_arguments, in_order, md_head, md_row, report_failures,
+                                    results_folder, with_machine, write_text)
+from fbnt_ompl.cli.args import heuristic_scale
+from fbnt_ompl.cli.commands import add_settings_arguments
 from fbnt_ompl.core.shipped import data_dir
+from fbnt_ompl.ompl.registry import ESTIMATE_READERS, HEURISTICS, OBJECTIVES, OPTIMISING
 
 RESULTS = Path(__file__).resolve().parent / "results" / "heuristic"
 MAPS = ("small_house", "depot", "willow_garage")
-PLANNERS = ("bitstar", "aitstar", "eitstar", "lazyprmstar")
-HEURISTICS = ("euclidean", "fbnt", "fbnt-estimate", "fbnt-seed")
-"""The ways to use the field (:data:`fbnt_ompl.ompl.registry.HEURISTICS`), in table order."""
-ESTIMATE_READERS = ("eitstar",)
-"""The planners that read ``motionCostBestEstimate`` (OMPL 1.7.0 sources: only EIT*'s queues and reverse search)."""
+PLANNERS = tuple(p for p in OPTIMISING if p != "rrtstar")
+"""The planners run by default, in table order: the optimising ones but RRT* (``--planners ... rrtstar``)."""
 CONTROL = "euclidean-nopruning"
 """``--control``: BIT* with the Euclidean bound and pruning off, as it runs with the learned heuristic (which
 separates the effect of the heuristic from that of switching pruning off)."""
@@ -213,14 +214,14 @@ def best_known(out: Path, m: str) -> np.ndarray | None:
     return best
 
 
-def table(out: Path, maps, planners, budgets) -> str:
+def heuristic_table(out: Path, maps, planners, budgets) -> str:
     """Markdown: per map and planner, both heuristics side by side."""
     horizon = max(budgets)
     head = ["map", "planner", "heuristic", "solved", "first solution median [s]"]
     head += [f"cost / optimum @{b:g} s" for b in budgets]
     head += ["time to within 5 % median [s] (reached)", "within 1 % median [s] (reached)",
              "fbnt inside [ms] median", "calls per run", "us per call", "speed-up to within 5 % vs euclidean"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [md_head(head)]
     for m in maps:
         opt = best_known(out, m)
         for p in planners:
@@ -265,7 +266,7 @@ def table(out: Path, maps, planners, budgets) -> str:
                     cells.append(sp)
                 else:
                     cells.append("")
-                lines.append("| " + " | ".join(cells) + " |")
+                lines.append(md_row(cells))
     return "\n".join(lines)
 
 
@@ -276,29 +277,19 @@ def main() -> int:
     ap.add_argument("--planners", nargs="+", default=None, help=f"default: {' '.join(PLANNERS)}")
     ap.add_argument("--heuristics", nargs="+", default=["euclidean", "fbnt"], choices=HEURISTICS,
                     help="the ways to use the field to run (default: euclidean fbnt)")
-    ap.add_argument("--objective", choices=("time", "length"), default="time")
-    ap.add_argument("--queries", type=int, default=30)
+    ap.add_argument("--objective", choices=OBJECTIVES, default="time", help="the planners' objective (default time)")
+    add_settings_arguments(ap, "queries", "robot_radius", "seed", queries=30)
     ap.add_argument("--budgets", type=float, nargs="+", default=[0.5, 1.0, 2.0, 5.0])
-    ap.add_argument("--robot-radius", type=float, default=0.2)
-    ap.add_argument("--scale", default="1.0", help="factor on the learned heuristic, or 'auto' (calibrated)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scale", type=heuristic_scale, default=1.0,
+                    help="factor on the learned heuristic, or 'auto' (calibrated)")
     ap.add_argument("--seed-spacing", type=float, default=None,
                     help="fbnt-seed: metres between seed states along the field's path (default: FieldSeeder's)")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default=None, help="results folder (default results/heuristic/OBJECTIVE); with "
-                    "--table-only, also where to write summary.md (else nothing is written)")
-    ap.add_argument("--table-only", action="store_true", help="run nothing: print the table of what exists")
+    add_results_arguments(ap, "results/heuristic/OBJECTIVE", "runs (map, planner, heuristic)", force=False)
     ap.add_argument("--control", action="store_true", help=f"also run BIT* as '{CONTROL}' (see CONTROL)")
     args = ap.parse_args()
-    args.scale = args.scale if args.scale == "auto" else float(args.scale)
-    write = args.out is not None or not args.table_only  # a table-only run writes only where it is told to
-    out = Path(args.out or RESULTS / args.objective).resolve()
-    args.out = str(out)
+    out, write = results_folder(args, RESULTS / args.objective, "heuristic")
     asked_maps, asked_planners = args.maps, args.planners
     args.maps, args.planners = list(args.maps or MAPS), list(args.planners or PLANNERS)
-    if args.table_only and not out.is_dir():
-        print(f"heuristic: error: {out}: no results folder (run the benchmark first, or give --out)", file=sys.stderr)
-        return 2
     if not args.table_only:
         out.mkdir(parents=True, exist_ok=True)
         from fbnt_ompl.field.checkpoint import load_field
@@ -319,20 +310,14 @@ def main() -> int:
                 and (h != "fbnt-estimate" or p in ESTIMATE_READERS)]
         from fbnt_ompl.sweep.run import run_jobs
 
-        failed = run_jobs(functools.partial(_job, args), todo, args.jobs, label="/".join)
-        for k, cause in failed.items():
-            if cause is not None:
-                print(f"{'/'.join(todo[k])}: failed: {cause}", file=sys.stderr)
+        report_failures(run_jobs(functools.partial(_job, args), todo, args.jobs, label="/".join), todo, "/".join)
     # summary.md holds every map and planner with results in the folder: a run over some adds its rows
     maps, planners = tabled(out, [] if args.table_only else args.maps, [] if args.table_only else args.planners)
     if args.table_only:
         print(summary_text(args, out, asked_maps or maps, asked_planners or planners))
     if write:
-        from fbnt_ompl.core.io import atomic_write
-
         text = summary_text(args, out, maps, planners)
-        with atomic_write(out / "summary.md") as fh:
-            fh.write(text)
+        write_text(out / "summary.md", text)
         if not args.table_only:
             print(text)
     return 0
@@ -342,19 +327,18 @@ def tabled(out: Path, maps: list[str], planners: list[str]) -> tuple[list[str], 
     """The maps and planners of a summary: those with results in ``out`` and those just run, defaults' order first."""
     have = [p.name[:-len(".json")].split("__") for p in out.glob("*__*__*.json")]
     names = {h[0] for h in have} | {p.name[:-len(".optimum.json")] for p in out.glob("*.optimum.json")} | set(maps)
-    kinds = {h[1] for h in have if len(h) == 3} | set(planners)
-    return ([m for m in MAPS if m in names] + sorted(names - set(MAPS)),
-            [p for p in PLANNERS if p in kinds] + sorted(kinds - set(PLANNERS)))
+    return in_order(names, MAPS), in_order({h[1] for h in have if len(h) == 3} | set(planners), PLANNERS)
 
 
 def summary_text(args: argparse.Namespace, out: Path, maps: list[str], planners: list[str]) -> str:
     """``summary.md``: the table of ``maps`` x ``planners`` from the results in ``out``, with the machine and commit."""
-    return (f"# Learned heuristic, objective {args.objective}\n\n"
-            f"`python benchmarks/heuristic.py --objective {args.objective} --queries {args.queries}"
-            f" --scale {args.scale}`; {args.queries} seeded queries per map, one run each for "
-            f"{max(args.budgets):g} s; cost / optimum is the mean over queries solved by then (count in brackets); "
-            "the optimum is the smaller of FMM's on the grid and the best cost any run reached.\n\n"
-            + table(out, maps, planners, args.budgets) + f"\n\n{machine_line()}\n")
+    return with_machine(
+        f"# Learned heuristic, objective {args.objective}\n\n"
+        f"`python benchmarks/heuristic.py --objective {args.objective} --queries {args.queries}"
+        f" --scale {args.scale}`; {args.queries} seeded queries per map, one run each for "
+        f"{max(args.budgets):g} s; cost / optimum is the mean over queries solved by then (count in brackets); "
+        "the optimum is the smaller of FMM's on the grid and the best cost any run reached.\n\n"
+        + heuristic_table(out, maps, planners, args.budgets))
 
 
 if __name__ == "__main__":

@@ -29,12 +29,17 @@ from pathlib import Path
 
 import numpy as np
 
-from fbnt_ompl.ompl import set_log_level
 from fbnt_ompl.bench.machine import machine_line
-from fbnt_ompl.bench.suite import parse_specs
+from fbnt_ompl.bench.suite import parse_specs, training_key
+from fbnt_ompl.bench.tables import md_head, md_row
+from fbnt_ompl.cli.args import count
+from fbnt_ompl.cli.commands import add_settings_arguments
 from fbnt_ompl.core.maps import load_map
 from fbnt_ompl.core.maps.registry import GIBSON_LIKE
 from fbnt_ompl.core.queries import sample_queries
+from fbnt_ompl.core.robot import ROBOT_RADIUS
+from fbnt_ompl.ompl import set_log_level
+from fbnt_ompl.ompl.registry import BASELINE_PLANNERS, DEFAULT_PLANNERS, FIELD_PLANNERS
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -42,8 +47,9 @@ METHODS_DIR = HERE / "results" / "methods"
 SUITE_SCRIPT = "benchmarks/field_suite.py"
 """Run from the repository root (the commands below run there)."""
 
-PLANNERS = parse_specs("fbnt,ntfields,pntfields,rrtconnect,lazyprm,fmm")
-FIELD_METHODS = ("fbnt", "ntfields", "pntfields")
+PLANNERS = parse_specs(",".join(FIELD_PLANNERS + BASELINE_PLANNERS))
+"""The six planners of ``gibson`` and ``realworld``: the descent planner over each field, and the baselines."""
+FIELD_METHODS = FIELD_PLANNERS
 SHORT = {"fbnt": "fbnt", "ntfields": "ntf", "pntfields": "pntf"}
 ABLATION_SIZES = {"fbnt": (18_000, 41_000, 68_000), "ntfields": (69_000, 270_000, 441_000),
                   "pntfields": (74_000, 282_000, 453_000)}
@@ -116,8 +122,8 @@ def bench_map(world, models: dict, n_queries: int, time_limit: float, out: Path,
     """Run ``specs`` on seeded queries; returns the summary (the scaling table)."""
     from fbnt_ompl.bench.suite import run_suite
 
-    queries = sample_queries(world, 0.2, n_queries, seed=seed)
-    return run_suite(world, 0.2, specs, queries, time_limit, str(out), seed=seed,
+    queries = sample_queries(world, ROBOT_RADIUS, n_queries, seed=seed)
+    return run_suite(world, ROBOT_RADIUS, specs, queries, time_limit, str(out), seed=seed,
                      model_path=[str(p) for p, _ in models.values()], progress=False)["summary"]
 
 
@@ -130,22 +136,17 @@ def row(name: str, summary: dict) -> str:
         tm = "-" if t["mean"] is None else f"{t['mean']:.3f}±{t['std']:.3f}"
         lm = "-" if ln["mean"] is None else f"{ln['mean']:.2f}±{ln['std']:.2f}"
         cells.append(f"{100 * s['success_rate']:.1f}% / {tm} / {lm}")
-    return f"| {name} | " + " | ".join(cells) + " |"
+    return md_row([name, *cells])
 
 
 def header() -> str:
-    names = " | ".join(spec.key for spec in PLANNERS)
-    return f"| map | {names} |\n|---|" + "---|" * len(PLANNERS) + \
-        "\n(each cell: success / planning time mean±std [s] / path length mean±std [m])"
+    return (md_head(["map", *(spec.key for spec in PLANNERS)])
+            + "\n(each cell: success / planning time mean±std [s] / path length mean±std [m])")
 
 
 SWEEPS = {"gibson": "sweeps/paper_gibson.yaml", "realworld": "sweeps/paper_realworld.yaml"}
 """The sweep spec that makes each benchmark table's results (``fbnt-ompl sweep SPEC``)."""
-TRAINED = {"fbnt": "FBNT", "ntfields": "NTFields", "pntfields": "PNTFields"}
-"""How a benchmark summary names each field's training time (``<NAME> training time [s]``)."""
-
-
-def table(maps: list[str], args, label: str) -> None:
+def sweep_table(maps: list[str], args, label: str) -> None:
     """The six-planner table of ``results/LABEL/MAP/summary.json``, which the sweep ``SWEEPS[label]`` writes
     (maps whose results are missing are listed with the command that makes them)."""
     out = HERE / "results" / label
@@ -166,8 +167,8 @@ def table(maps: list[str], args, label: str) -> None:
     for name, summary in found:
         summaries.append(summary)
         extra = summary.get("extra", {})
-        train = ", ".join(f"{SHORT[m]} {extra[f'{n} training time [s]']:.0f} s" for m, n in TRAINED.items()
-                          if f"{n} training time [s]" in extra)
+        train = ", ".join(f"{SHORT[m]} {extra[training_key(m)]:.0f} s" for m in FIELD_METHODS
+                          if training_key(m) in extra)
         world = load_map(name)
         print(row(f"{name} ({world.free_area:.0f} m^2; train {train})", summary), flush=True)
     if summaries:
@@ -180,7 +181,7 @@ def pooled_ranges(summaries: list[dict]) -> None:
     keys = [spec.key for spec in PLANNERS]
     first = summaries[0]["by_range"][keys[0]]
     print(f"\nsuccess by geodesic length (FMM from the start), pooled over {len(summaries)} maps:\n")
-    print("| planner | " + " | ".join(f"{r['bin']} m" for r in first) + " | overall |\n|---|" + "---|" * (len(first) + 1))
+    print(md_head(["planner", *(f"{r['bin']} m" for r in first), "overall"]))
     for k in keys:
         solved = np.zeros(len(first), int)
         n = np.zeros(len(first), int)
@@ -188,7 +189,7 @@ def pooled_ranges(summaries: list[dict]) -> None:
             for i, r in enumerate(s["by_range"][k]):
                 solved[i] += r["solved"]
                 n[i] += r["queries"]
-        print(f"| {k} | " + " | ".join(_pct(a, b) for a, b in zip(solved, n)) + f" | **{_pct(solved.sum(), n.sum())}** |")
+        print(md_row([k, *(_pct(a, b) for a, b in zip(solved, n)), f"**{_pct(solved.sum(), n.sum())}**"]))
 
 
 def _pooled(reports: list[dict], key: str) -> tuple[list[tuple[int, int]], tuple[int, int]]:
@@ -236,8 +237,8 @@ def line_of_sight(map_name: str, n_queries: int, seed: int, lengths: list[float]
     from fbnt_ompl.core.validate import Validator
 
     world = load_map(map_name)
-    v = Validator(world, 0.2)
-    q = sample_queries(world, 0.2, n_queries, seed=seed, collision=v.collision)
+    v = Validator(world, ROBOT_RADIUS)
+    q = sample_queries(world, ROBOT_RADIUS, n_queries, seed=seed, collision=v.collision)
     d = world.dim
     ok = np.array([v(np.stack([a[:d], a[d:]]), a[:d], a[d:]).valid for a in q])
     return {"success": float(ok.mean()), "solved": int(ok.sum()), "queries": len(ok),
@@ -267,12 +268,12 @@ def ranges(args) -> None:
         sight = list(sight_of.values())
         print(f"\n{group} maps ({', '.join(maps)}), {args.queries} queries each, pooled over the maps "
               "(training [s]: mean wall seconds per map):\n")
-        print("| field | level | " + " | ".join(f"{b} m" for b in bins) + " | overall | maps | T vs FMM median | "
-              "training [s] | s per epoch |\n|---|---|" + "---|" * (len(bins) + 5))
+        print(md_head(["field", "level", *(f"{b} m" for b in bins), "overall", "maps", "T vs FMM median",
+                       "training [s]", "s per epoch"]))
         if sight:
             per_bin, total = _pooled([{"s": s} for s in sight], "s")
-            print("| straight segment (reference) | line of sight | " + " | ".join(_pct(*b) for b in per_bin) +
-                  f" | **{_pct(*total)}** | {len(sight)} | - | - | - |")
+            print(md_row(["straight segment (reference)", "line of sight", *(_pct(*b) for b in per_bin),
+                          f"**{_pct(*total)}**", len(sight), "-", "-", "-"]))
         for label, reps in reports.items():
             have = [r for r in reps if r is not None]
             if not have:
@@ -283,17 +284,16 @@ def ranges(args) -> None:
             epoch = np.mean([epoch_seconds(r) for r in have])
             for key, level in LEVELS:
                 per_bin, total = _pooled(have, key)
-                print(f"| {label} | {level} | " + " | ".join(_pct(*b) for b in per_bin) + f" | **{_pct(*total)}** | "
-                      f"{len(have)} | {fmm:.3f} | {train:.0f} | {epoch:.2f} |")
+                print(md_row([label, level, *(_pct(*b) for b in per_bin), f"**{_pct(*total)}**", len(have),
+                              f"{fmm:.3f}", f"{train:.0f}", f"{epoch:.2f}"]))
         print("\nper map, overall success [%]: eq. 9 descent / + guard, fallback, boundary following / + subgoal "
-              "chains (the planner):\n\n| map | line of sight | " + " | ".join(label for label, _ in fields) +
-              " |\n|---|---|" + "---|" * len(fields))
+              "chains (the planner):\n\n" + md_head(["map", "line of sight", *(label for label, _ in fields)]))
         for i, m in enumerate(maps):
             cells = ["-" if reports[label][i] is None else
                      "/".join(f"{100 * reports[label][i][key]['success']:.0f}" for key, _ in LEVELS)
                      for label, _ in fields]
             los = f"{100 * sight_of[m]['success']:.0f}" if m in sight_of else "-"
-            print(f"| {m} | {los} | " + " | ".join(cells) + " |")
+            print(md_row([m, los, *cells]))
     _print_missing()
 
 
@@ -305,8 +305,7 @@ def ablation(args) -> None:
     print(f"every field trained for {args.budget:g} CPU s on one core; ET = CPU seconds per epoch of the map's "
           f"pairs; SR on {args.queries} seeded queries, validator-judged, [%]: eq. 9 descent "
           "/ + guard, fallback, boundary following (the planner's descent without subgoal chains)\n")
-    print("| model | parameters | " + " | ".join(f"{m} SR [%] | {m} ET [s]" for m in maps) + " |\n|---|---|" +
-          "---|---|" * len(maps))
+    print(md_head(["model", "parameters", *(f"{m} {what}" for m in maps for what in ("SR [%]", "ET [s]"))]))
     for method in FIELD_METHODS:
         for size in ABLATION_SIZES[method]:
             reps = [ensure_report(m, method, args.budget, args.queries, size, train=False,
@@ -315,11 +314,10 @@ def ablation(args) -> None:
             cells = []
             for r in reps:
                 if r is None:
-                    cells.append("- | -")
+                    cells += ["-", "-"]
                     continue
-                sr = "/".join(f"{100 * r[key]['success']:.1f}" for key, _ in LEVELS[:2])
-                cells.append(f"{sr} | {epoch_seconds(r):.2f}")
-            print(f"| {SHORT[method]}_{size // 1000}k | {params} | " + " | ".join(cells) + " |", flush=True)
+                cells += ["/".join(f"{100 * r[key]['success']:.1f}" for key, _ in LEVELS[:2]), f"{epoch_seconds(r):.2f}"]
+            print(md_row([f"{SHORT[method]}_{size // 1000}k", params, *cells]), flush=True)
     _print_missing()
 
 
@@ -331,8 +329,8 @@ def scaling(args) -> None:
     areas = args.areas or ([100, 300] if args.quick else [100, 250, 500, 1000, 2000])
     out = HERE / "results" / "scaling"
     rows = []
-    print("| free area [m^2] | train [s] | fbnt params | fbnt model [MB] | FMM grid [MB] | fbnt success | "
-          "fbnt median* [s] | fmm median* [s] | rrtconnect median* [s] |\n|---|---|---|---|---|---|---|---|---|")
+    print(md_head(["free area [m^2]", "train [s]", "fbnt params", "fbnt model [MB]", "FMM grid [MB]", "fbnt success",
+                   "fbnt median* [s]", "fmm median* [s]", "rrtconnect median* [s]"]))
     for area in areas:
         cfg = FloorPlanConfig(target_area=float(area), rooms=max(2, area // 15), corridor=area >= 250, seed=area)
         world = generate_floorplan(cfg, name=f"plan{area}")
@@ -341,16 +339,16 @@ def scaling(args) -> None:
         world = load_map(str(yaml_path))
         model, train_s = ensure_model(str(yaml_path), out / f"plan{area}.pt", args.train_args)
         s = bench_map(world, {"fbnt": (model, train_s)}, args.queries, args.time_limit, out / f"plan{area}", args.seed,
-                      specs=parse_specs("fbnt,rrtconnect,lazyprm,fmm"))
+                      specs=parse_specs(DEFAULT_PLANNERS))
         from fbnt_ompl.field.checkpoint import load_field
 
-        n_params = load_field(model, world, 0.2).n_params()
-        grid_mb = world.planning_grid(0.2).occupied.size * 8 * 3 / 1e6  # speed, time and gradient grids (float64)
+        n_params = load_field(model, world, ROBOT_RADIUS).n_params()
+        grid_mb = world.planning_grid(ROBOT_RADIUS).occupied.size * 8 * 3 / 1e6  # speed, time and gradient grids (float64)
         med = {k: s["planners"][k]["time"]["median"] for k in ("fbnt", "fmm", "rrtconnect")}
         rows.append((world.free_area, train_s, n_params, med))
-        print(f"| {world.free_area:.0f} | {train_s:.0f} | {n_params} | {n_params * 4 / 1e6:.3f} | {grid_mb:.1f} | "
-              f"{100 * s['planners']['fbnt']['success_rate']:.0f}% | "
-              + " | ".join("-" if v is None else f"{v:.3f}" for v in med.values()) + " |", flush=True)
+        print(md_row([f"{world.free_area:.0f}", f"{train_s:.0f}", n_params, f"{n_params * 4 / 1e6:.3f}", f"{grid_mb:.1f}",
+                      f"{100 * s['planners']['fbnt']['success_rate']:.0f}%",
+                      *("-" if v is None else f"{v:.3f}" for v in med.values())]), flush=True)
     _scaling_plot(rows, out / "scaling.png")
     print("* planning-time medians over each planner's successful (validated) runs")
     print(f"plot: {out / 'scaling.png'}")
@@ -374,12 +372,12 @@ def _scaling_plot(rows, path: Path) -> None:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("table", choices=["gibson", "realworld", "ranges", "ablation", "scaling"])
     ap.add_argument("--quick", action="store_true", help="fewer queries and maps: minutes, not hours")
-    ap.add_argument("--queries", type=int, default=None)
-    ap.add_argument("--time-limit", type=float, default=10.0)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--queries", type=count("number of queries"), default=None,
+                    help="seeded queries per map (default 200; 20 with --quick)")
+    add_settings_arguments(ap, "time_limit", "seed")
     ap.add_argument("--train-args", default="", help="extra arguments for 'fbnt-ompl train', e.g. '--epochs 20'")
     ap.add_argument("--maps", nargs="+", default=None, help="only these maps (gibson, realworld, ranges, ablation)")
     ap.add_argument("--budget", type=float, default=None,
@@ -398,9 +396,9 @@ def main() -> None:
         print(f"table {args.table}, {args.queries} queries per map, time limit {args.time_limit} s, seed {args.seed}"
               + (" (quick)" if args.quick else ""))
     if args.table == "gibson":
-        table(args.maps or list(GIBSON_LIKE), args, "gibson")
+        sweep_table(args.maps or list(GIBSON_LIKE), args, "gibson")
     elif args.table == "realworld":
-        table(args.maps or ["willow_garage", "depot"], args, "realworld")
+        sweep_table(args.maps or ["willow_garage", "depot"], args, "realworld")
     elif args.table == "ranges":
         ranges(args)
     elif args.table == "ablation":

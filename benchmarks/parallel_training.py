@@ -22,13 +22,14 @@ machine, README of the benchmarks). ``--out FILE.json`` keeps every figure.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 
 import numpy as np
 
 from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.tables import md_head, md_row
+from fbnt_ompl.cli.commands import add_settings_arguments
 from fbnt_ompl.core.io import write_json
 from fbnt_ompl.core.maps import load_map
 from fbnt_ompl.field.config import method_config
@@ -143,7 +144,7 @@ def main() -> None:
     ap.add_argument("--epochs", type=int, default=None, help="epochs of each training (default: the config's)")
     ap.add_argument("--full-epochs", type=int, default=None, help="epochs of the projected full training")
     ap.add_argument("--config", default=None, metavar="FIELD.yaml", help="a FieldConfig YAML (default: the defaults)")
-    ap.add_argument("--robot-radius", type=float, default=0.2)
+    add_settings_arguments(ap, "robot_radius")
     ap.add_argument("--report-queries", type=int, default=0)
     ap.add_argument("--address", default=None, help="a running Ray cluster's address")
     ap.add_argument("--out", default=None, metavar="FILE.json")
@@ -174,17 +175,18 @@ def main() -> None:
         cfg.train.seed = cfg.model.seed = seed
         for n in args.workers:
             rows.append({"seed": seed, **run(world, cfg, n, args.address, args.report_queries, held)})
-    print("\n| seed | workers (nodes) | s / epoch | CPU s / epoch | mining s | speed-up | best loss | "
-          "curve gap vs the seed's first row (max / mean) | held-out loss | planner | field's own descent | eq. 9 alone | T vs FMM median |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("\n" + md_head(["seed", "workers (nodes)", "s / epoch", "CPU s / epoch", "mining s", "speed-up", "best loss",
+                          "curve gap vs the seed's first row (max / mean)", "held-out loss", "planner",
+                          "field's own descent", "eq. 9 alone", "T vs FMM median"]))
     for r in rows:
         base = next(b for b in rows if b["seed"] == r["seed"])
-        fig = (f"{100 * r['planner_success']:.1f} % | {100 * r['field_success']:.1f} % | "
-               f"{100 * r['eq9_success']:.1f} % | {r['fmm_error_median']:.3f}") if "planner_success" in r else "- | - | - | -"
-        print(f"| {r['seed']} | {r['workers']} ({r['nodes']}) | {r['s_per_epoch']:.2f} | {r['cpu_per_epoch']:.2f} | "
-              f"{r['mined_s']:.1f} | "
-              f"{base['s_per_epoch'] / r['s_per_epoch']:.2f}x | {r['best_loss']:.4f} | "
-              f"{gap_text(base['history'], r['history'])} | {r['held_out_loss']:.4f} | {fig} |")
+        fig = ([f"{100 * r['planner_success']:.1f} %", f"{100 * r['field_success']:.1f} %",
+                f"{100 * r['eq9_success']:.1f} %", f"{r['fmm_error_median']:.3f}"] if "planner_success" in r
+               else ["-"] * 4)
+        print(md_row([r["seed"], f"{r['workers']} ({r['nodes']})", f"{r['s_per_epoch']:.2f}",
+                      f"{r['cpu_per_epoch']:.2f}", f"{r['mined_s']:.1f}", f"{base['s_per_epoch'] / r['s_per_epoch']:.2f}x",
+                      f"{r['best_loss']:.4f}", gap_text(base["history"], r["history"]), f"{r['held_out_loss']:.4f}",
+                      *fig]))
     first = [r for r in rows if r["workers"] == args.workers[0]]
     if len(first) > 1:
         print(f"noise: {args.workers[0]} worker(s), seeds {args.seeds[1:]} against seed {args.seeds[0]}: curve gap "
@@ -196,11 +198,10 @@ def main() -> None:
     print(f"\nscaling on paper ({full_epochs} epochs of {steps} steps; one worker's step {1e3 * (per_pair * b + fixed):.1f} "
           f"ms = {1e6 * per_pair:.1f} us x {b} pairs + {1e3 * fixed:.1f} ms fixed, the pairs split over N; ring "
           f"all-reduce of {4 * params / 1e6:.2f} MB, {1e6 * HOP_LATENCY_S:.0f} us per hop; mining not counted):")
-    print("| workers | network | compute / step | all-reduce / step | training | speed-up |")
-    print("|---|---|---|---|---|---|")
+    print(md_head(["workers", "network", "compute / step", "all-reduce / step", "training", "speed-up"]))
     for t in table:
-        print(f"| {t['workers']} | {t['gbit_s']:g} Gbit/s | {t['compute_ms']:.2f} ms | {t['allreduce_ms']:.2f} ms | "
-              f"{t['training_min']:.1f} min | {t['speedup']:.1f}x |")
+        print(md_row([t["workers"], f"{t['gbit_s']:g} Gbit/s", f"{t['compute_ms']:.2f} ms", f"{t['allreduce_ms']:.2f} ms",
+                      f"{t['training_min']:.1f} min", f"{t['speedup']:.1f}x"]))
     print("network that keeps the exchange under a tenth of the compute: " + ", ".join(
         f"{n} workers {compute_bound_gbit(per_pair * b / n + fixed, params, n):.1f} Gbit/s" for n in (8, 16, 32, 64)))
     one = next((r for r in rows if r["workers"] == 1), None)

@@ -22,8 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.tables import add_results_arguments, md_head, md_row, report_failures
+from fbnt_ompl.cli.commands import add_settings_arguments
+from fbnt_ompl.ompl.registry import OPTIMISING
 
-PLANNERS = ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar")
+PLANNERS = OPTIMISING
+"""The planners measured by default: every optimising one."""
 RESULTS = Path(__file__).resolve().parent / "results" / "planner_settings"
 
 
@@ -70,16 +74,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--map", default="willow_garage")
     ap.add_argument("--planners", nargs="+", default=list(PLANNERS))
-    ap.add_argument("--objective", choices=("length", "time"), default="length")
-    ap.add_argument("--queries", type=int, default=20)
-    ap.add_argument("--time-limit", type=float, default=5.0)
-    ap.add_argument("--robot-radius", type=float, default=0.2)
-    ap.add_argument("--seed", type=int, default=0)
+    add_settings_arguments(ap, "objective", "queries", "time_limit", "robot_radius", "seed", queries=20,
+                           time_limit=5.0)
     ap.add_argument("--set", nargs="*", default=[], metavar="PLANNER:NAME=VALUE",
                     help="a declared parameter instead of the catalogue's (give another --out)")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default=None, help="results folder (default results/planner_settings/MAP_OBJECTIVE)")
-    ap.add_argument("--force", action="store_true", help="redo planners whose results exist")
+    add_results_arguments(ap, "results/planner_settings/MAP_OBJECTIVE", "planners", table_only=False)
     args = ap.parse_args(argv)
     parse_sets(args.set)  # refuse a malformed --set before any work
     out = Path(args.out or RESULTS / f"{args.map}_{args.objective}").resolve()
@@ -88,14 +87,10 @@ def main(argv=None) -> int:
     if todo:
         from fbnt_ompl.sweep.run import run_jobs
 
-        failed = run_jobs(functools.partial(_job, args, out), todo, args.jobs)
-        for k, cause in failed.items():
-            if cause is not None:
-                print(f"{todo[k]}: failed: {cause}", file=sys.stderr)
+        report_failures(run_jobs(functools.partial(_job, args, out), todo, args.jobs), todo)
     print(f"map {args.map}, objective {args.objective}, {args.queries} seeded queries (seed {args.seed}), "
           f"time limit {args.time_limit} s, robot radius {args.robot_radius} m\n")
-    print("| planner | solved (exact, validated) | median length [m] | settings |")
-    print("|---|---|---|---|")
+    print(md_head(["planner", "solved (exact, validated)", "median length [m]", "settings"]))
     for planner in args.planners:
         f = out / f"{planner}.json"
         if not f.exists():
@@ -104,7 +99,7 @@ def main(argv=None) -> int:
         r = json.loads(f.read_text())
         length = "-" if r["median_length_m"] is None else f"{r['median_length_m']:.2f}"
         settings = ", ".join(f"{key}={v}" for key, v in sorted(r["settings"].items()))
-        print(f"| {planner} | {r['solved']}/{r['queries']} | {length} | {settings} |")
+        print(md_row([planner, f"{r['solved']}/{r['queries']}", length, settings]))
     print(f"\n{machine_line()}")
     return 0
 

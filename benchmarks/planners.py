@@ -30,13 +30,16 @@ from pathlib import Path
 
 from field_suite import SUITE  # the development suite, declared once (benchmarks/field_suite.py)
 
-from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.suite import training_key
+from fbnt_ompl.bench.tables import (add_results_arguments, in_order, md_head, md_row, report_failures,
+                                    results_folder, with_machine, write_text)
+from fbnt_ompl.cli.commands import DEMO_PLANNERS, add_settings_arguments
 from fbnt_ompl.core.shipped import data_dir
 
 RESULTS = Path(__file__).resolve().parent / "results" / "planners"
-PLANNERS = ("fbnt+raw", "fbnt", "rrtconnect", "rrtconnect+refine", "lazyprm", "lazyprm+refine", "fmm", "fmm+refine",
-            "gridastar", "gridastar+refine")
-"""Each planner raw and refined (the demo's planners less fbnt+repair)."""
+PLANNERS = tuple(p for p in DEMO_PLANNERS.split(",") if p != "fbnt+repair")
+"""Each planner raw and refined (the demo's planners, :data:`fbnt_ompl.cli.commands.DEMO_PLANNERS`, less
+fbnt+repair)."""
 BINS = ("0-6", "6-12", "12-25", "25-50", "50+")
 NEAR_MEDIAN, NEAR_P90 = 1.05, 1.10
 """'Near-optimal': travel time within 5 % of FMM's path at the median and 10 % at p90 (queries both solved)."""
@@ -89,7 +92,7 @@ def build_s(summary: dict, planner: str):
     extra = summary.get("extra", {})
     base = planner.split("+")[0]
     if base == "fbnt":
-        return extra.get("FBNT training time [s]")
+        return extra.get(training_key("fbnt"))
     for kind in ("roadmap", "costmap"):
         if f"{planner} {kind} build [s]" in extra:
             return extra[f"{planner} {kind} build [s]"]
@@ -101,7 +104,7 @@ def planner_table(results: dict[str, dict]) -> str:
     head = (["map", "planner", "success"] + [f"{b} m" for b in BINS]
             + ["median time [ms]", "time / FMM median", "p90", "length / geodesic", "clearance / FMM's",
                "once per map [s]"])
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [md_head(head)]
     for m, s in results.items():
         for p, st in s["planners"].items():
             q = s.get("quality", {}).get(p, {})
@@ -109,10 +112,10 @@ def planner_table(results: dict[str, dict]) -> str:
             bins = [f"{r['success']:.0%} ({r['queries']})" if r.get("queries") else "–"
                     for r in (rng.get(b, {}) for b in BINS)]
             time_ms = st["time"]["median"] * 1e3 if st.get("time") else None
-            lines.append(f"| {m} | {p} | {st['success_rate']:.1%} | " + " | ".join(bins)
-                         + f" | {_fmt(time_ms, '.1f')} | {_fmt(q.get('time_ratio', {}).get('median'))} | "
-                         f"{_fmt(q.get('time_ratio', {}).get('p90'))} | {_fmt(q.get('length_ratio', {}).get('median'))} |"
-                         f" {_fmt(q.get('clearance', {}).get('ratio'))} | {_fmt(build_s(s, p), '.3g')} |")
+            ratios = [q.get("time_ratio", {}).get("median"), q.get("time_ratio", {}).get("p90"),
+                      q.get("length_ratio", {}).get("median"), q.get("clearance", {}).get("ratio")]
+            lines.append(md_row([m, p, f"{st['success_rate']:.1%}", *bins, _fmt(time_ms, ".1f"),
+                                 *map(_fmt, ratios), _fmt(build_s(s, p), ".3g")]))
     return "\n".join(lines)
 
 
@@ -130,8 +133,8 @@ def near_optimal(summary: dict) -> list[tuple[float, str]]:
 
 def best_table(results: dict[str, dict]) -> str:
     """Per map (by free area): the fastest planners to a near-optimal path, and what each costs once per map."""
-    lines = ["| map | free area [m^2] | fastest near-optimal (median ms) | next | fastest without training | "
-             "fbnt (ms; training min) |", "|---|---|---|---|---|---|"]
+    lines = [md_head(["map", "free area [m^2]", "fastest near-optimal (median ms)", "next", "fastest without training",
+                      "fbnt (ms; training min)"])]
     for m, s in sorted(results.items(), key=lambda kv: kv[1].get("free_area_m2", 0.0)):
         ranked = near_optimal(s)
         cell = [f"{p} ({t * 1e3:.1f})" for t, p in ranked]
@@ -140,8 +143,8 @@ def best_table(results: dict[str, dict]) -> str:
         train = build_s(s, "fbnt")
         fbnt = (f"{fb['time']['median'] * 1e3:.1f}; {train / 60:.0f}" if fb.get("time") and train is not None
                 else "–")
-        lines.append(f"| {m} | {s.get('free_area_m2', 0):.0f} | {cell[0] if cell else 'none'} | "
-                     f"{cell[1] if len(cell) > 1 else '–'} | {untrained} | {fbnt} |")
+        lines.append(md_row([m, f"{s.get('free_area_m2', 0):.0f}", cell[0] if cell else "none",
+                             cell[1] if len(cell) > 1 else "–", untrained, fbnt]))
     return "\n".join(lines)
 
 
@@ -199,25 +202,25 @@ def figure(results: dict[str, dict], path: Path) -> None:
 
 def tabled(out: Path, ran: list[str]) -> list[str]:
     """The maps of a summary: those with results in ``out`` and those just run, suite order first."""
-    names = {p.stem for p in out.glob("*.json")} | set(ran)
-    return [m for m in SUITE if m in names] + sorted(names - set(SUITE))
+    return in_order({p.stem for p in out.glob("*.json")} | set(ran), SUITE)
 
 
 def summary_text(args: argparse.Namespace, results: dict[str, dict]) -> str:
     """``summary.md``: the tables of ``results``, with the command, the settings, the machine and the commit."""
     first = next(iter(results.values()), {}).get("config", {})
-    return ("# Planners raw and refined on the development suite\n\n"
-            f"`python benchmarks/planners.py --queries {first.get('n_queries', args.queries)} --time-limit "
-            f"{first.get('time_limit', args.time_limit):g}`: seeded queries per map (seed {first.get('seed', args.seed)}),"
-            f" robot radius {first.get('robot_radius', args.robot_radius)} m, shipped checkpoints `models/MAP.pt`. "
-            "Success counts validator-accepted paths; by range, the geodesic length of the query (queries in "
-            "brackets). Quality is against FMM's time-optimal path on the queries both solved (travel time under the "
-            "TSDF speed). 'Once per map' is the field's training, LazyPRM's roadmap (its warm-up queries) or "
-            "gridastar's costmap (without the planning grid's signed distance where fmm's set-up made it first; "
-            "`benchmarks/grid_astar.py` times the whole build).\n\n" + planner_table(results)
-            + f"\n\nThe best time to a near-optimal path (travel time / FMM's at most {NEAR_MEDIAN:g} at the median and "
-            f"{NEAR_P90:g} at p90, validated success at least {MIN_SUCCESS:.0%}), maps by "
-            "free area:\n\n" + best_table(results) + f"\n\n{machine_line()}\n")
+    return with_machine(
+        "# Planners raw and refined on the development suite\n\n"
+        f"`python benchmarks/planners.py --queries {first.get('n_queries', args.queries)} --time-limit "
+        f"{first.get('time_limit', args.time_limit):g}`: seeded queries per map (seed {first.get('seed', args.seed)}),"
+        f" robot radius {first.get('robot_radius', args.robot_radius)} m, shipped checkpoints `models/MAP.pt`. "
+        "Success counts validator-accepted paths; by range, the geodesic length of the query (queries in "
+        "brackets). Quality is against FMM's time-optimal path on the queries both solved (travel time under the "
+        "TSDF speed). 'Once per map' is the field's training, LazyPRM's roadmap (its warm-up queries) or "
+        "gridastar's costmap (without the planning grid's signed distance where fmm's set-up made it first; "
+        "`benchmarks/grid_astar.py` times the whole build).\n\n" + planner_table(results)
+        + f"\n\nThe best time to a near-optimal path (travel time / FMM's at most {NEAR_MEDIAN:g} at the median and "
+        f"{NEAR_P90:g} at p90, validated success at least {MIN_SUCCESS:.0%}), maps by "
+        "free area:\n\n" + best_table(results))
 
 
 def main() -> int:
@@ -225,24 +228,12 @@ def main() -> int:
     ap.add_argument("--maps", nargs="+", default=None, help="default: every suite map; with --table-only: those "
                     "to print (default: every map with results)")
     ap.add_argument("--planners", nargs="+", default=list(PLANNERS), help=f"default: {' '.join(PLANNERS)}")
-    ap.add_argument("--queries", type=int, default=50)
-    ap.add_argument("--time-limit", type=float, default=5.0, help="seconds per query (default 5)")
-    ap.add_argument("--robot-radius", type=float, default=0.2)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--force", action="store_true", help="rerun maps that have results")
-    ap.add_argument("--out", default=None, help="results folder (default benchmarks/results/planners); with "
-                    "--table-only, also where to write summary.md (else nothing is written)")
-    ap.add_argument("--table-only", action="store_true", help="run nothing: print the tables of what exists")
+    add_settings_arguments(ap, "queries", "time_limit", "robot_radius", "seed", time_limit=5.0)
+    add_results_arguments(ap, "benchmarks/results/planners")
     args = ap.parse_args()
-    write = args.out is not None or not args.table_only
-    out = Path(args.out or RESULTS).resolve()
-    args.out = str(out)
+    out, write = results_folder(args, RESULTS, "planners")
     asked = args.maps
     maps = list(asked or SUITE)
-    if args.table_only and not out.is_dir():
-        print(f"planners: error: {out}: no results folder (run the benchmark first, or give --out)", file=sys.stderr)
-        return 2
     missing = [m for m in maps if not args.table_only and not (data_dir("models") / f"{m}.pt").exists()]
     if missing:
         print(f"planners: error: no shipped checkpoint models/{missing[0]}.pt (train one with "
@@ -253,20 +244,14 @@ def main() -> int:
         todo = [m for m in maps if args.force or not (out / f"{m}.json").exists()]
         from fbnt_ompl.sweep.run import run_jobs
 
-        failed = run_jobs(functools.partial(worker, args), todo, args.jobs)
-        for k, cause in failed.items():
-            if cause is not None:
-                print(f"{todo[k]}: failed: {cause}", file=sys.stderr)
+        report_failures(run_jobs(functools.partial(worker, args), todo, args.jobs), todo)
     # the summary and the figure hold every map with results in the folder: a run over some maps adds its rows
     every = load(out, tabled(out, [] if args.table_only else maps))
     if args.table_only:
         print(summary_text(args, load(out, asked) if asked else every))
     if write and every:
-        from fbnt_ompl.core.io import atomic_write
-
         text = summary_text(args, every)
-        with atomic_write(out / "summary.md") as fh:
-            fh.write(text)
+        write_text(out / "summary.md", text)
         figure(every, out / "planners.png")
         if not args.table_only:
             print(text)

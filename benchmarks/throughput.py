@@ -10,20 +10,17 @@ same loss (paper eq. 8) with the same double backward; only the evaluation layou
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import subprocess
 import sys
 import time
 
 import torch
 
-
-from fbnt_ompl.field.config import FieldConfig
-from fbnt_ompl.train.sampler import PairSampler
-from fbnt_ompl.train.losses import pair_loss
-from fbnt_ompl.train.trainer import build_model
+from fbnt_ompl.bench.machine import machine_line
 from fbnt_ompl.core.maps import load_map
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.train.losses import pair_loss
+from fbnt_ompl.train.sampler import PairSampler
+from fbnt_ompl.train.trainer import build_model
 
 
 def step_rate(model, batches, cfg, dense: bool, steps: int) -> float:
@@ -54,13 +51,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     world = load_map(args.map)
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=os.path.dirname(__file__)).stdout.strip()
-    except OSError:
-        commit = "?"
-    print(f"map {world.name}, batch {args.batch} pairs, {args.steps} timed steps, torch {torch.__version__}, "
-          f"{args.threads} thread(s), {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, commit {commit}")
+    print(machine_line())
+    print(f"map {world.name}, batch {args.batch} pairs, {args.steps} timed steps, {args.threads} thread(s)")
     print(f"{'grid':>6} {'kept':>5} {'params':>7} {'active pairs/s':>15} {'dense pairs/s':>14} {'speed-up':>9}")
     for n in args.grids:
         cfg = FieldConfig()

@@ -15,8 +15,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from fbnt_ompl.bench.settings import BenchSettings
 from fbnt_ompl.core.errors import InputError
-from fbnt_ompl.ompl.registry import RAW, REFINE, sampling_key
+from fbnt_ompl.ompl.registry import PLANNER_NAMES, RAW, REFINE, sampling_key
 from fbnt_ompl.ompl.session import reseed_ompl, seed_ompl, warm_up_roadmap
 from fbnt_ompl.ompl.scene import PlannerSpec, Scene
 from fbnt_ompl.core.world import GridWorld
@@ -50,11 +51,18 @@ def parse_specs(text: str, objective: str = "length", refine: Optional[bool] = N
     return out
 
 
+def training_key(method: str) -> str:
+    """The summary's ``extra`` row of the training time of the field of ``method``: ``FBNT training time [s]``."""
+    return f"{PLANNER_NAMES[method]} training time [s]"
+
+
 def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec], queries: np.ndarray,
-              time_limit: float, out_dir: str, seed: int = 0, model_path: Optional[str] = None, force: bool = False,
-              progress: bool = True, heuristic_scale=1.0, roadmap_warmup: int = 5, collision=None) -> dict:
+              time_limit: float, out_dir: str, seed: int = BenchSettings.seed, model_path: Optional[str] = None,
+              force: bool = False, progress: bool = True, heuristic_scale=BenchSettings.heuristic_scale,
+              roadmap_warmup: int = BenchSettings.roadmap_warmup, collision=None) -> dict:
     """Benchmark ``specs`` on ``queries`` in one :class:`~fbnt_ompl.ompl.scene.Scene` (see
-    :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result.
+    :func:`fbnt_ompl.bench.runner.run_benchmark`); returns its result. The settings are those of
+    :class:`~fbnt_ompl.bench.settings.BenchSettings` (with its defaults).
 
     ``model_path``: a checkpoint, or a list of them (one per representation the field planners need).
     ``heuristic_scale`` is a factor on the learned heuristic or ``"auto"`` (calibrated on held-out pairs, once
@@ -69,8 +77,9 @@ def run_suite(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec
 
 
 def run_suite_shard(world: GridWorld, robot_radius: float, specs: Sequence[PlannerSpec], queries: np.ndarray,
-                    query_ids: Sequence[int], time_limit: float, out_dir: str, seed: int = 0,
-                    model_path: Optional[str] = None, heuristic_scale=1.0, roadmap_warmup: int = 5) -> dict:
+                    query_ids: Sequence[int], time_limit: float, out_dir: str, seed: int = BenchSettings.seed,
+                    model_path: Optional[str] = None, heuristic_scale=BenchSettings.heuristic_scale,
+                    roadmap_warmup: int = BenchSettings.roadmap_warmup) -> dict:
     """The runs of :func:`run_suite` on some of its queries (``queries [k, 2d]``, numbered ``query_ids`` in the whole
     benchmark): the same runs the whole benchmark makes of them (see :func:`fbnt_ompl.ompl.session.reseed_ompl`).
     Planners that keep a roadmap across queries give those runs only when the shard holds every query, in order.
@@ -90,8 +99,6 @@ def prepare_suite(world: GridWorld, robot_radius: float, specs: Sequence[Planner
                   collision) -> tuple[Scene, dict, dict]:
     """The scene, the planners (built and warmed up; OMPL reseeded per planner, so each is built the same
     whichever others are built with it) and the summary's extra rows of :func:`run_suite`."""
-    from fbnt_ompl.ompl.planners.fbnt import PLANNER_NAMES
-
     seed_ompl(seed)
     needs_model = any(spec.needs_model for spec in specs)
     if needs_model and not model_path:
@@ -105,7 +112,7 @@ def prepare_suite(world: GridWorld, robot_radius: float, specs: Sequence[Planner
         info = (getattr(model, "meta", None) or {}).get("extra", {})
         train_s = info.get("train_s", info.get("report", {}).get("train_s"))
         if train_s is not None:
-            extra[f"{name} training time [s]"] = round(float(train_s), 1)
+            extra[training_key(method)] = round(float(train_s), 1)
         extra[f"{name} parameters"] = model.n_params()
     instances = {}
     for spec in specs:

@@ -11,7 +11,7 @@ import math
 import re
 
 from fbnt_ompl.core.errors import InputError
-from fbnt_ompl.core.world import ROBOT_RADIUS  # noqa: F401 (the flags' default, for the commands)
+from fbnt_ompl.core.robot import ROBOT_RADIUS  # noqa: F401 (the flags' default, for the commands)
 
 MAX_TIME_LIMIT = 1e6
 """Longest time limit in seconds (11.6 days); OMPL's timed termination overflows far beyond it."""

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Optional, Sequence
 
-from fbnt_ompl.cli.args import (ROBOT_RADIUS, add_map_arguments, count, heuristic_scale, is_count,
+from fbnt_ompl.cli.args import (add_map_arguments, count, heuristic_scale, is_count,
                                 load_map_from_args, number, queries_or_count, robot_radius, seed, time_limit)
 from fbnt_ompl.core.shipped import data_dir
 from fbnt_ompl.core.errors import InputError, WorkerFailed
@@ -326,23 +326,39 @@ def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
 
     out = {k: parent() for k in ("map", "robot", "seed", "time", "model", "optimising")}
     add_map_arguments(out["map"])
-    out["robot"].add_argument("--robot-radius", type=robot_radius, default=ROBOT_RADIUS,
-                              help=f"robot disc/sphere radius in metres (default {ROBOT_RADIUS:g})")
-    out["seed"].add_argument("--seed", type=seed, default=0, help="seed of the random queries and of OMPL (default 0)")
-    out["time"].add_argument("--time-limit", type=time_limit, default=10.0, help="seconds per query (default 10)")
+    add_settings_arguments(out["robot"], "robot_radius")
+    add_settings_arguments(out["seed"], "seed")
+    add_settings_arguments(out["time"], "time_limit")
     out["model"].add_argument("--model", nargs="+", default=None, metavar="MODEL.pt",
                               help="checkpoints from 'fbnt-ompl train' for fbnt, ntfields, pntfields and the +fbnt "
                                    "heuristic (one per method; each planner takes the one trained with its method)")
     out["model"].add_argument("--force", action="store_true", help="use a model trained for another map or robot radius")
-    out["optimising"].add_argument(
-        "--heuristic-scale", type=heuristic_scale, default=1.0,
-        help="factor on the learned heuristic (< 1 is closer to admissible), or 'auto' to calibrate it so it "
-             "under-estimates the optimal cost on 95%% of held-out pairs")
-    out["optimising"].add_argument(
-        "--objective", choices=("length", "time"), default="length",
-        help="what bitstar/aitstar/eitstar/lazyprmstar/rrtstar minimise: path length (default) or travel time "
-             "under the TSDF speed, slow near walls (the learned T is its cost-to-go)")
+    add_settings_arguments(out["optimising"], "heuristic_scale", "objective")
     return out
+
+
+def _setting_types() -> dict[str, dict]:
+    """How the flag of each :class:`~fbnt_ompl.bench.settings.BenchSettings` field reads its text."""
+    from fbnt_ompl.ompl.registry import OBJECTIVES
+
+    return {"queries": {"type": count("number of queries")}, "seed": {"type": seed},
+            "time_limit": {"type": time_limit}, "robot_radius": {"type": robot_radius},
+            "objective": {"choices": OBJECTIVES}, "heuristic_scale": {"type": heuristic_scale},
+            "roadmap_warmup": {"type": count("roadmap warm-up", 0, 1000)}}
+
+
+def add_settings_arguments(parser: argparse.ArgumentParser, *names: str, **defaults) -> None:
+    """The flags of the benchmark settings ``names`` (fields of :class:`~fbnt_ompl.bench.settings.BenchSettings`,
+    declared there once): ``--`` and the name with dashes, the declared default (or the one ``defaults`` gives),
+    the declared help naming it, and the types of :mod:`fbnt_ompl.cli.args`. ``bench`` and the commands sharing
+    its options take theirs from here, and so do the benchmark scripts (``benchmarks/*.py``)."""
+    from fbnt_ompl.bench.settings import BenchSettings
+
+    types = _setting_types()
+    for name in names:
+        default = defaults.get(name, BenchSettings.default(name))
+        parser.add_argument("--" + name.replace("_", "-"), default=default, help=BenchSettings.help(name, default),
+                            **types.get(name, {}))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -397,16 +413,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-separation", type=number("min separation", allow_zero=True), default=None, help="metres (default a tenth of the diagonal)")
     p.set_defaults(func=cmd_queries)
 
+    from fbnt_ompl.bench.settings import BenchSettings
+
     p = sub.add_parser("bench", help="benchmark planners through ompl.tools.Benchmark (logs, database, summary, plots)",
                        parents=[par["map"], par["robot"], par["seed"], par["time"], par["model"], par["optimising"]])
-    p.add_argument("--planners", default="fbnt,rrtconnect,lazyprm,fmm",
-                   help="comma-separated planners; bitstar/aitstar/eitstar/lazyprmstar/rrtstar take +fbnt (learned "
-                        "heuristic), +fbnt-estimate or +fbnt-seed (see plan --heuristic); "
-                        "fbnt+repair repairs invalid stretches with RRTConnect; NAME+refine refines a planner's "
-                        "paths (rrtconnect+refine, gridastar+refine), fbnt+raw leaves the field's path unrefined")
+    add_settings_arguments(p, "planners")
     p.add_argument("--refine", action="store_true",
                    help="refine every planner's paths (as NAME+refine for each planner without +refine / +raw)")
-    p.add_argument("--queries", type=queries_or_count, default="50", help="a number N of seeded queries, or a JSON/.scen file")
+    p.add_argument("--queries", type=queries_or_count, default=str(BenchSettings.default("queries")),
+                   help="a number N of seeded queries, or a JSON/.scen file")
     p.add_argument("--start", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
     p.add_argument("--goal", type=float, nargs="+", metavar="X", help=argparse.SUPPRESS)
     p.add_argument("--out", default="bench_out", help="output folder (default ./bench_out)")

@@ -27,9 +27,6 @@ from fbnt_ompl.core.errors import InputError
 log = logging.getLogger(__name__)
 
 
-ROBOT_RADIUS = 0.2
-"""The robot disc/sphere radius in metres wherever none is given (a TurtleBot-sized disc): configs, commands,
-sweeps, benchmarks."""
 MIN_RESOLUTION = 1e-4
 """Smallest accepted cell size in metres."""
 MAX_RESOLUTION = 1e3

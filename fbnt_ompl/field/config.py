@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import Optional
 
 from fbnt_ompl.core.errors import InputError
-from fbnt_ompl.core.world import ROBOT_RADIUS
+from fbnt_ompl.core.robot import ROBOT_RADIUS
 from fbnt_ompl.field.train_config import TrainConfig, migrate_train
 
 

@@ -1,7 +1,7 @@
 """The planner vocabulary, declared once: planner, heuristic and objective names, and what each planner takes.
 
-Every list of names in the package, the command line and the sweep specs comes from here. OMPL's classes for the
-sampling planners are in :data:`fbnt_ompl.ompl.planners.sampling.SAMPLING`, keyed by :data:`SAMPLING_PLANNERS`.
+Every list of names in the package, the command line, the sweep specs and the benchmark scripts comes from here.
+OMPL's classes for the sampling planners are in :data:`fbnt_ompl.ompl.planners.sampling.SAMPLING`, keyed by :data:`SAMPLING_PLANNERS`.
 """
 
 from __future__ import annotations
@@ -31,6 +31,10 @@ written into the benchmark logs.
 FIELD_PLANNERS = METHODS
 """Descent planners of a trained field, one per representation (``fbnt-ompl train --method``)."""
 
+PLANNER_NAMES = {"fbnt": "FBNT", "ntfields": "NTFields", "pntfields": "PNTFields"}
+"""The field planners' OMPL names, by :data:`FIELD_PLANNERS` key: what a benchmark summary calls a field
+(``<NAME> training time [s]``, ``<NAME> parameters``)."""
+
 GRID_PLANNERS = ("fmm", "gridastar")
 """Baselines on the planning grid that need no training: fast marching on the travel time
 (:mod:`~fbnt_ompl.ompl.planners.fmm`) and A* on a costmap (:mod:`~fbnt_ompl.ompl.planners.gridastar`), both
@@ -38,6 +42,18 @@ under the TSDF speed by default (``--fmm-speed unit``: length)."""
 
 PLANNERS = tuple(SAMPLING_PLANNERS) + GRID_PLANNERS + FIELD_PLANNERS
 """Every planner name the CLI accepts."""
+
+BASELINE_PLANNERS = ("rrtconnect", "lazyprm", "fmm")
+"""The paper's baselines of the learned planner: OMPL's RRTConnect and LazyPRM (with smoothing) and fast marching
+on the grid."""
+
+DEFAULT_PLANNERS = ",".join(("fbnt",) + BASELINE_PLANNERS)
+"""What a benchmark runs unless told (``fbnt-ompl bench --planners``, a sweep's ``bench.planners``): the learned
+planner and :data:`BASELINE_PLANNERS`."""
+
+ROADMAP_PLANNERS = ("lazyprm", "lazyprmstar", "prm")
+"""Planners that build a roadmap; those not :data:`OPTIMISING` keep it across the queries of a map (only their
+query is cleared between queries), so their runs depend on the queries before them."""
 
 REFINE = "refine"
 """The suffix that refines a planner's exact solutions (``rrtconnect+refine``, ``plan --refine``): the fbnt
@@ -65,6 +81,14 @@ OPTIMISING = ("bitstar", "aitstar", "eitstar", "lazyprmstar", "rrtstar")
 
 LEARNED_HEURISTIC_PLANNERS = OPTIMISING
 """Planners that take the learned heuristic (all optimising ones)."""
+
+UNSEEDABLE = ("aitstar",)
+"""Planners refused with ``fbnt-seed``: seeded AIT* took 20 s per 5 s query on Willow Garage and Atkinson 1F (the
+base objective's rejection sampler, which AIT* asks for without limit; benchmarks/README.md, issue 25)."""
+
+ESTIMATE_READERS = ("eitstar",)
+"""The planners that read ``motionCostBestEstimate``, so that ``fbnt-estimate`` changes their search (OMPL 1.7.0
+sources: only EIT*'s queues and reverse search)."""
 
 HEURISTICS = ("euclidean", "fbnt", "fbnt-estimate", "fbnt-seed")
 """How the optimising planners use the field (``--heuristic``): ``euclidean`` the admissible Euclidean bound

@@ -21,7 +21,7 @@ from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.queries import check_queries, check_query
 from fbnt_ompl.core.validate import Validator
 from fbnt_ompl.core.world import GridWorld
-from fbnt_ompl.ompl.registry import HEURISTICS, RAW, REFINE
+from fbnt_ompl.ompl.registry import HEURISTICS, RAW, REFINE, UNSEEDABLE
 
 log = logging.getLogger(__name__)
 
@@ -143,11 +143,6 @@ class Scene:
         return self.scales[objective]
 
 
-UNSEEDABLE = ("aitstar",)
-"""Planners refused with ``fbnt-seed``: seeded AIT* took 20 s per 5 s query on Willow Garage and Atkinson 1F (the
-base objective's rejection sampler, which AIT* asks for without limit; benchmarks/README.md, issue 25)."""
-
-
 @dataclass(frozen=True)
 class PlannerSpec:
     """A planner to build for a scene: its name, heuristic, objective and options (see :meth:`build`)."""
@@ -186,11 +181,9 @@ class PlannerSpec:
     def keeps_roadmap(self) -> bool:
         """Whether the planner keeps a roadmap across queries (LazyPRM, PRM): its runs depend on the queries
         before them, so a benchmark cannot split its queries across processes."""
-        from fbnt_ompl.ompl.planners.sampling import ROADMAP_TYPES, SAMPLING
-        from fbnt_ompl.ompl.registry import OPTIMISING
+        from fbnt_ompl.ompl.registry import OPTIMISING, ROADMAP_PLANNERS
 
-        cls = SAMPLING.get(self.name)
-        return cls is not None and issubclass(cls, ROADMAP_TYPES) and self.name not in OPTIMISING
+        return self.name in ROADMAP_PLANNERS and self.name not in OPTIMISING
 
     def check(self) -> None:
         """Raise :class:`InputError` for a name, heuristic or objective this package does not have."""

@@ -14,7 +14,7 @@ an installed allocator. OMPL's base objective's informed sampler (``RejectionInf
 That rejection sampler is asked for without a limit of tries: on a straight optimum (a query in sight) its informed
 set has no area, so such queries are not seeded (the planner then runs under the Euclidean objective, see
 :class:`~fbnt_ompl.ompl.planners.sampling.WrappedPlanner`), and AIT*, which overran its time limit seeded, is refused
-(:data:`~fbnt_ompl.ompl.scene.UNSEEDABLE`).
+(:data:`~fbnt_ompl.ompl.registry.UNSEEDABLE`).
 
 :class:`FieldSeeder` solves the query with :class:`~fbnt_ompl.ompl.planners.fbnt.FBNTPlanner` under the planner's
 own termination condition, so its time is part of the planner's time. It returns the path's states about

@@ -14,19 +14,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
+from fbnt_ompl.bench.settings import BenchSettings
 from fbnt_ompl.core.errors import InputError
-from fbnt_ompl.core.world import ROBOT_RADIUS
+from fbnt_ompl.core.robot import ROBOT_RADIUS
 from fbnt_ompl.train.options import TrainOptions
-
-DEFAULT_PLANNERS = "fbnt,rrtconnect,lazyprm,fmm"
 
 
 @dataclass
-class TrainStage:
-    """Train every config on every map with every seed: one task each."""
+class _Stage:
+    """What every stage has first: its maps."""
 
     maps: list[str]
     """Shipped map names or map files (relative to the spec file)."""
+
+
+@dataclass
+class TrainStage(_Stage):
+    """Train every config on every map with every seed: one task each."""
+
     configs: dict[str, TrainOptions] = field(default_factory=lambda: {"default": TrainOptions()})
     """Training configs by name (default: one config ``default`` with ``fbnt-ompl train``'s defaults)."""
     seeds: list[int] = field(default_factory=lambda: [0])
@@ -40,28 +45,14 @@ class TrainStage:
 
 
 @dataclass
-class BenchStage:
+class BenchStage(BenchSettings, _Stage):
     """Benchmark the planners on each map's seeded queries through ``ompl.tools.Benchmark`` (as ``fbnt-ompl
-    bench``), in shards of queries; the shards of a map are merged into one result folder."""
+    bench``), in shards of queries; the shards of a map are merged into one result folder.
 
-    maps: list[str]
-    """Shipped map names or map files (relative to the spec file)."""
-    planners: str = DEFAULT_PLANNERS
-    """Comma-separated planners as ``fbnt-ompl bench --planners`` takes them."""
-    queries: int = 50
-    """Seeded queries per map."""
-    seed: int = 0
-    """Seed of the queries and of OMPL."""
-    time_limit: float = 10.0
-    """Seconds per run."""
-    robot_radius: float = ROBOT_RADIUS
-    """Robot radius in metres."""
-    objective: str = "length"
-    """What the optimising planners minimise: ``length`` or ``time``."""
-    heuristic_scale: Any = 1.0
-    """Factor on the learned heuristic, or ``auto``."""
-    roadmap_warmup: int = 5
-    """Warm-up queries that grow a roadmap planner's graph before the timed runs."""
+    Its keys are ``maps``, the settings of :class:`~fbnt_ompl.bench.settings.BenchSettings` (``planners``,
+    ``queries``, ``seed``, ``time_limit``, ``robot_radius``, ``objective``, ``heuristic_scale``,
+    ``roadmap_warmup``: ``fbnt-ompl bench``'s flags and defaults), then the sweep's own below."""
+
     shard_size: int = 10
     """Queries per task. Planners that keep a roadmap across queries (LazyPRM, PRM) run all of a map's queries in
     one task, so their runs are those of a serial benchmark."""
@@ -194,6 +185,7 @@ def _validate(spec: SweepSpec) -> None:
     """Values a stage needs: maps, known methods and planners, positive counts, models that exist."""
     from fbnt_ompl.bench.suite import parse_specs
     from fbnt_ompl.field.config import METHODS
+    from fbnt_ompl.ompl.registry import OBJECTIVES
 
     path = spec.path
     for stage_name in ("train", "bench"):
@@ -219,8 +211,8 @@ def _validate(spec: SweepSpec) -> None:
             specs = parse_specs(b.planners, b.objective)
         except InputError as exc:
             raise _fail(path, "bench.planners", str(exc)) from None
-        if b.objective not in ("length", "time"):
-            raise _fail(path, "bench.objective", f"{b.objective!r}: expected length or time")
+        if b.objective not in OBJECTIVES:
+            raise _fail(path, "bench.objective", f"{b.objective!r}: expected {' or '.join(OBJECTIVES)}")
         if b.queries < 1 or b.shard_size < 1:
             raise _fail(path, "bench.queries" if b.queries < 1 else "bench.shard_size", "expected at least 1")
         if not b.time_limit > 0:

@@ -229,6 +229,23 @@ def _field_suite_module():
     return mod
 
 
+def test_field_suite_sizes_fbnt_by_the_fields_own_parameter_count(tiny_map):
+    """``--parameters N`` for fbnt: ``--hidden W,W`` with the width whose field has the count nearest N."""
+    from fbnt_ompl.core.maps import load_map
+    from fbnt_ompl.train.options import TrainOptions
+    from fbnt_ompl.train.trainer import build_model
+
+    fs = _field_suite_module()
+    world = load_map(str(tiny_map / "tiny.yaml"))
+    options = TrainOptions(config=str(tiny_map / "field.yaml"))
+    hidden = fs.fbnt_hidden(world, options, 0.1, 5000)
+    counts = {w: build_model(world, TrainOptions(config=options.config, hidden=f"{w},{w}").resolve(2, 0.1, 0)).n_params()
+              for w in range(2, 40)}
+    best = min(counts, key=lambda w: abs(counts[w] - 5000))
+    assert hidden == f"{best},{best}" and counts[2] < 5000 < counts[39]
+    assert fs.fbnt_hidden(world, TrainOptions(method="ntfields"), 0.1, 5000) is None  # sized by --parameters
+
+
 def _goal_report(area, bins, success=1.0, time=(1.0, 1.2), length=1.05, clearance=0.9, bound=(0.95, 1.01)):
     rows = [{"bin": b, "queries": q, "success": s if q else None} for b, q, s in bins]
     quality = {"time_ratio": {"median": time[0], "p90": time[1]}, "length_ratio": {"median": length},

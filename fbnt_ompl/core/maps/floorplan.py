@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from fbnt_ompl.core.world import ROBOT_RADIUS, GridWorld
+from fbnt_ompl.core.robot import ROBOT_RADIUS
+from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
 

@@ -28,12 +28,9 @@ from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.ompl.setup import array_to_path, path_to_array, to_state
 from fbnt_ompl.core.paths import rdp
 from fbnt_ompl.ompl.planners.base import PythonPlanner
+from fbnt_ompl.ompl.registry import PLANNER_NAMES
 
 log = logging.getLogger(__name__)
-
-
-PLANNER_NAMES = {"fbnt": "FBNT", "ntfields": "NTFields", "pntfields": "PNTFields"}
-"""OMPL planner name of the descent planner of each field representation (``FieldConfig.method``)."""
 
 
 def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radius=None, force: bool = False,

@@ -14,7 +14,8 @@ from typing import Callable, Optional
 import numpy as np
 
 from fbnt_ompl.ompl import ob, og
-from fbnt_ompl.ompl.registry import FIELD_PLANNERS, PLANNER_SETTINGS, PLANNERS, SAMPLING_PLANNERS, SMOOTHED  # noqa: F401
+from fbnt_ompl.ompl.registry import (FIELD_PLANNERS, PLANNER_SETTINGS, PLANNERS, ROADMAP_PLANNERS,  # noqa: F401
+                                     SAMPLING_PLANNERS, SMOOTHED)
 from fbnt_ompl.ompl.planners.base import PythonPlanner, ompl_settings
 from fbnt_ompl.ompl.setup import path_to_array, to_state
 
@@ -23,8 +24,9 @@ log = logging.getLogger(__name__)
 SAMPLING: dict[str, Callable] = {name: getattr(og, cls) for name, cls in SAMPLING_PLANNERS.items()}
 """OMPL's planner classes by CLI name (:data:`fbnt_ompl.ompl.registry.SAMPLING_PLANNERS`)."""
 
-ROADMAP_TYPES = (og.LazyPRM, og.LazyPRMstar, og.PRM)
-"""Planners that keep a roadmap across queries: only their query is cleared between queries."""
+ROADMAP_TYPES = tuple(SAMPLING[name] for name in ROADMAP_PLANNERS)
+"""OMPL's classes of :data:`~fbnt_ompl.ompl.registry.ROADMAP_PLANNERS`: those not given an objective keep their
+roadmap across queries (only their query is cleared between queries)."""
 
 def make_planner(name: str, scene, **options) -> ob.Planner:
     """A planner called ``name`` for a :class:`~fbnt_ompl.ompl.scene.Scene`.
