@@ -33,12 +33,13 @@ from field_suite import SUITE  # the development suite, declared once (benchmark
 from fbnt_ompl.bench.suite import training_key
 from fbnt_ompl.bench.tables import (add_results_arguments, in_order, md_head, md_row, report_failures,
                                     results_folder, with_machine, write_text)
-from fbnt_ompl.cli.commands import DEMO_PLANNERS, add_settings_arguments
+from fbnt_ompl.cli.commands import add_settings_arguments
+from fbnt_ompl.ompl.registry import DEMO_PLANNERS
 from fbnt_ompl.core.shipped import data_dir
 
 RESULTS = Path(__file__).resolve().parent / "results" / "planners"
 PLANNERS = tuple(p for p in DEMO_PLANNERS.split(",") if p != "fbnt+repair")
-"""Each planner raw and refined (the demo's planners, :data:`fbnt_ompl.cli.commands.DEMO_PLANNERS`, less
+"""Each planner raw and refined (the demo's planners, :data:`fbnt_ompl.ompl.registry.DEMO_PLANNERS`, less
 fbnt+repair)."""
 BINS = ("0-6", "6-12", "12-25", "25-50", "50+")
 NEAR_MEDIAN, NEAR_P90 = 1.05, 1.10

@@ -275,10 +275,6 @@ def cmd_bench(args) -> int:
     return _bench(world, args, specs, _queries_from_args(args, world, collision), collision)
 
 
-DEMO_PLANNERS = ("fbnt+raw,fbnt,fbnt+repair,rrtconnect,rrtconnect+refine,lazyprm,lazyprm+refine,fmm,fmm+refine,"
-                 "gridastar,gridastar+refine")
-"""The demo's planners, each raw and refined: the learned planner's descent as found and refined (its default),
-OMPL's samplers with their simplifier and with the refiner too, and the grid baselines."""
 
 
 def cmd_demo(args) -> int:
@@ -286,6 +282,7 @@ def cmd_demo(args) -> int:
     from fbnt_ompl.core.io import check_output_dir
     from fbnt_ompl.core.maps import load_map
     from fbnt_ompl.core.queries import sample_queries
+    from fbnt_ompl.ompl.registry import DEMO_PLANNERS
 
     check_output_dir(args.out, "--out")
     world = load_map(args.map)

@@ -51,6 +51,11 @@ DEFAULT_PLANNERS = ",".join(("fbnt",) + BASELINE_PLANNERS)
 """What a benchmark runs unless told (``fbnt-ompl bench --planners``, a sweep's ``bench.planners``): the learned
 planner and :data:`BASELINE_PLANNERS`."""
 
+DEMO_PLANNERS = ("fbnt+raw,fbnt,fbnt+repair,rrtconnect,rrtconnect+refine,lazyprm,lazyprm+refine,fmm,fmm+refine,"
+                 "gridastar,gridastar+refine")
+"""The demo's planners (``fbnt-ompl demo``), each raw and refined: the learned planner's descent as found and refined
+(its default), OMPL's samplers with their simplifier and with the refiner too, and the grid baselines."""
+
 ROADMAP_PLANNERS = ("lazyprm", "lazyprmstar", "prm")
 """Planners that build a roadmap; those not :data:`OPTIMISING` keep it across the queries of a map (only their
 query is cleared between queries), so their runs depend on the queries before them."""
