@@ -1,18 +1,21 @@
 """Shared fixtures: the real maps loaded once, tiny synthetic worlds, and helpers to find wall/free points.
 
 The helpers are handed to tests as fixtures (``def test_x(box_world): w = box_world(...)``) rather than
-imported, because ``conftest`` is not a unique module name (tests/field has its own).
+imported, because ``conftest`` is not a unique module name (tests/field, tests/train and tests/sweep have their own).
+Helpers that tests import by name are in ``tests/helpers.py``: pytest puts ``tests/`` on ``sys.path`` when it imports
+this file (the rootdir-relative 'prepend' import mode), so a test in any folder finds them.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from fbnt_ompl.ompl import ob, set_log_level
 from fbnt_ompl.core.maps.registry import MAPS_DIR, load_map
 from fbnt_ompl.core.world import GridWorld
-from fixture_fields import load_fixture, walled_room
+from helpers import load_fixture, walled_room, walls_world
 
 set_log_level("error")  # keep OMPL's per-solve Info lines out of the test output
 
@@ -111,12 +114,19 @@ def segment_through_wall():
 
 # --- small trained fields (FBNT planner, baseline and objective tests) ----------------------------
 # Loaded from checkpoints committed under tests/fixtures/ (recipes and the command that makes them:
-# tests/fixture_fields.py), so that the counts the tests assert do not depend on this machine's training.
+# tests/helpers.py; made by scripts/fixture_fields.py), so that the counts the tests assert do not depend on this
+# machine's training.
 
 @pytest.fixture(scope="session")
 def walled_room_world() -> GridWorld:
-    """:func:`fixture_fields.walled_room`: the open room with a wall the open room's field does not know."""
+    """:func:`helpers.walled_room`: the open room with a wall the open room's field does not know."""
     return walled_room()
+
+
+@pytest.fixture(scope="session")
+def empty_field():
+    """A constant-speed field of a 4 x 4 m map without obstacles (fixture ``empty_field``)."""
+    return load_fixture("empty_field")[1]
 
 
 @pytest.fixture(scope="session")
@@ -129,6 +139,23 @@ def trained_room():
 def trained_baselines():
     """``{method: model}`` of tiny NTFields and P-NTFields fields of the open room (about 3k parameters each)."""
     return {m: load_fixture(f"open_room_{m}")[1] for m in ("ntfields", "pntfields")}
+
+
+# --- the field, train and descent tests ---------------------------------------------------------------------
+
+@pytest.fixture
+def seed_and_threads():
+    """Torch seed 0 and one torch thread before the test: autouse in tests/field and tests/train, and asked for by
+    ``pytestmark`` in the field tests of other folders (the descent, range report and train command tests)."""
+    torch.manual_seed(0)
+    torch.set_num_threads(1)
+    yield
+
+
+@pytest.fixture
+def world() -> GridWorld:
+    """:func:`helpers.walls_world`: 4 x 4 m with a wall across x = 2 m and a solid block (a fresh one per test)."""
+    return walls_world()
 
 
 class CountingCondition:

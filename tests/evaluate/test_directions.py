@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from fbnt_ompl.evaluate.directions import direction_agreement
-from fixture_fields import load_fixture, walled_room
+from helpers import load_fixture, walled_room
 
 
 @pytest.fixture(scope="module")

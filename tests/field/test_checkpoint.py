@@ -8,7 +8,7 @@ from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.checkpoint import load_field, save_field
 from fbnt_ompl.train.trainer import build_model
 
-from fieldtest_helpers import empty_world, small_config
+from helpers import empty_world, small_config
 
 
 @pytest.fixture

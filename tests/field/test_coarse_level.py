@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from fieldtest_helpers import small_config
+from helpers import small_config
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.checkpoint import load_field, save_field

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 import numpy_reference as ref
-from fieldtest_helpers import small_config
+from helpers import small_config
 
 from fbnt_ompl.field.kernels.fbnt import FastField
 from fbnt_ompl.train.trainer import build_model

@@ -10,7 +10,7 @@ from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.world import GridWorld
 
-from fieldtest_helpers import small_config
+from helpers import small_config
 
 
 def _model(world, cfg=None, double=True):

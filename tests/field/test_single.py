@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from fieldtest_helpers import small_config, walls_world
+from helpers import small_config, walls_world
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import METHODS, FieldConfig, method_config
 from fbnt_ompl.field.decomposition import Decomposition

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from fieldtest_helpers import empty_world, small_config, walls_world
+from helpers import empty_world, small_config, walls_world
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.train.losses.td import GridSampler, TDRollout, td_loss
 from fbnt_ompl.train.trainer import build_model, epoch_pairs

@@ -1,26 +1,23 @@
-"""Recipes of the trained fields that tests load from ``tests/fixtures/`` instead of training them.
+"""Helpers shared by the tests: tiny synthetic worlds and field configs, and the committed trained fields.
 
-A training's floating-point results differ between CPUs (vector units, BLAS kernels, thread counts), so a
-test that counts solved queries on a field it trains itself holds only on the machine its threshold was
-measured on. The tests that need a trained field load one of these checkpoints, trained once by this file;
-training itself is tested by what training must do (``tests/field/test_training.py``).
+Imported by name (``from helpers import walls_world``): ``tests/conftest.py`` makes pytest put ``tests/`` on
+``sys.path``, so every test folder finds this module.
 
-Regenerate all of them (about a minute on two cores), then re-measure the thresholds of the tests that use them::
-
-    .venv/bin/python tests/fixture_fields.py
-
-``tests/test_fixture_fields.py`` checks that each committed checkpoint was made by its recipe here (same
-config, same map).
+The trained fields that tests load from ``tests/fixtures/`` instead of training them are defined here by their
+recipes (:data:`RECIPES`). A training's floating-point results differ between CPUs (vector units, BLAS kernels,
+thread counts), so a test that counts solved queries on a field it trains itself holds only on the machine its
+threshold was measured on. The tests that need a trained field load one of these checkpoints, trained once by
+``scripts/fixture_fields.py``; training itself is tested by what training must do (``tests/train/test_training.py``).
+``tests/test_fixture_fields.py`` checks that each committed checkpoint was made by its recipe here (same config,
+same map).
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import torch
 
 from fbnt_ompl.field.config import FieldConfig, method_config
 from fbnt_ompl.core.maps.floorplan import FloorPlanConfig, generate_floorplan
@@ -146,30 +143,16 @@ def load_fixture(name: str):
     return world, load_field(fixture_path(name), world, robot_radius=make_config().robot_radius)
 
 
-def make(name: str) -> Path:
-    """Train fixture ``name`` by its recipe and save it (weights and config only)."""
-    from fbnt_ompl.field.checkpoint import save_field
-    from fbnt_ompl.train.trainer import train
+# --- small worlds and configs of the field, train and descent tests --------------------------------------
 
-    make_world, make_config = RECIPES[name]
-    torch.manual_seed(0)
-    torch.set_num_threads(1)
-    world = make_world()
-    model, res = train(world, make_config(), progress=False)
-    path = fixture_path(name)
-    save_field(path, model, world, extra={"fixture": name, "epochs": res.epochs, "best_loss": res.best_loss})
-    return path
+def walls_world(name: str = "walls") -> GridWorld:
+    """4 x 4 m at 0.1 m with a wall across x = 2 m (gap at the top) and an 8 x 8-cell solid block."""
+    occ = np.zeros((40, 40), bool)
+    occ[19:21, :28] = True  # wall with a gap at y > 2.8 m
+    occ[:12, :12] = True  # solid block in the lower-left corner (3 x 3 subdomains: one box inside it)
+    return GridWorld(occupied=occ, resolution=0.1, origin=np.zeros(2), name=name)
 
 
-def main(argv: list[str]) -> int:
-    """Make the fixtures named in ``argv`` (all without names)."""
-    for name in argv or list(RECIPES):
-        if name not in RECIPES:
-            print(f"unknown fixture {name!r}; known: {', '.join(RECIPES)}", file=sys.stderr)
-            return 2
-        print(f"wrote {make(name)}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+def small_config(**train) -> FieldConfig:
+    """A small, fast field: 2x2 subdomains, tiny SIRENs, 3 short epochs (``train`` overrides)."""
+    return tiny_config(0.1, **{"epochs": 3, "pairs_per_epoch": 1000, "batch_size": 500, "local_extent": 1.5, **train})

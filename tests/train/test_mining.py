@@ -5,7 +5,7 @@ from fbnt_ompl.train.sampler import PairSampler
 from fbnt_ompl.train.mining import DescentMiner
 from fbnt_ompl.train.trainer import build_model, train
 
-from fieldtest_helpers import small_config, walls_world
+from helpers import small_config, walls_world
 
 
 def test_miner_pool_concentrates_where_descents_stall(empty_field):

@@ -11,6 +11,8 @@ from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.cli.train import add_train_arguments, config_from_args
 from fbnt_ompl.field.config import FieldConfig
 
+pytestmark = pytest.mark.usefixtures("seed_and_threads")  # torch seed 0, one thread: as in tests/field
+
 
 def _args(*argv):
     p = argparse.ArgumentParser()
@@ -48,7 +50,7 @@ def _tiny_map_and_config(tmp_path):
 
     from fbnt_ompl.core.maps.ros import save_ros_map
     from fbnt_ompl.core.world import GridWorld
-    from fixture_fields import tiny_config
+    from helpers import tiny_config
 
     occ = np.zeros((40, 30), bool)
     occ[18:22, :20] = True

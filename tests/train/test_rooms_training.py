@@ -10,13 +10,13 @@ from fbnt_ompl.core.geodesic import geodesic_lengths
 from fbnt_ompl.core.queries import sample_queries
 from fbnt_ompl.core.validate import Validator
 
-from fixture_fields import load_fixture
+from helpers import load_fixture
 
 
 @pytest.fixture(scope="module")
 def rooms_and_field():
     """(world, model): a generated 40 m^2 four-room plan and its field of the default configuration (without the
-    wall-normal term) with a test's budget (fixture ``rooms_default``, tests/fixture_fields.py). The committed field
+    wall-normal term) with a test's budget (fixture ``rooms_default``, tests/helpers.py). The committed field
     solves 60/60 of the seed-0 queries (every bin) and 60/60 against 54/60 without boundary following; fields of
     training seeds 1-4 the same 60/60 and 60 against 50-55."""
     return load_fixture("rooms_default")

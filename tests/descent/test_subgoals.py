@@ -1,14 +1,17 @@
 """Subgoal graph: nodes per free piece of each subdomain, descent-validated edges, chains where a descent fails."""
 
 import numpy as np
+import pytest
 
-from fieldtest_helpers import walls_world
+from helpers import walls_world
 from fbnt_ompl.field.checkpoint import load_field, save_field
 from fbnt_ompl.descent.descent import ClearanceGuard
 from fbnt_ompl.descent.options import DescentOptions
 from fbnt_ompl.field.kernels.fbnt import FastField
 from fbnt_ompl.descent.subgoals import (_route, build_graph, chain, descend_or_chain, graph_from_dict, graph_to_dict,
                                       path_clear, path_length)
+
+pytestmark = pytest.mark.usefixtures("seed_and_threads")  # torch seed 0, one thread: as in tests/field
 
 
 def _setup(empty_field):

@@ -5,10 +5,12 @@ import json
 import numpy as np
 import pytest
 
-from fieldtest_helpers import walls_world
+from helpers import walls_world
 from fbnt_ompl.evaluate.diagnose import KINDS, count_kinds, failure_kind
 from fbnt_ompl.evaluate.report import RANGE_BINS, by_range, format_ranges, full_report
 from fbnt_ompl.core.geodesic import geodesic_lengths
+
+pytestmark = pytest.mark.usefixtures("seed_and_threads")  # torch seed 0, one thread: as in tests/field
 
 
 def test_by_range_counts_each_bin():
@@ -60,7 +62,7 @@ def disc_field(empty_field):
 
 
 def test_full_report_has_range_bins_and_kinds(disc_field):
-    from fieldtest_helpers import empty_world
+    from helpers import empty_world
 
     rep = full_report(disc_field, empty_world(40), n_queries=12, fmm_pairs=20)
     s = rep["success_guarded"]

@@ -9,7 +9,7 @@ import torch
 
 import fbnt_ompl.train.trainer as trainer
 from fbnt_ompl.train.losses import StepLoss
-from fieldtest_helpers import small_config, walls_world
+from helpers import small_config, walls_world
 
 
 def _config():

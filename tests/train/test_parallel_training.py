@@ -19,8 +19,7 @@ from fbnt_ompl.train.parallel import train_parallel
 from fbnt_ompl.train.sampler import PairSampler
 from fbnt_ompl.train.trainer import Shard, build_model, train
 
-from fieldtest_helpers import small_config, walls_world
-from fixture_fields import small_field_config
+from helpers import small_config, small_field_config, walls_world
 
 
 def _same(a: dict, b: dict) -> bool:

@@ -9,8 +9,7 @@ from fbnt_ompl.train.sampler import PairSampler, wall_normals
 from fbnt_ompl.train.losses import pair_loss
 from fbnt_ompl.train.trainer import build_model, train
 
-from fieldtest_helpers import small_config
-from fixture_fields import RECIPES
+from helpers import RECIPES, small_config
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +73,7 @@ def test_constant_speed_gives_euclidean_time(trained_empty_field):
 def test_sight_line_times_are_the_free_segments_travel_times():
     from fbnt_ompl.field.speed import motion_time
     from fbnt_ompl.train.sampler import sight_line_times
-    from fieldtest_helpers import walls_world
+    from helpers import walls_world
 
     w = walls_world()  # wall across x = 2 m below y = 2.8 m
     cfg = small_config()

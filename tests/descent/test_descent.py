@@ -1,9 +1,12 @@
 import numpy as np
+import pytest
 
 from fbnt_ompl.descent.descent import extract_paths
 from fbnt_ompl.core.validate import Validator, path_length
 
-from fieldtest_helpers import empty_world
+from helpers import empty_world
+
+pytestmark = pytest.mark.usefixtures("seed_and_threads")  # torch seed 0, one thread: as in tests/field
 
 
 def test_descent_joins_start_and_goal_along_short_valid_paths(empty_field):
@@ -31,7 +34,7 @@ def test_clearance_guard_keeps_descent_out_of_walls(empty_field):
     # the constant-speed field knows nothing of the wall at x = 2 m, so it heads straight through it
     from fbnt_ompl.descent.descent import ClearanceGuard
 
-    from fieldtest_helpers import walls_world
+    from helpers import walls_world
 
     world = walls_world()
     s = np.column_stack([np.full(6, 1.5), np.linspace(1.5, 2.4, 6)])
@@ -60,7 +63,7 @@ def test_clearance_guard_rejects_grid_of_other_dimension(small_house):
 def test_fallback_retries_only_stalled_queries_one_sided(empty_field):
     from fbnt_ompl.descent.descent import ClearanceGuard
 
-    from fieldtest_helpers import walls_world
+    from helpers import walls_world
 
     world = walls_world()
     guard = ClearanceGuard.from_world(world, 0.1, 0.03)
@@ -79,7 +82,7 @@ def test_fallback_retries_only_stalled_queries_one_sided(empty_field):
 def test_boundary_following_gets_round_a_wall_the_field_leaks_through(empty_field):
     """The constant-speed field knows no walls: its descent presses both ends on the wall of ``walls_world``.
     Following the wall's boundary takes them round its open end; without it the query stays stalled."""
-    from fieldtest_helpers import walls_world
+    from helpers import walls_world
 
     from fbnt_ompl.descent.descent import ClearanceGuard, extract_paths
 
@@ -96,7 +99,7 @@ def test_boundary_following_gets_round_a_wall_the_field_leaks_through(empty_fiel
 
 
 def test_clearance_and_normal_match_the_distance_grid():
-    from fieldtest_helpers import walls_world
+    from helpers import walls_world
 
     from fbnt_ompl.descent.descent import ClearanceGuard
 

@@ -3,8 +3,8 @@
 For the committed fixtures (default), or for fields trained now by the same recipes with other seeds, so that
 a threshold is chosen with a margin that holds for other trainings too (a checkpoint re-made on another CPU)::
 
-    .venv/bin/python tests/measure_fixture_margins.py                 # the committed checkpoints
-    .venv/bin/python tests/measure_fixture_margins.py --seeds 1 2 3   # fresh trainings, seeds 1-3
+    .venv/bin/python scripts/measure_fixture_margins.py                 # the committed checkpoints
+    .venv/bin/python scripts/measure_fixture_margins.py --seeds 1 2 3   # fresh trainings, seeds 1-3
 
 Run it under other kernels and thread counts too (``ATEN_CPU_CAPABILITY=default``, ``NUMBA_CPU_NAME=generic``,
 ``--threads 2``): the descent on a fixed checkpoint must give the same counts.
@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-HERE = Path(__file__).resolve().parent
-sys.path[:0] = [str(HERE), str(HERE / "planners"), str(HERE / "field")]
+TESTS = Path(__file__).resolve().parents[1] / "tests"
+sys.path[:0] = [str(TESTS), str(TESTS / "ompl" / "planners"), str(TESTS / "field")]
 
-from fixture_fields import RECIPES, load_fixture  # noqa: E402
+from helpers import RECIPES, load_fixture  # noqa: E402
 
 
 def field(name: str, seed: int | None):
@@ -40,7 +40,7 @@ def field(name: str, seed: int | None):
 
 
 def planner_counts(seed: int | None) -> dict:
-    """tests/planners/test_fbnt.py and test_baselines.py: exact solves of the open room's seeded queries."""
+    """tests/ompl/planners/test_fbnt.py and test_baselines.py: exact solves of the open room's seeded queries."""
     from test_fbnt import R, _count_exact
 
     from fbnt_ompl.descent.options import DEFAULT_GUARD
@@ -62,7 +62,8 @@ def planner_counts(seed: int | None) -> dict:
 
 
 def baseline_counts(seed: int | None) -> dict:
-    """tests/planners/test_baselines.py: valid solves of 12 seeded queries by the NTFields and P-NTFields planners."""
+    """tests/ompl/planners/test_baselines.py: valid solves of 12 seeded queries by the NTFields and P-NTFields
+    planners."""
     from fbnt_ompl.ompl import ob
     from fbnt_ompl.ompl.setup import path_to_array, to_state
     from fbnt_ompl.core.queries import sample_queries
@@ -84,7 +85,7 @@ def baseline_counts(seed: int | None) -> dict:
 
 
 def rooms_figures(seed: int | None) -> dict:
-    """tests/field/test_rooms_training.py: success by range bin and with boundary following."""
+    """tests/train/test_rooms_training.py: success by range bin and with boundary following."""
     from fbnt_ompl.descent.options import DescentOptions
     from fbnt_ompl.evaluate.report import success_rate
     from fbnt_ompl.core.geodesic import geodesic_lengths

@@ -1,10 +1,10 @@
 """FBNTPlanner inside SimpleSetup: solves, what its switches add, honours time limits, reports statuses, repairs.
 
 The field is the tiny open-room field committed under tests/fixtures/ (``trained_room``; recipe in
-tests/fixture_fields.py). The descent on it is deterministic; only the repair (RRTConnect) draws from OMPL's
+tests/helpers.py). The descent on it is deterministic; only the repair (RRTConnect) draws from OMPL's
 random stream, and its assertion holds for any stream. The thresholds below hold with a margin for the committed
 field under other kernels and thread counts and for fields of the same recipe trained with seeds 0-4
-(``tests/measure_fixture_margins.py`` prints the counts).
+(``scripts/measure_fixture_margins.py`` prints the counts).
 """
 
 from __future__ import annotations

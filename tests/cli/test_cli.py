@@ -163,7 +163,7 @@ def test_show_writes_png(tmp_path):
     assert out.stat().st_size > 1000
 
 
-MODEL = Path(__file__).resolve().parents[1] / "models" / "small_house.pt"
+MODEL = Path(__file__).resolve().parents[2] / "models" / "small_house.pt"
 
 
 @pytest.mark.parametrize("extra", [(), ("--guard", 0, "--no-fallback")])
