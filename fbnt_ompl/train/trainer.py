@@ -21,6 +21,7 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -170,6 +171,33 @@ class _Schedule:
             group["lr"] = tc.lr * f
 
 
+def _duration(seconds: float) -> str:
+    """``seconds`` as a person reads a duration: ``45 s``, ``7.5 min``, ``2.1 h``."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    return f"{seconds / 60:.1f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
+
+
+def expected_seconds(step_loss, sampler, batch: int, steps: int, epochs: int, epoch_pairs: int, device,
+                     probes: int = 2) -> float:
+    """Seconds a training of ``epochs`` epochs of ``epoch_pairs`` pairs in ``steps`` optimiser steps of
+    ``step_loss`` takes on this machine: the sampling of a batch of ``batch`` pairs, timed and scaled to the epochs'
+    pairs (a second draw: the first loads compiled code), plus ``probes`` timed forward and backward passes on it at the end of training (every term on) for each
+    step. The weights are not changed (the gradients are dropped) and ``sampler`` is a stream of its own, so the
+    training is the same as without the estimate. Mining rounds and the report come on top."""
+    sampler.batch(batch, device=device, needs=step_loss.needs)  # the first draw loads compiled code
+    t0 = time.perf_counter()
+    b = sampler.batch(batch, device=device, needs=step_loss.needs)
+    sampling = (time.perf_counter() - t0) * epoch_pairs / batch  # seconds per epoch
+    times = []
+    for _ in range(probes + 1):
+        t0 = time.perf_counter()
+        step_loss(b, 1.0, None).backward()
+        times.append(time.perf_counter() - t0)
+    step_loss.model.zero_grad(set_to_none=True)
+    return steps * float(np.mean(times[1:])) + epochs * sampling  # the first pass loads code and allocates
+
+
 def _keep_best(model, opt, cfg: FieldConfig, res: TrainResult, epoch: int, ep_loss: float, best_state: dict,
                done: float) -> dict:
     """After an epoch: keep its state when it is the best so far (always while the progressive speed still ramps:
@@ -239,6 +267,17 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
 
         step_loss = DistributedDataParallel(step_loss, forward_sync_buffers=False)  # buffers are seeded constants
     bar = tqdm(total=total or None, disable=not progress, unit="step", dynamic_ncols=True, desc="train")
+    if progress and shard is None:  # what the user waits for, before the wait
+        if budget:
+            bar.write(f"train: {model.dec.n_sub} subdomains, epochs of {n_pairs:,} pairs for {budget:g} CPU s",
+                      file=sys.stderr)
+        else:
+            est = expected_seconds(step_loss, PairSampler(world, model.dec, cfg, seed=sh.seed(tc.seed) + 7919),
+                                   tc.batch_size, total, tc.epochs, n_pairs, dev)
+            bar.write(f"train: {tc.epochs} epochs of {n_pairs:,} pairs ({total:,} steps, {model.dec.n_sub} "
+                      f"subdomains): about {_duration(est)} of training steps on this machine (mining rounds, the "
+                      "subgoal graph and the report come on top)",
+                      file=sys.stderr)
     try:
         if budget:
             log.info("training: epochs of %d pairs for %.0f s", n_pairs, budget)

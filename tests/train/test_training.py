@@ -59,6 +59,18 @@ def test_the_same_seed_gives_the_same_weights(world):
     assert not all(torch.equal(sa[k], other[k]) for k in sa)
 
 
+def test_the_expected_time_is_printed_first_and_changes_no_weight(world, capsys):
+    """With the progress bar, training first prints how long it will take (timed passes on a stream of pairs of
+    its own); the weights are those of a training without the estimate."""
+    cfg = small_config(epochs=2)
+    quiet, _ = train(world, cfg, progress=False)
+    shown, _ = train(world, cfg, progress=True)
+    err = capsys.readouterr().err
+    assert "train: 2 epochs of" in err and "on this machine" in err
+    for k, v in quiet.state_dict().items():
+        assert torch.equal(v, shown.state_dict()[k]), k
+
+
 def test_constant_speed_gives_euclidean_time(trained_empty_field):
     empty_field = trained_empty_field
     rng = np.random.default_rng(3)
