@@ -19,6 +19,25 @@ def test_grid_sampler_matches_world_distance():
     np.testing.assert_allclose(got, w.distance(q), atol=1e-9)
 
 
+def test_grid_sampler_gradient_interpolates_the_central_differences():
+    """The gradient is the multilinear interpolation of the grid's central differences (scipy's interpolator as
+    the reference, float64), and the one-lookup distance and gradient equal the separate ones."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    w = walls_world()
+    gs = GridSampler(w, dtype=torch.float64)
+    sd = np.array(w.signed_distance_grid, float)
+    grads = np.stack(np.gradient(sd, w.resolution), -1)
+    centres = [w.origin[a] + (np.arange(sd.shape[a]) + 0.5) * w.resolution for a in range(2)]
+    rng = np.random.default_rng(1)
+    q = rng.uniform(np.array(w.origin) + w.resolution, np.array(w.hi) - w.resolution, size=(400, 2))
+    want = np.stack([RegularGridInterpolator(centres, grads[..., a])(q) for a in range(2)], -1)
+    got = gs.gradient(torch.as_tensor(q)).numpy()
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    dist, grad = gs.distance_and_gradient(torch.as_tensor(q))
+    assert torch.equal(dist, gs.distance(torch.as_tensor(q))) and torch.equal(grad, gs.gradient(torch.as_tensor(q)))
+
+
 def test_guard_pushes_points_out_of_the_wall_band():
     w = walls_world()
     cfg = small_config()

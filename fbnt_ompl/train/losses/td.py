@@ -50,28 +50,42 @@ class GridSampler:
         self.res = float(world.resolution)
         self.shape = torch.as_tensor(sd.shape, device=device)  # [d]
         self.dim = sd.ndim
+        self.corners = torch.tensor([[(c >> a) & 1 for a in range(self.dim)] for c in range(1 << self.dim)],
+                                    device=device)  # [2^d, d] the cell's corners as offsets
+        self.strides = torch.as_tensor(np.array([int(np.prod(sd.shape[a + 1:])) for a in range(self.dim)]),
+                                       device=device)  # [d] of the flattened grid
+        self.flat_values = self.values.reshape(-1)  # [cells]
+        self.flat_grads = self.grads.reshape(-1, self.dim)  # [cells, d]
 
-    def _corners(self, q: torch.Tensor):
+    def _corners(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The flat indices ``[N, 2^d]`` of the grid points around ``q [N, d]`` and their multilinear weights
+        ``[N, 2^d]``, every corner in one gather."""
         u = (q - self.origin) / self.res - 0.5  # [N, d] in cell-centre units
         top = (self.shape - 1).to(q.dtype)
         u = torch.minimum(torch.clamp(u, min=0.0), top)
         i0 = torch.minimum(torch.floor(u), torch.clamp(top - 1, min=0)).long()  # [N, d]
         t = (u - i0.to(q.dtype)).clamp(0, 1)  # [N, d]
-        for c in range(1 << self.dim):
-            bits = torch.tensor([(c >> a) & 1 for a in range(self.dim)], device=q.device)
-            idx = torch.minimum(i0 + bits, self.shape - 1)  # [N, d]
-            w = torch.where(bits.bool(), t, 1 - t).prod(-1)  # [N]
-            yield tuple(idx.T), w
+        idx = torch.minimum(i0[:, None, :] + self.corners, self.shape - 1)  # [N, 2^d, d]
+        w = torch.where(self.corners.bool(), t[:, None, :], 1 - t[:, None, :]).prod(-1)  # [N, 2^d]
+        return (idx * self.strides).sum(-1), w
 
     def distance(self, q: torch.Tensor) -> torch.Tensor:
         """Signed distance in metres at points ``q [N, d]`` -> ``[N]``."""
-        out = sum(w * self.values[idx] for idx, w in self._corners(q))
+        idx, w = self._corners(q)
         outside = torch.clamp(self.lo - q, min=0) + torch.clamp(q - self.hi, min=0)
-        return out - torch.linalg.vector_norm(outside, dim=-1)
+        return (w * self.flat_values[idx]).sum(-1) - torch.linalg.vector_norm(outside, dim=-1)
 
     def gradient(self, q: torch.Tensor) -> torch.Tensor:
         """Gradient of the signed distance at ``q [N, d]`` -> ``[N, d]`` (interpolated central differences)."""
-        return sum(w[:, None] * self.grads[idx] for idx, w in self._corners(q))
+        idx, w = self._corners(q)
+        return (w[..., None] * self.flat_grads[idx]).sum(1)
+
+    def distance_and_gradient(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`distance` ``[N]`` and :meth:`gradient` ``[N, d]`` at ``q [N, d]`` from one lookup of the corners."""
+        idx, w = self._corners(q)
+        outside = torch.clamp(self.lo - q, min=0) + torch.clamp(q - self.hi, min=0)
+        dist = (w * self.flat_values[idx]).sum(-1) - torch.linalg.vector_norm(outside, dim=-1)
+        return dist, (w[..., None] * self.flat_grads[idx]).sum(1)
 
 
 class TDRollout:
@@ -91,11 +105,11 @@ class TDRollout:
     def guard(self, q: torch.Tensor, margin: float) -> torch.Tensor:
         """Points pushed up the clearance gradient to a robot clearance of at least ``margin`` metres."""
         for _ in range(3):
-            clear = self.grid.distance(q) - self.r  # [N]
+            dist, g = self.grid.distance_and_gradient(q)  # [N], [N, d]
+            clear = dist - self.r
             low = clear < margin
             if not bool(low.any()):
                 break
-            g = self.grid.gradient(q)  # [N, d]
             gn = torch.linalg.vector_norm(g, dim=-1, keepdim=True).clamp(min=1e-9)
             q = torch.where(low[:, None], q + (margin - clear)[:, None] * g / gn, q)
         return q
