@@ -67,6 +67,26 @@ def test_field_suite_trains_through_the_pipeline_and_tabulates(tiny_map):
     assert f"(`{tiny_map / 'field.yaml'}`)" in summary.splitlines()[0]  # outside the checkout: named absolute
 
 
+def test_train_speed_sets_two_result_folders_side_by_side(tmp_path):
+    """The CPU-time ratio per map of two field-suite folders, with the quality figures of both; maps only one folder
+    has are left out; a folder that is not one is a one-line error (exit 2)."""
+    committed = BENCH / "results" / "field_suite" / "wall_normal"
+    before, after = tmp_path / "before", tmp_path / "after"
+    for folder, scale in ((before, 1.0), (after, 0.25)):
+        folder.mkdir()
+        rep = json.loads((committed / "small_house.json").read_text())
+        rep["cpu_s"] *= scale
+        (folder / "small_house.json").write_text(json.dumps(rep))
+    shutil.copy(committed / "cabin.json", before / "cabin.json")
+    out = run("train_speed.py", "--before", before, "--after", after).stdout
+    rows = [ln for ln in out.splitlines() if ln.startswith("| small_house")]
+    assert len(rows) == 1 and "| 0.25x |" in rows[0] and "100.0 -> 100.0" in rows[0]
+    assert "| cabin" not in out
+    r = subprocess.run([sys.executable, str(BENCH / "train_speed.py"), "--before", tmp_path / "none", "--after", after],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "not a results folder" in r.stderr and "Traceback" not in r.stderr
+
+
 @pytest.mark.parametrize("table", ["gibson", "realworld"])
 def test_paper_tables_print_the_committed_sweep_results(table):
     r = run("paper_tables.py", table)
