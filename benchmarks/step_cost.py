@@ -1,0 +1,74 @@
+"""Where one optimiser step of the default training goes, per map: the loss's terms, the sampling, the padding.
+
+For each map: CPU milliseconds of one forward and backward pass of the step's loss at the end of training (every
+term on), of the per-pair terms alone and of the TD term alone, of drawing a batch, and how many times the active
+(point, subdomain) pairs the padded subdomain blocks hold (minimum over ``--repeats`` after a warm-up; one torch
+thread). The untrained field of the default config: the cost of a step does not depend on the weights::
+
+    python benchmarks/step_cost.py --maps small_house willow_garage den520d
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import torch
+
+from fbnt_ompl.bench.machine import machine_line
+from fbnt_ompl.bench.tables import md_table
+from fbnt_ompl.core.maps import load_map
+from fbnt_ompl.field.config import FieldConfig
+from fbnt_ompl.train.losses import StepLoss, pair_loss
+from fbnt_ompl.train.losses.term import Evaluation
+from fbnt_ompl.train.sampler import PairSampler
+from fbnt_ompl.train.trainer import build_model
+
+
+def cpu_ms(f, repeats: int) -> float:
+    """Least CPU milliseconds of ``f()`` over ``repeats`` calls after one warm-up call."""
+    f()
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.process_time()
+        f()
+        best = min(best, time.process_time() - t0)
+    return 1e3 * best
+
+
+def row(name: str, batch: int, repeats: int) -> list:
+    world = load_map(name)
+    cfg = FieldConfig()
+    model = build_model(world, cfg)
+    loss = StepLoss(model, world, cfg)
+    sampler = PairSampler(world, model.dec, cfg, seed=0)
+    b = sampler.batch(batch, needs=loss.needs)
+    td = next(t for t in loss.terms if t.key == "td")
+    at_end = Evaluation(None, None, None, None, None, blend=1.0, progress=1.0)
+    step = cpu_ms(lambda: loss(b, 1.0).backward(), repeats)
+    pairs = cpu_ms(lambda: pair_loss(model, b, cfg).backward(), repeats)
+    td_ms = cpu_ms(lambda: td.loss(model, at_end, b, None).backward(), repeats)
+    draw = cpu_ms(lambda: sampler.batch(batch, needs=loss.needs), repeats)
+    _, sub, _ = model._pairs(model.dec, torch.cat([b.qs, b.qg]))  # [P] the active pairs' subdomains
+    padded = model.dec.n_sub * int(torch.bincount(sub, minlength=model.dec.n_sub).max())
+    return [name, model.dec.n_sub, f"{step:.0f}", f"{pairs:.0f}", f"{td_ms:.0f}", f"{draw:.0f}",
+            f"{padded / len(sub):.2f}x"]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--maps", nargs="+", default=["small_house", "willow_garage", "den520d"])
+    ap.add_argument("--batch", type=int, default=FieldConfig().train.batch_size, help="pairs per step")
+    ap.add_argument("--repeats", type=int, default=4)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    head = ["map", "subdomains", "step ms", "per-pair terms ms", "TD term ms", "drawing a batch ms",
+            "padded / active pairs"]
+    print(md_table(head, [row(m, args.batch, args.repeats) for m in args.maps]))
+    print(f"\nbatch {args.batch} pairs, CPU ms, least of {args.repeats}; {machine_line()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
