@@ -112,7 +112,7 @@ def cmd_plan(args) -> int:
     if args.planner in FIELD_PLANNERS:  # the descent flags (refine goes through the session: NAME+refine too)
         from fbnt_ompl.descent.options import flag_overrides
 
-        options.update(repair=args.repair, fallback=True)
+        options["repair"] = args.repair
         options.update({k: v for k, v in flag_overrides(vars(args)).items() if k != "refine"})
     session = PlanSession(world, args.robot_radius, args.planner, seed=args.seed, heuristic=args.heuristic,
                           model=args.model, heuristic_scale=args.heuristic_scale, force=args.force,

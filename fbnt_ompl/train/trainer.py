@@ -182,8 +182,8 @@ def expected_seconds(step_loss, sampler, batch: int, steps: int, epochs: int, ep
                      probes: int = 2) -> float:
     """Seconds a training of ``epochs`` epochs of ``epoch_pairs`` pairs in ``steps`` optimiser steps of
     ``step_loss`` takes on this machine: the sampling of a batch of ``batch`` pairs, timed and scaled to the epochs'
-    pairs (a second draw: the first loads compiled code), plus ``probes`` timed forward and backward passes on it at the end of training (every term on) for each
-    step. The weights are not changed (the gradients are dropped) and ``sampler`` is a stream of its own, so the
+    pairs (a second draw: the first loads compiled code), plus for each step ``probes`` timed forward and backward
+    passes on it at the end of training (every term on). The weights are not changed (the gradients are dropped) and ``sampler`` is a stream of its own, so the
     training is the same as without the estimate. Mining rounds and the report come on top."""
     sampler.batch(batch, device=device, needs=step_loss.needs)  # the first draw loads compiled code
     t0 = time.perf_counter()

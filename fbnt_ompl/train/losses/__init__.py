@@ -34,7 +34,7 @@ def enabled_terms(cfg: FieldConfig, world=None, device: torch.device | str = "cp
     count to this worker's share in a data-parallel training)."""
     out = []
     for kls in TERM_CLASSES:
-        term = kls(cfg, world, device, share) if kls is TemporalDifference else kls(cfg, world, device)
+        term = kls(cfg, world, device, share)
         if term.enabled():
             out.append(term)
     return out
@@ -59,14 +59,16 @@ class StepLoss(torch.nn.Module):
     def forward(self, b, progress: float, bounds=None, dense: bool = False) -> torch.Tensor:
         """The weighted sum of the terms on batch ``b`` at ``progress`` in [0, 1] of training; ``bounds`` are the
         step's path-bound pairs ``a, b [n, d]`` and times ``c [n]`` (tensors) when mining provides them."""
-        return step_loss(self.model, self.terms, b, self.cfg, progress, bounds, dense)
+        return step_loss(self.model, self.terms, b, self.cfg, progress, bounds, dense, grads="grads" in self.needs)
 
 
-def step_loss(model, terms: list[Term], b, cfg: FieldConfig, progress: float, bounds=None, dense: bool = False
-              ) -> torch.Tensor:
-    """The loss of ``terms`` on batch ``b`` (see :class:`StepLoss`); the first term is the Eikonal residual."""
-    ev = Evaluation.of(model, b, cfg, progress, grads="grads" in frozenset().union(*(t.needs for t in terms)),
-                       dense=dense)
+def step_loss(model, terms: list[Term], b, cfg: FieldConfig, progress: float, bounds=None, dense: bool = False,
+              grads: bool | None = None) -> torch.Tensor:
+    """The loss of ``terms`` on batch ``b`` (see :class:`StepLoss`); the first term is the Eikonal residual.
+    ``grads``: whether a term needs the input gradients (None: asks the terms)."""
+    if grads is None:
+        grads = any("grads" in t.needs for t in terms)
+    ev = Evaluation.of(model, b, cfg, progress, grads=grads, dense=dense)
     pairs = None  # [N]
     for term in terms:
         if term.per_pair and term.applies(model, ev, b, bounds):

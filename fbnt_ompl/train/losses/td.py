@@ -69,11 +69,15 @@ class GridSampler:
         w = torch.where(self.corners.bool(), t[:, None, :], 1 - t[:, None, :]).prod(-1)  # [N, 2^d]
         return (idx * self.strides).sum(-1), w
 
-    def distance(self, q: torch.Tensor) -> torch.Tensor:
-        """Signed distance in metres at points ``q [N, d]`` -> ``[N]``."""
-        idx, w = self._corners(q)
+    def _distance(self, q: torch.Tensor, idx: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        """The signed distance ``[N]`` at ``q [N, d]`` from its corners (:meth:`_corners`), less how far outside the
+        map a point is."""
         outside = torch.clamp(self.lo - q, min=0) + torch.clamp(q - self.hi, min=0)
         return (w * self.flat_values[idx]).sum(-1) - torch.linalg.vector_norm(outside, dim=-1)
+
+    def distance(self, q: torch.Tensor) -> torch.Tensor:
+        """Signed distance in metres at points ``q [N, d]`` -> ``[N]``."""
+        return self._distance(q, *self._corners(q))
 
     def gradient(self, q: torch.Tensor) -> torch.Tensor:
         """Gradient of the signed distance at ``q [N, d]`` -> ``[N, d]`` (interpolated central differences)."""
@@ -83,9 +87,7 @@ class GridSampler:
     def distance_and_gradient(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """:meth:`distance` ``[N]`` and :meth:`gradient` ``[N, d]`` at ``q [N, d]`` from one lookup of the corners."""
         idx, w = self._corners(q)
-        outside = torch.clamp(self.lo - q, min=0) + torch.clamp(q - self.hi, min=0)
-        dist = (w * self.flat_values[idx]).sum(-1) - torch.linalg.vector_norm(outside, dim=-1)
-        return dist, (w[..., None] * self.flat_grads[idx]).sum(1)
+        return self._distance(q, idx, w), (w[..., None] * self.flat_grads[idx]).sum(1)
 
 
 class TDRollout:
@@ -170,7 +172,7 @@ class TemporalDifference(Term):
 
     def __init__(self, cfg: FieldConfig, world: GridWorld | None = None, device: torch.device | str = "cpu",
                  share=None):
-        super().__init__(cfg, world, device)
+        super().__init__(cfg, world, device, share)
         self.rollout = TDRollout(world, cfg, device) if self.enabled() and world is not None else None
         self.pairs = (share or (lambda n: n))(self.settings.pairs)
         """Rollout pairs per step (this worker's share in a data-parallel training)."""

@@ -77,7 +77,9 @@ class Term:
     per_pair: bool = True
     """One value per pair ``[N]`` (True) or per batch (a scalar)."""
 
-    def __init__(self, cfg: FieldConfig, world=None, device: torch.device | str = "cpu"):
+    def __init__(self, cfg: FieldConfig, world=None, device: torch.device | str = "cpu", share=None):
+        """``world`` and ``device`` for terms that look the map up themselves (TD); ``share`` maps a per-step count
+        to this worker's share in a data-parallel training (identity when None)."""
         self.cfg = cfg
         self.settings = getattr(cfg.train, self.key)
 
