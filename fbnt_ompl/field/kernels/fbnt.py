@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 from numba import njit
-from numba.typed import List
 
 from fbnt_ompl.field.kernels.common import run_descent, step_update
 
@@ -296,11 +295,9 @@ class FastField:
     def _level_args(self, dec, enc) -> tuple:
         """The compiled arguments of one level: its decomposition and its encoders' weights."""
         params = enc.numpy_params()
-        Ws, bs = List(), List()
-        for w in params["W"]:
-            Ws.append(np.ascontiguousarray(w))
-        for b in params["b"]:
-            bs.append(np.ascontiguousarray(b))
+        # tuples of arrays (one type per layer count): a numba typed List would compile its methods in every process
+        Ws = tuple(np.ascontiguousarray(w) for w in params["W"])
+        bs = tuple(np.ascontiguousarray(b) for b in params["b"])
         return (np.asarray(dec.lo, float), np.asarray(dec.cell, float), np.asarray(dec.counts, np.int64),
                 float(0.5 + dec.overlap), _KINDS[dec.window], float(dec.sigma), float(dec.power),
                 np.asarray(dec.grid_to_kept, np.int64), np.asarray(dec._strides, np.int64),

@@ -14,7 +14,6 @@ import math
 
 import numpy as np
 from numba import njit
-from numba.typed import List
 
 from fbnt_ompl.field.kernels.common import run_descent, step_update
 
@@ -169,10 +168,10 @@ def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step,
 
 
 def _layers(mods) -> tuple:
-    Ws, bs = List(), List()
-    for m in mods:
-        Ws.append(np.ascontiguousarray(m.weight.detach().cpu().double().numpy()))
-        bs.append(np.ascontiguousarray(m.bias.detach().cpu().double().numpy()))
+    """The weights and biases of ``mods`` as two tuples of float64 arrays (tuples, not numba typed Lists: a typed
+    List compiles its methods in every process)."""
+    Ws = tuple(np.ascontiguousarray(m.weight.detach().cpu().double().numpy()) for m in mods)
+    bs = tuple(np.ascontiguousarray(m.bias.detach().cpu().double().numpy()) for m in mods)
     return Ws, bs
 
 
