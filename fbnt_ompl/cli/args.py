@@ -21,8 +21,8 @@ MAX_SEED = 2**32 - 1
 """Seeds are unsigned 32-bit (OMPL's and numpy's common range)."""
 
 
-def number(kind: str, allow_zero: bool = False, at_most: float | None = None):
-    """A finite positive float (``allow_zero``: >= 0), at most ``at_most``."""
+def number(kind: str, allow_zero: bool = False, at_most: float | None = None, at_least: float | None = None):
+    """A finite positive float (``allow_zero``: >= 0), at most ``at_most`` and at least ``at_least``."""
 
     def parse(text: str) -> float:
         try:
@@ -34,6 +34,8 @@ def number(kind: str, allow_zero: bool = False, at_most: float | None = None):
             raise argparse.ArgumentTypeError(f"{kind} {text}: expected {expected}")
         if at_most is not None and v > at_most:
             raise argparse.ArgumentTypeError(f"{kind} {text}: expected at most {at_most:g}")
+        if at_least is not None and v < at_least:
+            raise argparse.ArgumentTypeError(f"{kind} {text}: expected at least {at_least:g}")
         return v
 
     return parse

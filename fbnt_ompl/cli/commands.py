@@ -155,7 +155,8 @@ def _add_descent_arguments(p: argparse.ArgumentParser) -> None:
             p.add_argument(meta["flag"], dest=flag_dest(meta["flag"]), action="store_true", help=text)
         else:
             p.add_argument(meta["flag"], dest=flag_dest(meta["flag"]), default=None, metavar=meta["metavar"],
-                           help=text, type=number(f.name, allow_zero=True, at_most=meta["at_most"]))
+                           help=text, type=number(f.name, allow_zero=True, at_most=meta["at_most"],
+                                                     at_least=meta.get("at_least")))
 
 
 def _progress(items, desc: str):

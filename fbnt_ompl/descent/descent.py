@@ -55,14 +55,17 @@ class ClearanceGuard:
     """Cell size in metres."""
     margin: float = DEFAULT_GUARD
     """Points whose clearance is below this (metres) are pushed up the clearance gradient to it."""
+    stride: float = 1.0
+    """Most times the eq. 9 move that a descent step may take where the clearance allows (at most half the robot
+    clearance at the moving end: :func:`~fbnt_ompl.field.kernels.common.step_update`); 1 = eq. 9's moves."""
 
     @classmethod
     def from_world(cls, world: GridWorld, robot_radius: float, margin: float = DEFAULT_GUARD,
-                   grid: GridWorld | None = None) -> "ClearanceGuard":
+                   grid: GridWorld | None = None, stride: float = 1.0) -> "ClearanceGuard":
         """The guard of a robot of ``robot_radius`` metres in ``world`` (``grid``: its planning grid, if at hand)."""
         g = world.planning_grid(robot_radius) if grid is None else grid
         return cls(np.ascontiguousarray(g.signed_distance_grid - robot_radius, dtype=float),
-                   np.asarray(g.origin, float), float(g.resolution), float(margin))
+                   np.asarray(g.origin, float), float(g.resolution), float(margin), float(stride))
 
     def clearance_and_normal(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Clearance ``[n]`` (metres) and its unit gradient ``[n, d]`` (away from obstacles) at points ``x [n, d]``.

@@ -13,6 +13,9 @@ from typing import Optional
 DEFAULT_GUARD = 0.03
 """Default clearance margin of :class:`~fbnt_ompl.descent.descent.ClearanceGuard` in metres."""
 
+DEFAULT_STRIDE = 4.0
+"""Default :attr:`DescentOptions.stride` of the planner's descent."""
+
 DEFAULT_FOLLOW = 3
 """Default rounds of boundary following (:func:`~fbnt_ompl.descent.descent.follow_boundary`) for stalled 2D
 descents."""
@@ -28,6 +31,13 @@ class DescentOptions:
     """The two ends have met when closer than this (metres); None: two steps."""
     max_steps: int = 1500
     """Descent step budget per query."""
+    stride: float = field(default=DEFAULT_STRIDE, metadata={
+        "flag": "--stride", "metavar": "K", "at_least": 1.0, "at_most": 100.0,
+        "help": "longest descent move as a multiple of eq. 9's, where the robot clearance allows (a move is at "
+                f"most half the clearance; needs the guard; 1: eq. 9's moves; default {DEFAULT_STRIDE:g})"})
+    """Most times the eq. 9 move that one descent step may take where the robot clearance allows (at most half
+    the clearance at the moving end, with the guard; 1 = eq. 9's moves). Measured: benchmarks/README.md, "Query
+    speed"."""
     guard: Optional[float] = field(default=DEFAULT_GUARD, metadata={
         "flag": "--guard", "metavar": "M", "at_most": 10.0,
         "help": f"robot clearance in metres the descent keeps (0 = off; default: FBNTPlanner's, {DEFAULT_GUARD:g})"})
@@ -56,13 +66,14 @@ class DescentOptions:
     @classmethod
     def eq9(cls, step: float = 0.03, max_steps: int = 1500) -> "DescentOptions":
         """The bidirectional descent of eq. 9 alone: no guard, fallback, following or chains."""
-        return cls(step=step, max_steps=max_steps, guard=None, fallback=False, follow=0, subgoals=False, refine=False)
+        return cls(step=step, max_steps=max_steps, guard=None, fallback=False, follow=0, subgoals=False, refine=False,
+                   stride=1.0)
 
     @classmethod
     def field_only(cls) -> "DescentOptions":
         """The planner's descent without subgoal chains or refinement (the field's own descent: guard, fallback,
-        following)."""
-        return cls(subgoals=False, refine=False)
+        following), with eq. 9's moves (stride 1), so that the figure measures the field as it always has."""
+        return cls(subgoals=False, refine=False, stride=1.0)
 
 
 DESCENT_SETTINGS = tuple(f.name for f in fields(DescentOptions))

@@ -64,7 +64,8 @@ def judge_queries(model: TimeField, world: GridWorld, q: np.ndarray, validator: 
     """
     d = world.dim
     r = model.cfg.robot_radius
-    cg = ClearanceGuard.from_world(world, r, options.guard) if options.guard is not None else None
+    cg = ClearanceGuard.from_world(world, r, options.guard, stride=options.stride) \
+        if options.guard is not None else None
     fast = model.fast
     judged: dict = {}  # (query, path bytes) -> Verdict: each path is validated once
 

@@ -253,10 +253,10 @@ def _both(qs, qg, lo, cell, counts, half, kind, sigma, power, grid_to_kept, stri
 
 @njit(cache=True)
 def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
-             guard, cgrid, cshape, cstrides, corigin, cres, lo, cell, counts, half, kind, sigma, power, grid_to_kept,
-             strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k, c_lo, c_cell, c_counts, c_half, c_kind,
-             c_sigma, c_power, c_grid_to_kept, c_strides, c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws, c_bs, c_omega,
-             c_k, two, alpha, beta, groups):
+             guard, cgrid, cshape, cstrides, corigin, cres, cstride, lo, cell, counts, half, kind, sigma, power,
+             grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k, c_lo, c_cell, c_counts, c_half,
+             c_kind, c_sigma, c_power, c_grid_to_kept, c_strides, c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws, c_bs,
+             c_omega, c_k, two, alpha, beta, groups):
     """Up to ``n_steps`` of :func:`step_update` for the ``active`` queries, gradients from this field, in place;
     returns how many points each query recorded in ``trace_* [n, n_steps, d]``."""
     n, d = qs.shape
@@ -270,7 +270,7 @@ def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step,
                           c_sigma, c_power, c_grid_to_kept, c_strides, c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws,
                           c_bs, c_omega, c_k, two, alpha, beta, groups)
         step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
-                    trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres)
+                    trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres, cstride)
     return rec
 
 

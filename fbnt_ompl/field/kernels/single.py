@@ -151,7 +151,7 @@ def _both(qs, qg, centre, length, freqs, n_fourier, eWs, ebs, n_enc, gWs, gbs, n
 
 @njit(cache=True)
 def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step, tol, max_move, trace_s, trace_g,
-             guard, cgrid, cshape, cstrides, corigin, cres,
+             guard, cgrid, cshape, cstrides, corigin, cres, cstride,
              centre, length, freqs, n_fourier, eWs, ebs, n_enc, gWs, gbs, n_gen, gen_in, act, sym, sharp):
     """Up to ``n_steps`` of :func:`~fbnt_ompl.field.kernels.common.step_update` with this field's gradients, in place."""
     n = qs.shape[0]
@@ -163,7 +163,7 @@ def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step,
         _, gs, gg = _both(qs[idx], qg[idx], centre, length, freqs, n_fourier, eWs, ebs, n_enc, gWs, gbs, n_gen,
                           gen_in, act, sym, sharp)
         step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
-                    trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres)
+                    trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres, cstride)
     return rec
 
 

@@ -94,7 +94,8 @@ class FBNTPlanner(PythonPlanner):
     Settings: its own, ``repair`` (replan invalid stretches with RRTConnect) and ``simplify_tolerance`` (metres:
     waypoints within it of the line through their neighbours are dropped before the checks; 0 keeps all), and the
     descent's, the fields of :class:`~fbnt_ompl.descent.options.DescentOptions` (``options``, or each by name as a
-    keyword: ``step``, ``tolerance``, ``max_steps``, ``guard``, ``fallback``, ``follow``, ``subgoals``, ``refine``).
+    keyword: ``step``, ``tolerance``, ``max_steps``, ``stride``, ``guard``, ``fallback``, ``follow``, ``subgoals``,
+    ``refine``).
     The guard, the subgoal chains and the refinement need ``world`` (its distance grid and TSDF speed) and are off
     without it; the subgoal graph comes from the checkpoint or is built in ``setup``.
     """
@@ -132,7 +133,9 @@ class FBNTPlanner(PythonPlanner):
         """Replan motions that fail the checks with RRTConnect instead of reporting failure."""
         self.simplify_tolerance = float(simplify_tolerance)
         """Ramer-Douglas-Peucker tolerance in metres applied to the descent path (0: off)."""
-        self.guard = ClearanceGuard.from_world(world, self.model.cfg.robot_radius, guard) \
+        self.stride = float(opts.stride)
+        """Most times eq. 9's move that a descent step takes where the clearance allows (with the guard)."""
+        self.guard = ClearanceGuard.from_world(world, self.model.cfg.robot_radius, guard, stride=self.stride) \
             if world is not None and guard is not None else None
         """The :class:`~fbnt_ompl.descent.descent.ClearanceGuard` of the descent, or None."""
         self.fallback = bool(opts.fallback)
@@ -164,7 +167,7 @@ class FBNTPlanner(PythonPlanner):
     @property
     def options(self) -> DescentOptions:
         """This planner's descent settings as one :class:`~fbnt_ompl.descent.options.DescentOptions`."""
-        return DescentOptions(step=self.step, tolerance=self.tolerance, max_steps=self.max_steps,
+        return DescentOptions(step=self.step, tolerance=self.tolerance, max_steps=self.max_steps, stride=self.stride,
                               guard=self.guard.margin if self.guard is not None else None, fallback=self.fallback,
                               follow=self.follow, subgoals=self.subgoals, refine=self.refine)
 
