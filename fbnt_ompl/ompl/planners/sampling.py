@@ -259,7 +259,9 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
     ss.setStartAndGoalStates(s, g)
     t0 = time.perf_counter()
     try:
-        status = int(ss.solve(float(time_limit)).getStatus())
+        # a condition that reads the clock when asked: ss.solve(seconds) from 1 s on gives the planner one that a
+        # thread evaluates every millisecond, and joining that thread costs about a millisecond per solve
+        status = int(ss.solve(ob.timedPlannerTerminationCondition(float(time_limit))).getStatus())
         path = None
         if status in (ob.PlannerStatus.EXACT_SOLUTION, ob.PlannerStatus.APPROXIMATE_SOLUTION):
             path = path_to_array(ss.getSolutionPath(), len(start))
