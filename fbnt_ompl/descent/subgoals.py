@@ -59,28 +59,39 @@ class SubgoalGraph:
     """Edges removed because they failed the caller's collision check."""
 
     _adjacency: dict | None = None
+    _lengths: dict = field(default_factory=dict)
+    """``{(i, j): path length in metres}`` of the edges measured so far (shared by copies: the paths are)."""
 
     @property
     def adjacency(self) -> dict:
-        """``{node: [(neighbour, path length in metres)]}`` (computed once)."""
+        """``{node: [(neighbour, path length in metres)]}`` (computed once; :meth:`drop` keeps it up to date)."""
         if self._adjacency is None:
             adj: dict[int, list] = {}
-            for (i, j), p in self.edges.items():
-                w = path_length(p)
+            for e, p in self.edges.items():
+                w = self._lengths.get(e)
+                if w is None:
+                    w = self._lengths[e] = path_length(p)
+                i, j = e
                 adj.setdefault(i, []).append((j, w))
                 adj.setdefault(j, []).append((i, w))
             self._adjacency = adj
         return self._adjacency
 
     def copy(self) -> "SubgoalGraph":
-        """A copy whose edges can be dropped without touching this graph's (the paths are shared, read-only)."""
-        return SubgoalGraph(self.nodes, self.cells, dict(self.edges), self.build_s)
+        """A copy whose edges can be dropped without touching this graph's (the paths and their lengths are shared,
+        read-only)."""
+        out = SubgoalGraph(self.nodes, self.cells, dict(self.edges), self.build_s)
+        out._lengths = self._lengths
+        return out
 
     def drop(self, edge: tuple) -> None:
         """Remove ``edge (i, j)``, i < j, from the graph (it failed the caller's collision check)."""
         if self.edges.pop(edge, None) is not None:
             self.dropped += 1
-            self._adjacency = None
+            if self._adjacency is not None:  # out of both ends' lists, not a rebuild of every node's
+                i, j = edge
+                self._adjacency[i] = [(u, w) for u, w in self._adjacency.get(i, ()) if u != j]
+                self._adjacency[j] = [(u, w) for u, w in self._adjacency.get(j, ()) if u != i]
 
     def near(self, q: np.ndarray, dec, k: int) -> np.ndarray:
         """Up to ``k`` nodes in the core cell of ``q [d]`` and its neighbours, nearest first."""

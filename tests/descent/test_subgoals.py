@@ -81,3 +81,20 @@ def test_chain_drops_edges_that_fail_the_callers_check_and_routes_again(empty_fi
     assert is_clear(found) and np.linalg.norm(found - mid, axis=1).min() > 1e-9
     np.testing.assert_allclose(found[0], s)
     np.testing.assert_allclose(found[-1], goal)
+
+
+def test_dropping_edges_keeps_the_adjacency_equal_to_a_rebuild_and_copies_apart(empty_field):
+    w, guard, fast, g = _setup(empty_field)
+    copy = g.copy()
+    before = {v: sorted(n) for v, n in g.adjacency.items()}
+    for e in list(copy.edges)[::3]:
+        copy.adjacency  # built before the drop: drop updates it in place
+        copy.drop(e)
+    kept = {v: sorted(n) for v, n in copy.adjacency.items() if n}
+    rebuilt = copy.copy()  # a fresh adjacency from the remaining edges (their lengths reused)
+    assert kept == {v: sorted(n) for v, n in rebuilt.adjacency.items()}
+    assert {v: sorted(n) for v, n in g.adjacency.items()} == before  # the original graph keeps every edge
+    for v, n in kept.items():
+        for u, length in n:
+            e = (min(u, v), max(u, v))
+            assert e in copy.edges and length == pytest.approx(path_length(copy.edges[e]))
