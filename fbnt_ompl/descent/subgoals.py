@@ -18,6 +18,7 @@ no travel times from a solver.
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import itertools
 import logging
@@ -260,7 +261,9 @@ def chain(fast: FastField, world: GridWorld, robot_radius: float, guard: Clearan
         return out
     lk = np.array(hidden, np.int64)
     ends = np.where(lk[:, 1:2] == 0, starts[lk[:, 0]], goals[lk[:, 0]])
-    res = _descend_pairs(fast, ends, graph.nodes[lk[:, 2]], guard, step, max_steps, should_stop)
+    # the links are short descents near walls and nodes, with eq. 9's moves (the graph's edges were built so)
+    link_guard = guard if guard is None else dataclasses.replace(guard, stride=1.0)
+    res = _descend_pairs(fast, ends, graph.nodes[lk[:, 2]], link_guard, step, max_steps, should_stop)
     for e, (qi, side, v) in enumerate(hidden):
         if res.converged[e] and path_clear(world, robot_radius, res.paths[e]):
             links[qi][side][v] = res.paths[e]
