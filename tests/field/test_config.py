@@ -98,3 +98,20 @@ def test_the_paper_config_switches_off_every_training_addition():
                       ("td.weight", 0.0), ("pairs_per_m2", 0.0), ("wall_normal.weight", 0.0)):
         get = lambda c: getattr(getattr(c, name.split(".")[0]), name.split(".")[1]) if "." in name else getattr(c, name)  # noqa: E731
         assert get(paper) == off and get(default) != off, name
+
+
+def test_the_quick_config_changes_only_the_epochs_and_the_learning_rates():
+    """``configs/quick.yaml`` is the defaults with a fifth of the epochs at a higher learning rate, nothing else."""
+    from dataclasses import asdict
+    from pathlib import Path
+
+    from fbnt_ompl.train.options import read_field_config
+
+    quick = read_field_config(str(Path(__file__).resolve().parents[2] / "configs" / "quick.yaml"))
+    default = FieldConfig()
+    assert quick.train.epochs * 5 == default.train.epochs
+    assert quick.train.lr > default.train.lr and quick.train.lr_final > default.train.lr_final
+    got, want = asdict(quick), asdict(default)
+    for key in ("epochs", "lr", "lr_final"):
+        del got["train"][key], want["train"][key]
+    assert got == want
