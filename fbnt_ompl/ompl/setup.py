@@ -19,15 +19,29 @@ SURE_FREE_CELLS = 2.0
 distance agrees with FCL to within half a cell, so they are collision-free in FCL too."""
 
 
+def sure_free_grid(collision: CollisionModel) -> GridWorld:
+    """The grid whose distance decides which points skip FCL (:data:`SURE_FREE_CELLS`): for a 2D occupancy map the
+    planning grid (cells at most half the robot radius: FCL's boxes are the occupied cells, which the refined grid
+    holds exactly, so its distance agrees with FCL to within half of its finer cell), else the world itself (a mesh's
+    voxels are only as exact as the world's cells). Kept on ``collision``."""
+    grid = collision.__dict__.get("_sure_free_grid")
+    if grid is None:
+        w = collision.world
+        grid = w.planning_grid(collision.robot_radius) if w.mesh is None and w.dim == 2 else w
+        collision.__dict__["_sure_free_grid"] = grid
+    return grid
+
+
 def first_collision(collision: CollisionModel, points: np.ndarray) -> int:
     """Index of the first of ``points [n, d]`` where the robot collides (FCL), or -1 if none does.
 
-    Points the distance grid proves free (see :data:`SURE_FREE_CELLS`) are not sent to FCL.
+    Points the distance grid proves free (:func:`sure_free_grid`, :data:`SURE_FREE_CELLS`) are not sent to FCL.
     """
     world = collision.world
+    grid = sure_free_grid(collision)
     inside = world.in_bounds(points)
-    margin = world.distance(points) - collision.robot_radius  # [n]
-    unsure = ~inside | (margin < SURE_FREE_CELLS * world.resolution)
+    margin = grid.distance(points) - collision.robot_radius  # [n]
+    unsure = ~inside | (margin < SURE_FREE_CELLS * grid.resolution)
     for k in np.flatnonzero(unsure):
         if not inside[k] or collision.in_collision(points[k]):
             return int(k)
