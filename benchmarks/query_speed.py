@@ -18,8 +18,9 @@ refinement (``PathRefiner.refine``), the simplification (``rdp``), the motion ch
 rest (subgoal chains' bookkeeping, OMPL, Python). Then the start-up: wall seconds of ``fbnt-ompl plan MAP --planner
 fbnt --model MAP --queries 1`` as a new process (least of ``--startup-runs``; 0 skips it).
 
-The table goes to stdout and, with the machine and commit, to ``benchmarks/results/query_speed/summary.md``
-(``--out`` elsewhere); the figures of each map to ``OUT/MAP.json``.
+The figures of each map go to ``OUT/MAP.json`` (``benchmarks/results/query_speed/`` unless ``--out``); the table of
+every map with figures in ``OUT`` (a run over some maps replaces their rows and keeps the others') to stdout and,
+with the machine and commit, to ``OUT/summary.md``. Each map's JSON names the commit it ran at.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import numpy as np
 
 from field_suite import SUITE  # the development suite, declared once (benchmarks/field_suite.py)
 
-from fbnt_ompl.bench.tables import md_head, md_row, with_machine, write_text
+from fbnt_ompl.bench.tables import in_order, md_head, md_row, write_text
 from fbnt_ompl.cli.commands import add_settings_arguments
 
 RESULTS = Path(__file__).resolve().parent / "results" / "query_speed"
@@ -193,17 +194,21 @@ def main() -> int:
         from fbnt_ompl.descent.options import DescentOptions
 
         args.stride = [DescentOptions().stride]
+    from fbnt_ompl.bench.machine import machine_line
+
     args.out.mkdir(parents=True, exist_ok=True)
-    results = []
     for m in args.maps:
         res = run_map(args, m)
-        results.append(res)
+        res["command"] = "python benchmarks/query_speed.py " + " ".join(sys.argv[1:])
+        res["machine"] = machine_line()
         write_text(args.out / f"{m}.json", json.dumps(res, indent=1) + "\n")
         print(f"{m}: done", file=sys.stderr, flush=True)
+    results = [json.loads((args.out / f"{m}.json").read_text())
+               for m in in_order([p.stem for p in args.out.glob("*.json")], SUITE)]
     text = table(results)
-    print(with_machine(text))
-    write_text(args.out / "summary.md", "# Query speed: fbnt against grid A*\n\n`python benchmarks/query_speed.py "
-               + " ".join(sys.argv[1:]) + "`\n\n" + with_machine(text) + "\n")
+    runs = "\n".join(sorted({f"- {r['map']}: `{r.get('command', '')}`; {r.get('machine', '')}" for r in results}))
+    print(text + "\n\n" + runs)
+    write_text(args.out / "summary.md", "# Query speed: fbnt against grid A*\n\n" + text + "\n\n" + runs + "\n")
     return 0
 
 
