@@ -310,6 +310,14 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
     return res
 
 
+PATIENCE = 300
+"""Steps without progress after which a descent of the planner counts as stalled (:func:`extract_paths`)."""
+
+FIRST_PATIENCE = 100
+"""The same for the first, bidirectional descent of a query when a subgoal graph follows: a stalled query is chained
+sooner (and descended again with :data:`PATIENCE`, fallback and following, if no chain is found)."""
+
+
 def _descend_or_chain(fast, world, robot_radius, guard, graph, starts, goals, options, should_stop, keep_traces,
                       check, is_clear):
     """:func:`descend_or_chain` before refinement; ``check(i, path)`` is the caller's check (or the grid's)."""
@@ -318,7 +326,8 @@ def _descend_or_chain(fast, world, robot_radius, guard, graph, starts, goals, op
     def direct(a, b, full):
         return extract_paths(fast, a, b, step=step, tol=options.tol, max_steps=options.max_steps,
                              should_stop=should_stop, guard=guard, fallback=fallback and full,
-                             follow=follow if full else 0, keep_traces=keep_traces)
+                             follow=follow if full else 0, keep_traces=keep_traces,
+                             patience=PATIENCE if full or graph is None else FIRST_PATIENCE)
 
     if graph is None:
         return direct(starts, goals, True)
