@@ -123,12 +123,16 @@ def test_tiny_time_limit_returns_timeout(trained_room, with_world):
 
 
 @pytest.mark.parametrize("with_world", [False, True])
-def test_polls_the_termination_condition(trained_room, with_world, counting_condition):
+def test_polls_the_termination_condition(trained_room, with_world, counting_condition, monkeypatch):
     """The descent polls before each chunk of CHUNK steps and ends at the first poll that says stop.
 
-    With ``tolerance`` 1e-9 the ends never meet and a stall needs 300 steps without progress, so without the
-    condition this descent would run past 2 chunks; stopped by the 3rd poll it took exactly 2 chunks.
+    With ``tolerance`` 1e-9 the ends never meet and a stall needs 300 steps without progress (also for the first
+    descent before the subgoal chains, set so here), so without the condition this descent would run past 2 chunks;
+    stopped by the 3rd poll it took exactly 2 chunks.
     """
+    from fbnt_ompl.descent import subgoals
+
+    monkeypatch.setattr(subgoals, "FIRST_PATIENCE", subgoals.PATIENCE)
     world, model = trained_room
     ss = make_simple_setup(world, R)
     planner = FBNTPlanner(ss.getSpaceInformation(), model, world=world if with_world else None, robot_radius=R,
@@ -239,3 +243,35 @@ def test_refinement_makes_paths_faster_and_never_slower(trained_room, room_queri
     on, off = np.array(times[True]), np.array(times[False])
     assert np.all(on <= off * (1 + 1e-6)), (on / off).round(3)
     assert on.sum() < 0.9 * off.sum(), (on.sum(), off.sum())  # committed field: 0.19
+
+
+def test_a_stored_subgoal_graph_is_checked_again_for_a_larger_robot(trained_room, tmp_path):
+    """A checkpoint's subgoal graph was built for the training's robot radius; planning for a larger robot (force),
+    every chained edge is checked against that robot's motion checks before use and dropped when it fails, so every
+    exact path is valid for the larger robot."""
+    from fbnt_ompl.descent.descent import ClearanceGuard
+    from fbnt_ompl.descent.subgoals import build_graph, graph_to_dict
+
+    world, model = trained_room
+    guard = ClearanceGuard.from_world(world, R, DEFAULT_GUARD)
+    graph = build_graph(model.fast, world, R, guard)
+    path = tmp_path / "room.pt"
+    save_field(path, model, world, extra={"subgoals": graph_to_dict(graph, DEFAULT_GUARD)})
+    big = 0.25
+    ss = make_simple_setup(world, big)
+    planner = FBNTPlanner(ss.getSpaceInformation(), path, world=world, robot_radius=big, force=True)
+    validator = Validator(world, big)
+    queries = sample_queries(world, big, 30, seed=3)
+    too_close = {e for e, p in graph.edges.items() if not planner.path_is_valid(p)}
+    assert too_close and len(too_close) < len(graph.edges)  # stored edges the larger robot cannot take, and others
+    exact, chained, verified = 0, 0, 0
+    for q in queries:
+        if _solve(ss, planner, q[:2], q[2:], seconds=10.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION:
+            exact += 1
+            verdict = validator(path_to_array(ss.getSolutionPath(), 2), q[:2], q[2:])
+            assert verdict.valid, verdict.reason
+        chained += planner.last_stats.get("descent_mode") == 4
+        # the edges a chain took were checked for this robot first (_solve clears the graph between queries)
+        verified += len(planner.graph.verified)
+        assert not planner.graph.verified & too_close
+    assert exact >= 15 and chained >= 1 and verified >= 1
