@@ -58,7 +58,7 @@ def cmd_show(args) -> int:
 
     check_figure_path(args.output, "-o")
     world = load_map_from_args(args)
-    plot_world(world, args.output, title=f"{world.name}: {world.free_area:.1f} m^2 free")
+    plot_world(world, args.output, title=f"{world.name}: {world.free_area:.1f} m^{world.dim} free")
     print(f"wrote {args.output}")
     return 0
 
@@ -96,8 +96,6 @@ def cmd_plan(args) -> int:
 
         check_figure_path(args.plot, "--plot")
     world = load_map_from_args(args)
-    if args.plot and world.dim != 2:
-        raise InputError(f"--plot {args.plot}: figures draw 2D maps only, and {world.name} is {world.dim}D")
     from fbnt_ompl.core.collision import CollisionModel
 
     collision = CollisionModel(world, args.robot_radius)  # one FCL model for the queries and the scene
@@ -179,10 +177,8 @@ def _plot_records(world, records, out, model=None) -> None:
         same_goal = [k for k, r in enumerate(records) if np.allclose(r["goal"], records[0]["goal"])]
         plot_field(world, model.fast, goals[0], out, paths=[paths[k] for k in same_goal],
                    starts=starts[same_goal], title=title + " (T from the goal, predicted speed)")
-    elif world.dim == 2:
+    else:  # a 3D map: its horizontal sections with the paths (the field's contours are drawn in 2D only)
         plot_world(world, out, paths=paths, starts=starts, goals=goals, title=title)
-    else:
-        raise InputError("--plot draws 2D maps only")
 
 
 def cmd_validate(args) -> int:

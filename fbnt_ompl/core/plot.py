@@ -133,9 +133,75 @@ def save_figure(fig, path: str | os.PathLike, dpi: int = 120) -> None:
         plt.close(fig)
 
 
+SLICES = 4
+"""Horizontal sections a figure of a 3D world shows side by side."""
+
+
+def slice_heights(world: GridWorld, n: int = SLICES) -> np.ndarray:
+    """``n`` heights (metres) through the free space of a 3D world: the middles of ``n`` equal bands over the longest
+    run of layers of cells that are each at least half as free as the freest layer (so not the floor, nor the margin
+    below it)."""
+    free = (~world.occupied).mean(axis=(0, 1))  # [nz] free fraction of each layer
+    ok = np.concatenate([[False], free >= 0.5 * free.max(), [False]]) if free.max() > 0 else None
+    if ok is None:
+        free_z = np.arange(len(free))
+    else:
+        edges = np.flatnonzero(np.diff(ok.astype(np.int8)))  # starts and ends of the runs
+        a, b = max(zip(edges[0::2], edges[1::2]), key=lambda r: r[1] - r[0])
+        free_z = np.arange(a, b)
+    k = free_z[0] + (free_z[-1] - free_z[0] + 1) * (np.arange(n) + 0.5) / n  # [n] in cells
+    return world.origin[2] + k * world.resolution
+
+
+def plot_world_3d(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.ndarray] = (),
+                  labels: Optional[Sequence[str]] = None, starts=None, goals=None, title: str = "",
+                  heights: Optional[Sequence[float]] = None) -> None:
+    """A 3D world as horizontal sections side by side (obstacles dark, one panel per height of
+    :func:`slice_heights`), each path drawn in plan view on every panel: solid where it passes within half a band of
+    the panel's height, faint elsewhere; starts and goals marked on the panel nearest their height."""
+    if world.dim != 3:
+        raise ValueError("plot_world_3d draws 3D worlds")
+    zs = np.asarray(heights if heights is not None else slice_heights(world), float)
+    band = (zs[1] - zs[0]) / 2 if len(zs) > 1 else world.extent[2] / 2
+    aspect = float(world.extent[1] / max(world.extent[0], 1e-9))
+    fig, axes = plt.subplots(1, len(zs), figsize=(4.2 * len(zs), 4.2 * min(max(aspect, 0.3), 3.0) + 1.0),
+                             squeeze=False)
+    extent = [world.lo[0], world.hi[0], world.lo[1], world.hi[1]]
+    for ax, z in zip(axes[0], zs):
+        layer = int(np.clip(np.floor((z - world.origin[2]) / world.resolution), 0, world.occupied.shape[2] - 1))
+        ax.imshow(world.occupied[:, :, layer].T, origin="lower", extent=extent, cmap="gray_r", vmin=0, vmax=1.2)
+        for k, p in enumerate(paths):
+            p = np.asarray(p)
+            if len(p) == 0:
+                continue
+            colour = COLOURS[k % len(COLOURS)]
+            ax.plot(p[:, 0], p[:, 1], "-", color=colour, lw=0.8, alpha=0.3)
+            near = np.where(np.abs(p[:, 2] - z) <= band, p[:, 1], np.nan)  # breaks the line outside the band
+            ax.plot(p[:, 0], near, "-", color=colour, lw=1.6,
+                    label=labels[k] if labels is not None and ax is axes[0][0] else None)
+        for pts, marker, colour, size in ((starts, "o", "lime", 6), (goals, "*", "gold", 10)):
+            if pts is None:
+                continue
+            pts = np.asarray(pts, float).reshape(-1, 3)
+            here = pts[np.argmin(np.abs(pts[:, 2:3] - zs[None, :]), axis=1) == list(zs).index(z)]
+            ax.plot(here[:, 0], here[:, 1], marker, color=colour, mec="k", ms=size, ls="none")
+        ax.set_title(f"z = {z:.2f} m", fontsize=10)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_aspect("equal")
+    if labels is not None:
+        axes[0][0].legend(loc="best", fontsize=8)
+    fig.suptitle(title or world.name)
+    save_figure(fig, path)
+
+
 def plot_world(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.ndarray] = (),
                labels: Optional[Sequence[str]] = None, starts=None, goals=None, title: str = "") -> None:
-    """One-call figure of a world with optional paths, cropped to the free space, written to ``path``."""
+    """One-call figure of a world with optional paths, cropped to the free space, written to ``path`` (a 3D world:
+    :func:`plot_world_3d`, its horizontal sections)."""
+    if world.dim == 3:
+        plot_world_3d(world, path, paths, labels, starts, goals, title)
+        return
     fig, ax = plt.subplots(figsize=(7, 7))
     draw_map(ax, world)
     draw_paths(ax, paths, labels, starts, goals)

@@ -403,3 +403,21 @@ def test_validate_exit_codes(tmp_path, capsys):
     bad.write_text(json.dumps([rec]))
     code, out, _ = run(["validate", "room-32-32-4", bad], capsys)
     assert code == 1 and "0/1 paths valid" in out
+
+
+def test_show_and_plan_plot_draw_a_3d_mesh_map(tmp_path, capsys):
+    """A 3D map's first look is a figure, not an error: its horizontal sections, with the paths for plan --plot."""
+    import trimesh
+
+    floor = trimesh.creation.box(extents=(4.0, 3.0, 0.1))
+    floor.apply_translation((2.0, 1.5, 0.05))
+    pillar = trimesh.creation.box(extents=(0.4, 0.4, 2.0))
+    pillar.apply_translation((2.0, 1.5, 1.0))
+    post = trimesh.creation.box(extents=(0.1, 0.1, 2.0))
+    post.apply_translation((3.9, 2.9, 1.0))
+    trimesh.util.concatenate([floor, post, pillar]).export(tmp_path / "room.obj")
+    code, out, _ = run(["show", tmp_path / "room.obj", "-o", tmp_path / "show.png"], capsys)
+    assert code == 0 and (tmp_path / "show.png").read_bytes()[:8] == PNG
+    code, out, _ = run(["plan", tmp_path / "room.obj", "--planner", "rrtconnect", "--start", 0.5, 1.5, 1.0,
+                        "--goal", 3.5, 1.5, 1.0, "--time-limit", 2, "--plot", tmp_path / "plan.png"], capsys)
+    assert code == 0 and "1/1 valid" in out and (tmp_path / "plan.png").read_bytes()[:8] == PNG

@@ -43,3 +43,38 @@ def test_a_format_whose_writer_is_missing_here_is_refused(tmp_path):
     with pytest.raises(InputError, match="cannot be written on this machine"):
         check_figure_path(tmp_path / "map.pgf", "-o")
     assert "pgf" not in figure_formats()
+
+
+def _two_rooms_3d():
+    """A 4 x 3 x 2 m voxel world at 0.1 m: floor, a wall across x = 2 m with a door, a table in the first room."""
+    import numpy as np
+
+    from fbnt_ompl.core.world import GridWorld
+
+    occ = np.zeros((40, 30, 20), bool)
+    occ[:, :, 0] = True  # the floor
+    occ[19:21, :, :] = True
+    occ[19:21, 12:18, 1:15] = False  # the door
+    occ[5:12, 5:12, 6:8] = True  # a table top at 0.6-0.8 m
+    return GridWorld(occupied=occ, resolution=0.1, origin=np.zeros(3), name="rooms3d")
+
+
+def test_a_3d_world_draws_as_sections_with_its_paths(tmp_path):
+    import numpy as np
+    from matplotlib import image
+
+    from fbnt_ompl.core.plot import SLICES, plot_world_3d, slice_heights
+
+    world = _two_rooms_3d()
+    zs = slice_heights(world)
+    assert len(zs) == SLICES and np.all(np.diff(zs) > 0)
+    assert world.lo[2] + 0.1 <= zs[0] and zs[-1] <= world.hi[2]  # within the free layers (the floor is solid)
+    path = np.array([[1.0, 1.0, 0.3], [2.0, 1.5, 0.5], [3.0, 2.0, 1.2]])
+    out = tmp_path / "rooms.png"
+    plot_world(world, out, paths=[path], labels=["p"], starts=path[:1], goals=path[-1:], title="3D")
+    img = image.imread(out)
+    assert img.shape[1] > 2.5 * img.shape[0]  # the sections side by side
+    with pytest.raises(ValueError, match="3D worlds"):
+        from helpers import open_room
+
+        plot_world_3d(open_room(), tmp_path / "x.png")
