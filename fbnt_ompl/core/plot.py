@@ -167,7 +167,12 @@ def plot_world_3d(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.
     fig, axes = plt.subplots(1, len(zs), figsize=(4.2 * len(zs), 4.2 * min(max(aspect, 0.3), 3.0) + 1.0),
                              squeeze=False)
     extent = [world.lo[0], world.hi[0], world.lo[1], world.hi[1]]
-    for ax, z in zip(axes[0], zs):
+    marks = []  # (points [m, 3], the panel nearest each [m], marker, colour, size)
+    for pts, marker, colour, size in ((starts, "o", "lime", 6), (goals, "*", "gold", 10)):
+        if pts is not None:
+            pts = np.asarray(pts, float).reshape(-1, 3)
+            marks.append((pts, np.argmin(np.abs(pts[:, 2:3] - zs[None, :]), axis=1), marker, colour, size))
+    for panel, (ax, z) in enumerate(zip(axes[0], zs)):
         layer = int(np.clip(np.floor((z - world.origin[2]) / world.resolution), 0, world.occupied.shape[2] - 1))
         ax.imshow(world.occupied[:, :, layer].T, origin="lower", extent=extent, cmap="gray_r", vmin=0, vmax=1.2)
         for k, p in enumerate(paths):
@@ -178,12 +183,9 @@ def plot_world_3d(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.
             ax.plot(p[:, 0], p[:, 1], "-", color=colour, lw=0.8, alpha=0.3)
             near = np.where(np.abs(p[:, 2] - z) <= band, p[:, 1], np.nan)  # breaks the line outside the band
             ax.plot(p[:, 0], near, "-", color=colour, lw=1.6,
-                    label=labels[k] if labels is not None and ax is axes[0][0] else None)
-        for pts, marker, colour, size in ((starts, "o", "lime", 6), (goals, "*", "gold", 10)):
-            if pts is None:
-                continue
-            pts = np.asarray(pts, float).reshape(-1, 3)
-            here = pts[np.argmin(np.abs(pts[:, 2:3] - zs[None, :]), axis=1) == list(zs).index(z)]
+                    label=labels[k] if labels is not None and panel == 0 else None)
+        for pts, nearest, marker, colour, size in marks:
+            here = pts[nearest == panel]
             ax.plot(here[:, 0], here[:, 1], marker, color=colour, mec="k", ms=size, ls="none")
         ax.set_title(f"z = {z:.2f} m", fontsize=10)
         ax.set_xlabel("x [m]")

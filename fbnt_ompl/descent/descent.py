@@ -38,6 +38,9 @@ from fbnt_ompl.core.world import GridWorld
 CHUNK = 64
 """Descent steps per compiled call; the stop condition is polled between calls."""
 
+PATIENCE = 300
+"""Steps without progress after which a descent counts as stalled (:func:`extract_paths`' default)."""
+
 
 @dataclass(frozen=True)
 class ClearanceGuard:
@@ -185,7 +188,7 @@ def follow_boundary(fast: FastField, guard: ClearanceGuard, p: np.ndarray, other
 
 def extract_paths(model: TimeField, starts: np.ndarray, goals: np.ndarray, step: float = 0.03,
                   tol: float | None = None, max_steps: int = 1500, max_move: float | None = None,
-                  should_stop: Callable[[], bool] | None = None, patience: int = 300,
+                  should_stop: Callable[[], bool] | None = None, patience: int = PATIENCE,
                   guard: ClearanceGuard | None = None, keep_traces: bool = False,
                   fallback: bool = False, follow: int = 0, follow_length: float = 20.0) -> DescentResult:
     """Bidirectional descent for queries ``starts, goals [n, d]`` (metres); returns paths of every query.

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from fbnt_ompl.descent.descent import ClearanceGuard, extract_paths
+from fbnt_ompl.descent.descent import PATIENCE, ClearanceGuard, extract_paths
 from fbnt_ompl.descent.options import DEFAULT_FOLLOW, DEFAULT_GUARD, DescentOptions
 from fbnt_ompl.field.kernels.fbnt import FastField
 from fbnt_ompl.core.paths import densify, path_length
@@ -310,12 +310,10 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
     return res
 
 
-PATIENCE = 300
-"""Steps without progress after which a descent of the planner counts as stalled (:func:`extract_paths`)."""
-
 FIRST_PATIENCE = 100
-"""The same for the first, bidirectional descent of a query when a subgoal graph follows: a stalled query is chained
-sooner (and descended again with :data:`PATIENCE`, fallback and following, if no chain is found)."""
+"""Steps without progress after which the first, bidirectional descent of a query stalls when a subgoal graph
+follows: a stalled query is chained sooner (and descended again with
+:data:`~fbnt_ompl.descent.descent.PATIENCE`, fallback and following, if no chain is found)."""
 
 
 def _descend_or_chain(fast, world, robot_radius, guard, graph, starts, goals, options, should_stop, keep_traces,

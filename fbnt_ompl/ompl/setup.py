@@ -154,6 +154,7 @@ def make_simple_setup(world: GridWorld, robot_radius: float, collision: Collisio
     si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
     checker.motion = DiscMotionValidator(si, collision, step)
     si.setMotionValidator(checker.motion)
+    sure_free_grid(collision).signed_distance_grid  # its distance grid now, not inside the first timed query
     si.setup()
     return ss
 

@@ -132,7 +132,7 @@ def test_polls_the_termination_condition(trained_room, with_world, counting_cond
     """
     from fbnt_ompl.descent import subgoals
 
-    monkeypatch.setattr(subgoals, "FIRST_PATIENCE", subgoals.PATIENCE)
+    monkeypatch.setattr(subgoals, "FIRST_PATIENCE", subgoals.PATIENCE)  # 300, the stall rule above
     world, model = trained_room
     ss = make_simple_setup(world, R)
     planner = FBNTPlanner(ss.getSpaceInformation(), model, world=world if with_world else None, robot_radius=R,
