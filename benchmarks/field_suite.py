@@ -40,8 +40,9 @@ from fbnt_ompl.cli.commands import add_settings_arguments
 from fbnt_ompl.field.config import METHODS
 
 SUITE = ("small_house", "depot", "willow_garage", "building_31", "atkinson_1f", "smoothers_world", "den520d",
-         "room-64-64-8", "cabin", "auburn")
-"""The development suite: every real map of the project's shared maps, plus two generated plans."""
+         "room-64-64-8", "cabin", "auburn", "two_storey")
+"""The development suite: every real map of the project's shared maps, two generated plans and the generated 3D
+building (``maps/SOURCES.md``)."""
 
 RESULTS = Path(__file__).resolve().parent / "results" / "field_suite"
 

@@ -9,7 +9,7 @@ name: models
 out: ../sweep_out/models
 train:
   maps: [den520d, room-64-64-8, willow_garage, atkinson_1f, building_31, depot, auburn, small_house,
-         smoothers_world, cabin, calavo, dalcour, badger, hercules, kerrtown, aloha, foyil, chireno]
+         smoothers_world, cabin, calavo, dalcour, badger, hercules, kerrtown, aloha, foyil, chireno, two_storey]
   seeds: [0]
   configs:
     default: {}

@@ -138,19 +138,13 @@ SLICES = 4
 
 
 def slice_heights(world: GridWorld, n: int = SLICES) -> np.ndarray:
-    """``n`` heights (metres) through the free space of a 3D world: the middles of ``n`` equal bands over the longest
-    run of layers of cells that are each at least half as free as the freest layer (so not the floor, nor the margin
-    below it)."""
+    """``n`` heights (metres) through the free space of a 3D world: the middles of ``n`` equal shares of the layers of
+    cells that are each at least half as free as the freest layer (so not a floor, nor the margin below it). Over
+    several runs of such layers (the storeys of a building) the heights are shared among the runs by their height."""
     free = (~world.occupied).mean(axis=(0, 1))  # [nz] free fraction of each layer
-    ok = np.concatenate([[False], free >= 0.5 * free.max(), [False]]) if free.max() > 0 else None
-    if ok is None:
-        free_z = np.arange(len(free))
-    else:
-        edges = np.flatnonzero(np.diff(ok.astype(np.int8)))  # starts and ends of the runs
-        a, b = max(zip(edges[0::2], edges[1::2]), key=lambda r: r[1] - r[0])
-        free_z = np.arange(a, b)
-    k = free_z[0] + (free_z[-1] - free_z[0] + 1) * (np.arange(n) + 0.5) / n  # [n] in cells
-    return world.origin[2] + k * world.resolution
+    free_z = np.flatnonzero(free >= 0.5 * free.max()) if free.max() > 0 else np.arange(len(free))
+    k = free_z[np.minimum(((np.arange(n) + 0.5) * len(free_z) / n).astype(int), len(free_z) - 1)]  # [n] layers
+    return world.origin[2] + (k + 0.5) * world.resolution
 
 
 def plot_world_3d(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.ndarray] = (),
@@ -162,7 +156,7 @@ def plot_world_3d(world: GridWorld, path: str | os.PathLike, paths: Sequence[np.
     if world.dim != 3:
         raise ValueError("plot_world_3d draws 3D worlds")
     zs = np.asarray(heights if heights is not None else slice_heights(world), float)
-    band = (zs[1] - zs[0]) / 2 if len(zs) > 1 else world.extent[2] / 2
+    band = float(np.diff(np.sort(zs)).min()) / 2 if len(zs) > 1 else world.extent[2] / 2
     aspect = float(world.extent[1] / max(world.extent[0], 1e-9))
     fig, axes = plt.subplots(1, len(zs), figsize=(4.2 * len(zs), 4.2 * min(max(aspect, 0.3), 3.0) + 1.0),
                              squeeze=False)

@@ -78,3 +78,20 @@ def test_a_3d_world_draws_as_sections_with_its_paths(tmp_path):
         from helpers import open_room
 
         plot_world_3d(open_room(), tmp_path / "x.png")
+
+
+def test_the_sections_of_a_two_storey_world_cover_both_storeys():
+    import numpy as np
+
+    from fbnt_ompl.core.plot import slice_heights
+    from fbnt_ompl.core.world import GridWorld
+
+    occ = np.zeros((20, 20, 30), bool)
+    occ[:, :, 0] = True  # the ground floor
+    occ[:, :, 14:16] = True  # the floor between the storeys (1.4-1.6 m)
+    occ[2:6, 2:6, 14:16] = False  # a shaft through it
+    occ[:, :, 29] = True  # the roof
+    world = GridWorld(occupied=occ, resolution=0.1, origin=np.zeros(3), name="storeys")
+    zs = slice_heights(world, 4)
+    assert np.sum(zs < 1.4) == 2 and np.sum(zs > 1.6) == 2  # two sections through each storey
+    assert np.all((zs > 0.1) & (zs < 2.9))

@@ -45,6 +45,9 @@ SHIPPED: tuple[ShippedMap, ...] = (
 ) + tuple(
     ShippedMap(n, f"generated/{n}.yaml", "generated floor plan (fbnt_ompl.core.maps.floorplan), Gibson-like stand-in")
     for n in GIBSON_LIKE
+) + (
+    ShippedMap("two_storey", "generated/two_storey.obj",
+               "generated two-storey building mesh (fbnt_ompl.core.maps.building3d), 3D; not a scan"),
 )
 
 
