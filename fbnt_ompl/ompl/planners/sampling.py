@@ -247,7 +247,8 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
     The planner keeps what it built (a roadmap) across calls; only the query is cleared. A planner with a
     ``time_limit`` attribute (:class:`~fbnt_ompl.ompl.planners.fmm.FMMPlanner`) has it set to ``time_limit``. Returns
     ``start``, ``goal``, ``status`` (the ``ob.PlannerStatus`` number, :data:`~fbnt_ompl.ompl.planners.base.STATUSES`;
-    ``ob.PlannerStatus.CRASH`` when the solve raised), ``time_s`` (the whole solve, smoothing included, seconds) and ``path``.
+    ``ob.PlannerStatus.CRASH`` when the solve raised), ``time_s`` (the whole solve, smoothing included, seconds; the
+set-up of the first query before it is not counted) and ``path``.
     """
     planner = ss.getPlanner()
     if hasattr(planner, "time_limit"):  # planners that budget their own work (FMMPlanner) get the limit
@@ -257,6 +258,9 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
     space = ss.getStateSpace()
     s, g = to_state(space, start), to_state(space, goal)
     ss.setStartAndGoalStates(s, g)
+    # the one-time set-up (a field planner's warm-up loads or, on a fresh install, compiles its kernels) before the
+    # clock starts, as ompl.tools.Benchmark sets its planners up before it times them; a no-op once done
+    ss.setup()
     t0 = time.perf_counter()
     try:
         # a condition that reads the clock when asked: ss.solve(seconds) from 1 s on gives the planner one that a

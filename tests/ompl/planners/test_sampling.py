@@ -146,3 +146,19 @@ def test_catalogue_settings_reach_the_planner_and_survive_clear(small_house):
         assert ompl_settings(planner.inner)["samples_per_batch"] == PLANNER_SETTINGS["aitstar"]["samples_per_batch"]
         assert planner.settings()["samples_per_batch"] == PLANNER_SETTINGS["aitstar"]["samples_per_batch"]
         planner.clear()
+
+
+def test_the_first_querys_set_up_is_done_before_its_clock_starts(small_house, queries, monkeypatch):
+    """A planner's one-time set-up (a field planner's warm-up compiles its kernels on a fresh install: seconds) is not
+    counted in the first query's time, as ompl.tools.Benchmark sets planners up before timing them."""
+    from fbnt_ompl.ompl.planners import sampling
+
+    session = PlanSession(small_house, R, "rrtconnect")
+    events = []
+    setup = type(session.planner).setup
+    monkeypatch.setattr(type(session.planner), "setup", lambda self: (events.append("setup"), setup(self))[1])
+    clock = sampling.time.perf_counter
+    monkeypatch.setattr(sampling.time, "perf_counter", lambda: (events.append("clock"), clock())[1])
+    q = queries[0]
+    assert session.solve(q[:2], q[2:], 5.0)["valid"]
+    assert events.index("setup") < events.index("clock"), events
