@@ -1,9 +1,17 @@
-"""The one FCL collision model every planner and the validator share.
+"""The FCL collision model of a world and its robot, and the exact grid test the planners' checks use beside it.
 
 2D: the occupied cells are merged into few axis-aligned rectangles (greedy row runs merged
 across rows), each an FCL box of unit height centred on z = 0; the robot is a sphere of radius
 ``robot_radius`` at z = 0, so sphere-vs-box equals disc-vs-rectangle. Thin walls just outside the
-map border keep the robot inside. 3D mesh worlds collide the sphere with the mesh as a BVH.
+map border keep the robot inside. 3D mesh worlds collide the sphere with the mesh as a BVH; 3D grids without a mesh
+collide it with a box per occupied voxel.
+
+Where FCL's obstacles are the grid's cells (every world without a mesh), :meth:`CollisionModel.first_hit` answers the
+same question for many points in one compiled call, from the cells themselves: the robot collides where its centre is
+within ``robot_radius`` (plus :data:`EXACT_MARGIN`) of an occupied cell's square or cube, or of the map border. The
+planners' state and motion checks use it (``fbnt_ompl.ompl.setup.first_collision``); the
+:class:`~fbnt_ompl.core.validate.Validator` keeps asking FCL point by point, so it judges the paths by a second
+implementation. The margin makes the grid test the stricter of the two: a point it passes, FCL passes too.
 """
 
 from __future__ import annotations
@@ -12,10 +20,15 @@ import logging
 
 import fcl
 import numpy as np
+from numba import njit
 
 from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
+
+EXACT_MARGIN = 1e-7
+"""Metres added to the robot radius by the grid test (:meth:`CollisionModel.first_hit`), so that floating-point
+rounding never lets it pass a point that FCL finds in contact."""
 
 
 def merge_rectangles(occupied: np.ndarray) -> np.ndarray:
@@ -57,6 +70,12 @@ class CollisionModel:
         self.robot = fcl.CollisionObject(fcl.Sphere(self.robot_radius), fcl.Transform())
         self._request = fcl.CollisionRequest()
         self._pos = np.zeros(3)
+        w = world
+        self._grid_args = None if w.mesh is not None else (
+            np.ascontiguousarray(w.occupied.reshape(w.occupied.shape + (1,) * (3 - w.dim))),  # [nx, ny, nz]
+            np.append(np.asarray(w.origin, float), [0.0] * (3 - w.dim)), float(w.resolution),
+            self.robot_radius + EXACT_MARGIN, np.asarray(w.lo, float), np.asarray(w.hi, float))
+        """The compiled grid test's arguments (:meth:`first_hit`), None for a mesh world."""
         log.debug("collision model: %d FCL primitives for %s", len(self._objects), world.name)
 
     @property
@@ -109,6 +128,15 @@ class CollisionModel:
         self._pos[: len(q)] = q[: len(self._pos)]
         self.robot.setTranslation(self._pos)
 
+    def first_hit(self, points: np.ndarray) -> int | None:
+        """Index of the first of ``points [n, d]`` where the robot touches an occupied cell or the map border (or
+        lies outside the map), or -1 where none does: exact on the cells, as FCL's boxes are, in one compiled call.
+        None for a mesh world (FCL collides with its triangles; ask :meth:`in_collision`)."""
+        if self._grid_args is None:
+            return None
+        pts = np.asarray(points, dtype=float).reshape(-1, self.world.dim)
+        return int(_first_hit(pts if pts.flags.c_contiguous else np.ascontiguousarray(pts), *self._grid_args))
+
     def in_collision(self, q) -> bool:
         """Whether the robot centred at metric point ``q`` touches an obstacle or the map border."""
         self._place(q)
@@ -125,6 +153,46 @@ class CollisionModel:
         data = fcl.DistanceData()
         self.manager.distance(self.robot, data, fcl.defaultDistanceCallback)
         return float(data.result.min_distance)
+
+
+@njit(cache=True)
+def _first_hit(points, occ, origin, res, r, lo, hi):
+    """:meth:`CollisionModel.first_hit` on ``points [n, d]`` and ``occ [nx, ny, nz]`` (nz 1 in 2D): the first point
+    whose distance to an occupied cell's box, or to the map border (``lo, hi [d]``), is below ``r``."""
+    nx, ny, nz = occ.shape
+    dim = points.shape[1]
+    r2 = r * r
+    for k in range(points.shape[0]):
+        p = points[k]
+        for a in range(dim):
+            if p[a] - lo[a] < r or hi[a] - p[a] < r:
+                return k
+        i0 = max(int(np.floor((p[0] - r - origin[0]) / res)), 0)
+        i1 = min(int(np.floor((p[0] + r - origin[0]) / res)), nx - 1)
+        j0 = max(int(np.floor((p[1] - r - origin[1]) / res)), 0)
+        j1 = min(int(np.floor((p[1] + r - origin[1]) / res)), ny - 1)
+        l0, l1 = 0, 0
+        if dim == 3:
+            l0 = max(int(np.floor((p[2] - r - origin[2]) / res)), 0)
+            l1 = min(int(np.floor((p[2] + r - origin[2]) / res)), nz - 1)
+        for i in range(i0, i1 + 1):
+            x0 = origin[0] + i * res
+            dx = max(x0 - p[0], 0.0, p[0] - (x0 + res))
+            for j in range(j0, j1 + 1):
+                y0 = origin[1] + j * res
+                dy = max(y0 - p[1], 0.0, p[1] - (y0 + res))
+                if dx * dx + dy * dy >= r2:
+                    continue
+                for l in range(l0, l1 + 1):
+                    if not occ[i, j, l]:
+                        continue
+                    if dim == 3:
+                        z0 = origin[2] + l * res
+                        dz = max(z0 - p[2], 0.0, p[2] - (z0 + res))
+                        if dx * dx + dy * dy + dz * dz >= r2:
+                            continue
+                    return k
+    return -1
 
 
 def motion_resolution(world: GridWorld, robot_radius: float) -> float:

@@ -60,18 +60,22 @@ def _rdp_keep(path, tol):
         a, b = stack.pop()
         if b - a < 2:
             continue
-        seg = path[b] - path[a]
-        n2 = (seg * seg).sum()
+        d = path.shape[1]
+        n2 = 0.0
+        for c in range(d):
+            n2 += (path[b, c] - path[a, c]) ** 2
         best, k = -1.0, -1
-        for j in range(a + 1, b):
-            rel = path[j] - path[a]
-            t = 0.0
-            if n2 > 0:
-                t = min(max((rel * seg).sum() / n2, 0.0), 1.0)
-            dev = np.sqrt(((rel - t * seg) ** 2).sum())
-            if dev > best:
-                best, k = dev, j
-        if best > tol:
+        for j in range(a + 1, b):  # scalar loops: no temporary arrays per point
+            dot = 0.0
+            for c in range(d):
+                dot += (path[j, c] - path[a, c]) * (path[b, c] - path[a, c])
+            t = min(max(dot / n2, 0.0), 1.0) if n2 > 0 else 0.0
+            dev2 = 0.0
+            for c in range(d):
+                dev2 += (path[j, c] - path[a, c] - t * (path[b, c] - path[a, c])) ** 2
+            if dev2 > best:
+                best, k = dev2, j
+        if best > tol * tol:
             keep[k] = True
             stack.append((a, k))
             stack.append((k, b))

@@ -19,30 +19,20 @@ SURE_FREE_CELLS = 2.0
 distance agrees with FCL to within half a cell, so they are collision-free in FCL too."""
 
 
-def sure_free_grid(collision: CollisionModel) -> GridWorld:
-    """The grid whose distance decides which points skip FCL (:data:`SURE_FREE_CELLS`): for a 2D occupancy map the
-    planning grid (cells at most half the robot radius: FCL's boxes are the occupied cells, which the refined grid
-    holds exactly, so its distance agrees with FCL to within half of its finer cell), else the world itself (a mesh's
-    voxels are only as exact as the world's cells). Kept on ``collision``."""
-    grid = collision.__dict__.get("_sure_free_grid")
-    if grid is None:
-        w = collision.world
-        grid = w.planning_grid(collision.robot_radius) if w.mesh is None and w.dim == 2 else w
-        collision.__dict__["_sure_free_grid"] = grid
-    return grid
-
-
 def first_collision(collision: CollisionModel, points: np.ndarray) -> int:
-    """Index of the first of ``points [n, d]`` where the robot collides (FCL), or -1 if none does.
+    """Index of the first of ``points [n, d]`` where the robot collides, or -1 if none does.
 
-    Points the distance grid proves free (:func:`sure_free_grid`, :data:`SURE_FREE_CELLS`) are not sent to FCL.
+    Where FCL's obstacles are the grid's cells (a world without a mesh), the exact grid test decides
+    (:meth:`~fbnt_ompl.core.collision.CollisionModel.first_hit`, stricter than FCL by a hair). A mesh world's points go
+    to FCL one by one, but for those its voxel distance proves free (:data:`SURE_FREE_CELLS`).
     """
     world = collision.world
-    grid = sure_free_grid(collision)
+    if world.mesh is None:  # FCL's obstacles are the grid's cells: the exact grid test, in one call
+        return collision.first_hit(points)
     inside = world.in_bounds(points)
-    margin = grid.distance(points) - collision.robot_radius  # [n]
-    unsure = ~inside | (margin < SURE_FREE_CELLS * grid.resolution)
-    for k in np.flatnonzero(unsure):
+    margin = world.distance(points) - collision.robot_radius  # [n]
+    unsure = np.flatnonzero(~inside | (margin < SURE_FREE_CELLS * world.resolution))
+    for k in unsure:
         if not inside[k] or collision.in_collision(points[k]):
             return int(k)
     return -1
@@ -154,7 +144,9 @@ def make_simple_setup(world: GridWorld, robot_radius: float, collision: Collisio
     si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
     checker.motion = DiscMotionValidator(si, collision, step)
     si.setMotionValidator(checker.motion)
-    sure_free_grid(collision).signed_distance_grid  # its distance grid now, not inside the first timed query
+    # what the checks use, made or loaded now and not inside the first timed query: the grid test's compiled code, or a
+    # mesh world's distance grid
+    _ = collision.first_hit(np.asarray(world.lo, float)[None]) if world.mesh is None else world.signed_distance_grid
     si.setup()
     return ss
 

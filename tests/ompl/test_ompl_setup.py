@@ -205,21 +205,18 @@ def test_setup_space_outlives_its_maker(small_house):
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_points_the_sure_free_grid_skips_are_free_in_fcl_on_a_coarse_map(seed):
-    """On a coarse occupancy map (1 m cells, a 0.2 m robot) the planning grid decides which points skip FCL; each one
-    it skips is free in FCL, and it skips more than the map's own grid would."""
-    from fbnt_ompl.ompl.setup import SURE_FREE_CELLS, first_collision, sure_free_grid
+def test_the_checks_of_an_occupancy_map_say_what_fcl_says(seed):
+    """On a coarse occupancy map (1 m cells, a 0.2 m robot) the planners' check (the exact grid test) and FCL agree on
+    every random point, and the first point of a batch in collision is the first FCL finds."""
+    from fbnt_ompl.ompl.setup import first_collision
 
     rng = np.random.default_rng(seed)
     occ = rng.random((24, 24)) < 0.25
     world = GridWorld(occupied=occ, resolution=1.0, origin=np.zeros(2), name=f"coarse{seed}")
     col = CollisionModel(world, 0.2)
-    grid = sure_free_grid(col)
-    assert grid.resolution <= 0.1 and sure_free_grid(col) is grid
-    pts = rng.uniform(0.0, 24.0, size=(3000, 2))
-    skipped = (grid.distance(pts) - 0.2) >= SURE_FREE_CELLS * grid.resolution
-    coarse_skipped = (world.distance(pts) - 0.2) >= SURE_FREE_CELLS * world.resolution
-    assert skipped.sum() > 2 * coarse_skipped.sum()
-    assert not any(col.in_collision(p) for p in pts[skipped])
-    for p in pts[:300]:  # and the check as a whole says what FCL says
-        assert (first_collision(col, p[None]) == 0) == col.in_collision(p)
+    pts = rng.uniform(0.0, 24.0, size=(600, 2))
+    fcl_hits = np.array([col.in_collision(p) for p in pts])
+    assert fcl_hits.any() and (~fcl_hits).any()
+    assert np.array_equal([first_collision(col, p[None]) == 0 for p in pts], fcl_hits)
+    assert first_collision(col, pts) == int(np.argmax(fcl_hits))
+    assert first_collision(col, pts[~fcl_hits]) == -1
