@@ -74,6 +74,9 @@ def worker(args, map_name: str) -> int:
     summary = dict(result["summary"])
     summary.pop("files", None)
     summary["free_area_m2"] = round(world.free_area, 1)
+    from fbnt_ompl.bench.machine import machine_line
+
+    summary["machine"] = machine_line()  # the run's machine and commit (the summary's last line is the table's)
     write_json(Path(args.out) / f"{map_name}.json", summary)
     return 0
 
@@ -221,7 +224,14 @@ def summary_text(args: argparse.Namespace, results: dict[str, dict]) -> str:
         "`benchmarks/grid_astar.py` times the whole build).\n\n" + planner_table(results)
         + f"\n\nThe best time to a near-optimal path (travel time / FMM's at most {NEAR_MEDIAN:g} at the median and "
         f"{NEAR_P90:g} at p90, validated success at least {MIN_SUCCESS:.0%}), maps by "
-        "free area:\n\n" + best_table(results))
+        "free area:\n\n" + best_table(results) + runs_text(results))
+
+
+def runs_text(results: dict[str, dict]) -> str:
+    """A line per map whose result records the run's machine and commit (maps run before it was recorded have
+    none)."""
+    lines = [f"- {m}: {s['machine']}" for m, s in results.items() if s.get("machine")]
+    return "\n\nRuns:\n\n" + "\n".join(lines) if lines else ""
 
 
 def main() -> int:

@@ -207,8 +207,11 @@ class FBNTPlanner(PythonPlanner):
         self.repaired = False
         self.last_stats = {}
 
-    def clearQuery(self) -> None:  # noqa: N802, D102
-        super().clearQuery()
+    def clearQuery(self) -> None:  # noqa: N802
+        """Forget the query, keep the subgoal graph with the edges checked or dropped so far. (OMPL's
+        ``Planner::clearQuery`` calls ``clear()``, which would hand every query a fresh copy of the graph: its edges
+        checked again and its adjacency rebuilt.)"""
+        ob.Planner.clear(self)  # OMPL's Planner::clear itself: the planner's input states
         self.repaired = False
 
     def getPlannerData(self, data) -> None:  # noqa: N802, D102

@@ -275,3 +275,32 @@ def test_a_stored_subgoal_graph_is_checked_again_for_a_larger_robot(trained_room
         verified += len(planner.graph.verified)
         assert not planner.graph.verified & too_close
     assert exact >= 15 and chained >= 1 and verified >= 1
+
+
+def test_the_subgoal_graph_and_its_checked_edges_outlive_a_query(trained_room, tmp_path):
+    """Between queries (``clearQuery``, as ``plan_query`` calls it) the planner keeps its copy of the graph, with the
+    edges it checked and dropped; ``clear`` starts again from the graph as built."""
+    from fbnt_ompl.descent.descent import ClearanceGuard
+    from fbnt_ompl.descent.subgoals import build_graph, graph_to_dict
+    from fbnt_ompl.ompl.planners import plan_query
+
+    world, model = trained_room
+    guard = ClearanceGuard.from_world(world, R, DEFAULT_GUARD)
+    path = tmp_path / "room.pt"
+    save_field(path, model, world, extra={"subgoals": graph_to_dict(build_graph(model.fast, world, R, guard),
+                                                                    DEFAULT_GUARD)})
+    big = 0.25  # a larger robot than the graph's: some stored edges fail its checks and are dropped
+    ss = make_simple_setup(world, big)
+    planner = FBNTPlanner(ss.getSpaceInformation(), path, world=world, robot_radius=big, force=True)
+    ss.setPlanner(planner)
+    graphs, verified, dropped = set(), [], []
+    for q in sample_queries(world, big, 30, seed=3):
+        plan_query(ss, q[:2], q[2:], 10.0)
+        graphs.add(id(planner.graph))
+        verified.append(set(planner.graph.verified))
+        dropped.append(planner.graph.dropped)
+    assert len(graphs) == 1
+    assert all(a <= b for a, b in zip(verified, verified[1:])) and verified[-1]
+    assert dropped == sorted(dropped) and dropped[-1] > 0
+    planner.clear()
+    assert planner.graph is None
