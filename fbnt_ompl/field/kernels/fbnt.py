@@ -40,11 +40,12 @@ def _profile(u, kind, sigma, power):
 
 
 @njit(cache=True)
-def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi):
-    """SIREN of subdomain ``s`` at point ``x [d]``: value into ``phi [k]``, Jacobian into ``dphi [d, k]`` (per metre)."""
+def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_):
+    """SIREN of subdomain ``s`` at point ``x [d]``: value into ``phi [k]``, Jacobian into ``dphi [d, k]`` (per metre).
+    ``h, a_ [1 + d, width]`` are scratch rows (value and tangents) at least as wide as every layer; the layers are
+    written as loops, as small matrix products are cheaper that way than as BLAS calls."""
     d = x.shape[0]
     p = freqs.shape[2]
-    h = np.empty((1 + d, 2 * p))
     for j in range(p):
         z = 0.0
         for a in range(d):
@@ -58,14 +59,19 @@ def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi):
             dz = 2.0 * math.pi * freqs[s, a, j] / (box_hi[s, a] - box_lo[s, a])
             h[1 + a, j] = -sz * dz
             h[1 + a, p + j] = cz * dz
+    n_in = 2 * p
     n = len(Ws)
     for li in range(n):
         W = Ws[li][s]  # [in, out]
-        out = W.shape[1]
-        a_ = h @ W  # [1 + d, out]
         b = bs[li][s]
-        for o in range(out):
-            a_[0, o] += b[o]
+        out = W.shape[1]
+        for r in range(1 + d):
+            for o in range(out):
+                a_[r, o] = b[o] if r == 0 else 0.0
+            for i in range(n_in):
+                hv = h[r, i]
+                for o in range(out):
+                    a_[r, o] += hv * W[i, o]
         if li < n - 1:
             for o in range(out):
                 v = omega * a_[0, o]
@@ -73,12 +79,21 @@ def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi):
                 for r in range(1, 1 + d):
                     a_[r, o] *= c
                 a_[0, o] = math.sin(v)
-        h = a_
-    k = h.shape[1]
-    for o in range(k):
+        h, a_ = a_, h
+        n_in = out
+    for o in range(n_in):
         phi[o] = h[0, o]
         for a in range(d):
             dphi[a, o] = h[1 + a, o]
+
+
+@njit(cache=True)
+def _widest(freqs, Ws) -> int:
+    """The widest layer of a level's SIRENs (the Fourier features' 2p columns or a layer's outputs)."""
+    w = 2 * freqs.shape[2]
+    for W in Ws:
+        w = max(w, W.shape[2])
+    return w
 
 
 @njit(cache=True)
@@ -95,6 +110,9 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
     dv = np.empty((d, 2))
     dw = np.empty(d)
     dwsum = np.empty(d)
+    width = _widest(freqs, Ws)
+    h = np.empty((1 + d, width))  # [1 + d, width] the SIREN's scratch rows
+    a_ = np.empty((1 + d, width))
     for i in range(n):
         x = X[i]
         for a in range(d):
@@ -132,7 +150,7 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
                     if a != j:
                         g *= pv[a, (c >> a) & 1]
                 dw[j] = g
-            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi)
+            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_)
             wsum += w
             for a in range(d):
                 dwsum[a] += dw[a]
@@ -154,7 +172,7 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
                     d2 += (x[a] - centres[j, a]) ** 2
                 if d2 < best:
                     best, s = d2, j
-            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi)
+            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_)
             for o in range(k):
                 emb[i, o] = phi[o]
                 for a in range(d):
