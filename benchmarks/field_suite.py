@@ -34,7 +34,7 @@ import sys
 import time
 from pathlib import Path
 
-from fbnt_ompl.bench.tables import (add_results_arguments, in_order, md_head, md_row, report_failures,
+from fbnt_ompl.bench.tables import (add_results_arguments, free_space, in_order, md_head, md_row, report_failures,
                                     results_folder, with_machine, write_text)
 from fbnt_ompl.cli.commands import add_settings_arguments
 from fbnt_ompl.field.config import METHODS
@@ -94,7 +94,7 @@ def worker(args: argparse.Namespace) -> int:
         for k in TRAINING_KEYS:
             if k in trained_before:
                 rep.setdefault(k, trained_before[k])
-    rep.update({"free_area_m2": round(world.free_area, 1), "variant": args.name, "train_s": train_s,
+    rep.update({"free_area_m2": round(world.free_area, 1), "dim": world.dim, "variant": args.name, "train_s": train_s,
                 "method": model.cfg.method, "pairs_per_epoch": epoch_pairs(world, model.cfg), "report_s": report_s,
                 "config": model.cfg.to_dict()})
     write_json(out / f"{args.worker}.json", rep)
@@ -159,7 +159,7 @@ def success_table(out: Path, maps: list[str], key: str = "success_guarded") -> s
         met = sum(r["success"] >= 0.97 for r in counted)
         ts = rep.get("train_s")
         shape = f"{rep['subdomains_kept']}" if rep.get("method", "fbnt") == "fbnt" else "one network"
-        cells = [m, f"{rep['free_area_m2']:.0f}", f"{rep['parameters']:,} ({shape})",
+        cells = [m, free_space(rep), f"{rep['parameters']:,} ({shape})",
                  f"{ts:.0f}" if ts is not None else "-", f"{rep['fmm_relative_error']['median']:.3f}",
                  f"{rep['eikonal_residual']['mean']:.3f}"]
         cells += [_cell(rows, i) for i in range(len(rows))]
@@ -253,7 +253,7 @@ def goals_table(out: Path, maps: list[str]) -> str:
         g2 = "-" if c["goal2"] is None else "{} m: {:.1f} % ({:.0f} %)".format(
             c["goal2"][0][0], 100 * c["goal2"][0][1], 100 * c["goal2"][0][2])
         g3 = "-" if c["goal3"] is None else "{:.2f}, {:.2f}".format(*c["goal3"][0])
-        lines.append(md_row([m, f"{rep.get('free_area_m2', 0):.0f}", g1, mark(c["goal1"]), g2, mark(c["goal2"]), g3,
+        lines.append(md_row([m, free_space(rep), g1, mark(c["goal1"]), g2, mark(c["goal2"]), g3,
                              mark(c["goal3"])]))
     return "\n".join(lines)
 

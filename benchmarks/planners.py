@@ -31,7 +31,7 @@ from pathlib import Path
 from field_suite import SUITE  # the development suite, declared once (benchmarks/field_suite.py)
 
 from fbnt_ompl.bench.suite import training_key
-from fbnt_ompl.bench.tables import (add_results_arguments, in_order, md_head, md_row, report_failures,
+from fbnt_ompl.bench.tables import (add_results_arguments, free_space, in_order, md_head, md_row, report_failures,
                                     results_folder, with_machine, write_text)
 from fbnt_ompl.cli.commands import add_settings_arguments
 from fbnt_ompl.ompl.registry import DEMO_PLANNERS
@@ -73,7 +73,7 @@ def worker(args, map_name: str) -> int:
                            collision=collision)
     summary = dict(result["summary"])
     summary.pop("files", None)
-    summary["free_area_m2"] = round(world.free_area, 1)
+    summary["free_area_m2"], summary["dim"] = round(world.free_area, 1), world.dim  # m^3 in 3D
     from fbnt_ompl.bench.machine import machine_line
 
     summary["machine"] = machine_line()  # the run's machine and commit (the summary's last line is the table's)
@@ -147,7 +147,7 @@ def best_table(results: dict[str, dict]) -> str:
         train = build_s(s, "fbnt")
         fbnt = (f"{fb['time']['median'] * 1e3:.1f}; {train / 60:.0f}" if fb.get("time") and train is not None
                 else "–")
-        lines.append(md_row([m, f"{s.get('free_area_m2', 0):.0f}", cell[0] if cell else "none",
+        lines.append(md_row([m, free_space(s), cell[0] if cell else "none",
                              cell[1] if len(cell) > 1 else "–", untrained, fbnt]))
     return "\n".join(lines)
 
@@ -187,7 +187,7 @@ def figure(results: dict[str, dict], path: Path) -> None:
         ax.set_xscale("log")
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_ylim(0.97, Y_TOP)
-        ax.set_title(f"{m} ({s.get('free_area_m2', 0):.0f} m$^2$)", fontsize=9)
+        ax.set_title(f"{m} ({s.get('free_area_m2', 0):.0f} m$^{s.get('dim', 2)}$)", fontsize=9)
         ax.tick_params(labelsize=7)
     for ax in axes.flat[n:]:
         ax.axis("off")

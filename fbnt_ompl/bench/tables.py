@@ -80,6 +80,13 @@ def write_text(path: Path, text: str) -> None:
         fh.write(text)
 
 
+def free_space(rep: dict) -> str:
+    """A result's free space for a table's "free m^2" column: the area, or for a 3D map its volume, marked m^3 (the
+    workers store ``free_area_m2``, the world's free area or volume, and ``dim``)."""
+    v = rep.get("free_area_m2", 0.0)
+    return f"{v:.0f} m^3" if rep.get("dim") == 3 else f"{v:.0f}"
+
+
 def with_machine(text: str) -> str:
     """A summary's text with the machine and commit after it (:func:`fbnt_ompl.bench.machine.machine_line`)."""
     from fbnt_ompl.bench.machine import machine_line
