@@ -226,12 +226,23 @@ class FBNTPlanner(PythonPlanner):
         if self.simplify_tolerance <= 0:
             return path
         short = rdp(path, self.simplify_tolerance)
-        return short if len(short) == len(path) or not self._stretches(short) else path
+        return short if len(short) == len(path) or self._valid(short) else path
+
+    def _valid(self, path: np.ndarray) -> bool:
+        """Whether every motion of ``path`` passes the checks: the polyline in one vectorised call, remembered for
+        the last path checked; which stretches fail is worked out only for a path that is returned
+        (:meth:`_stretches`)."""
+        key = path.tobytes()
+        if self._checked is None or self._checked[0] != key:
+            if self._motion is None:
+                return not self._stretches(path)
+            self._checked = (key, [] if self._motion.check_polyline(path) else None)
+        return self._checked[1] == []
 
     def _stretches(self, path: np.ndarray) -> list:
         """:func:`invalid_stretches` of ``path``, remembered for the last path checked (checked once per solve)."""
         key = path.tobytes()
-        if self._checked is None or self._checked[0] != key:
+        if self._checked is None or self._checked[0] != key or self._checked[1] is None:
             self._checked = (key, invalid_stretches(self._si, path, self._motion))
         return self._checked[1]
 
@@ -245,8 +256,8 @@ class FBNTPlanner(PythonPlanner):
         self._ensure_graph()
         res = descend_or_chain(self.fast, self.world, self.model.cfg.robot_radius, self.guard,
                                self.graph if self.subgoals else None, start[None], goal[None], self.options,
-                               should_stop=ptc, is_valid=lambda i, p: not self._stretches(self._simplified(p)),
-                               is_clear=lambda p: not invalid_stretches(self._si, p, self._motion),
+                               should_stop=ptc, is_valid=lambda i, p: self._valid(self._simplified(p)),
+                               is_clear=self.path_is_valid,
                                refiner=self.refiner)
         path = self._simplified(res.paths[0])
         converged = bool(res.converged[0])
