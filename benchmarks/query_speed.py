@@ -14,9 +14,10 @@ the travel time of the paths against FMM's time-optimal path on the same queries
 :func:`~fbnt_ompl.evaluate.quality.path_quality`) and their minimum clearance against FMM's path's (median ratio).
 For each fbnt variant, where its planning time goes, from a second pass over the same queries with timers around
 the pieces (exclusive shares of the summed planning time): the field's descent (``FastField.descend``), the
-refinement (``PathRefiner.refine``), the simplification (``rdp``), the motion checks (``invalid_stretches``) and the
-rest (subgoal chains' bookkeeping, OMPL, Python). Then the start-up: wall seconds of ``fbnt-ompl plan MAP --planner
-fbnt --model MAP --queries 1`` as a new process (least of ``--startup-runs``; 0 skips it).
+refinement (``PathRefiner.refine``), the simplification (``rdp``), the motion checks (``check_polyline``, and
+``invalid_stretches`` where a path fails) and the rest (subgoal chains' bookkeeping, OMPL, Python). Then the
+start-up: wall seconds of ``fbnt-ompl plan MAP --planner fbnt --model MAP --queries 1`` as a new process (least of
+``--startup-runs``; 0 skips it).
 
 The figures of each map go to ``OUT/MAP.json`` (``benchmarks/results/query_speed/`` unless ``--out``); the table of
 every map with figures in ``OUT`` (a run over some maps replaces their rows and keeps the others') to stdout and,
@@ -72,11 +73,13 @@ def patch_pieces(timer: PieceTimer) -> list:
     from fbnt_ompl.descent.refine import PathRefiner
     from fbnt_ompl.field.kernels.fbnt import FastField
     from fbnt_ompl.ompl.planners import fbnt as planner_module
+    from fbnt_ompl.ompl.setup import DiscMotionValidator
 
     saved = []
     for owner, name, piece in ((FastField, "descend", "descent"), (PathRefiner, "refine", "refinement"),
                                (planner_module, "rdp", "simplification"),
-                               (planner_module, "invalid_stretches", "motion checks")):
+                               (planner_module, "invalid_stretches", "motion checks"),
+                               (DiscMotionValidator, "check_polyline", "motion checks")):
         original = getattr(owner, name)
         saved.append((owner, name, original))
         setattr(owner, name, timer.wrap(piece, original))
