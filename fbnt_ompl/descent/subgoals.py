@@ -165,6 +165,7 @@ def _route(graph: SubgoalGraph, src: dict, dst: dict) -> list | None:
         return None
     adj = graph.adjacency
     dist = {v: path_length(p) for v, p in src.items()}
+    to_goal = {v: path_length(p) for v, p in dst.items()}
     prev: dict = {}
     heap = [(d, v) for v, d in dist.items()]
     heapq.heapify(heap)
@@ -173,8 +174,8 @@ def _route(graph: SubgoalGraph, src: dict, dst: dict) -> list | None:
         d, v = heapq.heappop(heap)
         if d > dist.get(v, np.inf) or d >= best:
             continue
-        if v in dst and d + path_length(dst[v]) < best:
-            best, best_v = d + path_length(dst[v]), v
+        if v in to_goal and d + to_goal[v] < best:
+            best, best_v = d + to_goal[v], v
         for u, w in adj.get(v, ()):
             if d + w < dist.get(u, np.inf):
                 dist[u], prev[u] = d + w, v
