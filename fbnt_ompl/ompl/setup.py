@@ -15,8 +15,8 @@ from fbnt_ompl.core.world import GridWorld
 
 
 SURE_FREE_CELLS = 2.0
-"""Points whose grid distance exceeds the robot radius by this many cells skip the FCL query: the grid
-distance agrees with FCL to within half a cell, so they are collision-free in FCL too."""
+"""Points of a mesh world whose voxel distance exceeds the robot radius by this many cells skip the FCL query: the
+voxel distance agrees with FCL to within half a cell, so they are collision-free in FCL too."""
 
 
 def first_collision(collision: CollisionModel, points: np.ndarray) -> int:
@@ -39,7 +39,8 @@ def first_collision(collision: CollisionModel, points: np.ndarray) -> int:
 
 
 class DiscValidityChecker(ob.StateValidityChecker):
-    """Valid = inside the bounds and the robot disc/sphere free of the FCL obstacles."""
+    """Valid = inside the bounds and the robot disc/sphere free of the obstacles (:func:`first_collision`: the exact
+    grid test on occupancy grids, FCL on meshes)."""
 
     def __init__(self, si: ob.SpaceInformation, collision: CollisionModel):
         super().__init__(si)
@@ -64,7 +65,7 @@ class DiscValidityChecker(ob.StateValidityChecker):
 class DiscMotionValidator(ob.MotionValidator):
     """Checks a straight motion at :func:`motion_resolution` steps in one vectorised call.
 
-    Equivalent to OMPL's discrete motion validator over the same FCL model (every interior state and
+    Equivalent to OMPL's discrete motion validator over the same collision test (every interior state and
     the end state are checked), but a motion costs one Python call instead of one per state.
     """
 
