@@ -165,7 +165,7 @@ def _first_hit(points, occ, origin, res, r, lo, hi):
     for k in range(points.shape[0]):
         p = points[k]
         for a in range(dim):
-            if p[a] - lo[a] < r or hi[a] - p[a] < r:
+            if not (p[a] - lo[a] >= r and hi[a] - p[a] >= r):  # near or past the border, or not a number
                 return k
         i0 = max(int(np.floor((p[0] - r - origin[0]) / res)), 0)
         i1 = min(int(np.floor((p[0] + r - origin[0]) / res)), nx - 1)

@@ -63,3 +63,11 @@ def test_a_mesh_world_has_no_grid_test():
 
     world = _voxelise(trimesh.creation.box((1, 1, 1)), 0.1)
     assert CollisionModel(world, 0.1).first_hit(np.zeros((1, 3))) is None
+
+
+def test_a_point_that_is_not_a_number_collides():
+    rng = np.random.default_rng(4)
+    world = _random_world(rng, 2)
+    model = CollisionModel(world, 0.1)
+    free = next(p for p in rng.uniform(world.lo, world.hi, size=(200, 2)) if model.first_hit(p[None]) == -1)
+    assert model.first_hit(np.array([free, [np.nan, free[1]], free])) == 1
