@@ -70,11 +70,11 @@ class CollisionModel:
         self.robot = fcl.CollisionObject(fcl.Sphere(self.robot_radius), fcl.Transform())
         self._request = fcl.CollisionRequest()
         self._pos = np.zeros(3)
-        w = world
-        self._grid_args = None if w.mesh is not None else (
-            np.ascontiguousarray(w.occupied.reshape(w.occupied.shape + (1,) * (3 - w.dim))),  # [nx, ny, nz]
-            np.append(np.asarray(w.origin, float), [0.0] * (3 - w.dim)), float(w.resolution),
-            self.robot_radius + EXACT_MARGIN, np.asarray(w.lo, float), np.asarray(w.hi, float))
+        pad = 3 - world.dim
+        self._grid_args = None if world.mesh is not None else (
+            np.ascontiguousarray(world.occupied.reshape(world.occupied.shape + (1,) * pad)),  # [nx, ny, nz]
+            np.append(np.asarray(world.origin, float), [0.0] * pad), float(world.resolution),
+            self.robot_radius + EXACT_MARGIN, np.asarray(world.lo, float), np.asarray(world.hi, float))
         """The compiled grid test's arguments (:meth:`first_hit`), None for a mesh world."""
         log.debug("collision model: %d FCL primitives for %s", len(self._objects), world.name)
 

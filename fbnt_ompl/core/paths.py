@@ -55,12 +55,12 @@ def _rdp_keep(path, tol):
     keep = np.zeros(n, np.bool_)
     keep[0] = True
     keep[n - 1] = True
+    d = path.shape[1]
     stack = [(0, n - 1)]
     while stack:
         a, b = stack.pop()
         if b - a < 2:
             continue
-        d = path.shape[1]
         n2 = 0.0
         for c in range(d):
             n2 += (path[b, c] - path[a, c]) ** 2

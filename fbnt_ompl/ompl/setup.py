@@ -26,9 +26,10 @@ def first_collision(collision: CollisionModel, points: np.ndarray) -> int:
     (:meth:`~fbnt_ompl.core.collision.CollisionModel.first_hit`, stricter than FCL by a hair). A mesh world's points go
     to FCL one by one, but for those its voxel distance proves free (:data:`SURE_FREE_CELLS`).
     """
+    hit = collision.first_hit(points)  # FCL's obstacles are the grid's cells: the exact grid test, in one call
+    if hit is not None:
+        return hit
     world = collision.world
-    if world.mesh is None:  # FCL's obstacles are the grid's cells: the exact grid test, in one call
-        return collision.first_hit(points)
     inside = world.in_bounds(points)
     margin = world.distance(points) - collision.robot_radius  # [n]
     unsure = np.flatnonzero(~inside | (margin < SURE_FREE_CELLS * world.resolution))
@@ -147,7 +148,8 @@ def make_simple_setup(world: GridWorld, robot_radius: float, collision: Collisio
     si.setMotionValidator(checker.motion)
     # what the checks use, made or loaded now and not inside the first timed query: the grid test's compiled code, or a
     # mesh world's distance grid
-    _ = collision.first_hit(np.asarray(world.lo, float)[None]) if world.mesh is None else world.signed_distance_grid
+    if collision.first_hit(np.asarray(world.lo, float)[None]) is None:
+        world.signed_distance_grid
     si.setup()
     return ss
 

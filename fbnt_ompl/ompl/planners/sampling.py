@@ -248,7 +248,7 @@ def plan_query(ss: og.SimpleSetup, start, goal, time_limit: float) -> dict:
     ``time_limit`` attribute (:class:`~fbnt_ompl.ompl.planners.fmm.FMMPlanner`) has it set to ``time_limit``. Returns
     ``start``, ``goal``, ``status`` (the ``ob.PlannerStatus`` number, :data:`~fbnt_ompl.ompl.planners.base.STATUSES`;
     ``ob.PlannerStatus.CRASH`` when the solve raised), ``time_s`` (the whole solve, smoothing included, seconds; the
-set-up of the first query before it is not counted) and ``path``.
+    set-up of the first query before it is not counted) and ``path``.
     """
     planner = ss.getPlanner()
     if hasattr(planner, "time_limit"):  # planners that budget their own work (FMMPlanner) get the limit
