@@ -205,11 +205,15 @@ class Decomposition:
         return window_torch(x[None, :, :], c[:, None, :], h[:, None, :], self.window, self.sigma, self.power)
 
     def window_sum_np(self, x: np.ndarray) -> np.ndarray:
-        """Sum of raw windows at points ``[N, d]`` -> ``[N]``; zero means not covered by any kept box."""
-        out = np.empty(len(x))
-        for s in range(0, len(x), 200000):
-            out[s:s + 200000] = self.weights_np(x[s:s + 200000])[1].sum(1)
-        return out
+        """Sum of raw windows at points ``[N, d]`` -> ``[N]``; zero means not covered by any kept box (compiled:
+        :func:`~fbnt_ompl.field.kernels.fbnt.window_sums`, the values of :meth:`weights_np` without gradients)."""
+        from fbnt_ompl.field.kernels.fbnt import _KINDS, window_sums
+
+        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        return window_sums(x, np.asarray(self.lo, float), np.asarray(self.cell, float),
+                           np.asarray(self.counts, np.int64), float(0.5 + self.overlap), _KINDS[self.window],
+                           float(self.sigma), float(self.power), np.asarray(self.grid_to_kept, np.int64),
+                           np.asarray(self._strides, np.int64))
 
     def covers(self, x: np.ndarray) -> np.ndarray:
         """Whether each point ``[N, d]`` has a positive window sum, ``[N]``."""

@@ -98,3 +98,25 @@ def test_three_dimensional_candidates():
     idx, wts, _ = dec.weights_np(x)
     assert idx.shape == (500, 8)
     assert (wts > 0).sum(1).max() <= 8 and (wts.sum(1) > 0).all()
+
+
+@pytest.mark.parametrize("window,power,dim", [("gaussian", 2.0, 2), ("cosine", 1.0, 2), ("gaussian", 2.0, 3)])
+def test_compiled_window_sum_equals_the_weights_summed(world, window, power, dim):
+    """``window_sum_np`` (compiled) is the sum of :meth:`weights_np`'s windows, on and off the map, with dropped
+    boxes; ``covers`` is where it is positive."""
+    if dim == 2:
+        w = world
+        cfg = DecompositionConfig(subdomains=(4, 4), bounds="map", overlap=0.2, window=window, window_power=power)
+    else:
+        occ = np.zeros((12, 10, 8), bool)
+        occ[:6, :5, :] = True  # a solid corner: some boxes are dropped
+        w = GridWorld(occupied=occ, resolution=0.1, origin=np.zeros(3))
+        cfg = DecompositionConfig(subdomains=(3, 3, 2), bounds="map", overlap=0.3, window=window, window_power=power)
+    dec = Decomposition.build(w, cfg)
+    assert len(dec.kept) < int(np.prod(dec.counts))
+    rng = np.random.default_rng(2)
+    x = rng.uniform(np.array(w.lo) - 0.3, np.array(w.hi) + 0.3, size=(4000, dim))
+    want = dec.weights_np(x)[1].sum(1)
+    got = dec.window_sum_np(x)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-15)  # exp of numpy and libm: last bits
+    assert np.array_equal(dec.covers(x), want > 0) and 0 < (want > 0).mean() < 1

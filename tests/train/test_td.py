@@ -123,3 +123,27 @@ def test_training_with_td_runs_and_reports_finite_loss(world):
     steps_per_epoch = -(-epoch_pairs(world, cfg) // cfg.train.batch_size)
     assert np.isfinite(res.best_loss) and res.steps == 3 * steps_per_epoch
     assert build_model(world, cfg).n_params() == model.n_params()
+
+
+def test_term_fed_by_the_steps_evaluation_equals_the_standalone_loss():
+    """The TD term reuses the step's T and input gradients of the batch (T is symmetric, so one T serves the pairs
+    rolled out from either end); its value and weight gradients equal the term evaluated on its own (float64)."""
+    from fbnt_ompl.train.losses import StepLoss
+    from fbnt_ompl.train.losses.term import Evaluation
+    from fbnt_ompl.train.sampler import PairSampler
+
+    w = walls_world()
+    cfg = small_config()
+    cfg.train.td.weight = 1.0
+    model = build_model(w, cfg).double()
+    loss = StepLoss(model, w, cfg)
+    td = next(t for t in loss.terms if t.key == "td")
+    b = PairSampler(w, model.dec, cfg, seed=3).batch(64, dtype=torch.float64, needs=frozenset({"grads"}))
+    ev = Evaluation.of(model, b, cfg, 1.0, grads=True)
+    fed = td.loss(model, ev, b, None)
+    (g_fed,) = torch.autograd.grad(fed, [model.encoders.weights[0]])
+    alone = td_loss(model, td.rollout, b.qs[:td.pairs], b.qg[:td.pairs], ev.blend)
+    (g_alone,) = torch.autograd.grad(alone, [model.encoders.weights[0]])
+    assert fed.item() > 0
+    np.testing.assert_allclose(fed.item(), alone.item(), rtol=1e-9)
+    np.testing.assert_allclose(g_fed.numpy(), g_alone.numpy(), rtol=1e-7, atol=1e-12)

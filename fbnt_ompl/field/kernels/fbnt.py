@@ -40,6 +40,40 @@ def _profile(u, kind, sigma, power):
 
 
 @njit(cache=True)
+def window_sums(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides):
+    """Sum of the raw windows of the kept boxes at points ``X [N, d]`` -> ``[N]`` (the value part of
+    :meth:`~fbnt_ompl.field.decomposition.Decomposition.weights_np`, summed; zero: no kept box covers the point)."""
+    n, d = X.shape
+    out = np.zeros(n)
+    cells = np.empty((d, 2), np.int64)
+    pv = np.empty((d, 2))
+    for i in range(n):
+        for a in range(d):
+            u = (X[i, a] - lo[a]) / cell[a]
+            i0 = min(max(math.floor(u), 0.0), counts[a] - 1.0)
+            nb = i0 + 1.0 if u - i0 >= 0.5 else i0 - 1.0
+            cells[a, 0] = int(i0)
+            cells[a, 1] = int(nb)
+            for b in range(2):
+                pv[a, b] = _profile((u - cells[a, b] - 0.5) / half, kind, sigma, power)[0]
+        for c in range(1 << d):
+            flat = 0
+            ok = True
+            w = 1.0
+            for a in range(d):
+                b = (c >> a) & 1
+                ci = cells[a, b]
+                if ci < 0 or ci >= counts[a]:
+                    ok = False
+                    break
+                flat += ci * strides[a]
+                w *= pv[a, b]
+            if ok and w > 0.0 and grid_to_kept[flat] >= 0:
+                out[i] += w
+    return out
+
+
+@njit(cache=True)
 def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_):
     """SIREN of subdomain ``s`` at point ``x [d]``: value into ``phi [k]``, Jacobian into ``dphi [d, k]`` (per metre).
     ``h, a_ [1 + d, width]`` are scratch rows (value and tangents) at least as wide as every layer; the layers are

@@ -106,14 +106,16 @@ class TDRollout:
 
     def guard(self, q: torch.Tensor, margin: float) -> torch.Tensor:
         """Points pushed up the clearance gradient to a robot clearance of at least ``margin`` metres."""
+        todo = torch.arange(len(q), device=q.device)  # [n] the points still checked (a point left alone stays)
         for _ in range(3):
-            dist, g = self.grid.distance_and_gradient(q)  # [N], [N, d]
+            dist, g = self.grid.distance_and_gradient(q[todo])  # [n], [n, d]
             clear = dist - self.r
             low = clear < margin
             if not bool(low.any()):
                 break
+            todo, clear, g = todo[low], clear[low], g[low]
             gn = torch.linalg.vector_norm(g, dim=-1, keepdim=True).clamp(min=1e-9)
-            q = torch.where(low[:, None], q + (margin - clear)[:, None] * g / gn, q)
+            q = q.index_copy(0, todo, q[todo] + (margin - clear)[:, None] * g / gn)
         return q
 
     def step_cost(self, a: torch.Tensor, b: torch.Tensor, blend: float, points: int) -> torch.Tensor:
@@ -123,43 +125,59 @@ class TDRollout:
         inv = 1.0 / self.speed(pts.reshape(-1, a.shape[1]), blend).reshape(len(a), points)  # [N, m]
         return torch.linalg.vector_norm(b - a, dim=-1) * inv.mean(1)
 
-    def targets(self, model: TimeField, q0: torch.Tensor, goal: torch.Tensor, blend: float
-                ) -> tuple[torch.Tensor, torch.Tensor]:
+    def targets(self, model: TimeField, q0: torch.Tensor, goal: torch.Tensor, blend: float,
+                g0: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """Rollouts from ``q0`` towards fixed ``goal`` (``[N, d]``); returns the TD targets ``[N]`` and a mask ``[N]``
-        that keeps pairs whose rollout took at least one step (ends farther apart than a step)."""
+        that keeps pairs whose rollout took at least one step (ends farther apart than a step). ``g0`` is
+        ``dT/dq [N, d]`` at ``q0`` when the caller has it (the step's evaluation of the batch): the first step then
+        needs no evaluation of the field."""
         td = self.cfg.train.td
         h = td.step
         goal = goal.detach()
         with torch.no_grad():
             pg = model.embed(goal)  # [N, k] the goal's embedding, fixed for the rollout
         q = q0.detach().clone()  # [N, d]
-        cost = torch.zeros(len(q), device=q.device, dtype=q.dtype)
-        moved = torch.zeros(len(q), dtype=torch.bool, device=q.device)
-        for _ in range(td.horizon):
+        steps = []  # (from [N, d], to [N, d], live [N]) of each step; their travel times in one lookup below
+        for k in range(td.horizon):
             live = torch.linalg.vector_norm(q - goal, dim=-1) > h  # [N]
             if not bool(live.any()):
                 break
-            qv = q.clone().requires_grad_(True)
-            t = model.time_from_embeddings(model.embed(qv), pg)
-            (g,) = torch.autograd.grad(t.sum(), [qv])  # [N, d]
+            if k == 0 and g0 is not None:
+                g = g0.detach()  # [N, d]
+            else:
+                qv = q.clone().requires_grad_(True)
+                t = model.time_from_embeddings(model.embed(qv), pg)
+                (g,) = torch.autograd.grad(t.sum(), [qv])  # [N, d]
             u = -g / torch.linalg.vector_norm(g, dim=-1, keepdim=True).clamp(min=1e-9)
             nxt = self.guard(q + h * u, td.guard)
             nxt = torch.where(live[:, None], nxt, q)
-            cost = cost + torch.where(live, self.step_cost(q, nxt, blend, td.cost_points), torch.zeros_like(cost))
-            moved |= live
+            steps.append((q, nxt, live))
             q = nxt
         with torch.no_grad():
-            target = model.time_from_embeddings(model.embed(q), pg) + cost  # [N]
+            target = model.time_from_embeddings(model.embed(q), pg)  # [N]
+            if steps:
+                a, b, live = (torch.stack(v) for v in zip(*steps))  # [n_steps, N, d], ..., [n_steps, N]
+                cost = self.step_cost(a.reshape(-1, a.shape[-1]), b.reshape(-1, b.shape[-1]), blend, td.cost_points)
+                target = target + torch.where(live, cost.reshape(live.shape), torch.zeros_like(cost.reshape(live.shape))).sum(0)
+                moved = live.any(0)
+            else:
+                moved = torch.zeros(len(q), dtype=torch.bool, device=q.device)
         return target, moved
 
 
-def td_loss(model: TimeField, rollout: TDRollout, qs: torch.Tensor, qg: torch.Tensor, blend: float) -> torch.Tensor:
-    """Mean relative TD error ``((T(q0, g) - target) / (target + 0.1))^2`` over pairs ``[N, d]``; half roll out from the goal."""
+def td_loss(model: TimeField, rollout: TDRollout, qs: torch.Tensor, qg: torch.Tensor, blend: float,
+            t: torch.Tensor | None = None, gs: torch.Tensor | None = None, gg: torch.Tensor | None = None
+            ) -> torch.Tensor:
+    """Mean relative TD error ``((T(q0, g) - target) / (target + 0.1))^2`` over pairs ``[N, d]``; half roll out from
+    the goal. ``t = T(qs, qg) [N]`` (differentiable in the weights) and ``gs, gg = dT/dqs, dT/dqg [N, d]`` when the
+    caller evaluated the pairs already (T is symmetric, so ``t`` serves both halves); otherwise evaluated here."""
     half = len(qs) // 2
     q0 = torch.cat([qs[:half], qg[half:]])  # [N, d] rollout starts
     goal = torch.cat([qg[:half], qs[half:]])
-    target, keep = rollout.targets(model, q0, goal, blend)
-    t = model.time(q0, goal)  # [N], differentiable in the weights
+    g0 = torch.cat([gs[:half], gg[half:]]) if gs is not None and gg is not None else None  # [N, d] at q0
+    target, keep = rollout.targets(model, q0, goal, blend, g0)
+    if t is None:
+        t = model.time(q0, goal)  # [N], differentiable in the weights
     err = ((t - target) / (target + 0.1)) ** 2
     return (err * keep).sum() / keep.sum().clamp(min=1)
 
@@ -182,4 +200,5 @@ class TemporalDifference(Term):
 
     def loss(self, model, ev: Evaluation, b, bounds) -> torch.Tensor:
         m = min(self.pairs, len(b))
-        return td_loss(model, self.rollout, b.qs[:m], b.qg[:m], ev.blend)
+        cut = lambda x: None if x is None else x[:m]  # noqa: E731
+        return td_loss(model, self.rollout, b.qs[:m], b.qg[:m], ev.blend, cut(ev.t), cut(ev.gs), cut(ev.gg))
