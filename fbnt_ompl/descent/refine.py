@@ -12,10 +12,14 @@ distance and the TSDF speed:
    ``J = sum_k l_k (w_k + w_k+1) / 2`` with ``w = 1 / S*``: each interior point moves against the part of
    ``dJ/dx_k`` normal to the path, scaled by the inverse of the tension's stiffness ``w_k (1/l_k-1 + 1/l_k)``,
    never more than a quarter of a spacing per iteration and never below the clearance margin. Tension
-   straightens the path; the gradient of ``w`` pushes it out of the slow band along walls.
+   straightens the path; the gradient of ``w`` pushes it out of the slow band along walls. The band runs in
+   stages from coarse to fine (:attr:`PathRefiner.stages`): a coarse band has fewer points and moves farther per
+   iteration, so a few cheap iterations do what many fine ones would; the last stage is at ``spacing``.
 
 :meth:`PathRefiner.refine` returns the best of the three (descent path, shortcut path, relaxed path) that the
-caller's collision check accepts and that takes the least time; a path is never made slower.
+caller's collision check accepts and that takes the least time; a path is never made slower. A staged band whose
+path fails the check or is no faster than the shortcut (a coarse band can cut a corner that the points alone do
+not see) is replaced by the one-stage band at ``spacing`` before the choice.
 """
 
 from __future__ import annotations
@@ -190,7 +194,12 @@ class PathRefiner:
     spacing: float = 0.1
     """Point spacing of the elastic band (metres)."""
     iterations: int = 60
-    """Elastic-band iterations (resampled to :attr:`spacing` every :data:`RESAMPLE` of them)."""
+    """Iterations of the one-stage elastic band (resampled to :attr:`spacing` every :data:`RESAMPLE` of them):
+    the band when :attr:`stages` is empty, and the fallback of a staged band."""
+    stages: tuple = ((4.0, 10), (2.0, 10), (1.0, 20))
+    """The staged band, coarse to fine: (spacing as a multiple of :attr:`spacing`, iterations) per stage, each from
+    the last one's result; () = the one-stage band alone. Measured against the one-stage band in
+    benchmarks/README.md (query speed)."""
     rate: float = 0.5
     """Step of an elastic-band iteration, as a fraction of the Newton step of the tension term."""
     simplify: float = 0.01
@@ -218,10 +227,13 @@ class PathRefiner:
         cand = np.flatnonzero(rdp_mask(p, 0.5 * self.spacing)).astype(np.int64)  # [m] vertex indices
         return p[_shortcut(p, cand, self.step, self.limit, *self.args)]
 
-    def relax(self, path: np.ndarray) -> np.ndarray:
-        """Pass 2: the elastic band on ``path`` resampled at :attr:`spacing`, then simplified."""
-        x = _band(np.ascontiguousarray(path, dtype=float), self.spacing, self.iterations, RESAMPLE, self.rate,
-                  self.limit, *self.args)
+    def relax(self, path: np.ndarray, stages: Optional[tuple] = None) -> np.ndarray:
+        """Pass 2: the elastic band on ``path`` in ``stages`` ((spacing multiple, iterations) pairs, coarse to fine;
+        default :attr:`stages`, or the one-stage band of :attr:`iterations` when that is empty), then simplified."""
+        stages = self.stages if stages is None else stages
+        x = np.ascontiguousarray(path, dtype=float)
+        for mult, iters in stages or ((1.0, self.iterations),):
+            x = _band(x, mult * self.spacing, int(iters), RESAMPLE, self.rate, self.limit, *self.args)
         return rdp(x, self.simplify)
 
     def warm_up(self, a: np.ndarray, b: np.ndarray) -> None:
@@ -235,8 +247,15 @@ class PathRefiner:
         is not checked again: the caller found it valid)."""
         path = np.asarray(path, float)
         short = self.shortcut(path)
-        t_path = self.time(path)
-        for t, _, cand in sorted((self.time(c), k, c) for k, c in enumerate((self.relax(short), short))):
+        t_path, t_short = self.time(path), self.time(short)
+        relaxed = self.relax(short)
+        t_relaxed = self.time(relaxed)
+        if self.stages:
+            if t_relaxed < min(t_path, t_short) and is_valid(relaxed):
+                return relaxed
+            relaxed = self.relax(short, ())  # the fallback: the one-stage band
+            t_relaxed = self.time(relaxed)
+        for t, _, cand in sorted(((t_relaxed, 0, relaxed), (t_short, 1, short))):
             if t < t_path and is_valid(cand):
                 return cand
         return path

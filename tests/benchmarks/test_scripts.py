@@ -288,3 +288,14 @@ def test_goal_checks_apply_issue_24s_thresholds():
     assert c["goal2"] == (("25-50", 0.91, 0.90), True)
     assert fs.goal_checks(_goal_report(1000.0, big))["goal2"] == (("6-12", 0.5, 0.97), False)
     assert fs.goal_checks({})["goal1"] is None and fs.goal_checks({})["goal3"] is None
+
+
+def test_refine_stages_pairs_the_staged_band_with_the_one_stage_band(tmp_path):
+    r = run("refine_stages.py", "--maps", "small_house", "--queries", 3, "--out", tmp_path)
+    assert any(line.startswith("| small_house |") for line in r.stdout.splitlines()), r.stdout
+    rep = json.loads((tmp_path / "small_house.json").read_text())
+    assert set(rep["refiners"]) == {"staged", "one-stage"} and rep["time_ratio"]["n"] == 3
+    assert (tmp_path / "summary.md").is_file()
+    bad = subprocess.run([sys.executable, str(BENCH / "refine_stages.py"), "--maps", "no_such_map"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "no_such_map" in bad.stderr and "Traceback" not in bad.stderr

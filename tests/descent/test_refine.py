@@ -92,3 +92,34 @@ def test_a_refinement_the_check_refuses_is_not_returned(pillar_room, refiner):
     assert refiner.refine(loop, lambda p: False) is loop
     straight = np.array([[0.5, 1.0], [5.5, 1.0]])
     assert refiner.refine(straight, lambda p: True) is straight  # nothing faster to find: the path itself
+
+
+def test_staged_band_is_as_fast_as_the_one_stage_band(pillar_room, refiner):
+    """The coarse-to-fine band (the default stages) reaches the one-stage band's travel time to within 1 % on the
+    wall-hugging path and the loop round the pillar, with fewer iterations."""
+    assert refiner.stages and sum(i for _, i in refiner.stages) < refiner.iterations
+    y = 0.05 + R + 0.04
+    for path in (np.array([[0.5, 1.0], [0.5, y], [5.5, y], [5.5, 1.0]]),
+                 np.array([[1.5, 2.0], [1.5, 3.6], [4.5, 3.6], [4.5, 2.0]])):
+        short = refiner.shortcut(path)
+        staged, single = refiner.relax(short), refiner.relax(short, ())
+        assert refiner.time(staged) <= 1.01 * refiner.time(single)
+        assert refiner.time(staged) <= refiner.time(short)
+
+
+def test_a_staged_path_the_check_refuses_falls_back_to_the_one_stage_band(pillar_room, refiner):
+    """When the check refuses the staged band's path, the one-stage band's is tried before the shortcut path."""
+    loop = np.array([[1.5, 2.0], [1.5, 3.6], [4.5, 3.6], [4.5, 2.0]])
+    seen = []
+
+    def check(p):
+        seen.append(p)
+        return len(seen) > 1  # refuses the first candidate only
+
+    out = refiner.refine(loop, check)
+    short = refiner.shortcut(loop)
+    assert np.array_equal(seen[0], refiner.relax(short))  # the staged path was asked first
+    assert np.array_equal(out, refiner.relax(short, ()))  # then the one-stage band's, which is faster than short
+    assert refiner.time(out) < refiner.time(short)
+    one_stage = PathRefiner(refiner.args, refiner.step, refiner.limit, stages=())
+    assert np.array_equal(one_stage.refine(loop, lambda p: True), out)  # stages=(): the one-stage band alone

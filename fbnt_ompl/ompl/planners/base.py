@@ -107,8 +107,9 @@ class PythonPlanner(ob.Planner):
 
     def settings(self) -> dict[str, str]:
         """``{name: value}`` of :data:`SETTINGS` (what the benchmark logs record for this planner), and with
-        ``+refine`` the refiner's settings (``refine_spacing``, ``refine_iterations``, ``refine_limit``: metres,
-        iterations, the clearance it keeps in metres)."""
+        ``+refine`` the refiner's settings (``refine_spacing``, ``refine_iterations``, ``refine_stages``,
+        ``refine_limit``: metres, iterations, the band's stages as ``spacing multiple x iterations`` coarse to fine,
+        the clearance it keeps in metres)."""
         out = {}
         for name in self.SETTINGS:
             v = getattr(self, name)
@@ -117,6 +118,7 @@ class PythonPlanner(ob.Planner):
         if self.path_refiner is not None:
             r = self.path_refiner
             out.update(refine_spacing=f"{r.spacing:g}", refine_iterations=str(r.iterations),
+                       refine_stages=" ".join(f"{m:g}x{i}" for m, i in r.stages) or "none",
                        refine_limit=f"{r.limit:g}")
         return out
 

@@ -46,7 +46,7 @@ def test_refine_never_returns_a_slower_or_invalid_path_than_its_input(scene, nam
     planner = spec.build(scene)
     scene.ss.setPlanner(planner)
     if name not in FIELD_PLANNERS:
-        assert {"refine_spacing", "refine_iterations", "refine_limit"} <= set(planner.settings())
+        assert {"refine_spacing", "refine_iterations", "refine_stages", "refine_limit"} <= set(planner.settings())
     solved = 0
     for q in sample_queries(scene.world, R, 4, seed=8):
         got = plan_query(scene.ss, q[:2], q[2:], 2.0)
