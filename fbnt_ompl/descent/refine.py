@@ -18,8 +18,9 @@ distance and the TSDF speed:
 
 :meth:`PathRefiner.refine` returns the best of the three (descent path, shortcut path, relaxed path) that the
 caller's collision check accepts and that takes the least time; a path is never made slower. A staged band whose
-path fails the check or is no faster than the shortcut (a coarse band can cut a corner that the points alone do
-not see) is replaced by the one-stage band at ``spacing`` before the choice.
+path fails the check, leaves a point below the clearance limit or is no faster than the shortcut (a coarse band's
+segments can cut a corner that its points do not see) is replaced by the one-stage band at ``spacing`` before the
+choice.
 """
 
 from __future__ import annotations
@@ -81,6 +82,16 @@ def _path_time(P, step, grid, shape, gstrides, origin, res, radius, d_min, d_max
         total += motion_time(P[i], P[i + 1], math.inf, step, -math.inf, grid, shape, gstrides, origin, res, radius,
                              d_min, d_max, s_const, g, p)
     return total
+
+
+@njit(cache=True)
+def _keeps_limit(X, limit, grid, shape, gstrides, origin, res):
+    """Whether every point of ``X [n, d]`` has a signed distance of at least ``limit`` metres."""
+    g = np.empty(X.shape[1])
+    for k in range(X.shape[0]):
+        if _clearance(X[k], grid, shape, gstrides, origin, res, g) < limit:
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -251,7 +262,8 @@ class PathRefiner:
         relaxed = self.relax(short)
         t_relaxed = self.time(relaxed)
         if self.stages:
-            if t_relaxed < min(t_path, t_short) and is_valid(relaxed):
+            if t_relaxed < min(t_path, t_short) and _keeps_limit(relaxed, self.limit, *self.args[:5]) \
+                    and is_valid(relaxed):
                 return relaxed
             relaxed = self.relax(short, ())  # the fallback: the one-stage band
             t_relaxed = self.time(relaxed)

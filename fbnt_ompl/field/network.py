@@ -8,7 +8,10 @@ Two evaluation layouts:
 
 * :meth:`SubdomainEncoders.forward_grouped` - only the (point, subdomain) pairs that matter: pairs
   are sorted by subdomain and packed into a padded ``[n_sub, M, d]`` block (``M`` = most pairs in
-  one subdomain), evaluated with ``bmm``, and unpacked. Cost ~ number of active pairs.
+  one subdomain), evaluated with ``bmm``, and unpacked. Cost ~ number of active pairs. Where one block would
+  pad to more than :data:`SPLIT_PADDING` times the active pairs (many subdomains with uneven counts), the
+  subdomains are split into blocks of similar counts (within a factor 2, at most :data:`MAX_BLOCKS`), each
+  padded to its own largest count and evaluated with its subdomains' weights gathered.
 * :meth:`SubdomainEncoders.forward_dense` - every point through every subdomain ``[n_sub, N, d]``;
   the reference the throughput benchmark compares against.
 """
@@ -22,6 +25,16 @@ import torch
 from torch import nn
 
 from fbnt_ompl.field.config import ModelConfig
+
+
+SPLIT_PADDING = 1.5
+"""Padded rows per active pair above which :meth:`SubdomainEncoders.forward_grouped` splits the subdomains into
+blocks (below it a block's fixed cost of gathers and calls outweighs the padded rows it saves; measured in
+benchmarks/README.md, training speed)."""
+
+MAX_BLOCKS = 4
+"""Most blocks of :meth:`SubdomainEncoders.forward_grouped`: counts within a factor 2 of the largest, 4, 8, and the
+rest."""
 
 
 class SubdomainEncoders(nn.Module):
@@ -53,13 +66,15 @@ class SubdomainEncoders(nn.Module):
         """Trainable parameters (the fixed frequencies are not counted)."""
         return sum(p.numel() for p in self.parameters())
 
-    def _mlp(self, xhat: torch.Tensor) -> torch.Tensor:
-        """Stacked evaluation: ``xhat [n_sub, M, d]`` normalised coordinates -> ``[n_sub, M, k]``."""
-        z = 2 * math.pi * torch.bmm(xhat, self.freqs)  # [n_sub, M, p]
+    def _mlp(self, xhat: torch.Tensor, subs: torch.Tensor | None = None) -> torch.Tensor:
+        """Stacked evaluation: ``xhat [n_sub, M, d]`` normalised coordinates -> ``[n_sub, M, k]``; with ``subs [s]``
+        the subdomains ``subs`` only (``xhat [s, M, d]``, their weights gathered)."""
+        pick = (lambda t: t) if subs is None else (lambda t: t.index_select(0, subs))  # noqa: E731
+        z = 2 * math.pi * torch.bmm(xhat, pick(self.freqs))  # [n_sub, M, p]
         h = torch.cat([torch.cos(z), torch.sin(z)], dim=-1)  # [n_sub, M, 2p]
         n = len(self.weights)
         for li, (w, b) in enumerate(zip(self.weights, self.biases)):
-            a = torch.baddbmm(b, h, w)  # [n_sub, M, out]
+            a = torch.baddbmm(pick(b), h, pick(w))  # [n_sub, M, out]
             h = torch.sin(self.cfg.omega * a) if li < n - 1 else a
         return h
 
@@ -76,9 +91,41 @@ class SubdomainEncoders(nn.Module):
             starts = torch.cumsum(counts, 0) - counts
             rank = torch.arange(len(sub), device=sub.device) - starts[s_sorted]  # [P] slot inside its subdomain
             m = int(counts.max()) if len(sub) else 0
-        packed = xhat.new_zeros(self.n_sub, max(m, 1), self.dim).index_put((s_sorted, rank), xhat[order])
-        out = self._mlp(packed)[s_sorted, rank]  # [P, k] in sorted order
-        return torch.empty_like(out).index_put((order,), out)  # back to input order
+            blocks = self._blocks(counts, m, len(sub))
+        if blocks is None:
+            packed = xhat.new_zeros(self.n_sub, max(m, 1), self.dim).index_put((s_sorted, rank), xhat[order])
+            out = self._mlp(packed)[s_sorted, rank]  # [P, k] in sorted order
+            return torch.empty_like(out).index_put((order,), out)  # back to input order
+        xs = xhat[order]  # [P, d] sorted by subdomain
+        picked, parts = [], []
+        for subs, slot, rows, mb in blocks:  # [s] subdomains; per pair [P_b] its subdomain's slot, its sorted position
+            packed = xhat.new_zeros(len(subs), mb, self.dim).index_put((slot, rank[rows]), xs[rows])
+            parts.append(self._mlp(packed, subs)[slot, rank[rows]])  # [P_b, k]
+            picked.append(order[rows])
+        out = torch.cat(parts)  # [P, k] in block order
+        return torch.empty_like(out).index_put((torch.cat(picked),), out)  # back to input order
+
+    def _blocks(self, counts: torch.Tensor, m: int, pairs: int) -> list | None:
+        """The blocks of :meth:`forward_grouped` for pairs per subdomain ``counts [n_sub]`` (largest ``m``): None
+        (one block) unless one block pads to more than :data:`SPLIT_PADDING` times the ``pairs``; else per block its
+        subdomains ``[s]``, each of its pairs' slot in them ``[P_b]``, its pairs' positions in the sorted order
+        ``[P_b]`` and its largest count."""
+        if pairs == 0 or self.n_sub * m <= SPLIT_PADDING * pairs:
+            return None
+        cls = torch.floor(torch.log2(m / counts.clamp(min=1).double())).clamp(0, MAX_BLOCKS - 1).long()  # [n_sub]
+        cls = torch.where(counts > 0, cls, torch.full_like(cls, -1))
+        sorted_cls = torch.repeat_interleave(cls, counts)  # [P] the class of each pair in sorted order
+        slot_of = torch.zeros_like(counts)  # [n_sub] a subdomain's slot in its block
+        out = []
+        for c in range(MAX_BLOCKS):
+            subs = torch.nonzero(cls == c)[:, 0]  # [s]
+            if len(subs) == 0:
+                continue
+            slot_of[subs] = torch.arange(len(subs), device=counts.device)
+            rows = torch.nonzero(sorted_cls == c)[:, 0]  # [P_b]
+            sub_of_row = torch.repeat_interleave(subs, counts[subs])  # [P_b] (sorted order: subdomains ascending)
+            out.append((subs, slot_of[sub_of_row], rows, int(counts[subs].max())))
+        return out
 
     def numpy_params(self) -> dict:
         """float64 numpy copies of the frequencies, weights and biases for the fast inference path."""
