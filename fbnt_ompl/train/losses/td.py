@@ -157,8 +157,9 @@ class TDRollout:
             target = model.time_from_embeddings(model.embed(q), pg)  # [N]
             if steps:
                 a, b, live = (torch.stack(v) for v in zip(*steps))  # [n_steps, N, d], ..., [n_steps, N]
-                cost = self.step_cost(a.reshape(-1, a.shape[-1]), b.reshape(-1, b.shape[-1]), blend, td.cost_points)
-                target = target + torch.where(live, cost.reshape(live.shape), torch.zeros_like(cost.reshape(live.shape))).sum(0)
+                cost = self.step_cost(a.reshape(-1, a.shape[-1]), b.reshape(-1, b.shape[-1]), blend,
+                                      td.cost_points).reshape(live.shape)  # [n_steps, N]
+                target = target + torch.where(live, cost, torch.zeros_like(cost)).sum(0)
                 moved = live.any(0)
             else:
                 moved = torch.zeros(len(q), dtype=torch.bool, device=q.device)
