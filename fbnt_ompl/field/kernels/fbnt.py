@@ -40,6 +40,22 @@ def _profile(u, kind, sigma, power):
 
 
 @njit(cache=True)
+def _corner(c, cells, pv, counts, strides):
+    """Corner ``c`` (bit a: the second candidate cell on axis a) of a point's candidate cells ``cells [d, 2]``: its
+    flat grid index and the product of its per-axis window values ``pv [d, 2]``; ``(-1, 0)`` off the grid."""
+    flat = 0
+    w = 1.0
+    for a in range(cells.shape[0]):
+        b = (c >> a) & 1
+        ci = cells[a, b]
+        if ci < 0 or ci >= counts[a]:
+            return -1, 0.0
+        flat += ci * strides[a]
+        w *= pv[a, b]
+    return flat, w
+
+
+@njit(cache=True)
 def window_sums(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides):
     """Sum of the raw windows of the kept boxes at points ``X [N, d]`` -> ``[N]`` (the value part of
     :meth:`~fbnt_ompl.field.decomposition.Decomposition.weights_np`, summed; zero: no kept box covers the point)."""
@@ -57,18 +73,8 @@ def window_sums(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, str
             for b in range(2):
                 pv[a, b] = _profile((u - cells[a, b] - 0.5) / half, kind, sigma, power)[0]
         for c in range(1 << d):
-            flat = 0
-            ok = True
-            w = 1.0
-            for a in range(d):
-                b = (c >> a) & 1
-                ci = cells[a, b]
-                if ci < 0 or ci >= counts[a]:
-                    ok = False
-                    break
-                flat += ci * strides[a]
-                w *= pv[a, b]
-            if ok and w > 0.0 and grid_to_kept[flat] >= 0:
+            flat, w = _corner(c, cells, pv, counts, strides)
+            if flat >= 0 and w > 0.0 and grid_to_kept[flat] >= 0:
                 out[i] += w
     return out
 
@@ -162,18 +168,8 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
         for a in range(d):
             dwsum[a] = 0.0
         for c in range(1 << d):
-            flat = 0
-            ok = True
-            w = 1.0
-            for a in range(d):
-                b = (c >> a) & 1
-                ci = cells[a, b]
-                if ci < 0 or ci >= counts[a]:
-                    ok = False
-                    break
-                flat += ci * strides[a]
-                w *= pv[a, b]
-            if not ok or w <= 0.0:
+            flat, w = _corner(c, cells, pv, counts, strides)
+            if flat < 0 or w <= 0.0:
                 continue
             s = grid_to_kept[flat]
             if s < 0:
