@@ -2,8 +2,9 @@
 
 For each map: CPU milliseconds of one forward and backward pass of the step's loss at the end of training (every
 term on), of the per-pair terms alone and of the TD term alone, of drawing a batch, and how many times the active
-(point, subdomain) pairs the padded subdomain blocks hold (minimum over ``--repeats`` after a warm-up; one torch
-thread). The untrained field of the default config: the cost of a step does not depend on the weights. The per-pair
+(point, subdomain) pairs one padded block of every subdomain would hold and the blocks evaluated hold
+(:meth:`~fbnt_ompl.field.network.SubdomainEncoders.forward_grouped`); minimum over ``--repeats`` after a warm-up,
+one torch thread. The untrained field of the default config: the cost of a step does not depend on the weights. The per-pair
 terms are split into the field's forward pass with its input gradients (``time_and_speed``, the graph kept for the
 backward) and the rest; beside them the compiled inference twin's embedding with its Jacobian on the same points
 (numba, scalar loops: what a hand-written kernel of the same arithmetic costs without vector instructions). Under the
@@ -59,9 +60,14 @@ def row(name: str, batch: int, repeats: int) -> list:
     td_ms = cpu_ms(lambda: td.loss(model, at_end, b, None).backward(), repeats)
     draw = cpu_ms(lambda: sampler.batch(batch, needs=loss.needs), repeats)
     _, sub, _ = model._pairs(model.dec, torch.cat([b.qs, b.qg]))  # [P] the active pairs' subdomains
-    padded = model.dec.n_sub * int(torch.bincount(sub, minlength=model.dec.n_sub).max())
+    counts = torch.bincount(sub, minlength=model.dec.n_sub)  # [n_sub]
+    m = int(counts.max())
+    one = model.dec.n_sub * m  # rows of one padded block
+    blocks = model.encoders._blocks(counts, m, len(sub))  # None: one block
+    rows = one if blocks is None else sum(len(subs) * mb for subs, _, _, mb in blocks)
     return [name, model.dec.n_sub, f"{step:.0f}", f"{pairs:.0f}", f"{forward:.0f}", f"{pairs - forward:.0f}",
-            f"{twin:.0f}", f"{td_ms:.0f}", f"{draw:.0f}", f"{padded / len(sub):.2f}x"], padded // model.dec.n_sub
+            f"{twin:.0f}", f"{td_ms:.0f}", f"{draw:.0f}", f"{one / len(sub):.2f}x",
+            f"{rows / len(sub):.2f}x"], m
 
 
 def rates(rows: int, width: int, repeats: int) -> str:
@@ -85,7 +91,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     head = ["map", "subdomains", "step ms", "per-pair terms ms", "of it: forward + input gradients", "backward",
-            "compiled twin's embedding + Jacobian", "TD term ms", "drawing a batch ms", "padded / active pairs"]
+            "compiled twin's embedding + Jacobian", "TD term ms", "drawing a batch ms",
+            "one block's rows / active pairs", "rows evaluated / active pairs"]
     rows = [row(m, args.batch, args.repeats) for m in args.maps]
     print(md_table(head, [r for r, _ in rows]))
     print(f"\nbatch {args.batch} pairs, CPU ms, least of {args.repeats}; "
