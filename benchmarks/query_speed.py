@@ -91,6 +91,15 @@ def unpatch(saved: list) -> None:
         setattr(owner, name, original)
 
 
+def solve_summary(recs: list) -> tuple[dict, np.ndarray]:
+    """Validated success, median and p90 planning time in ms of ``PlanSession.solve`` records, and which of them are
+    validated exact solutions ``[n]``."""
+    times = np.array([r["time_s"] for r in recs])
+    ok = np.array([bool(r["valid"]) and r["status"] == "exact" for r in recs])
+    return {"success": float(ok.mean()), "median_ms": 1e3 * float(np.median(times)),
+            "p90_ms": 1e3 * float(np.percentile(times, 90))}, ok
+
+
 def startup_seconds(map_name: str, runs: int) -> float | None:
     """Least wall seconds of ``fbnt-ompl plan MAP --planner fbnt --model MAP --queries 1`` as a new process."""
     best = None
@@ -144,10 +153,7 @@ def run_map(args, map_name: str) -> dict:
     ref = Reference.build(world, args.robot_radius, SpeedConfig(), queries) if args.quality else None
     out = {"map": map_name, "queries": len(queries), "robot_radius": args.robot_radius, "planners": {}}
     for name, recs in records.items():
-        times = np.array([r["time_s"] for r in recs])
-        ok = np.array([bool(r["valid"]) and r["status"] == "exact" for r in recs])
-        row = {"success": float(ok.mean()), "median_ms": 1e3 * float(np.median(times)),
-               "p90_ms": 1e3 * float(np.percentile(times, 90))}
+        row, ok = solve_summary(recs)
         if ref is not None:
             q = path_quality(world, args.robot_radius, SpeedConfig(), [r["path"] for r in recs], ok, ref)
             row.update(time_ratio=q["time_ratio"], clearance_ratio=q["clearance"]["ratio"])

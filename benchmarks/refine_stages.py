@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from field_suite import SUITE  # the development suite, declared once (benchmarks/field_suite.py)
+from query_speed import solve_summary  # the planning-time summary of PlanSession records, declared once
 
 from fbnt_ompl.bench.machine import machine_line
 from fbnt_ompl.bench.tables import in_order, md_head, md_row, write_text
@@ -60,10 +61,7 @@ def run_map(map_name: str, n_queries: int, robot_radius: float, seed: int, time_
     out = {"map": map_name, "queries": len(queries), "robot_radius": robot_radius, "refiners": {}}
     ok = {}
     for name, recs in records.items():
-        times = np.array([r["time_s"] for r in recs])
-        ok[name] = np.array([bool(r["valid"]) and r["status"] == "exact" for r in recs])
-        out["refiners"][name] = {"success": float(ok[name].mean()), "median_ms": 1e3 * float(np.median(times)),
-                                 "p90_ms": 1e3 * float(np.percentile(times, 90))}
+        out["refiners"][name], ok[name] = solve_summary(recs)
     both = ok["staged"] & ok["one-stage"]
     travel = refiners["one-stage"].time  # seconds under S* of a polyline
     ratio = np.array([travel(a["path"]) / travel(b["path"])

@@ -207,13 +207,9 @@ class Decomposition:
     def window_sum_np(self, x: np.ndarray) -> np.ndarray:
         """Sum of raw windows at points ``[N, d]`` -> ``[N]``; zero means not covered by any kept box (compiled:
         :func:`~fbnt_ompl.field.kernels.fbnt.window_sums`, the values of :meth:`weights_np` without gradients)."""
-        from fbnt_ompl.field.kernels.fbnt import _KINDS, window_sums
+        from fbnt_ompl.field.kernels.fbnt import window_args, window_sums
 
-        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
-        return window_sums(x, np.asarray(self.lo, float), np.asarray(self.cell, float),
-                           np.asarray(self.counts, np.int64), float(0.5 + self.overlap), _KINDS[self.window],
-                           float(self.sigma), float(self.power), np.asarray(self.grid_to_kept, np.int64),
-                           np.asarray(self._strides, np.int64))
+        return window_sums(np.ascontiguousarray(np.atleast_2d(x), dtype=float), *window_args(self))
 
     def covers(self, x: np.ndarray) -> np.ndarray:
         """Whether each point ``[N, d]`` has a positive window sum, ``[N]``."""

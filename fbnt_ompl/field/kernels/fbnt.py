@@ -39,6 +39,15 @@ def _profile(u, kind, sigma, power):
     return base**power, power * base ** (power - 1.0) * dbase
 
 
+def window_args(dec) -> tuple:
+    """The compiled window arguments of a :class:`~fbnt_ompl.field.decomposition.Decomposition`, in the order
+    :func:`window_sums` and :func:`_embed` take them: grid origin, cell sizes, cell counts, box half-width in cells,
+    window kind, sigma, power, kept index per grid cell, grid strides."""
+    return (np.asarray(dec.lo, float), np.asarray(dec.cell, float), np.asarray(dec.counts, np.int64),
+            float(0.5 + dec.overlap), _KINDS[dec.window], float(dec.sigma), float(dec.power),
+            np.asarray(dec.grid_to_kept, np.int64), np.asarray(dec._strides, np.int64))
+
+
 @njit(cache=True)
 def _corner(c, cells, pv, counts, strides):
     """Corner ``c`` (bit a: the second candidate cell on axis a) of a point's candidate cells ``cells [d, 2]``: its
@@ -346,9 +355,7 @@ class FastField:
         # tuples of arrays (one type per layer count): a numba typed List would compile its methods in every process
         Ws = tuple(np.ascontiguousarray(w) for w in params["W"])
         bs = tuple(np.ascontiguousarray(b) for b in params["b"])
-        return (np.asarray(dec.lo, float), np.asarray(dec.cell, float), np.asarray(dec.counts, np.int64),
-                float(0.5 + dec.overlap), _KINDS[dec.window], float(dec.sigma), float(dec.power),
-                np.asarray(dec.grid_to_kept, np.int64), np.asarray(dec._strides, np.int64),
+        return (*window_args(dec),
                 np.asarray(dec.centres, float), np.asarray(dec.box_lo, float), np.asarray(dec.box_hi, float),
                 np.ascontiguousarray(params["freqs"]), Ws, bs, float(params["omega"]), self.k)
 
