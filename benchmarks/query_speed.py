@@ -17,7 +17,8 @@ the pieces (exclusive shares of the summed planning time): the field's descent (
 refinement (``PathRefiner.refine``), the simplification (``rdp``), the motion checks (``check_polyline``, and
 ``invalid_stretches`` where a path fails) and the rest (subgoal chains' bookkeeping, OMPL, Python). Then the
 start-up: wall seconds of ``fbnt-ompl plan MAP --planner fbnt --model MAP --queries 1`` as a new process (least of
-``--startup-runs``; 0 skips it).
+``--startup-runs``; 0 skips it), with the checkpoint's numpy copy in the cache (as ``train`` or a first read leaves it:
+no torch), and once with an empty cache (the first read: torch's import, the copy written).
 
 The figures of each map go to ``OUT/MAP.json`` (``benchmarks/results/query_speed/`` unless ``--out``); the table of
 every map with figures in ``OUT`` (a run over some maps replaces their rows and keeps the others') to stdout and,
@@ -29,8 +30,10 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -100,14 +103,19 @@ def solve_summary(recs: list) -> tuple[dict, np.ndarray]:
             "p90_ms": 1e3 * float(np.percentile(times, 90))}, ok
 
 
-def startup_seconds(map_name: str, runs: int) -> float | None:
-    """Least wall seconds of ``fbnt-ompl plan MAP --planner fbnt --model MAP --queries 1`` as a new process."""
+def startup_seconds(map_name: str, runs: int, cold: bool = False) -> float | None:
+    """Least wall seconds of ``fbnt-ompl plan MAP --planner fbnt --model MAP --queries 1`` as a new process; with
+    ``cold``, each with an empty cache of checkpoints' numpy copies (it reads the checkpoint with torch)."""
+    from fbnt_ompl.field.checkpoint import CACHE_ENV
+
     best = None
     for _ in range(runs):
-        t0 = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", "plan", map_name, "--planner", "fbnt",
-                               "--model", map_name, "--queries", "1"], capture_output=True, text=True)
-        wall = time.perf_counter() - t0
+        with tempfile.TemporaryDirectory() as empty:
+            env = {**os.environ, CACHE_ENV: empty} if cold else None
+            t0 = time.perf_counter()
+            done = subprocess.run([sys.executable, "-m", "fbnt_ompl.cli", "plan", map_name, "--planner", "fbnt",
+                                   "--model", map_name, "--queries", "1"], capture_output=True, text=True, env=env)
+            wall = time.perf_counter() - t0
         if done.returncode != 0:
             print(f"{map_name}: start-up run failed: {done.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
             return None
@@ -164,6 +172,7 @@ def run_map(args, map_name: str) -> dict:
     for row in out["planners"].values():
         row["vs_gridastar"] = row["median_ms"] / astar
     out["startup_s"] = startup_seconds(map_name, args.startup_runs) if args.startup_runs else None
+    out["startup_cold_s"] = startup_seconds(map_name, 1, cold=True) if args.startup_runs else None
     return out
 
 
@@ -174,7 +183,8 @@ def _f(v, spec: str) -> str:
 def table(results: list[dict]) -> str:
     lines = [md_head(("map", "planner", "success", "median [ms]", "p90 [ms]", "median / grid A*'s",
                       "travel time / FMM path (median, p90)", "clearance / FMM path's",
-                      "descent, refinement, simplification, checks, rest", "start-up [s]"))]
+                      "descent, refinement, simplification, checks, rest", "start-up [s]",
+                      "start-up, first read [s]"))]
     for res in results:
         for name, row in res["planners"].items():
             tr = row.get("time_ratio") or {}
@@ -184,7 +194,8 @@ def table(results: list[dict]) -> str:
                 f"{row['vs_gridastar']:.2f}x", f"{_f(tr.get('median'), '.3f')}, {_f(tr.get('p90'), '.3f')}",
                 _f(row.get("clearance_ratio"), ".2f"),
                 " / ".join(f"{100 * sh[p]:.0f} %" for p in (*PIECES, "rest")) if sh else "-",
-                _f(res["startup_s"], ".2f") if name.startswith("fbnt") else "-")))
+                _f(res["startup_s"], ".2f") if name.startswith("fbnt") else "-",
+                _f(res.get("startup_cold_s"), ".2f") if name.startswith("fbnt") else "-")))
     return "\n".join(lines)
 
 

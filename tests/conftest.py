@@ -8,6 +8,9 @@ this file (the rootdir-relative 'prepend' import mode), so a test in any folder 
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import numpy as np
 import pytest
 import torch
@@ -18,6 +21,8 @@ from fbnt_ompl.core.world import GridWorld
 from helpers import load_fixture, walled_room, walls_world
 
 set_log_level("error")  # keep OMPL's per-solve Info lines out of the test output
+os.environ["FBNT_OMPL_CACHE"] = tempfile.mkdtemp(prefix="fbnt_ompl_cache.")  # checkpoints' numpy copies (and the
+# CLI's subprocesses') in a folder of this run, not the user's cache
 
 SCEN_32 = MAPS_DIR / "movingai" / "room-32-32-4-random-1.scen"
 """The first Moving AI scenario file of room-32-32-4 (341 scenarios)."""

@@ -23,16 +23,18 @@ Three switchable additions to eq. 9 (all on in :class:`~fbnt_ompl.ompl.planners.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, TYPE_CHECKING
 
 import numpy as np
 
 from fbnt_ompl.core.sdf import clearance_batch, flat_grid
 from fbnt_ompl.descent.options import DEFAULT_GUARD
 from fbnt_ompl.field.kernels.fbnt import FastField
-from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.representation import compiled
 from fbnt_ompl.core.world import GridWorld
+
+if TYPE_CHECKING:  # the torch module; planning runs on its compiled twin without torch
+    from fbnt_ompl.field.fbnt import TimeField
 
 
 CHUNK = 64

@@ -368,12 +368,15 @@ def graph_to_dict(graph: SubgoalGraph, guard_margin: float) -> dict:
 
 
 def graph_from_dict(data: dict) -> SubgoalGraph:
-    """Inverse of :func:`graph_to_dict`."""
-    pts = data["points"].double().numpy()
-    ends = np.cumsum(data["lengths"].numpy())
-    starts = ends - data["lengths"].numpy()
-    edges = {(int(i), int(j)): pts[a:b] for (i, j), a, b in zip(data["edges"].numpy(), starts, ends)}
-    return SubgoalGraph(data["nodes"].numpy(), data["cells"].numpy(), edges, float(data.get("build_s", 0.0)))
+    """Inverse of :func:`graph_to_dict` (its tensors, or their numpy copies: :func:`~fbnt_ompl.field.checkpoint.
+    read_checkpoint_np`)."""
+    pts = np.asarray(data["points"], np.float64)
+    lengths = np.asarray(data["lengths"], np.int64)
+    ends = np.cumsum(lengths)
+    starts = ends - lengths
+    edges = {(int(i), int(j)): pts[a:b] for (i, j), a, b in zip(np.asarray(data["edges"], np.int64), starts, ends)}
+    return SubgoalGraph(np.asarray(data["nodes"], np.float64), np.asarray(data["cells"], np.int64), edges,
+                        float(data.get("build_s", 0.0)))
 
 
 def field_graph(model, world: GridWorld, guard: ClearanceGuard | None = None, step: float = 0.03) -> SubgoalGraph:

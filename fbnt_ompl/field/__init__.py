@@ -11,10 +11,19 @@ Public entry points (training is :func:`fbnt_ompl.train.trainer.train`, path des
 * :func:`~fbnt_ompl.field.speed.target_speed` - the TSDF speed model S* of paper Sec. III-E, numpy or torch.
 """
 
-from fbnt_ompl.field.checkpoint import load_field, save_field
-from fbnt_ompl.field.config import DecompositionConfig, FieldConfig, ModelConfig, SpeedConfig, TrainConfig
-from fbnt_ompl.field.fbnt import TimeField
-from fbnt_ompl.field.speed import target_speed
 
-__all__ = ["DecompositionConfig", "FieldConfig", "ModelConfig", "SpeedConfig", "TimeField", "TrainConfig",
-           "load_field", "save_field", "target_speed"]
+import importlib
+
+_EXPORTS = {"DecompositionConfig": "config", "FieldConfig": "config", "ModelConfig": "config", "SpeedConfig": "config",
+            "TrainConfig": "config", "TimeField": "fbnt", "load_field": "checkpoint", "save_field": "checkpoint",
+            "target_speed": "speed"}
+"""Each public name and its module, imported on first use: the package's modules import torch only where they
+train or evaluate with it, so planning from a checkpoint does not load torch (its import is over a second)."""
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)

@@ -4,28 +4,34 @@ Saved atomically with :func:`fbnt_ompl.core.io.atomic_write`; loaded with ``torc
 (only tensors and plain containers, no code). Loading for a map whose fingerprint differs from the
 one the field was trained on (or a different robot radius) is an :class:`InputError` unless
 ``force=True``. Truncated or foreign files are an :class:`InputError` too.
+
+Planning needs no torch: :func:`read_checkpoint_np` gives the same contents with numpy arrays for tensors, from a
+cache of numpy copies keyed by the file's SHA-256 (:func:`cache_dir`; written when a checkpoint is saved or first
+read, loaded with ``np.load(allow_pickle=False)`` and JSON, so it holds no code either).
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import pickle
 import warnings
 import zipfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import torch
+import numpy as np
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.train_config import migrate_train
-from fbnt_ompl.field.decomposition import Decomposition
-from fbnt_ompl.field.fbnt import TimeField
-from fbnt_ompl.field.methods import field_class
-from fbnt_ompl.core.io import atomic_write
+from fbnt_ompl.core.io import atomic_write, file_digest
 from fbnt_ompl.core.shipped import model_path, shipped_models
-from fbnt_ompl.core.world import GridWorld
+
+if TYPE_CHECKING:
+    from fbnt_ompl.core.world import GridWorld
+    from fbnt_ompl.field.fbnt import TimeField
 
 log = logging.getLogger(__name__)
 
@@ -36,10 +42,17 @@ VERSION = 1
 EARLIER_DEFAULTS = {"train": {"wall_normal": {"weight": 0.0}}}
 """Settings whose default changed after they were added: a checkpoint stores every setting its code knew, so a
 stored config that lacks one predates the setting and was trained with the value here, not today's default."""
+CACHE_ENV = "FBNT_OMPL_CACHE"
+"""Environment variable naming the folder of the numpy copies (:func:`cache_dir`); empty turns the cache off."""
+CACHE_KEEP = 64
+"""Most numpy copies kept in the cache (the least recently written go first)."""
 
 
 def save_field(path: str | os.PathLike, model: TimeField, world: GridWorld, extra: dict | None = None) -> None:
-    """Write ``model`` trained on ``world`` to ``path`` (atomically); ``extra`` = plain JSON-like facts (report)."""
+    """Write ``model`` trained on ``world`` to ``path`` (atomically); ``extra`` = plain JSON-like facts (report).
+    Its numpy copy goes to the cache, so that planning with it starts without torch."""
+    import torch
+
     data = {
         "format": FORMAT,
         "version": VERSION,
@@ -53,11 +66,11 @@ def save_field(path: str | os.PathLike, model: TimeField, world: GridWorld, extr
     }
     with atomic_write(path, "wb") as fh:
         torch.save(data, fh)
+    _write_cached(file_digest(Path(path)), data)
 
 
-def read_checkpoint(path: str | os.PathLike) -> dict:
-    """The raw checkpoint dict; InputError for a missing, truncated or foreign file. ``path`` may also be a shipped
-    map's name (:func:`fbnt_ompl.core.shipped.model_path`)."""
+def _checkpoint_file(path: str | os.PathLike) -> Path:
+    """The checkpoint file ``path`` names (a path or a shipped map's name); InputError when there is none."""
     path = model_path(path)
     if not path.exists():
         shipped = shipped_models()
@@ -65,6 +78,15 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
         raise InputError(f"{path}: model file not found{hint}")
     if path.is_dir():
         raise InputError(f"{path}: is a folder, expected a model file from 'fbnt-ompl train'")
+    return path
+
+
+def read_checkpoint(path: str | os.PathLike) -> dict:
+    """The raw checkpoint dict; InputError for a missing, truncated or foreign file. ``path`` may also be a shipped
+    map's name (:func:`fbnt_ompl.core.shipped.model_path`)."""
+    import torch
+
+    path = _checkpoint_file(path)
     try:
         with warnings.catch_warnings():  # torch warns about the file's contents before it refuses them
             warnings.simplefilter("ignore")
@@ -76,6 +98,11 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
             KeyError, IndexError, UnicodeDecodeError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"{path}: not a fbnt_ompl checkpoint (truncated or foreign file: {msg[:120]})") from None
+    return _checked_contents(path, data)
+
+
+def _checked_contents(path: Path, data) -> dict:
+    """``data`` when it has a checkpoint's layout; else InputError naming ``path``."""
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise InputError(f"{path}: not a fbnt_ompl checkpoint")
     if data.get("version") != VERSION:
@@ -88,6 +115,94 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     if not isinstance(data.get("extra", {}), dict):
         raise InputError(f"{path}: checkpoint entry 'extra' is a {type(data['extra']).__name__}, expected a mapping")
     return data
+
+
+def read_checkpoint_np(path: str | os.PathLike) -> dict:
+    """:func:`read_checkpoint`'s dict with numpy arrays for its tensors, without importing torch when the file's
+    numpy copy is in the cache (else read with torch and the copy written). The same InputErrors."""
+    path = _checkpoint_file(path)
+    key = file_digest(path)  # a retrained checkpoint at the same path gets a new key
+    data = _read_cached(key)
+    if data is None:
+        raw = read_checkpoint(path)
+        _write_cached(key, raw)
+        data = _numpy_form(raw)
+    return _checked_contents(path, data)
+
+
+def cache_dir() -> Path | None:
+    """The folder of the checkpoints' numpy copies: ``$FBNT_OMPL_CACHE``, else ``$XDG_CACHE_HOME/fbnt_ompl/fields``
+    (``~/.cache/fbnt_ompl/fields``); None when ``FBNT_OMPL_CACHE`` is set empty."""
+    env = os.environ.get(CACHE_ENV)
+    if env is not None:
+        return Path(env) if env else None
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "fbnt_ompl" / "fields"
+
+
+def _numpy_form(data, arrays: list | None = None):
+    """``data`` with every tensor as a numpy array; with ``arrays`` the JSON skeleton instead, each tensor as
+    ``{"__array__": i}`` and appended to ``arrays`` (ValueError for what JSON cannot hold)."""
+    if hasattr(data, "detach") and hasattr(data, "numpy"):  # a tensor (torch is loaded when there is one)
+        arr = data.detach().cpu().numpy()
+        if arrays is None:
+            return arr
+        arrays.append(arr)
+        return {"__array__": len(arrays) - 1}
+    if isinstance(data, dict):
+        if not all(isinstance(k, str) for k in data) or (arrays is not None and "__array__" in data):
+            raise ValueError("a mapping with keys JSON cannot hold")
+        return {k: _numpy_form(v, arrays) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_numpy_form(v, arrays) for v in data]
+    if data is None or isinstance(data, (str, bool, int, float)):
+        return data
+    raise ValueError(f"a {type(data).__name__} in the checkpoint")
+
+
+def _from_skeleton(node, arrays: list):
+    """Inverse of :func:`_numpy_form` with ``arrays``."""
+    if isinstance(node, dict):
+        if set(node) == {"__array__"}:
+            return arrays[int(node["__array__"])]
+        return {k: _from_skeleton(v, arrays) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_from_skeleton(v, arrays) for v in node]
+    return node
+
+
+def _read_cached(key: str) -> dict | None:
+    """The cached numpy copy of checkpoint ``key``, or None (no cache, no copy, or an unreadable one)."""
+    folder = cache_dir()
+    if folder is None or not (folder / f"{key}.npz").is_file():
+        return None
+    try:
+        with np.load(folder / f"{key}.npz", allow_pickle=False) as z:
+            arrays = [z[f"a{i}"] for i in range(int(z["count"]))]
+            return _from_skeleton(json.loads(str(z["skeleton"])), arrays)
+    except (OSError, ValueError, KeyError, IndexError, TypeError, zipfile.BadZipFile) as exc:
+        log.debug("checkpoint cache %s unreadable (%s): reading the checkpoint", key[:12], exc)
+        return None
+
+
+def _write_cached(key: str, data: dict) -> None:
+    """Write the numpy copy of ``data`` as checkpoint ``key`` (atomically); a cache that cannot be written is
+    skipped (planning then reads the checkpoint with torch)."""
+    folder = cache_dir()
+    if folder is None:
+        return
+    arrays: list = []
+    try:
+        skeleton = json.dumps(_numpy_form(data, arrays))
+        folder.mkdir(parents=True, exist_ok=True)
+        with atomic_write(folder / f"{key}.npz", "wb") as fh:
+            np.savez(fh, skeleton=np.array(skeleton), count=np.array(len(arrays)),
+                     **{f"a{i}": a for i, a in enumerate(arrays)})
+        old = sorted(folder.glob("*.npz"), key=lambda p: p.stat().st_mtime)[:-CACHE_KEEP]
+        for stale in old:
+            stale.unlink(missing_ok=True)
+    except (OSError, ValueError, TypeError, InputError) as exc:
+        log.debug("checkpoint cache not written (%s)", exc)
 
 
 def stored_config(config: dict) -> FieldConfig:
@@ -105,16 +220,10 @@ def stored_config(config: dict) -> FieldConfig:
     return FieldConfig.from_dict(fill(out, EARLIER_DEFAULTS), where="checkpoint")
 
 
-def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_radius: float | None = None,
-               force: bool = False, device: str = "cpu", method: str | None = None) -> TimeField:
-    """Load a field; with ``world`` (and ``robot_radius``) check it was trained for them unless ``force``.
-
-    With ``method`` (``fbnt``, ``ntfields``, ``pntfields``) a field of another representation is an
-    :class:`InputError` (``force`` does not change that: the planners differ).
-
-    The returned model has ``.meta`` (the stored map facts and extras) and is in eval mode.
-    """
-    data = read_checkpoint(path)
+def check_stored(path, data: dict, world: GridWorld | None = None, robot_radius: float | None = None,
+                 force: bool = False, method: str | None = None) -> None:
+    """InputError unless checkpoint ``data`` (read from ``path``) holds a field of ``method`` trained for ``world``
+    and ``robot_radius`` (each checked when given; with ``force`` another map or radius is only a warning)."""
     m = data["map"]
     stored = (data["config"].get("method") or "fbnt") if isinstance(data["config"], dict) else "fbnt"
     if method is not None and stored != method:
@@ -136,6 +245,22 @@ def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_ra
         if not force:
             raise InputError(msg + "; use it anyway with --force (force=True in Python)")
         log.warning(msg)
+
+
+def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_radius: float | None = None,
+               force: bool = False, device: str = "cpu", method: str | None = None) -> TimeField:
+    """Load a field; with ``world`` (and ``robot_radius``) check it was trained for them unless ``force``.
+
+    With ``method`` (``fbnt``, ``ntfields``, ``pntfields``) a field of another representation is an
+    :class:`InputError` (``force`` does not change that: the planners differ).
+
+    The returned model has ``.meta`` (the stored map facts and extras) and is in eval mode.
+    """
+    from fbnt_ompl.field.decomposition import Decomposition
+    from fbnt_ompl.field.methods import field_class
+
+    data = read_checkpoint(path)
+    check_stored(path, data, world, robot_radius, force, method)
     try:
         cfg = stored_config(data["config"])
         dec = Decomposition.from_dict(data["decomposition"])
@@ -143,5 +268,5 @@ def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_ra
         model.load_state_dict(data["state_dict"])
     except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as exc:
         raise InputError(f"{path}: inconsistent checkpoint ({str(exc).splitlines()[0][:160]})") from None
-    model.meta = {"map": dict(m), "extra": data.get("extra", {})}
+    model.meta = {"map": dict(data["map"]), "extra": data.get("extra", {})}
     return model.to(device).eval()

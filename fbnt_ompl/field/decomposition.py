@@ -16,13 +16,17 @@ import itertools
 import logging
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
 
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import DecompositionConfig
 from fbnt_ompl.field.windows import _profile_np, window_torch
 from fbnt_ompl.core.world import GridWorld
+
+if TYPE_CHECKING:
+    import torch
 
 log = logging.getLogger(__name__)
 
@@ -171,6 +175,9 @@ class Decomposition:
         return np.where(valid, idx, 0), w, dw
 
     def _t(self, name: str, device, dtype=None) -> torch.Tensor:
+        """The array ``name`` as a tensor on ``device`` (cached; torch is imported by the torch paths only)."""
+        import torch
+
         key = (name, str(device), dtype)
         if key not in self._torch_cache:
             arr = getattr(self, name) if name != "bits" else self._bits
@@ -180,6 +187,8 @@ class Decomposition:
 
     def candidates_torch(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Candidates ``[N, 2^d]`` (invalid -> 0) and raw window values ``[N, 2^d]`` differentiable in ``x [N, d]``."""
+        import torch
+
         dev, dt = x.device, x.dtype
         lo, cell = self._t("lo", dev, dt), self._t("cell", dev, dt)
         counts = self._t("counts", dev)

@@ -23,11 +23,13 @@ from torch import nn
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.field.network import SubdomainEncoders
+from fbnt_ompl.field.inference import FBNTInference
 from fbnt_ompl.field.representation import FieldFacts
 
 
-class TimeField(FieldFacts, nn.Module):
-    """Arrival-time field of one map: decomposition + stacked subdomain encoders + symmetric time head."""
+class TimeField(FBNTInference, FieldFacts, nn.Module):
+    """Arrival-time field of one map: decomposition + stacked subdomain encoders + symmetric time head (its numpy
+    inference, :class:`~fbnt_ompl.field.inference.FBNTInference`, through the compiled twin :attr:`fast`)."""
 
     def __init__(self, decomposition: Decomposition, cfg: FieldConfig):
         super().__init__()
@@ -119,15 +121,6 @@ class TimeField(FieldFacts, nn.Module):
         z = z.reshape(*z.shape[:-1], m.groups, z.shape[-1] // m.groups)  # [N, G, k / G]
         return m.alpha / m.groups * (torch.logsumexp(z, dim=-1) - math.log(z.shape[-1])).sum(-1)
 
-    def time_from_embeddings_np(self, ea: np.ndarray, eb: np.ndarray) -> np.ndarray:
-        """Numpy twin of :meth:`time_from_embeddings` for embeddings ``[..., k]`` (no autograd); returns ``[...]``."""
-        m = self.cfg.model
-        z = m.beta * np.abs(np.asarray(ea) - np.asarray(eb))  # [..., k]
-        z = z.reshape(*z.shape[:-1], m.groups, z.shape[-1] // m.groups)  # [..., G, k / G]
-        zmax = z.max(-1, keepdims=True)
-        lse = np.log(np.exp(z - zmax).sum(-1)) + zmax[..., 0]  # [..., G]
-        return m.alpha / m.groups * (lse - math.log(z.shape[-1])).sum(-1)
-
     def time(self, qs: torch.Tensor, qg: torch.Tensor, dense: bool = False) -> torch.Tensor:
         """Arrival time ``T(qs, qg)`` for pairs ``[N, d]`` -> ``[N]``."""
         emb = self.embed_dense if dense else self.embed
@@ -173,27 +166,3 @@ class TimeField(FieldFacts, nn.Module):
         from fbnt_ompl.field.kernels.fbnt import FastField
 
         return FastField(self)
-
-    def embed_np(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Embedding ``[N, k]`` and its Jacobian ``[N, d, k]`` (per metre) at points ``x [N, d]``; compiled, no
-        autograd."""
-        return self.fast.embed_np(np.asarray(x, float))
-
-    def time_and_grad(self, q: np.ndarray, q_other: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
-        """Fast inference: ``T(q, q_other) [N]`` and ``dT/dq [N, d]`` (per metre) for points ``[N, d]`` in metres.
-
-        No autograd graph (compiled, float64, forward-mode derivatives through windows, Fourier features
-        and sine layers). ``S(q) = 1 / |dT/dq|``. By symmetry ``time_and_grad(q_other, q)`` gives the
-        gradient at the other end. Points outside every kept box use the nearest subdomain alone.
-        """
-        q = np.atleast_2d(np.asarray(q, float))
-        qo = np.atleast_2d(np.asarray(q_other, float))
-        if len(q) > chunk:
-            parts = [self.time_and_grad(q[i:i + chunk], qo[i:i + chunk], chunk) for i in range(0, len(q), chunk)]
-            return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-        t, grad, _ = self.both_grads(q, qo)
-        return t, grad
-
-    def both_grads(self, qs: np.ndarray, qg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``T [N]``, ``dT/dqs [N, d]`` and ``dT/dqg [N, d]`` from one embedding pass (for path descent; compiled)."""
-        return self.fast.both_grads(qs, qg)

@@ -7,21 +7,25 @@ clearance of the robot surface. With ``s_const = 1`` the free-space speed is 1.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
-from typing import Union
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
-import torch
 
 from fbnt_ompl.field.config import SpeedConfig
 
-Array = Union[np.ndarray, torch.Tensor]
+if TYPE_CHECKING:
+    import torch
+
+Array = Union[np.ndarray, "torch.Tensor"]
 
 
 def tsdf(d_obs: Array, robot_radius: float, cfg: SpeedConfig) -> Array:
     """Truncated, scaled clearance (dimensionless) for distances ``d_obs`` in metres (numpy or torch)."""
     clear = d_obs - robot_radius
-    if isinstance(clear, torch.Tensor):
+    torch = sys.modules.get("torch")  # a tensor means torch is loaded; planning runs without it
+    if torch is not None and isinstance(clear, torch.Tensor):
         c = torch.clamp(clear, cfg.d_min, cfg.d_max)
     else:
         c = np.clip(np.asarray(clear, dtype=float), cfg.d_min, cfg.d_max)

@@ -11,8 +11,12 @@ from __future__ import annotations
 
 import math
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
+
+if TYPE_CHECKING:
+    import torch
 
 
 def _profile_np(u: np.ndarray, kind: str, sigma: float, power: float) -> tuple[np.ndarray, np.ndarray]:
@@ -51,6 +55,8 @@ def window_np(x: np.ndarray, centre: np.ndarray, half: np.ndarray, kind: str = "
 def window_torch(x: torch.Tensor, centre: torch.Tensor, half: torch.Tensor, kind: str = "gaussian",
                  sigma: float = 0.5, power: float = 2.0) -> torch.Tensor:
     """Window value ``[...]`` at points ``x [..., d]`` for boxes ``centre, half [..., d]``; differentiable in ``x``."""
+    import torch
+
     u = (x - centre) / half  # [..., d]
     inside = u.abs() < 1
     if kind == "gaussian":

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Optional
+from typing import Optional, TYPE_CHECKING
 
 import numpy as np
 
@@ -39,9 +39,11 @@ from fbnt_ompl.ompl import ob, og
 from fbnt_ompl.ompl.registry import LEARNED_HEURISTIC_PLANNERS, LEARNED_HEURISTICS, OBJECTIVES
 from fbnt_ompl.field.config import SpeedConfig
 from fbnt_ompl.field.kernels.fbnt import time_pair
-from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.speed import TravelTime, max_speed, target_speed
 from fbnt_ompl.ompl.setup import state_to_array
+
+if TYPE_CHECKING:  # the torch module; planning runs on its compiled twin without torch
+    from fbnt_ompl.field.fbnt import TimeField
 
 log = logging.getLogger(__name__)
 

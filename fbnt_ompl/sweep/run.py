@@ -29,10 +29,10 @@ from typing import Any, Callable, Optional
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.interrupt import ctrl_c_deferred
 from fbnt_ompl.core.shipped import portable_path
-from fbnt_ompl.core.io import atomic_write, check_output_dir, check_output_file, write_json
+from fbnt_ompl.core.io import atomic_write, check_output_dir, check_output_file, file_digest, write_json
 from fbnt_ompl.train.cluster import error_cause, start_ray
 from fbnt_ompl.sweep.spec import SweepSpec
-from fbnt_ompl.sweep.tasks import MapBench, Task, bench_work, file_digest, merge_map, plan, train_work
+from fbnt_ompl.sweep.tasks import MapBench, Task, bench_work, merge_map, plan, train_work
 
 log = logging.getLogger(__name__)
 

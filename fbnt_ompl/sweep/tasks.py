@@ -20,6 +20,7 @@ from typing import Any, Optional
 import numpy as np
 
 from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.io import file_digest
 from fbnt_ompl.sweep.spec import SweepSpec
 
 log = logging.getLogger(__name__)
@@ -78,14 +79,6 @@ def _plain(x):
     if isinstance(x, Path):
         return str(x)
     raise TypeError(f"{type(x).__name__} is not JSON-able")
-
-
-def file_digest(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _load(spec: SweepSpec, name: str, cache: dict):

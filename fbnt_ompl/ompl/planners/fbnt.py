@@ -15,7 +15,7 @@ import dataclasses
 import logging
 import os
 import time
-from typing import Optional, Union
+from typing import Optional, TYPE_CHECKING, Union
 
 import numpy as np
 
@@ -24,11 +24,13 @@ from fbnt_ompl.descent.descent import ClearanceGuard
 from fbnt_ompl.descent.options import DESCENT_SETTINGS, DescentOptions
 from fbnt_ompl.descent.refine import PathRefiner
 from fbnt_ompl.descent.subgoals import SubgoalGraph, build_graph, descend_or_chain, field_graph
-from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.ompl.setup import array_to_path, path_to_array, to_state
 from fbnt_ompl.core.paths import rdp
 from fbnt_ompl.ompl.planners.base import PythonPlanner
 from fbnt_ompl.ompl.registry import PLANNER_NAMES
+
+if TYPE_CHECKING:  # the torch module; planning runs on its compiled twin without torch
+    from fbnt_ompl.field.fbnt import TimeField
 
 log = logging.getLogger(__name__)
 
@@ -36,11 +38,13 @@ log = logging.getLogger(__name__)
 def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radius=None, force: bool = False,
                method: Optional[str] = None) -> TimeField:
     """A trained field from an object or a checkpoint path (checked against ``world`` and ``robot_radius``, and
-    with ``method`` against its representation: ValueError for an object, InputError for a checkpoint)."""
+    with ``method`` against its representation: ValueError for an object, InputError for a checkpoint). A checkpoint
+    of an fbnt field loads as a :class:`~fbnt_ompl.field.frozen.FrozenField` (numpy weights and the compiled twin:
+    no torch)."""
     if isinstance(model, (str, os.PathLike)):
-        from fbnt_ompl.field.checkpoint import load_field
+        from fbnt_ompl.field.frozen import load_inference_field
 
-        return load_field(model, world=world, robot_radius=robot_radius, force=force, method=method)
+        return load_inference_field(model, world=world, robot_radius=robot_radius, force=force, method=method)
     if method is not None and getattr(model, "method", None) != method:
         raise ValueError(f"the {method} planner needs a {method} field, not a {getattr(model, 'method', '?')} one")
     return model
@@ -117,7 +121,8 @@ class FBNTPlanner(PythonPlanner):
         self.method = method
         """The field representation this planner descends (``fbnt``, ``ntfields``, ``pntfields``; the model's)."""
         self.model = load_model(model, world, robot_radius, force, method=method)
-        """The trained field: a :class:`~fbnt_ompl.field.fbnt.TimeField` (fbnt) or a
+        """The trained field: a :class:`~fbnt_ompl.field.fbnt.TimeField` (fbnt; a
+        :class:`~fbnt_ompl.field.frozen.FrozenField` when loaded from a checkpoint) or a
         :class:`~fbnt_ompl.field.single.SingleNetField` (ntfields, pntfields)."""
         self.fast = self.model.twin()
         """Its inference twin, used for every descent step (same values; compiled for fbnt)."""
