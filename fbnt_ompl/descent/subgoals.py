@@ -311,10 +311,12 @@ def descend_or_chain(fast: FastField, world: GridWorld, robot_radius: float, gua
     return res
 
 
-FIRST_PATIENCE = 100
+FIRST_PATIENCE = 50
 """Steps without progress after which the first, bidirectional descent of a query stalls when a subgoal graph
 follows: a stalled query is chained sooner (and descended again with
-:data:`~fbnt_ompl.descent.descent.PATIENCE`, fallback and following, if no chain is found)."""
+:data:`~fbnt_ompl.descent.descent.PATIENCE`, fallback and following, if no chain is found). 50 rather than 100: the
+planner's median time 0.83-0.92x on the maps of 450 m^2 and more, the same on the house-size maps, every query
+still solved, travel time unchanged at the median on every suite map (benchmarks/README.md, "Query speed")."""
 
 
 def _descend_or_chain(fast, world, robot_radius, guard, graph, starts, goals, options, should_stop, keep_traces,

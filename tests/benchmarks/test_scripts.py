@@ -299,3 +299,13 @@ def test_refine_stages_pairs_the_staged_band_with_the_one_stage_band(tmp_path):
     bad = subprocess.run([sys.executable, str(BENCH / "refine_stages.py"), "--maps", "no_such_map"],
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "no_such_map" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_first_patience_pairs_the_patiences_and_restores_the_default():
+    r = run("first_patience.py", "--maps", "small_house", "--queries", 3, "--patience", 100, 20)
+    rows = [line for line in r.stdout.splitlines() if line.startswith("| small_house |")]
+    assert [row.split("|")[2].strip() for row in rows] == ["100", "20"], r.stdout
+    assert rows[0].split("|")[6].strip() == "1.00x"
+    bad = subprocess.run([sys.executable, str(BENCH / "first_patience.py"), "--patience", "0"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "--patience" in bad.stderr and "Traceback" not in bad.stderr
