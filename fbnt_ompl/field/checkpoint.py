@@ -141,8 +141,8 @@ def cache_dir() -> Path | None:
 
 
 def _numpy_form(data, arrays: list | None = None):
-    """``data`` with every tensor as a numpy array; with ``arrays`` the JSON skeleton instead, each tensor as
-    ``{"__array__": i}`` and appended to ``arrays`` (ValueError for what JSON cannot hold)."""
+    """``data`` with every tensor as a numpy array (anything else as it is); with ``arrays`` the JSON skeleton
+    instead, each tensor as ``{"__array__": i}`` and appended to ``arrays`` (ValueError for what JSON cannot hold)."""
     if hasattr(data, "detach") and hasattr(data, "numpy"):  # a tensor (torch is loaded when there is one)
         arr = data.detach().cpu().numpy()
         if arrays is None:
@@ -150,12 +150,12 @@ def _numpy_form(data, arrays: list | None = None):
         arrays.append(arr)
         return {"__array__": len(arrays) - 1}
     if isinstance(data, dict):
-        if not all(isinstance(k, str) for k in data) or (arrays is not None and "__array__" in data):
+        if arrays is not None and (not all(isinstance(k, str) for k in data) or "__array__" in data):
             raise ValueError("a mapping with keys JSON cannot hold")
         return {k: _numpy_form(v, arrays) for k, v in data.items()}
     if isinstance(data, (list, tuple)):
         return [_numpy_form(v, arrays) for v in data]
-    if data is None or isinstance(data, (str, bool, int, float)):
+    if arrays is None or data is None or isinstance(data, (str, bool, int, float)):
         return data
     raise ValueError(f"a {type(data).__name__} in the checkpoint")
 

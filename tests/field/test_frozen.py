@@ -159,3 +159,13 @@ def test_a_frozen_field_pickles_without_its_twin(cache):
     back = pickle.loads(pickle.dumps(frozen))
     assert back._fast is None
     np.testing.assert_array_equal(back.both_grads(q, q[::-1])[0], t0)
+
+
+def test_what_json_cannot_hold_skips_the_copy_not_the_read(cache, world, tmp_path):
+    """A checkpoint whose extras JSON cannot hold (an int key, a numpy integer) is read as it is, without a copy."""
+    model = build_model(world, small_config())
+    save_field(tmp_path / "odd.pt", model, world, extra={"counts": {3: 1}})
+    assert not list(cache.glob("*.npz"))
+    data = read_checkpoint_np(tmp_path / "odd.pt")
+    assert data["extra"]["counts"] == {3: 1} and isinstance(data["state_dict"]["encoders.freqs"], np.ndarray)
+    assert not list(cache.glob("*.npz"))
