@@ -15,9 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
 from field_suite import SUITE  # the development suite, declared once (benchmarks/field_suite.py)
+from query_speed import solve_summary  # the planning-time summary of PlanSession records, declared once
 
 from fbnt_ompl.bench.machine import machine_line
 from fbnt_ompl.bench.tables import md_head, md_row
@@ -53,12 +52,11 @@ def run_map(args, map_name: str) -> list[tuple]:
     ref = Reference.build(world, args.robot_radius, SpeedConfig(), queries)
     rows, first = [], None
     for p, recs in records.items():
-        times = 1e3 * np.array([r["time_s"] for r in recs])
-        ok = np.array([bool(r.get("valid")) for r in recs])
+        row, ok = solve_summary(recs)
         q = path_quality(world, args.robot_radius, SpeedConfig(), [r["path"] for r in recs], ok, ref)
-        med = float(np.median(times))
+        med = row["median_ms"]
         first = first or med
-        rows.append((map_name, p, f"{ok.mean():.1%}", f"{med:.2f}", f"{np.percentile(times, 90):.2f}",
+        rows.append((map_name, p, f"{row['success']:.1%}", f"{med:.2f}", f"{row['p90_ms']:.2f}",
                      f"{med / first:.2f}x", f"{q['time_ratio']['median']:.4f}", f"{q['time_ratio']['p90']:.4f}",
                      f"{q['clearance']['ratio']:.3f}"))
     return rows

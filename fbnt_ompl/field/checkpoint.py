@@ -124,9 +124,8 @@ def read_checkpoint_np(path: str | os.PathLike) -> dict:
     key = file_digest(path)  # a retrained checkpoint at the same path gets a new key
     data = _read_cached(key)
     if data is None:
-        raw = read_checkpoint(path)
-        _write_cached(key, raw)
-        data = _numpy_form(raw)
+        data = _numpy_form(read_checkpoint(path))
+        _write_cached(key, data)
     return _checked_contents(path, data)
 
 
@@ -142,12 +141,14 @@ def cache_dir() -> Path | None:
 
 def _numpy_form(data, arrays: list | None = None):
     """``data`` with every tensor as a numpy array (anything else as it is); with ``arrays`` the JSON skeleton
-    instead, each tensor as ``{"__array__": i}`` and appended to ``arrays`` (ValueError for what JSON cannot hold)."""
+    instead, each tensor or array as ``{"__array__": i}`` and appended to ``arrays`` as an array (ValueError for what
+    JSON cannot hold)."""
     if hasattr(data, "detach") and hasattr(data, "numpy"):  # a tensor (torch is loaded when there is one)
-        arr = data.detach().cpu().numpy()
+        data = data.detach().cpu().numpy()
+    if isinstance(data, np.ndarray):
         if arrays is None:
-            return arr
-        arrays.append(arr)
+            return data
+        arrays.append(data)
         return {"__array__": len(arrays) - 1}
     if isinstance(data, dict):
         if arrays is not None and (not all(isinstance(k, str) for k in data) or "__array__" in data):
@@ -186,8 +187,8 @@ def _read_cached(key: str) -> dict | None:
 
 
 def _write_cached(key: str, data: dict) -> None:
-    """Write the numpy copy of ``data`` as checkpoint ``key`` (atomically); a cache that cannot be written is
-    skipped (planning then reads the checkpoint with torch)."""
+    """Write the numpy copy of ``data`` (tensors or their arrays) as checkpoint ``key`` (atomically); a cache that
+    cannot be written is skipped (planning then reads the checkpoint with torch)."""
     folder = cache_dir()
     if folder is None:
         return
@@ -256,17 +257,42 @@ def load_field(path: str | os.PathLike, world: GridWorld | None = None, robot_ra
 
     The returned model has ``.meta`` (the stored map facts and extras) and is in eval mode.
     """
-    from fbnt_ompl.field.decomposition import Decomposition
-    from fbnt_ompl.field.methods import field_class
-
     data = read_checkpoint(path)
     check_stored(path, data, world, robot_radius, force, method)
+    return _field(path, data, device)
+
+
+def load_inference_field(path: str | os.PathLike, world: GridWorld | None = None, robot_radius: float | None = None,
+                         force: bool = False, method: str | None = None):
+    """A checkpoint's field for planning: a :class:`~fbnt_ompl.field.frozen.FrozenField` for an fbnt field (no torch
+    when the file's numpy copy is cached), the torch module of the other representations. The checks and InputErrors
+    of :func:`load_field`."""
+    data = read_checkpoint_np(path)
+    check_stored(path, data, world, robot_radius, force, method)
+    return _field(path, data)
+
+
+def _field(path, data: dict, device: str | None = None):
+    """The field that checked checkpoint contents ``data`` (read from ``path``) hold, with ``.meta``: with ``device``
+    the torch module on it, in eval mode (its weights from tensors or their arrays); without, a
+    :class:`~fbnt_ompl.field.frozen.FrozenField` for an fbnt field and the torch module on the CPU for the others."""
+    from fbnt_ompl.field.decomposition import Decomposition
+
     try:
         cfg = stored_config(data["config"])
         dec = Decomposition.from_dict(data["decomposition"])
+        meta = {"map": dict(data["map"]), "extra": data.get("extra", {})}
+        if device is None and cfg.method == "fbnt":
+            from fbnt_ompl.field.frozen import FrozenField
+
+            return FrozenField(dec, cfg, data["state_dict"], meta)
+        import torch
+
+        from fbnt_ompl.field.methods import field_class
+
         model = field_class(cfg.method)(dec, cfg)
-        model.load_state_dict(data["state_dict"])
+        model.load_state_dict({k: torch.as_tensor(v) for k, v in data["state_dict"].items()})
     except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as exc:
         raise InputError(f"{path}: inconsistent checkpoint ({str(exc).splitlines()[0][:160]})") from None
-    model.meta = {"map": dict(data["map"]), "extra": data.get("extra", {})}
-    return model.to(device).eval()
+    model.meta = meta
+    return model.to(device or "cpu").eval()

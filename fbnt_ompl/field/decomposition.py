@@ -15,7 +15,6 @@ from __future__ import annotations
 import itertools
 import logging
 from dataclasses import dataclass
-
 from typing import TYPE_CHECKING
 
 import numpy as np

@@ -3,46 +3,41 @@
 Planners never differentiate in the weights: every descent step, the subgoal graph, the refinement and the
 cost-to-go heuristics call the compiled twin (:class:`~fbnt_ompl.field.kernels.fbnt.FastField`) and eq. 6 on
 embeddings. :class:`FrozenField` offers those from a checkpoint's numpy copy
-(:func:`~fbnt_ompl.field.checkpoint.read_checkpoint_np`), so ``fbnt-ompl plan`` and ``FBNTPlanner(si, "M.pt")`` start
+(:func:`~fbnt_ompl.field.checkpoint.read_checkpoint_np`, loaded by
+:func:`~fbnt_ompl.field.checkpoint.load_inference_field`), so ``fbnt-ompl plan`` and ``FBNTPlanner(si, "M.pt")`` start
 without importing torch (over a second of a plan process), with the numpy methods the torch module
 :class:`~fbnt_ompl.field.fbnt.TimeField` has (:class:`~fbnt_ompl.field.inference.FBNTInference`, shared).
 """
 
 from __future__ import annotations
 
-import os
-
-import numpy as np
-
-from fbnt_ompl.core.errors import InputError
-from fbnt_ompl.field.inference import FBNTInference
+from fbnt_ompl.field.inference import FBNTInference, encoder_params
 from fbnt_ompl.field.representation import FieldFacts
 
 
 class FrozenEncoders:
-    """One level's subdomain encoders as numpy (what :meth:`SubdomainEncoders.numpy_params
-    <fbnt_ompl.field.network.SubdomainEncoders.numpy_params>` gives of the torch module)."""
+    """One level's subdomain encoders as numpy (:func:`~fbnt_ompl.field.inference.encoder_params`, as the torch
+    module's :meth:`~fbnt_ompl.field.network.SubdomainEncoders.numpy_params`)."""
 
     def __init__(self, state: dict, prefix: str, omega: float):
         """``state``: a checkpoint's ``state_dict`` as numpy arrays; ``prefix``: ``encoders`` or ``coarse``."""
-        n_layers = sum(1 for k in state if k.startswith(f"{prefix}.weights."))
-        if n_layers == 0 or f"{prefix}.freqs" not in state:
+        own = {k[len(prefix) + 1:]: v for k, v in state.items() if k.startswith(prefix + ".")}
+        if "freqs" not in own or "weights.0" not in own:
             raise KeyError(f"{prefix}.weights / {prefix}.freqs")
-        self.freqs = np.asarray(state[f"{prefix}.freqs"], np.float64)  # [n_sub, d, p]
-        self.weights = [np.asarray(state[f"{prefix}.weights.{i}"], np.float64) for i in range(n_layers)]  # [n_sub, in, out]
-        self.biases = [np.asarray(state[f"{prefix}.biases.{i}"], np.float64)[:, 0, :] for i in range(n_layers)]  # [n_sub, out]
-        self.omega = float(omega)
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+        self.params = encoder_params(own, omega)
+        """Frequencies ``[n_sub, d, p]``, weights ``[n_sub, in, out]``, biases ``[n_sub, out]`` (float64), omega."""
+        self.freqs = self.params["freqs"]
+        for i, (w, b) in enumerate(zip(self.params["W"], self.params["b"])):
             if w.shape[0] != len(self.freqs) or b.shape != (w.shape[0], w.shape[2]):
                 raise ValueError(f"{prefix} layer {i}: weights {w.shape} and biases {b.shape} do not match")
 
     def numpy_params(self) -> dict:
         """Frequencies, weights and biases (float64) and omega, as the compiled twin takes them."""
-        return {"freqs": self.freqs, "W": self.weights, "b": self.biases, "omega": self.omega}
+        return self.params
 
     def n_params(self) -> int:
         """Trainable parameters (the fixed frequencies are not counted)."""
-        return sum(w.size + b.size for w, b in zip(self.weights, self.biases))
+        return sum(w.size + b.size for w, b in zip(self.params["W"], self.params["b"]))
 
 
 class FrozenField(FBNTInference, FieldFacts):
@@ -91,23 +86,3 @@ class FrozenField(FBNTInference, FieldFacts):
         from fbnt_ompl.field.kernels.fbnt import FastField
 
         return FastField(self)
-
-
-def load_inference_field(path: str | os.PathLike, world=None, robot_radius: float | None = None,
-                         force: bool = False, method: str | None = None):
-    """A checkpoint's field for planning: a :class:`FrozenField` for an fbnt field (no torch when the file's numpy
-    copy is cached), the torch module of the other representations (:func:`~fbnt_ompl.field.checkpoint.load_field`).
-    The checks and InputErrors of ``load_field``."""
-    from fbnt_ompl.field.checkpoint import check_stored, load_field, read_checkpoint_np, stored_config
-    from fbnt_ompl.field.decomposition import Decomposition
-
-    data = read_checkpoint_np(path)
-    check_stored(path, data, world, robot_radius, force, method)
-    try:
-        cfg = stored_config(data["config"])
-        if cfg.method != "fbnt":
-            return load_field(path, world, robot_radius, force=force, method=method)
-        return FrozenField(Decomposition.from_dict(data["decomposition"]), cfg, data["state_dict"],
-                           {"map": dict(data["map"]), "extra": data.get("extra", {})})
-    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
-        raise InputError(f"{path}: inconsistent checkpoint ({str(exc).splitlines()[0][:160]})") from None

@@ -1,12 +1,24 @@
 """Numpy inference of an FB-NTFields field through its compiled twin: eq. 6 on embeddings, the embedding with its
-Jacobian, ``T`` and its gradients. Mixed into the torch module (:class:`~fbnt_ompl.field.fbnt.TimeField`) and into the
-torch-free :class:`~fbnt_ompl.field.frozen.FrozenField` alike, so both answer with the same code."""
+Jacobian, ``T`` and its gradients (:class:`FBNTInference`, mixed into the torch module
+:class:`~fbnt_ompl.field.fbnt.TimeField` and into the torch-free :class:`~fbnt_ompl.field.frozen.FrozenField` alike, so
+both answer with the same code), and the encoders' weights in the twin's layout (:func:`encoder_params`)."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+
+def encoder_params(state: dict, omega: float) -> dict:
+    """One level's subdomain encoders as the compiled twin takes them, from their state (``freqs``, ``weights.i``,
+    ``biases.i``: tensors or arrays): float64 frequencies ``[n_sub, d, p]``, weights ``W [n_sub, in, out]`` and biases
+    ``b [n_sub, out]`` per layer, and ``omega``."""
+    n = sum(1 for k in state if k.startswith("weights."))
+    return {"freqs": np.asarray(state["freqs"], np.float64),
+            "W": [np.asarray(state[f"weights.{i}"], np.float64) for i in range(n)],
+            "b": [np.asarray(state[f"biases.{i}"], np.float64)[:, 0, :] for i in range(n)],
+            "omega": float(omega)}
 
 
 class FBNTInference:

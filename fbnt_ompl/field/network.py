@@ -25,6 +25,7 @@ import torch
 from torch import nn
 
 from fbnt_ompl.field.config import ModelConfig
+from fbnt_ompl.field.inference import encoder_params
 
 
 SPLIT_PADDING = 1.5
@@ -129,7 +130,4 @@ class SubdomainEncoders(nn.Module):
 
     def numpy_params(self) -> dict:
         """float64 numpy copies of the frequencies, weights and biases for the fast inference path."""
-        return {"freqs": self.freqs.detach().cpu().double().numpy(),
-                "W": [w.detach().cpu().double().numpy() for w in self.weights],
-                "b": [b.detach().cpu().double().numpy()[:, 0, :] for b in self.biases],
-                "omega": float(self.cfg.omega)}
+        return encoder_params({k: v.detach().cpu().numpy() for k, v in self.state_dict().items()}, self.cfg.omega)

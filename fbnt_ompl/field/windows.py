@@ -10,7 +10,6 @@ normalises the windows of the boxes containing a point (partition of unity, pape
 from __future__ import annotations
 
 import math
-
 from typing import TYPE_CHECKING
 
 import numpy as np

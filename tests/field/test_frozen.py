@@ -15,8 +15,8 @@ from helpers import fixture_path, load_fixture, small_config
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.core.io import file_digest
 from fbnt_ompl.field import checkpoint
-from fbnt_ompl.field.checkpoint import load_field, read_checkpoint, read_checkpoint_np, save_field
-from fbnt_ompl.field.frozen import FrozenField, load_inference_field
+from fbnt_ompl.field.checkpoint import load_field, load_inference_field, read_checkpoint, read_checkpoint_np, save_field
+from fbnt_ompl.field.frozen import FrozenField
 from fbnt_ompl.train.trainer import build_model
 
 
@@ -93,7 +93,8 @@ def test_frozen_field_gives_the_torch_fields_values(cache, name):
     ea, _ = model.embed_np(qs)
     eb, _ = frozen.embed_np(qs)
     np.testing.assert_array_equal(ea, eb)
-    np.testing.assert_array_equal(model.time_from_embeddings_np(ea, ea[::-1]), frozen.time_from_embeddings_np(eb, eb[::-1]))
+    np.testing.assert_array_equal(model.time_from_embeddings_np(ea, ea[::-1]),
+                                  frozen.time_from_embeddings_np(eb, eb[::-1]))
     t_torch = model.time(torch.as_tensor(qs, dtype=torch.float32), torch.as_tensor(qg, dtype=torch.float32))
     np.testing.assert_allclose(frozen.both_grads(qs, qg)[0], t_torch.detach().numpy(), rtol=1e-4, atol=1e-4)
 

@@ -42,7 +42,7 @@ def load_model(model: Union[TimeField, str, os.PathLike], world=None, robot_radi
     of an fbnt field loads as a :class:`~fbnt_ompl.field.frozen.FrozenField` (numpy weights and the compiled twin:
     no torch)."""
     if isinstance(model, (str, os.PathLike)):
-        from fbnt_ompl.field.frozen import load_inference_field
+        from fbnt_ompl.field.checkpoint import load_inference_field
 
         return load_inference_field(model, world=world, robot_radius=robot_radius, force=force, method=method)
     if method is not None and getattr(model, "method", None) != method:
