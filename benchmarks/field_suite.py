@@ -46,7 +46,8 @@ building (``maps/SOURCES.md``)."""
 
 RESULTS = Path(__file__).resolve().parent / "results" / "field_suite"
 
-TRAINING_KEYS = ("epochs", "steps", "best_loss", "pairs_per_s", "interrupted", "rollbacks", "mined_s")
+TRAINING_KEYS = ("epochs", "steps", "best_loss", "pairs_per_s", "interrupted", "rollbacks", "mined_s", "held_out",
+                 "stopped_early")
 """Report fields only a training run knows: ``--evaluate`` into the same folder keeps them."""
 
 

@@ -186,6 +186,9 @@ def full_report(model: TimeField, world: GridWorld, train_result=None, n_queries
                     "rollbacks": train_result.rollbacks, "mined_s": round(train_result.mined_s, 2)})
         if getattr(train_result, "workers", 1) > 1:
             rep["workers"] = train_result.workers
+        if getattr(train_result, "held_out", None):
+            rep["held_out"] = [round(v, 6) for v in train_result.held_out]
+            rep["stopped_early"] = train_result.stopped_early
     rep["eikonal_residual"] = eikonal_residual(model, world)
     if fmm_pairs:
         rep["fmm_relative_error"] = fmm_relative_error(model, world, n_pairs=fmm_pairs)

@@ -175,6 +175,34 @@ class MiningConfig:
         return self
 
 
+@dataclass
+class EarlyStopConfig:
+    """A held-out loss after every epoch, and an optional stop when it no longer falls (measured in
+    benchmarks/README.md, "Training cost")."""
+
+    pairs: int = 0
+    """Held-out pairs, drawn once from a stream of their own (so the training's own draws are unchanged); their loss
+    is the mean of the per-pair terms at the final speed (:func:`fbnt_ompl.train.losses.pair_loss`), recorded after
+    every epoch (0 = off)."""
+    patience: int = 0
+    """Stop after this many epochs in a row without the held-out loss falling below ``1 - min_delta`` x its best
+    (0 = record only, never stop)."""
+    min_delta: float = 0.01
+    """Relative fall of the held-out loss that counts as progress."""
+    start: float = 0.5
+    """Fraction of training before which no stop is made (the progressive speed and the TD term's start change the
+    loss before it)."""
+
+    def validate(self) -> "EarlyStopConfig":
+        _check(self.pairs >= 0, f"early_stop.pairs {self.pairs}: expected >= 0 (0 = off)")
+        _check(self.patience >= 0, f"early_stop.patience {self.patience}: expected >= 0 epochs (0 = never stop)")
+        _check(self.patience == 0 or self.pairs > 0,
+               f"early_stop.patience {self.patience}: needs held-out pairs (early_stop.pairs > 0)")
+        _check(0 <= self.min_delta < 1, f"early_stop.min_delta {self.min_delta}: expected a fraction in [0, 1)")
+        _check(0 <= self.start <= 1, f"early_stop.start {self.start}: expected a fraction in [0, 1]")
+        return self
+
+
 TERMS = ("eikonal", "lower_bound", "upper_bound", "seam", "wall_normal", "td", "path_bound")
 """The loss terms' sections of :class:`TrainConfig`, in the order the step adds them."""
 
@@ -231,6 +259,8 @@ class TrainConfig:
     """torch CPU threads (0 = leave torch's default)."""
     mining: MiningConfig = field(default_factory=MiningConfig)
     """Pairs mined from the field's own descents."""
+    early_stop: EarlyStopConfig = field(default_factory=EarlyStopConfig)
+    """The held-out loss after every epoch and the stop on it."""
     eikonal: EikonalConfig = field(default_factory=EikonalConfig)
     """The Eikonal residual (eq. 8)."""
     lower_bound: LowerBoundConfig = field(default_factory=LowerBoundConfig)
@@ -272,6 +302,7 @@ class TrainConfig:
         _check(self.rollback == 0 or self.rollback > 1, f"rollback {self.rollback}: expected 0 (off) or > 1")
         _check(self.threads >= 0, f"threads {self.threads}: expected >= 0")
         self.mining.validate()
+        self.early_stop.validate()
         for name in TERMS:
             getattr(self, name).validate()
         _check(self.path_bound.weight == 0 or self.mining.fraction > 0,

@@ -64,6 +64,10 @@ class TrainResult:
     """Training throughput (pairs per second)."""
     history: list = field(default_factory=list)
     """Epoch losses."""
+    held_out: list = field(default_factory=list)
+    """Held-out loss after each epoch (``early_stop.pairs`` > 0; empty otherwise)."""
+    stopped_early: bool = False
+    """True when the held-out loss stopped the training (``early_stop.patience``)."""
     mined_s: float = 0.0
     """Seconds spent mining pairs from descents (part of ``seconds``)."""
     cpu_s: float = 0.0
@@ -198,6 +202,31 @@ def expected_seconds(step_loss, sampler, batch: int, steps: int, epochs: int, ep
     return steps * float(np.mean(times[1:])) + epochs * sampling  # the first pass loads code and allocates
 
 
+class _HeldOut:
+    """The held-out loss after each epoch and the early stop on it (``cfg.train.early_stop``)."""
+
+    def __init__(self, world: GridWorld, model: TimeField, cfg: FieldConfig, seed: int, device):
+        es = cfg.train.early_stop
+        self.es, self.best, self.waited = es, math.inf, 0
+        # a stream of its own (the training's draws are those of a training without it), the same on every worker
+        # of a data-parallel training, whose weights are the same: every worker stops at the same epoch
+        self.batch = PairSampler(world, model.dec, cfg, seed=seed + 104729).batch(
+            es.pairs, device=device, needs=StepLoss(model, world, cfg, device).needs)
+
+    def after_epoch(self, model: TimeField, cfg: FieldConfig, res: TrainResult, done: float) -> bool:
+        """Record the held-out loss (per-pair terms at the final speed); True when training should stop before its
+        end (``done``: the fraction of training done)."""
+        from fbnt_ompl.train.losses import pair_loss
+
+        v = float(pair_loss(model, self.batch, cfg).detach())
+        res.held_out.append(v)
+        if v < (1 - self.es.min_delta) * self.best:
+            self.best, self.waited = v, 0
+        else:
+            self.waited += 1
+        return bool(self.es.patience) and self.es.start <= done < 1.0 and self.waited >= self.es.patience
+
+
 def _keep_best(model, opt, cfg: FieldConfig, res: TrainResult, epoch: int, ep_loss: float, best_state: dict,
                done: float) -> dict:
     """After an epoch: keep its state when it is the best so far (always while the progressive speed still ramps:
@@ -262,6 +291,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                          chains=sh.share(tc.path_bound.chains) if path_bounds else 0
                          ) if mc.fraction > 0 else None
     needs = step_loss.needs
+    held = _HeldOut(world, model, cfg, tc.seed, dev) if tc.early_stop.pairs else None
     if shard is not None:
         from torch.nn.parallel import DistributedDataParallel
 
@@ -336,6 +366,11 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             res.history.append(ep_loss)
             res.epochs = epoch + 1
             log.debug("epoch %d loss %.5f", epoch, ep_loss)
+            if held is not None and held.after_epoch(model, cfg, res, sched.done()):
+                res.stopped_early = True
+                log.info("held-out loss %.4g not below %.4g for %d epochs: stopping after epoch %d",
+                         res.held_out[-1], held.best, held.waited, epoch)
+                break
     except KeyboardInterrupt:
         res.interrupted = True
         log.warning("interrupted after %d steps: keeping the best state (epoch %d, loss %.4g)",

@@ -162,3 +162,35 @@ def test_wall_normal_term_turns_the_descent_away_from_walls(world):
     b = PairSampler(world, build_model(world, cfg).dec, cfg, seed=3).batch(10)
     off = small_config(wall_normal={"weight": 0.0})
     assert b.ns.shape == (10, 2) and PairSampler(world, model.dec, off, seed=3).batch(10).ns is None
+
+
+def test_the_held_out_loss_is_recorded_without_changing_the_training(world):
+    cfg = small_config(epochs=3, pairs_per_epoch=1000, batch_size=500)
+    plain, res_plain = train(world, cfg, progress=False)
+    cfg.train.early_stop.pairs = 500
+    recorded, res = train(world, cfg, progress=False)
+    assert res_plain.held_out == [] and len(res.held_out) == 3 and np.all(np.isfinite(res.held_out))
+    sa, sb = plain.state_dict(), recorded.state_dict()
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)  # the held-out pairs are a stream of their own
+    assert not res.stopped_early
+
+
+def test_the_early_stop_ends_training_when_the_held_out_loss_stalls(world):
+    # progress would need the held-out loss to fall to a thousandth of its best in an epoch: after the first epoch
+    # none counts as progress
+    cfg = small_config(epochs=6, pairs_per_epoch=1000, batch_size=500,
+                       early_stop={"pairs": 500, "patience": 2, "min_delta": 0.999, "start": 0.0})
+    _, res = train(world, cfg, progress=False)
+    assert res.stopped_early and res.epochs == 3 and len(res.held_out) == 3
+    cfg.train.early_stop.start = 1.0  # no stop before the end
+    _, res = train(world, cfg, progress=False)
+    assert not res.stopped_early and res.epochs == 6
+
+
+@pytest.mark.parametrize("bad", [{"pairs": -1}, {"patience": 2}, {"pairs": 10, "min_delta": 1.0},
+                                 {"pairs": 10, "start": 1.5}])
+def test_early_stop_settings_are_checked(bad):
+    from fbnt_ompl.core.errors import InputError
+
+    with pytest.raises(InputError, match="early_stop"):
+        small_config(early_stop=bad).validate(2)
