@@ -8,14 +8,16 @@ import math
 import numpy as np
 from numba import njit
 
-from fbnt_ompl.core.sdf import _clearance
+from fbnt_ompl.core.sdf import _clearance, _clearance_2d
 
 
 @njit(cache=True)
 def _guard(x, guard, grid, shape, gstrides, origin, res, grad):
     """Push ``x [d]`` in place up the clearance gradient until its clearance is at least ``guard`` (3 tries)."""
+    two = x.shape[0] == 2
     for _ in range(3):
-        c = _clearance(x, grid, shape, gstrides, origin, res, grad)
+        c = _clearance_2d(x, grid, shape, gstrides, origin, res, grad) if two else \
+            _clearance(x, grid, shape, gstrides, origin, res, grad)
         if c >= guard:
             return
         gn = 0.0
@@ -67,7 +69,9 @@ def step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience
             cap = min(1.0, max_move / max(ln, 1e-12))
             if adapt:  # a longer move where the clearance allows (see the docstring)
                 base = ln * cap
-                c = _clearance(qs[i] if end == 0 else qg[i], cgrid, cshape, cstrides, corigin, cres, cg)
+                x = qs[i] if end == 0 else qg[i]
+                c = _clearance_2d(x, cgrid, cshape, cstrides, corigin, cres, cg) if d == 2 else \
+                    _clearance(x, cgrid, cshape, cstrides, corigin, cres, cg)
                 longer = min(stride * base, 0.5 * c, gap / 3.0)
                 if longer > base:
                     cap *= longer / base

@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from fbnt_ompl.field.kernels.common import run_descent, step_update
+from fbnt_ompl.field.kernels.trig import sincos
 
 _KINDS = {"gaussian": 0, "cosine": 1}
 
@@ -89,25 +90,27 @@ def window_sums(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, str
 
 
 @njit(cache=True)
-def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_):
+def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_, z, sz, cz):
     """SIREN of subdomain ``s`` at point ``x [d]``: value into ``phi [k]``, Jacobian into ``dphi [d, k]`` (per metre).
-    ``h, a_ [1 + d, width]`` are scratch rows (value and tangents) at least as wide as every layer; the layers are
+    ``h, a_ [1 + d, width]`` are scratch rows (value and tangents) and ``z, sz, cz [width]`` scratch values (a layer's
+    arguments, their sines and cosines, :func:`~.trig.sincos`), at least as wide as every layer; the layers are
     written as loops, as small matrix products are cheaper that way than as BLAS calls."""
     d = x.shape[0]
     p = freqs.shape[2]
     for j in range(p):
-        z = 0.0
+        zj = 0.0
         for a in range(d):
             width = box_hi[s, a] - box_lo[s, a]
-            z += ((x[a] - box_lo[s, a]) / width - 0.5) * freqs[s, a, j]
-        z *= 2.0 * math.pi
-        cz, sz = math.cos(z), math.sin(z)
-        h[0, j] = cz
-        h[0, p + j] = sz
+            zj += ((x[a] - box_lo[s, a]) / width - 0.5) * freqs[s, a, j]
+        z[j] = zj * (2.0 * math.pi)
+    sincos(z, p, sz, cz)
+    for j in range(p):
+        h[0, j] = cz[j]
+        h[0, p + j] = sz[j]
         for a in range(d):
             dz = 2.0 * math.pi * freqs[s, a, j] / (box_hi[s, a] - box_lo[s, a])
-            h[1 + a, j] = -sz * dz
-            h[1 + a, p + j] = cz * dz
+            h[1 + a, j] = -sz[j] * dz
+            h[1 + a, p + j] = cz[j] * dz
     n_in = 2 * p
     n = len(Ws)
     for li in range(n):
@@ -123,11 +126,13 @@ def _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_):
                     a_[r, o] += hv * W[i, o]
         if li < n - 1:
             for o in range(out):
-                v = omega * a_[0, o]
-                c = omega * math.cos(v)
+                z[o] = omega * a_[0, o]
+            sincos(z, out, sz, cz)
+            for o in range(out):
+                c = omega * cz[o]
                 for r in range(1, 1 + d):
                     a_[r, o] *= c
-                a_[0, o] = math.sin(v)
+                a_[0, o] = sz[o]
         h, a_ = a_, h
         n_in = out
     for o in range(n_in):
@@ -162,6 +167,7 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
     width = _widest(freqs, Ws)
     h = np.empty((1 + d, width))  # [1 + d, width] the SIREN's scratch rows
     a_ = np.empty((1 + d, width))
+    z, sz, cz = np.empty(width), np.empty(width), np.empty(width)  # [width] a layer's arguments, sines, cosines
     for i in range(n):
         x = X[i]
         for a in range(d):
@@ -189,7 +195,7 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
                     if a != j:
                         g *= pv[a, (c >> a) & 1]
                 dw[j] = g
-            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_)
+            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_, z, sz, cz)
             wsum += w
             for a in range(d):
                 dwsum[a] += dw[a]
@@ -211,7 +217,7 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
                     d2 += (x[a] - centres[j, a]) ** 2
                 if d2 < best:
                     best, s = d2, j
-            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_)
+            _encode(x, s, box_lo, box_hi, freqs, Ws, bs, omega, phi, dphi, h, a_, z, sz, cz)
             for o in range(k):
                 emb[i, o] = phi[o]
                 for a in range(d):
