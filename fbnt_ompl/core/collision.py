@@ -17,11 +17,13 @@ implementation. The margin makes the grid test the stricter of the two: a point 
 from __future__ import annotations
 
 import logging
+import math
 
 import fcl
 import numpy as np
 from numba import njit
 
+from fbnt_ompl.core.sdf import _clearance, _clearance_2d, world_grid
 from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -29,6 +31,14 @@ log = logging.getLogger(__name__)
 EXACT_MARGIN = 1e-7
 """Metres added to the robot radius by the grid test (:meth:`CollisionModel.first_hit`), so that floating-point
 rounding never lets it pass a point that FCL finds in contact."""
+
+SURE_FREE_GRID_CELLS = 2.5
+"""Cells by which the interpolated signed distance of a point must exceed the robot radius for the grid test to skip
+it (:meth:`CollisionModel.first_hit_along`). The grid holds, at free cell centres, the distance to the nearest
+occupied cell's centre less half a cell; that distance is 1-Lipschitz, every centre the interpolation uses lies within
+``sqrt(d)`` cells of the point and a cell's box reaches ``sqrt(d) / 2`` cells from its centre, so the point's
+distance to every occupied box is at least the interpolated value less ``1.5 sqrt(d) - 0.5`` cells (1.62 in 2D, 2.10
+in 3D)."""
 
 
 def merge_rectangles(occupied: np.ndarray) -> np.ndarray:
@@ -76,6 +86,9 @@ class CollisionModel:
             np.append(np.asarray(world.origin, float), [0.0] * pad), float(world.resolution),
             self.robot_radius + EXACT_MARGIN, np.asarray(world.lo, float), np.asarray(world.hi, float))
         """The compiled grid test's arguments (:meth:`first_hit`), None for a mesh world."""
+        self._sd_args = None
+        """The map's signed-distance grid as the compiled interpolation takes it (:meth:`first_hit_along`; made at
+        its first call)."""
         log.debug("collision model: %d FCL primitives for %s", len(self._objects), world.name)
 
     @property
@@ -137,6 +150,20 @@ class CollisionModel:
         pts = np.asarray(points, dtype=float).reshape(-1, self.world.dim)
         return int(_first_hit(pts if pts.flags.c_contiguous else np.ascontiguousarray(pts), *self._grid_args))
 
+    def first_hit_along(self, path: np.ndarray, step: float) -> int | None:
+        """:meth:`first_hit` of ``densify(path, step)[1:]`` (the interior and end points of every motion of the polyline
+        ``path [n, d]``, as :func:`~fbnt_ompl.core.paths.densify` places them), without making them first and with
+        the cell test skipped where the map's signed distance proves the point free (:data:`SURE_FREE_GRID_CELLS`):
+        the same answer. None for a mesh world."""
+        if self._grid_args is None:
+            return None
+        if self._sd_args is None:
+            w = self.world
+            self._sd_args = world_grid(w)
+        sure = self._grid_args[3] + SURE_FREE_GRID_CELLS * self.world.resolution
+        p = np.ascontiguousarray(path, dtype=float).reshape(-1, self.world.dim)
+        return int(_first_hit_along(p, float(step), sure, *self._sd_args[:3], self._sd_args[3], *self._grid_args))
+
     def in_collision(self, q) -> bool:
         """Whether the robot centred at metric point ``q`` touches an obstacle or the map border."""
         self._place(q)
@@ -156,42 +183,87 @@ class CollisionModel:
 
 
 @njit(cache=True)
-def _first_hit(points, occ, origin, res, r, lo, hi):
-    """:meth:`CollisionModel.first_hit` on ``points [n, d]`` and ``occ [nx, ny, nz]`` (nz 1 in 2D): the first point
-    whose distance to an occupied cell's box, or to the map border (``lo, hi [d]``), is below ``r``."""
+def _hits(p, occ, origin, res, r, lo, hi):
+    """Whether the robot of radius ``r`` at ``p [d]`` is nearer than ``r`` to an occupied cell's box of ``occ
+    [nx, ny, nz]`` (nz 1 in 2D) or to the map border (``lo, hi [d]``), or ``p`` is not a number."""
     nx, ny, nz = occ.shape
-    dim = points.shape[1]
+    dim = p.shape[0]
     r2 = r * r
-    for k in range(points.shape[0]):
-        p = points[k]
-        for a in range(dim):
-            if not (p[a] - lo[a] >= r and hi[a] - p[a] >= r):  # near or past the border, or not a number
-                return k
-        i0 = max(int(np.floor((p[0] - r - origin[0]) / res)), 0)
-        i1 = min(int(np.floor((p[0] + r - origin[0]) / res)), nx - 1)
-        j0 = max(int(np.floor((p[1] - r - origin[1]) / res)), 0)
-        j1 = min(int(np.floor((p[1] + r - origin[1]) / res)), ny - 1)
-        l0, l1 = 0, 0
-        if dim == 3:
-            l0 = max(int(np.floor((p[2] - r - origin[2]) / res)), 0)
-            l1 = min(int(np.floor((p[2] + r - origin[2]) / res)), nz - 1)
-        for i in range(i0, i1 + 1):
-            x0 = origin[0] + i * res
-            dx = max(x0 - p[0], 0.0, p[0] - (x0 + res))
-            for j in range(j0, j1 + 1):
-                y0 = origin[1] + j * res
-                dy = max(y0 - p[1], 0.0, p[1] - (y0 + res))
-                if dx * dx + dy * dy >= r2:
+    for a in range(dim):
+        if not (p[a] - lo[a] >= r and hi[a] - p[a] >= r):  # near or past the border, or not a number
+            return True
+    i0 = max(int(np.floor((p[0] - r - origin[0]) / res)), 0)
+    i1 = min(int(np.floor((p[0] + r - origin[0]) / res)), nx - 1)
+    j0 = max(int(np.floor((p[1] - r - origin[1]) / res)), 0)
+    j1 = min(int(np.floor((p[1] + r - origin[1]) / res)), ny - 1)
+    l0, l1 = 0, 0
+    if dim == 3:
+        l0 = max(int(np.floor((p[2] - r - origin[2]) / res)), 0)
+        l1 = min(int(np.floor((p[2] + r - origin[2]) / res)), nz - 1)
+    for i in range(i0, i1 + 1):
+        x0 = origin[0] + i * res
+        dx = max(x0 - p[0], 0.0, p[0] - (x0 + res))
+        for j in range(j0, j1 + 1):
+            y0 = origin[1] + j * res
+            dy = max(y0 - p[1], 0.0, p[1] - (y0 + res))
+            if dx * dx + dy * dy >= r2:
+                continue
+            for l in range(l0, l1 + 1):
+                if not occ[i, j, l]:
                     continue
-                for l in range(l0, l1 + 1):
-                    if not occ[i, j, l]:
+                if dim == 3:
+                    z0 = origin[2] + l * res
+                    dz = max(z0 - p[2], 0.0, p[2] - (z0 + res))
+                    if dx * dx + dy * dy + dz * dz >= r2:
                         continue
-                    if dim == 3:
-                        z0 = origin[2] + l * res
-                        dz = max(z0 - p[2], 0.0, p[2] - (z0 + res))
-                        if dx * dx + dy * dy + dz * dz >= r2:
-                            continue
-                    return k
+                return True
+    return False
+
+
+@njit(cache=True)
+def _first_hit(points, occ, origin, res, r, lo, hi):
+    """:meth:`CollisionModel.first_hit` on ``points [n, d]`` (:func:`_hits` of each, in order)."""
+    for k in range(points.shape[0]):
+        if _hits(points[k], occ, origin, res, r, lo, hi):
+            return k
+    return -1
+
+
+@njit(cache=True)
+def _first_hit_along(path, step, sure, sd, shape, gstrides, sd_origin, occ, origin, res, r, lo, hi):
+    """:meth:`CollisionModel.first_hit_along`: the points of ``densify(path, step)[1:]`` (``path [n, d]``), made and
+    tested one by one; a point whose interpolated signed distance ``sd`` (flat, cell centres at ``sd_origin``, as
+    :func:`~fbnt_ompl.core.sdf._clearance`) is at least ``sure`` metres skips the cell test (see
+    :data:`SURE_FREE_GRID_CELLS`), but never the border test."""
+    n, d = path.shape
+    p = np.empty(d)
+    g = np.empty(d)
+    k = -1  # index in densify(path, step)[1:]
+    for s in range(n - 1):
+        length = 0.0
+        for a in range(d):
+            length += (path[s + 1, a] - path[s, a]) ** 2
+        m = max(int(math.ceil(math.sqrt(length) / step)), 1)
+        for j in range(1 if s == 0 else 0, m + 1 if s == n - 2 else m):
+            k += 1
+            if j == m:  # the path's last point
+                for a in range(d):
+                    p[a] = path[n - 1, a]
+            else:
+                t = j / m
+                for a in range(d):
+                    p[a] = path[s, a] + t * (path[s + 1, a] - path[s, a])
+            c = _clearance_2d(p, sd, shape, gstrides, sd_origin, res, g) if d == 2 else \
+                _clearance(p, sd, shape, gstrides, sd_origin, res, g)
+            if c >= sure:
+                inside = True
+                for a in range(d):
+                    if not (p[a] - lo[a] >= r and hi[a] - p[a] >= r):
+                        inside = False
+                if inside:
+                    continue
+            if _hits(p, occ, origin, res, r, lo, hi):
+                return k
     return -1
 
 

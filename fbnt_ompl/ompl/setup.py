@@ -83,7 +83,10 @@ class DiscMotionValidator(ob.MotionValidator):
     def check_polyline(self, points: np.ndarray) -> bool:
         """Whether every motion of the polyline ``points [n, d]`` passes :meth:`checkMotion`: the same interior and
         end states of each motion, checked in one vectorised call (``points[0]`` is not checked, as in OMPL)."""
-        return first_collision(self.collision, densify(points, self.step)[1:]) < 0
+        hit = self.collision.first_hit_along(points, self.step)  # the same points, made and tested in one call
+        if hit is None:
+            hit = first_collision(self.collision, densify(points, self.step)[1:])
+        return hit < 0
 
     def checkMotion(self, s1, s2, last_valid=None) -> bool:  # noqa: N802 (OMPL API)
         self.calls += 1
