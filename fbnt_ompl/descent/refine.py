@@ -36,7 +36,7 @@ from fbnt_ompl.core.paths import rdp, rdp_mask
 from fbnt_ompl.core.sdf import _clearance, _clearance_2d, inverse_speed_grad, motion_time
 from fbnt_ompl.descent.options import DEFAULT_GUARD
 from fbnt_ompl.field.config import SpeedConfig
-from fbnt_ompl.field.speed import TravelTime
+from fbnt_ompl.field.speed import TravelTime, max_speed
 
 
 @njit(cache=True)
@@ -215,6 +215,12 @@ class PathRefiner:
     """Step of an elastic-band iteration, as a fraction of the Newton step of the tension term."""
     simplify: float = 0.01
     """Ramer-Douglas-Peucker tolerance of the returned path (metres)."""
+    top_speed: float = 1.0
+    """The largest speed of the speed model (m/s): no path between two points is faster than their straight line at
+    it."""
+    bound_slack: float = 0.001
+    """The elastic band is skipped where the shortcut's travel time is within this fraction of that lower bound
+    (the band could gain at most as much); 0 = never skip. Measured in benchmarks/README.md (query speed)."""
 
     @classmethod
     def from_world(cls, world, robot_radius: float, speed: SpeedConfig, margin: Optional[float] = DEFAULT_GUARD,
@@ -224,6 +230,7 @@ class PathRefiner:
         world's planning grid (cells at most r/2, as the guard's), which follows the walls the validator checks
         more closely than a coarse map grid."""
         travel = TravelTime.of(world, robot_radius, speed, grid=world.planning_grid(robot_radius))
+        kw.setdefault("top_speed", max_speed(speed))
         return cls(travel.args, travel.step, float(robot_radius) + float(margin or 0.0), **kw)
 
     def time(self, path: np.ndarray) -> float:
@@ -255,10 +262,17 @@ class PathRefiner:
 
     def refine(self, path: np.ndarray, is_valid: Callable[[np.ndarray], bool]) -> np.ndarray:
         """The fastest of ``path``, its shortcut and its relaxed shortcut that ``is_valid`` accepts (``path`` itself
-        is not checked again: the caller found it valid)."""
+        is not checked again: the caller found it valid); without the relaxed one where the faster of the other two is
+        within :attr:`bound_slack` of the straight line at :attr:`top_speed`."""
         path = np.asarray(path, float)
         short = self.shortcut(path)
         t_path, t_short = self.time(path), self.time(short)
+        bound = float(np.linalg.norm(path[-1] - path[0])) / self.top_speed  # no path is faster
+        if self.bound_slack > 0 and min(t_path, t_short) <= (1.0 + self.bound_slack) * bound:
+            if t_short >= t_path:
+                return path
+            if is_valid(short):
+                return short
         relaxed = self.relax(short)
         t_relaxed = self.time(relaxed)
         if self.stages:

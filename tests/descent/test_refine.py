@@ -123,3 +123,17 @@ def test_a_staged_path_the_check_refuses_falls_back_to_the_one_stage_band(pillar
     assert refiner.time(out) < refiner.time(short)
     one_stage = PathRefiner(refiner.args, refiner.step, refiner.limit, stages=())
     assert np.array_equal(one_stage.refine(loop, lambda p: True), out)  # stages=(): the one-stage band alone
+
+
+def test_no_band_where_the_shortcut_reaches_the_lower_bound(pillar_room, refiner, monkeypatch):
+    """A dog-leg across the open middle of the room shortcuts to its straight line at the top speed: no path is
+    faster, so the band is not run; with the bound off it runs and finds nothing faster."""
+    path = np.array([[0.6, 1.0], [2.0, 1.3], [5.4, 1.0]])
+    short = refiner.shortcut(path)
+    assert len(short) == 2 and refiner.time(short) <= 1.001 * path_length(short)  # the sight line in the open
+    runs = []
+    monkeypatch.setattr(PathRefiner, "relax", lambda self, p, stages=None: runs.append(p) or p)
+    out = refiner.refine(path, lambda p: True)
+    assert np.array_equal(out, short) and runs == []
+    off = PathRefiner(refiner.args, refiner.step, refiner.limit, bound_slack=0.0)
+    assert np.array_equal(off.refine(path, lambda p: True), short) and len(runs) >= 1
