@@ -151,24 +151,41 @@ def _widest(freqs, Ws) -> int:
 
 
 @njit(cache=True)
+def _scratch(d, k, freqs, Ws):
+    """The scratch arrays of :func:`_embed_into` for points of ``d`` dimensions and a level's SIRENs (``freqs``,
+    ``Ws``) of embedding ``k``, made once per call of :func:`_embed` or per descent."""
+    width = _widest(freqs, Ws)
+    return (np.empty(k), np.empty((d, k)),  # a SIREN's value [k] and Jacobian [d, k]
+            np.empty((d, 2), np.int64), np.empty((d, 2)), np.empty((d, 2)),  # window cells, profiles, derivatives
+            np.empty(d), np.empty(d),  # a window's gradient, the windows' gradient sum
+            np.empty((1 + d, width)), np.empty((1 + d, width)),  # [1 + d, width] the SIREN's scratch rows
+            np.empty(width), np.empty(width), np.empty(width))  # [width] a layer's arguments, sines, cosines
+
+
+@njit(cache=True)
 def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi,
            freqs, Ws, bs, omega, k):
     """Embeddings ``[N, k]`` and Jacobians ``[N, d, k]`` of points ``X [N, d]``."""
     n, d = X.shape
-    emb = np.zeros((n, k))
-    demb = np.zeros((n, d, k))
-    phi = np.empty(k)
-    dphi = np.empty((d, k))
-    cells = np.empty((d, 2), np.int64)
-    pv = np.empty((d, 2))
-    dv = np.empty((d, 2))
-    dw = np.empty(d)
-    dwsum = np.empty(d)
-    width = _widest(freqs, Ws)
-    h = np.empty((1 + d, width))  # [1 + d, width] the SIREN's scratch rows
-    a_ = np.empty((1 + d, width))
-    z, sz, cz = np.empty(width), np.empty(width), np.empty(width)  # [width] a layer's arguments, sines, cosines
+    emb = np.empty((n, k))
+    demb = np.empty((n, d, k))
+    _embed_into(X, emb, demb, _scratch(d, k, freqs, Ws), lo, cell, counts, half, kind, sigma, power, grid_to_kept,
+                strides, centres, box_lo, box_hi, freqs, Ws, bs, omega, k)
+    return emb, demb
+
+
+@njit(cache=True)
+def _embed_into(X, emb, demb, scratch, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres,
+                box_lo, box_hi, freqs, Ws, bs, omega, k):
+    """:func:`_embed` into the first ``N`` rows of ``emb [>= N, k]`` and ``demb [>= N, d, k]``, with the arrays of
+    :func:`_scratch` (no allocation)."""
+    n, d = X.shape
+    phi, dphi, cells, pv, dv, dw, dwsum, h, a_, z, sz, cz = scratch
     for i in range(n):
+        for o in range(k):
+            emb[i, o] = 0.0
+            for a in range(d):
+                demb[i, a, o] = 0.0
         x = X[i]
         for a in range(d):
             u = (x[a] - lo[a]) / cell[a]
@@ -222,7 +239,6 @@ def _embed(X, lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
                 emb[i, o] = phi[o]
                 for a in range(d):
                     demb[i, a, o] = dphi[a, o]
-    return emb, demb
 
 
 @njit(cache=True)
@@ -237,17 +253,45 @@ def _embed_levels(X, fine, coarse, two):
 
 
 @njit(cache=True)
+def _embed_levels_into(X, emb, demb, e2, de2, scratch, c_scratch, fine, coarse, two):
+    """:func:`_embed_levels` into the first ``N`` rows of ``emb, demb`` (``e2, de2`` hold the coarse level's, the
+    scratch arrays each level's :func:`_scratch`): the same operations, no allocation."""
+    n = X.shape[0]
+    _embed_into(X, emb, demb, scratch, *fine)
+    if two:
+        _embed_into(X, e2, de2, c_scratch, *coarse)
+        for i in range(n):
+            for o in range(emb.shape[1]):
+                emb[i, o] += e2[i, o]
+            for a in range(demb.shape[1]):
+                for o in range(demb.shape[2]):
+                    demb[i, a, o] += de2[i, a, o]
+
+
+@njit(cache=True)
 def _time_grads(es, des, eg, deg, alpha, beta, groups):
     """Eq. 6 (summed over ``groups`` of coordinates, scaled by 1 / groups) and its gradients at both ends from
     embeddings ``[N, k]`` and Jacobians ``[N, d, k]``."""
     n, k = es.shape
     d = des.shape[1]
+    t, gs, gg = np.empty(n), np.empty((n, d)), np.empty((n, d))
+    _time_grads_into(es, des, eg, deg, alpha, beta, groups, t, gs, gg, np.empty(k // groups))
+    return t, gs, gg
+
+
+@njit(cache=True)
+def _time_grads_into(es, des, eg, deg, alpha, beta, groups, t, gs, gg, e):
+    """:func:`_time_grads` of the ``N`` rows of ``es`` into the first ``N`` of ``t [>= N]``, ``gs, gg [>= N, d]``
+    (``e [k // groups]`` scratch)."""
+    n, k = es.shape
+    d = des.shape[1]
     m = k // groups
-    t = np.zeros(n)
-    gs = np.zeros((n, d))
-    gg = np.zeros((n, d))
-    e = np.empty(m)
     scale = alpha / groups
+    for i in range(n):
+        t[i] = 0.0
+        for a in range(d):
+            gs[i, a] = 0.0
+            gg[i, a] = 0.0
     for i in range(n):
         for g in range(groups):
             zmax = -1e300
@@ -268,7 +312,6 @@ def _time_grads(es, des, eg, deg, alpha, beta, groups):
                 for a in range(d):
                     gs[i, a] += coef * des[i, a, o]
                     gg[i, a] -= coef * deg[i, a, o]
-    return t, gs, gg
 
 
 @njit(cache=True)
@@ -324,16 +367,33 @@ def _descend(qs, qg, active, moves, steps, best, since, patience, n_steps, step,
     returns how many points each query recorded in ``trace_* [n, n_steps, d]``."""
     n, d = qs.shape
     rec = np.zeros(n, np.int64)
+    fine = (lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides, centres, box_lo, box_hi, freqs, Ws, bs,
+            omega, k)
+    coarse = (c_lo, c_cell, c_counts, c_half, c_kind, c_sigma, c_power, c_grid_to_kept, c_strides, c_centres,
+              c_box_lo, c_box_hi, c_freqs, c_Ws, c_bs, c_omega, c_k)
+    # what every step needs, made once: the active queries' ends, their embeddings and T's gradients
+    idx = np.empty(n, np.int64)
+    qa, qb = np.empty((n, d)), np.empty((n, d))  # [n, d] the active queries' ends
+    es, eg, e2 = np.empty((n, k)), np.empty((n, k)), np.empty((n, k))
+    des, deg, de2 = np.empty((n, d, k)), np.empty((n, d, k)), np.empty((n, d, k))
+    scratch, c_scratch = _scratch(d, k, freqs, Ws), _scratch(d, c_k, c_freqs, c_Ws)
+    t, gs, gg, e = np.empty(n), np.empty((n, d)), np.empty((n, d)), np.empty(k // groups)
     for _ in range(n_steps):
-        idx = np.nonzero(active)[0]
-        if len(idx) == 0:
+        m = 0
+        for i in range(n):
+            if active[i]:
+                idx[m] = i
+                for a in range(d):
+                    qa[m, a] = qs[i, a]
+                    qb[m, a] = qg[i, a]
+                m += 1
+        if m == 0:
             break
-        _, gs, gg = _both(qs[idx], qg[idx], lo, cell, counts, half, kind, sigma, power, grid_to_kept, strides,
-                          centres, box_lo, box_hi, freqs, Ws, bs, omega, k, c_lo, c_cell, c_counts, c_half, c_kind,
-                          c_sigma, c_power, c_grid_to_kept, c_strides, c_centres, c_box_lo, c_box_hi, c_freqs, c_Ws,
-                          c_bs, c_omega, c_k, two, alpha, beta, groups)
-        step_update(qs, qg, idx, gs, gg, active, moves, steps, best, since, patience, step, tol, max_move, trace_s,
-                    trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres, cstride)
+        _embed_levels_into(qa[:m], es, des, e2, de2, scratch, c_scratch, fine, coarse, two)
+        _embed_levels_into(qb[:m], eg, deg, e2, de2, scratch, c_scratch, fine, coarse, two)
+        _time_grads_into(es[:m], des[:m], eg[:m], deg[:m], alpha, beta, groups, t, gs, gg, e)
+        step_update(qs, qg, idx[:m], gs[:m], gg[:m], active, moves, steps, best, since, patience, step, tol, max_move,
+                    trace_s, trace_g, rec, guard, cgrid, cshape, cstrides, corigin, cres, cstride)
     return rec
 
 
