@@ -195,6 +195,8 @@ class FBNTPlanner(PythonPlanner):
                              dataclasses.replace(self.options, max_steps=3))
             if self.refiner is not None:
                 self.refiner.warm_up(a, b)
+            if self._motion is not None:  # the polyline check's kernel (and the map's distance grid it uses)
+                self._motion.check_polyline(np.array([a, b]))
         except Exception as exc:  # noqa: BLE001 (setup must not throw; a real fault shows again in solve, as CRASH)
             log.debug("FBNT warm-up failed: %s", exc)
 
