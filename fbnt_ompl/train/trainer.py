@@ -202,12 +202,30 @@ def expected_seconds(step_loss, sampler, batch: int, steps: int, epochs: int, ep
     return steps * float(np.mean(times[1:])) + epochs * sampling  # the first pass loads code and allocates
 
 
+class EarlyStop:
+    """The stop rule of ``train.early_stop`` on a training's held-out losses, one epoch at a time (the training's
+    and ``benchmarks/early_stop.py``'s replay of a recorded run)."""
+
+    def __init__(self, es):
+        self.es, self.best, self.waited = es, math.inf, 0
+
+    def update(self, loss: float, done: float) -> bool:
+        """Take the held-out ``loss`` after an epoch, ``done`` the fraction of training done then; True when training
+        should stop before its end: ``patience`` epochs in a row without a fall below ``1 - min_delta`` x the best,
+        from ``start`` on."""
+        if loss < (1 - self.es.min_delta) * self.best:
+            self.best, self.waited = loss, 0
+        else:
+            self.waited += 1
+        return bool(self.es.patience) and self.es.start <= done < 1.0 and self.waited >= self.es.patience
+
+
 class _HeldOut:
     """The held-out loss after each epoch and the early stop on it (``cfg.train.early_stop``)."""
 
     def __init__(self, world: GridWorld, model: TimeField, cfg: FieldConfig, seed: int, device):
         es = cfg.train.early_stop
-        self.es, self.best, self.waited = es, math.inf, 0
+        self.rule = EarlyStop(es)
         # a stream of its own (the training's draws are those of a training without it), the same on every worker
         # of a data-parallel training, whose weights are the same: every worker stops at the same epoch
         self.batch = PairSampler(world, model.dec, cfg, seed=seed + 104729).batch(
@@ -220,11 +238,7 @@ class _HeldOut:
 
         v = float(pair_loss(model, self.batch, cfg).detach())
         res.held_out.append(v)
-        if v < (1 - self.es.min_delta) * self.best:
-            self.best, self.waited = v, 0
-        else:
-            self.waited += 1
-        return bool(self.es.patience) and self.es.start <= done < 1.0 and self.waited >= self.es.patience
+        return self.rule.update(v, done)
 
 
 def _keep_best(model, opt, cfg: FieldConfig, res: TrainResult, epoch: int, ep_loss: float, best_state: dict,
@@ -369,7 +383,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
             if held is not None and held.after_epoch(model, cfg, res, sched.done()):
                 res.stopped_early = True
                 log.info("held-out loss %.4g not below %.4g for %d epochs: stopping after epoch %d",
-                         res.held_out[-1], held.best, held.waited, epoch)
+                         res.held_out[-1], held.rule.best, held.rule.waited, epoch)
                 break
     except KeyboardInterrupt:
         res.interrupted = True

@@ -87,6 +87,25 @@ def test_train_speed_sets_two_result_folders_side_by_side(tmp_path):
     assert r.returncode == 2 and "not a results folder" in r.stderr and "Traceback" not in r.stderr
 
 
+def test_early_stop_replays_the_rule_on_recorded_held_out_losses(tmp_path):
+    """The epoch where each rule would stop: a loss that stalls after epoch 10 of 20 stops a patience of 3 at epoch
+    13 (the rule starts at half of training), one that keeps falling by 5 % an epoch never; no recorded loss and bad
+    rules are one-line errors (exit 2)."""
+    stalls = [1.0 / (e + 1) for e in range(10)] + [0.1] * 10
+    falls = [0.95 ** e for e in range(20)]
+    for name, h in (("small_house", stalls), ("depot", falls)):
+        (tmp_path / f"{name}.json").write_text(json.dumps({"map": name, "held_out": h}))
+    out = run("early_stop.py", tmp_path, "--patience", 3, "--min-delta", 0.01).stdout
+    row = {ln.split("|")[1].strip(): ln for ln in out.splitlines() if ln.startswith("| ")}
+    assert "| 13 (35 % saved) |" in row["small_house"] and row["depot"].rstrip().endswith("| - |")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for args in ((empty,), (tmp_path, "--min-delta", 1.5)):
+        r = subprocess.run([sys.executable, str(BENCH / "early_stop.py"), *map(str, args)], capture_output=True,
+                           text=True, cwd=ROOT)
+        assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1
+
+
 @pytest.mark.parametrize("table", ["gibson", "realworld"])
 def test_paper_tables_print_the_committed_sweep_results(table):
     r = run("paper_tables.py", table)
