@@ -23,6 +23,7 @@ Three switchable additions to eq. 9 (all on in :class:`~fbnt_ompl.ompl.planners.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, TYPE_CHECKING
 
 import numpy as np
@@ -86,7 +87,12 @@ class ClearanceGuard:
         """Arguments of the compiled descent: margin, flat grid, shape, strides, origin, cell size."""
         if self.clearance.ndim != dim:
             raise ValueError(f"clearance grid is {self.clearance.ndim}D but the points are {dim}D")
-        return (float(self.margin), *flat_grid(self.clearance), self.origin, self.resolution)
+        return self._compiled_args
+
+    @cached_property
+    def _compiled_args(self) -> tuple:
+        """:meth:`compiled_args`, made once (every descent call passes them)."""
+        return (float(self.margin), *flat_grid(self.clearance), np.asarray(self.origin, float), float(self.resolution))
 
 
 @dataclass
