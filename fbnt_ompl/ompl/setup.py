@@ -198,8 +198,9 @@ def path_to_array(path: og.PathGeometric, dim: int) -> np.ndarray:
 def array_to_path(si: ob.SpaceInformation, points: np.ndarray) -> og.PathGeometric:
     """An OMPL ``PathGeometric`` through the metric points ``[n, d]``."""
     path = og.PathGeometric(si)
-    space = si.getStateSpace()
-    for q in np.asarray(points, float):
-        state = to_state(space, q)  # keep the owner alive while append() copies it
+    state = ob.State(si.getStateSpace())  # one scratch state: append() copies it (SpaceInformation::cloneState)
+    for q in np.asarray(points, float).tolist():
+        for i, v in enumerate(q):
+            state[i] = v
         path.append(state())
     return path
