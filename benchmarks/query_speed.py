@@ -15,7 +15,8 @@ the travel time of the paths against FMM's time-optimal path on the same queries
 For each fbnt variant, where its planning time goes, from a second pass over the same queries with timers around
 the pieces (exclusive shares of the summed planning time): the field's descent (``FastField.descend``), the
 refinement (``PathRefiner.refine``), the simplification (``rdp``), the motion checks (``check_polyline``, and
-``invalid_stretches`` where a path fails) and the rest (subgoal chains' bookkeeping, OMPL, Python). Then the
+``invalid_stretches`` where a path fails) and the rest (subgoal chains' bookkeeping, OMPL, Python), and the share of
+the refinements that end without the elastic band (:attr:`~fbnt_ompl.descent.refine.PathRefiner.bound_slack`). Then the
 start-up: wall seconds of ``fbnt-ompl plan MAP --planner fbnt --model MAP --queries 1`` as a new process (least of
 ``--startup-runs``; 0 skips it), with the checkpoint's numpy copy in the cache (as ``train`` or a first read leaves it:
 no torch), and once with an empty cache (the first read: torch's import, the copy written).
@@ -55,6 +56,11 @@ class PieceTimer:
     def __init__(self):
         self.seconds = dict.fromkeys(PIECES, 0.0)
         self._stack: list[list] = []  # [piece, start, seconds of nested pieces]
+        self.refinements = 0
+        """Calls of ``PathRefiner.refine``."""
+        self.banded = 0
+        """Of them, those that ran the elastic band (``PathRefiner.relax``) at least once."""
+        self._band_seen = False
 
     def wrap(self, piece: str, fn):
         @functools.wraps(fn)
@@ -72,13 +78,29 @@ class PieceTimer:
 
 
 def patch_pieces(timer: PieceTimer) -> list:
-    """Wrap the pieces of :data:`PIECES` where the fbnt planner calls them; returns what :func:`unpatch` restores."""
+    """Wrap the pieces of :data:`PIECES` where the fbnt planner calls them, and count the refinements that run the
+    elastic band; returns what :func:`unpatch` restores."""
     from fbnt_ompl.descent.refine import PathRefiner
     from fbnt_ompl.field.kernels.fbnt import FastField
     from fbnt_ompl.ompl.planners import fbnt as planner_module
     from fbnt_ompl.ompl.setup import DiscMotionValidator
 
-    saved = []
+    saved = [(PathRefiner, "relax", PathRefiner.relax), (PathRefiner, "refine", PathRefiner.refine)]
+    relax, refine = PathRefiner.relax, PathRefiner.refine
+
+    def counted_relax(self, *args, **kwargs):
+        timer._band_seen = True
+        return relax(self, *args, **kwargs)
+
+    def counted_refine(self, *args, **kwargs):
+        timer._band_seen = False
+        try:
+            return refine(self, *args, **kwargs)
+        finally:
+            timer.refinements += 1
+            timer.banded += int(timer._band_seen)
+
+    PathRefiner.relax, PathRefiner.refine = counted_relax, counted_refine
     for owner, name, piece in ((FastField, "descend", "descent"), (PathRefiner, "refine", "refinement"),
                                (planner_module, "rdp", "simplification"),
                                (planner_module, "invalid_stretches", "motion checks"),
@@ -90,7 +112,7 @@ def patch_pieces(timer: PieceTimer) -> list:
 
 
 def unpatch(saved: list) -> None:
-    for owner, name, original in saved:
+    for owner, name, original in reversed(saved):  # the first wrapped last restored: the originals come back
         setattr(owner, name, original)
 
 
@@ -158,6 +180,7 @@ def run_map(args, map_name: str) -> dict:
             unpatch(saved)
         shares[name] = {p: timer.seconds[p] / max(total, 1e-12) for p in PIECES}
         shares[name]["rest"] = 1.0 - sum(shares[name].values())
+        shares[name]["band_skipped"] = 1.0 - timer.banded / timer.refinements if timer.refinements else None
     ref = Reference.build(world, args.robot_radius, SpeedConfig(), queries) if args.quality else None
     out = {"map": map_name, "queries": len(queries), "robot_radius": args.robot_radius, "planners": {}}
     for name, recs in records.items():
@@ -183,8 +206,8 @@ def _f(v, spec: str) -> str:
 def table(results: list[dict]) -> str:
     lines = [md_head(("map", "planner", "success", "median [ms]", "p90 [ms]", "median / grid A*'s",
                       "travel time / FMM path (median, p90)", "clearance / FMM path's",
-                      "descent, refinement, simplification, checks, rest", "start-up [s]",
-                      "start-up, first read [s]"))]
+                      "descent, refinement, simplification, checks, rest", "refinements without the band",
+                      "start-up [s]", "start-up, first read [s]"))]
     for res in results:
         for name, row in res["planners"].items():
             tr = row.get("time_ratio") or {}
@@ -194,6 +217,7 @@ def table(results: list[dict]) -> str:
                 f"{row['vs_gridastar']:.2f}x", f"{_f(tr.get('median'), '.3f')}, {_f(tr.get('p90'), '.3f')}",
                 _f(row.get("clearance_ratio"), ".2f"),
                 " / ".join(f"{100 * sh[p]:.0f} %" for p in (*PIECES, "rest")) if sh else "-",
+                _f(100 * sh["band_skipped"], ".0f") + " %" if sh and sh.get("band_skipped") is not None else "-",
                 _f(res["startup_s"], ".2f") if name.startswith("fbnt") else "-",
                 _f(res.get("startup_cold_s"), ".2f") if name.startswith("fbnt") else "-")))
     return "\n".join(lines)
