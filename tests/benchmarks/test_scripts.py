@@ -328,3 +328,19 @@ def test_first_patience_pairs_the_patiences_and_restores_the_default():
     bad = subprocess.run([sys.executable, str(BENCH / "first_patience.py"), "--patience", "0"],
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "--patience" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_query_speed_prints_fbnt_against_grid_astar_with_the_shares(tmp_path):
+    """One row per planner for the map, the ratio to grid A*'s median, the shares of the pieces (summing to 100 %
+    with the rest) and the share of refinements without the band; the figures in OUT/MAP.json."""
+    out = run("query_speed.py", "--maps", "small_house", "--queries", 5, "--no-quality", "--startup-runs", 0,
+              "--out", tmp_path).stdout
+    rows = [ln for ln in out.splitlines() if ln.startswith("| small_house")]
+    assert len(rows) == 2 and "| gridastar | 100.0% |" in rows[1] and "| 1.00x |" in rows[1]
+    data = json.loads((tmp_path / "small_house.json").read_text())
+    fbnt = data["planners"]["fbnt"]
+    assert fbnt["success"] == 1.0 and fbnt["vs_gridastar"] > 0
+    shares = fbnt["shares"]
+    assert sum(shares[p] for p in ("descent", "refinement", "simplification", "motion checks", "rest")) \
+        == pytest.approx(1.0)
+    assert 0.0 <= shares["band_skipped"] <= 1.0
