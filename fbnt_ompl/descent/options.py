@@ -13,8 +13,9 @@ from typing import Optional
 DEFAULT_GUARD = 0.03
 """Default clearance margin of :class:`~fbnt_ompl.descent.descent.ClearanceGuard` in metres."""
 
-DEFAULT_STRIDE = 4.0
-"""Default :attr:`DescentOptions.stride` of the planner's descent."""
+DEFAULT_STRIDE = 8.0
+"""Default :attr:`DescentOptions.stride` of the planner's descent (measured against 4 and 16: benchmarks/README.md,
+"Query speed")."""
 
 DEFAULT_FOLLOW = 3
 """Default rounds of boundary following (:func:`~fbnt_ompl.descent.descent.follow_boundary`) for stalled 2D

@@ -148,7 +148,9 @@ def build_graph(fast: FastField, world: GridWorld, robot_radius: float, guard: C
             hidden.append((i, j))
     if hidden:
         ii, jj = np.array(hidden).T
-        res = _descend_pairs(fast, nodes_a[ii], nodes_a[jj], guard, step, max_steps)
+        # the edges are descents with eq. 9's moves, whatever the planner's stride (as the chains' links)
+        edge_guard = guard if guard is None else dataclasses.replace(guard, stride=1.0)
+        res = _descend_pairs(fast, nodes_a[ii], nodes_a[jj], edge_guard, step, max_steps)
         for k, (i, j) in enumerate(hidden):
             if res.converged[k] and path_clear(world, robot_radius, res.paths[k]):
                 graph.edges[(i, j)] = res.paths[k]
