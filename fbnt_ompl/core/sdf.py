@@ -21,8 +21,13 @@ def flat_grid(grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def world_grid(world) -> tuple:
-    """A world's signed-distance grid as the compiled kernels take it: ``(*flat_grid(...), origin, resolution)``."""
-    return (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float), float(world.resolution))
+    """A world's signed-distance grid as the compiled kernels take it: ``(*flat_grid(...), origin, resolution)``
+    (made once per world: its distance grid does not change)."""
+    args = world.__dict__.get("_compiled_grid")
+    if args is None:
+        args = (*flat_grid(world.signed_distance_grid), np.asarray(world.origin, float), float(world.resolution))
+        world.__dict__["_compiled_grid"] = args
+    return args
 
 
 @njit(cache=True)

@@ -31,15 +31,22 @@ from scipy import ndimage
 from fbnt_ompl.descent.descent import PATIENCE, ClearanceGuard, extract_paths
 from fbnt_ompl.descent.options import DEFAULT_FOLLOW, DEFAULT_GUARD, DescentOptions
 from fbnt_ompl.field.kernels.fbnt import FastField
-from fbnt_ompl.core.paths import densify, path_length
+from fbnt_ompl.core.paths import path_length
+from fbnt_ompl.core.sdf import segment_clear_batch, world_grid
 from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
 
 
 def path_clear(world: GridWorld, robot_radius: float, path: np.ndarray, step: float | None = None) -> bool:
-    """True when the robot keeps clear of obstacles along the polyline ``path [n, d]`` (distance grid)."""
-    return bool((world.distance(densify(path, step or 0.5 * world.resolution)) >= robot_radius).all())
+    """True when the robot keeps clear of obstacles along the polyline ``path [n, d]``: the interpolated distance
+    grid at least ``robot_radius`` at points at most ``step`` metres apart (default half a cell), in one compiled
+    call (:func:`~fbnt_ompl.core.sdf.segment_clear_batch`)."""
+    p = np.ascontiguousarray(path, dtype=float).reshape(-1, world.dim)
+    if len(p) < 2:
+        return bool(len(p) == 0 or world.distance(p)[0] >= robot_radius)
+    return bool(segment_clear_batch(p[:-1], p[1:], float(step or 0.5 * world.resolution), float(robot_radius),
+                                    *world_grid(world)).all())
 
 
 @dataclass
