@@ -26,6 +26,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from fbnt_ompl.descent.descent import PATIENCE, ClearanceGuard, extract_paths
@@ -67,6 +68,7 @@ class SubgoalGraph:
     """Edges removed because they failed the caller's collision check."""
 
     _adjacency: dict | None = None
+    _csr: tuple | None = None
     _lengths: dict = field(default_factory=dict)
     """``{(i, j): path length in metres}`` of the edges measured so far (shared by copies: the paths are)."""
 
@@ -85,6 +87,20 @@ class SubgoalGraph:
             self._adjacency = adj
         return self._adjacency
 
+    @property
+    def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:attr:`adjacency` as compressed rows ``indptr [m + 1]``, ``indices``, ``weights`` (each node's neighbours
+        in the same order; made again after :meth:`drop`)."""
+        if self._csr is None:
+            adj = self.adjacency
+            m = len(self.nodes)
+            counts = np.array([len(adj.get(v, ())) for v in range(m)], np.int64)
+            indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+            flat = [uw for v in range(m) for uw in adj.get(v, ())]
+            self._csr = (indptr, np.array([u for u, _ in flat], np.int64).reshape(-1),
+                         np.array([w for _, w in flat], float).reshape(-1))
+        return self._csr
+
     def copy(self) -> "SubgoalGraph":
         """A copy whose edges can be dropped without touching this graph's (the paths and their lengths are shared,
         read-only)."""
@@ -96,6 +112,7 @@ class SubgoalGraph:
         """Remove ``edge (i, j)``, i < j, from the graph (it failed the caller's collision check)."""
         if self.edges.pop(edge, None) is not None:
             self.dropped += 1
+            self._csr = None
             if self._adjacency is not None:  # out of both ends' lists, not a rebuild of every node's
                 i, j = edge
                 self._adjacency[i] = [(u, w) for u, w in self._adjacency.get(i, ()) if u != j]
@@ -167,33 +184,55 @@ def build_graph(fast: FastField, world: GridWorld, robot_radius: float, guard: C
     return graph
 
 
+@njit(cache=True)
+def _dijkstra(indptr, indices, weights, src_v, src_d, dst_v, dst_d, n):
+    """:func:`_route`'s search on the adjacency ``indptr, indices, weights`` (CSR, ``n`` nodes; each node's
+    neighbours in :attr:`SubgoalGraph.adjacency`'s order): from the start's links ``src_v, src_d`` (nodes, metres)
+    to the goal's ``dst_v, dst_d``; the best last node (-1: none) and every node's predecessor (-1: a start link)."""
+    dist = np.full(n, np.inf)
+    to_goal = np.full(n, np.inf)
+    prev = np.full(n, -1, np.int64)
+    for j in range(len(dst_v)):
+        to_goal[dst_v[j]] = dst_d[j]
+    heap = [(src_d[0], src_v[0])]
+    heap.pop()
+    for j in range(len(src_v)):
+        dist[src_v[j]] = src_d[j]
+        heap.append((src_d[j], src_v[j]))
+    heapq.heapify(heap)
+    best, best_v = np.inf, -1
+    while len(heap) > 0:
+        d, v = heapq.heappop(heap)
+        if d > dist[v] or d >= best:
+            continue
+        if to_goal[v] < np.inf and d + to_goal[v] < best:
+            best, best_v = d + to_goal[v], v
+        for e in range(indptr[v], indptr[v + 1]):
+            u, w = indices[e], weights[e]
+            if d + w < dist[u]:
+                dist[u] = d + w
+                prev[u] = v
+                heapq.heappush(heap, (d + w, u))
+    return best_v, prev
+
+
 def _route(graph: SubgoalGraph, src: dict, dst: dict) -> list | None:
-    """Shortest chain (Dijkstra on path length) from links ``src {node: path from the start}`` to
-    ``dst {node: path from the goal}``: the node sequence (first joined to the start, last to the goal) or None."""
+    """Shortest chain (Dijkstra on path length, compiled: :func:`_dijkstra`) from links ``src {node: path from the
+    start}`` to ``dst {node: path from the goal}``: the node sequence (first joined to the start, last to the goal)
+    or None."""
     if not src or not dst:
         return None
-    adj = graph.adjacency
-    dist = {v: path_length(p) for v, p in src.items()}
-    to_goal = {v: path_length(p) for v, p in dst.items()}
-    prev: dict = {}
-    heap = [(d, v) for v, d in dist.items()]
-    heapq.heapify(heap)
-    best, best_v = np.inf, None
-    while heap:
-        d, v = heapq.heappop(heap)
-        if d > dist.get(v, np.inf) or d >= best:
-            continue
-        if v in to_goal and d + to_goal[v] < best:
-            best, best_v = d + to_goal[v], v
-        for u, w in adj.get(v, ()):
-            if d + w < dist.get(u, np.inf):
-                dist[u], prev[u] = d + w, v
-                heapq.heappush(heap, (d + w, u))
-    if best_v is None:
+    indptr, indices, weights = graph.csr
+    src_v = np.fromiter(src.keys(), np.int64, len(src))
+    dst_v = np.fromiter(dst.keys(), np.int64, len(dst))
+    src_d = np.array([path_length(p) for p in src.values()])
+    dst_d = np.array([path_length(p) for p in dst.values()])
+    best_v, prev = _dijkstra(indptr, indices, weights, src_v, src_d, dst_v, dst_d, len(graph.nodes))
+    if best_v < 0:
         return None
-    seq = [best_v]
-    while seq[-1] in prev:
-        seq.append(prev[seq[-1]])
+    seq = [int(best_v)]
+    while prev[seq[-1]] >= 0:
+        seq.append(int(prev[seq[-1]]))
     return seq[::-1]
 
 
