@@ -60,6 +60,24 @@ def check_output_dir(path: str | os.PathLike, what: str = "output folder") -> Pa
     return path
 
 
+CACHE_ENV = "FBNT_OMPL_CACHE"
+"""Environment variable of the cache folder: the checkpoints' numpy copies in it, other kinds in its subfolders;
+set empty, no cache."""
+
+
+def cache_dir(kind: str = "fields") -> Path | None:
+    """The cache folder of ``kind`` ('fields': the checkpoints' numpy copies, 'grids': large distance grids):
+    ``$FBNT_OMPL_CACHE`` (fields) or its subfolder ``kind``, else ``$XDG_CACHE_HOME/fbnt_ompl/KIND``
+    (``~/.cache/fbnt_ompl/KIND``); None when ``FBNT_OMPL_CACHE`` is set empty."""
+    env = os.environ.get(CACHE_ENV)
+    if env is not None:
+        if not env:
+            return None
+        return Path(env) if kind == "fields" else Path(env) / kind
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "fbnt_ompl" / kind
+
+
 def file_digest(path: str | os.PathLike) -> str:
     """SHA-256 of a file's bytes, hex (read in 1 MiB blocks)."""
     h = hashlib.sha256()

@@ -70,6 +70,41 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+SDG_CACHE_CELLS = 1_000_000
+"""Grids of at least this many cells keep their :attr:`GridWorld.signed_distance_grid` in the cache folder
+(:func:`fbnt_ompl.core.io.cache_dir` 'grids'), keyed by the occupancy's content: a 3D planning grid's two distance
+transforms take most of a plan process's start-up (0.8 s for the 3.0 M voxels of two_storey's)."""
+SDG_CACHE_KEEP = 16
+"""Most distance grids kept in the cache (the least recently written go first)."""
+
+
+def _sdg_cache_path(world) -> "Path | None":
+    """Where the distance grid of ``world``'s occupancy is cached (None: no cache folder)."""
+    from fbnt_ompl.core.io import cache_dir
+
+    folder = cache_dir("grids")
+    if folder is None:
+        return None
+    h = hashlib.sha256()
+    h.update(np.asarray(world.occupied.shape, np.int64).tobytes())
+    h.update(np.float64(world.resolution).tobytes())
+    h.update(np.packbits(np.ascontiguousarray(world.occupied, dtype=bool)).tobytes())
+    return folder / f"{h.hexdigest()}.npy"
+
+
+def _write_sdg_cache(path, sd: np.ndarray) -> None:
+    """Write a distance grid to the cache (atomically; a cache that cannot be written is skipped)."""
+    from fbnt_ompl.core.io import atomic_write
+
+    try:
+        with atomic_write(path, "wb") as fh:
+            np.save(fh, sd, allow_pickle=False)
+        for stale in sorted(path.parent.glob("*.npy"), key=lambda p: p.stat().st_mtime)[:-SDG_CACHE_KEEP]:
+            stale.unlink(missing_ok=True)
+    except OSError as exc:
+        log.debug("distance grid cache not written (%s)", exc)
+
+
 @dataclass
 class GridWorld:
     """An occupancy grid in metres; unknown cells are stored as occupied unless asked otherwise."""
@@ -204,12 +239,24 @@ class GridWorld:
         Positive in free cells, negative inside obstacles. The map border counts as an obstacle
         (the collision model puts walls there too). Shape as ``occupied``.
         """
+        big = self.occupied.size >= SDG_CACHE_CELLS
+        path = _sdg_cache_path(self) if big else None
+        if path is not None and path.is_file():
+            try:
+                sd = np.load(path, allow_pickle=False)
+                if sd.shape == self.occupied.shape and sd.dtype == np.float64:
+                    return sd
+            except (OSError, ValueError) as exc:
+                log.debug("distance grid cache %s unreadable (%s): computing it", path.name, exc)
         occ = np.pad(self.occupied, 1, constant_values=True)
         d_free = ndimage.distance_transform_edt(~occ) * self.resolution  # centre-to-centre, free cells
         d_occ = ndimage.distance_transform_edt(occ) * self.resolution  # inside obstacles
         sd = np.where(occ, -(d_occ - 0.5 * self.resolution), d_free - 0.5 * self.resolution)
         inner = tuple(slice(1, -1) for _ in range(self.dim))
-        return np.ascontiguousarray(sd[inner])
+        sd = np.ascontiguousarray(sd[inner])
+        if path is not None:
+            _write_sdg_cache(path, sd)
+        return sd
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance to obstacles in metres for many points ``[N, d]`` -> ``[N]``.

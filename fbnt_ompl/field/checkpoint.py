@@ -26,7 +26,8 @@ import numpy as np
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.train_config import migrate_train
-from fbnt_ompl.core.io import atomic_write, file_digest
+from fbnt_ompl.core.io import CACHE_ENV, atomic_write, file_digest  # noqa: F401 (CACHE_ENV: named here too)
+from fbnt_ompl.core.io import cache_dir as io_cache_dir
 from fbnt_ompl.core.shipped import model_path, shipped_models
 
 if TYPE_CHECKING:
@@ -42,8 +43,6 @@ VERSION = 1
 EARLIER_DEFAULTS = {"train": {"wall_normal": {"weight": 0.0}}}
 """Settings whose default changed after they were added: a checkpoint stores every setting its code knew, so a
 stored config that lacks one predates the setting and was trained with the value here, not today's default."""
-CACHE_ENV = "FBNT_OMPL_CACHE"
-"""Environment variable naming the folder of the numpy copies (:func:`cache_dir`); empty turns the cache off."""
 CACHE_KEEP = 64
 """Most numpy copies kept in the cache (the least recently written go first)."""
 
@@ -131,12 +130,8 @@ def read_checkpoint_np(path: str | os.PathLike) -> dict:
 
 def cache_dir() -> Path | None:
     """The folder of the checkpoints' numpy copies: ``$FBNT_OMPL_CACHE``, else ``$XDG_CACHE_HOME/fbnt_ompl/fields``
-    (``~/.cache/fbnt_ompl/fields``); None when ``FBNT_OMPL_CACHE`` is set empty."""
-    env = os.environ.get(CACHE_ENV)
-    if env is not None:
-        return Path(env) if env else None
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "fbnt_ompl" / "fields"
+    (``~/.cache/fbnt_ompl/fields``); None when ``FBNT_OMPL_CACHE`` is set empty (:func:`fbnt_ompl.core.io.cache_dir`)."""
+    return io_cache_dir("fields")
 
 
 def _numpy_form(data, arrays: list | None = None):
