@@ -86,9 +86,6 @@ class CollisionModel:
             np.append(np.asarray(world.origin, float), [0.0] * pad), float(world.resolution),
             self.robot_radius + EXACT_MARGIN, np.asarray(world.lo, float), np.asarray(world.hi, float))
         """The compiled grid test's arguments (:meth:`first_hit`), None for a mesh world."""
-        self._sd_args = None
-        """The map's signed-distance grid as the compiled interpolation takes it (:meth:`first_hit_along`; made at
-        its first call)."""
         log.debug("collision model: %d FCL primitives for %s", len(self._objects), world.name)
 
     @property
@@ -157,12 +154,10 @@ class CollisionModel:
         the same answer. None for a mesh world."""
         if self._grid_args is None:
             return None
-        if self._sd_args is None:
-            w = self.world
-            self._sd_args = world_grid(w)
+        sd, shape, gstrides, sd_origin, _ = world_grid(self.world)  # made once per world
         sure = self._grid_args[3] + SURE_FREE_GRID_CELLS * self.world.resolution
         p = np.ascontiguousarray(path, dtype=float).reshape(-1, self.world.dim)
-        return int(_first_hit_along(p, float(step), sure, *self._sd_args[:3], self._sd_args[3], *self._grid_args))
+        return int(_first_hit_along(p, float(step), sure, sd, shape, gstrides, sd_origin, *self._grid_args))
 
     def in_collision(self, q) -> bool:
         """Whether the robot centred at metric point ``q`` touches an obstacle or the map border."""
@@ -182,6 +177,15 @@ class CollisionModel:
         return float(data.result.min_distance)
 
 
+@njit(cache=True, inline="always")
+def _near_border(p, r, lo, hi):
+    """Whether ``p [d]`` is nearer than ``r`` to the map border (``lo, hi [d]``), past it, or not a number."""
+    for a in range(p.shape[0]):
+        if not (p[a] - lo[a] >= r and hi[a] - p[a] >= r):
+            return True
+    return False
+
+
 @njit(cache=True)
 def _hits(p, occ, origin, res, r, lo, hi):
     """Whether the robot of radius ``r`` at ``p [d]`` is nearer than ``r`` to an occupied cell's box of ``occ
@@ -189,9 +193,8 @@ def _hits(p, occ, origin, res, r, lo, hi):
     nx, ny, nz = occ.shape
     dim = p.shape[0]
     r2 = r * r
-    for a in range(dim):
-        if not (p[a] - lo[a] >= r and hi[a] - p[a] >= r):  # near or past the border, or not a number
-            return True
+    if _near_border(p, r, lo, hi):
+        return True
     i0 = max(int(np.floor((p[0] - r - origin[0]) / res)), 0)
     i1 = min(int(np.floor((p[0] + r - origin[0]) / res)), nx - 1)
     j0 = max(int(np.floor((p[1] - r - origin[1]) / res)), 0)
@@ -255,13 +258,8 @@ def _first_hit_along(path, step, sure, sd, shape, gstrides, sd_origin, occ, orig
                     p[a] = path[s, a] + t * (path[s + 1, a] - path[s, a])
             c = _clearance_2d(p, sd, shape, gstrides, sd_origin, res, g) if d == 2 else \
                 _clearance(p, sd, shape, gstrides, sd_origin, res, g)
-            if c >= sure:
-                inside = True
-                for a in range(d):
-                    if not (p[a] - lo[a] >= r and hi[a] - p[a] >= r):
-                        inside = False
-                if inside:
-                    continue
+            if c >= sure and not _near_border(p, r, lo, hi):
+                continue
             if _hits(p, occ, origin, res, r, lo, hi):
                 return k
     return -1

@@ -78,6 +78,12 @@ def cache_dir(kind: str = "fields") -> Path | None:
     return Path(base) / "fbnt_ompl" / kind
 
 
+def prune_cache(folder: Path, pattern: str, keep: int) -> None:
+    """Delete all but the ``keep`` most recently written files of ``folder`` that match ``pattern``."""
+    for stale in sorted(folder.glob(pattern), key=lambda p: p.stat().st_mtime)[:-keep]:
+        stale.unlink(missing_ok=True)
+
+
 def file_digest(path: str | os.PathLike) -> str:
     """SHA-256 of a file's bytes, hex (read in 1 MiB blocks)."""
     h = hashlib.sha256()

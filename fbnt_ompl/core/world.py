@@ -23,6 +23,7 @@ import numpy as np
 from scipy import ndimage
 
 from fbnt_ompl.core.errors import InputError
+from fbnt_ompl.core.io import atomic_write, cache_dir, prune_cache
 
 log = logging.getLogger(__name__)
 
@@ -80,8 +81,6 @@ SDG_CACHE_KEEP = 16
 
 def _sdg_cache_path(world) -> "Path | None":
     """Where the distance grid of ``world``'s occupancy is cached (None: no cache folder)."""
-    from fbnt_ompl.core.io import cache_dir
-
     folder = cache_dir("grids")
     if folder is None:
         return None
@@ -94,13 +93,10 @@ def _sdg_cache_path(world) -> "Path | None":
 
 def _write_sdg_cache(path, sd: np.ndarray) -> None:
     """Write a distance grid to the cache (atomically; a cache that cannot be written is skipped)."""
-    from fbnt_ompl.core.io import atomic_write
-
     try:
         with atomic_write(path, "wb") as fh:
             np.save(fh, sd, allow_pickle=False)
-        for stale in sorted(path.parent.glob("*.npy"), key=lambda p: p.stat().st_mtime)[:-SDG_CACHE_KEEP]:
-            stale.unlink(missing_ok=True)
+        prune_cache(path.parent, "*.npy", SDG_CACHE_KEEP)
     except OSError as exc:
         log.debug("distance grid cache not written (%s)", exc)
 

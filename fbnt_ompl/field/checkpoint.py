@@ -26,7 +26,7 @@ import numpy as np
 from fbnt_ompl.core.errors import InputError
 from fbnt_ompl.field.config import FieldConfig
 from fbnt_ompl.field.train_config import migrate_train
-from fbnt_ompl.core.io import CACHE_ENV, atomic_write, file_digest  # noqa: F401 (CACHE_ENV: named here too)
+from fbnt_ompl.core.io import CACHE_ENV, atomic_write, file_digest, prune_cache  # noqa: F401 (CACHE_ENV: named here too)
 from fbnt_ompl.core.io import cache_dir as io_cache_dir
 from fbnt_ompl.core.shipped import model_path, shipped_models
 
@@ -194,9 +194,7 @@ def _write_cached(key: str, data: dict) -> None:
         with atomic_write(folder / f"{key}.npz", "wb") as fh:
             np.savez(fh, skeleton=np.array(skeleton), count=np.array(len(arrays)),
                      **{f"a{i}": a for i, a in enumerate(arrays)})
-        old = sorted(folder.glob("*.npz"), key=lambda p: p.stat().st_mtime)[:-CACHE_KEEP]
-        for stale in old:
-            stale.unlink(missing_ok=True)
+        prune_cache(folder, "*.npz", CACHE_KEEP)
     except (OSError, ValueError, TypeError, InputError) as exc:
         log.debug("checkpoint cache not written (%s)", exc)
 

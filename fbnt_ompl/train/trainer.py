@@ -36,7 +36,7 @@ from fbnt_ompl.field.decomposition import Decomposition
 from fbnt_ompl.train.mining import DescentMiner
 from fbnt_ompl.field.fbnt import TimeField
 from fbnt_ompl.field.methods import field_class
-from fbnt_ompl.train.losses import StepLoss
+from fbnt_ompl.train.losses import StepLoss, pair_loss
 from fbnt_ompl.core.world import GridWorld
 
 log = logging.getLogger(__name__)
@@ -223,19 +223,17 @@ class EarlyStop:
 class _HeldOut:
     """The held-out loss after each epoch and the early stop on it (``cfg.train.early_stop``)."""
 
-    def __init__(self, world: GridWorld, model: TimeField, cfg: FieldConfig, seed: int, device):
+    def __init__(self, world: GridWorld, model: TimeField, cfg: FieldConfig, seed: int, device, needs: frozenset):
         es = cfg.train.early_stop
         self.rule = EarlyStop(es)
         # a stream of its own (the training's draws are those of a training without it), the same on every worker
-        # of a data-parallel training, whose weights are the same: every worker stops at the same epoch
-        self.batch = PairSampler(world, model.dec, cfg, seed=seed + 104729).batch(
-            es.pairs, device=device, needs=StepLoss(model, world, cfg, device).needs)
+        # of a data-parallel training, whose weights are the same: every worker stops at the same epoch; ``needs``:
+        # what the step's terms need from a batch
+        self.batch = PairSampler(world, model.dec, cfg, seed=seed + 104729).batch(es.pairs, device=device, needs=needs)
 
     def after_epoch(self, model: TimeField, cfg: FieldConfig, res: TrainResult, done: float) -> bool:
         """Record the held-out loss (per-pair terms at the final speed); True when training should stop before its
         end (``done``: the fraction of training done)."""
-        from fbnt_ompl.train.losses import pair_loss
-
         v = float(pair_loss(model, self.batch, cfg).detach())
         res.held_out.append(v)
         return self.rule.update(v, done)
@@ -305,7 +303,7 @@ def train(world: GridWorld, cfg: FieldConfig, device: str = "cpu", progress: boo
                          chains=sh.share(tc.path_bound.chains) if path_bounds else 0
                          ) if mc.fraction > 0 else None
     needs = step_loss.needs
-    held = _HeldOut(world, model, cfg, tc.seed, dev) if tc.early_stop.pairs else None
+    held = _HeldOut(world, model, cfg, tc.seed, dev, needs) if tc.early_stop.pairs else None
     if shard is not None:
         from torch.nn.parallel import DistributedDataParallel
 
